@@ -1,0 +1,17 @@
+"""The package's exception hierarchy: everything exostab raises on purpose derives from
+:class:`ExostabError`, so scripts can catch one class."""
+
+from __future__ import annotations
+
+
+class ExostabError(Exception):
+    """Base class of every error exostab raises deliberately."""
+
+
+class ConfigError(ExostabError, ValueError):
+    """A user-supplied file or value is malformed. The message names the field and what was
+    expected, on one line."""
+
+
+class ModelError(ExostabError):
+    """A model description is inconsistent (unknown parent, duplicate name, ...)."""

@@ -1,0 +1,1 @@
+"""The paper's analyses and experiments (impact angle, component rigs, walking)."""

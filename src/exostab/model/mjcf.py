@@ -1,0 +1,269 @@
+"""MJCF generation from an :class:`~exostab.model.description.ExoDescription`.
+
+The generated model has, besides the description's bodies and joints:
+
+- a floor plane (the only thing the soles collide with; link visuals do not collide);
+- one torque actuator per joint (``motor``, ctrlrange = ± torque limit in [N·m]);
+- per joint an encoder: ``<joint>_pos`` [rad] and ``<joint>_vel`` [rad/s];
+- per IMU: ``<imu>_quat`` (w, x, y, z, site to world), ``<imu>_gyro`` [rad/s] and
+  ``<imu>_accel`` [m/s²], both in the IMU frame;
+- per foot a massless ``<side>_sole`` body welded under the ankle, holding the sole box and a
+  force/torque sensor pair ``<side>_sole_force`` [N] / ``<side>_sole_torque`` [N·m] at the
+  sole frame, from which :mod:`exostab.model.load_cells` derives the four corner load cells;
+- sites for the load cells and the sole frames, and a ``stand`` keyframe (joints at zero, soles
+  on the floor).
+
+Visual geometry is the project's own: capsules between joint origins, a box for the pelvis.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+
+from exostab.model.description import ExoDescription
+
+SOLE_FRICTION = 1.0
+"""Sliding friction coefficient of the sole on the floor (the reference model's value)."""
+SOLE_SOLREF = "0.02 1"
+SOLE_SOLIMP = "0.9 0.95 0.001 0.4 2"
+TIMESTEP = 0.001
+"""Physics timestep in [s] (the reference model's value)."""
+
+_LINK_RGBA = "0.55 0.6 0.68 1"
+_SOLE_RGBA = "0.8 0.25 0.2 1"
+
+
+def _fmt(values: object) -> str:
+    return " ".join(f"{float(v):.12g}" for v in np.ravel(values))
+
+
+def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray]) -> None:
+    """Capsules from the body origin to each child origin: a readable stick-figure exo."""
+    ET.SubElement(
+        element,
+        "geom",
+        type="sphere",
+        size="0.035",
+        rgba=_LINK_RGBA,
+        contype="0",
+        conaffinity="0",
+        group="1",
+        mass="0",
+    )
+    for position in child_positions:
+        if np.linalg.norm(position) < 0.02:
+            continue
+        ET.SubElement(
+            element,
+            "geom",
+            type="capsule",
+            fromto=_fmt([0, 0, 0, *position]),
+            size="0.025",
+            rgba=_LINK_RGBA,
+            contype="0",
+            conaffinity="0",
+            group="1",
+            mass="0",
+        )
+
+
+def mjcf_string(description: ExoDescription) -> str:
+    """The MJCF document of ``description`` as a string (loadable by MuJoCo as is)."""
+    root = ET.Element("mujoco", model=description.name)
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(
+        root,
+        "option",
+        timestep=str(TIMESTEP),
+        gravity=_fmt([0, 0, -description.gravity]),
+        integrator="implicitfast",
+    )
+    visual = ET.SubElement(root, "visual")
+    ET.SubElement(visual, "headlight", ambient="0.4 0.4 0.4", diffuse="0.6 0.6 0.6")
+    ET.SubElement(visual, "global", offwidth="1280", offheight="720")
+    asset = ET.SubElement(root, "asset")
+    ET.SubElement(
+        asset,
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width="512",
+        height="512",
+        rgb1="0.85 0.85 0.85",
+        rgb2="0.7 0.7 0.7",
+    )
+    ET.SubElement(
+        asset,
+        "texture",
+        name="sky",
+        type="skybox",
+        builtin="gradient",
+        width="512",
+        height="512",
+        rgb1="0.6 0.75 0.9",
+        rgb2="0.95 0.95 0.95",
+    )
+    ET.SubElement(
+        asset, "material", name="floor", texture="grid", texrepeat="8 8", texuniform="true", reflectance="0.1"
+    )
+
+    world = ET.SubElement(root, "worldbody")
+    ET.SubElement(world, "light", pos="0 -2 4", dir="0 0.4 -1", directional="true")
+    ET.SubElement(
+        world,
+        "geom",
+        name="floor",
+        type="plane",
+        size="0 0 0.05",
+        material="floor",
+        contype="0",
+        conaffinity="1",
+        condim="3",
+        friction=f"{SOLE_FRICTION} 0.005 0.0001",
+    )
+
+    children: dict[str, list[np.ndarray]] = {body.name: [] for body in description.bodies}
+    for body in description.bodies:
+        if body.parent in children:
+            children[body.parent].append(np.asarray(body.pos))
+    for foot in description.feet:
+        children[foot.body].append(foot.position_sole_in_foot)
+
+    elements: dict[str, ET.Element] = {"world": world}
+    for body in description.bodies:
+        attributes = {"name": body.name, "pos": _fmt(body.pos)}
+        if body.quat != (1.0, 0.0, 0.0, 0.0):
+            attributes["quat"] = _fmt(body.quat)
+        if body.floating:
+            attributes["pos"] = _fmt([body.pos[0], body.pos[1], description.standing_height()])
+        element = ET.SubElement(elements[body.parent], "body", attributes)
+        elements[body.name] = element
+        inertial = body.inertial
+        ET.SubElement(
+            element,
+            "inertial",
+            pos=_fmt(inertial.com),
+            mass=f"{inertial.mass:.12g}",
+            diaginertia=_fmt(inertial.inertia_diag),
+            quat=_fmt(inertial.inertia_quat),
+        )
+        if body.floating:
+            ET.SubElement(element, "freejoint", name="root")
+            ET.SubElement(
+                element,
+                "geom",
+                type="box",
+                size="0.08 0.2 0.06",
+                pos="-0.06 0 0.05",
+                rgba=_LINK_RGBA,
+                contype="0",
+                conaffinity="0",
+                group="1",
+                mass="0",
+            )
+            ET.SubElement(
+                element,
+                "geom",
+                type="capsule",
+                fromto="-0.1 0 0.05 -0.1 0 0.55",
+                size="0.12",
+                rgba="0.85 0.7 0.6 0.6",
+                contype="0",
+                conaffinity="0",
+                group="1",
+                mass="0",
+            )
+        elif body.joint is not None:
+            joint = body.joint
+            ET.SubElement(
+                element,
+                "joint",
+                name=joint.name,
+                type="hinge",
+                axis=_fmt(joint.axis),
+                range=_fmt(joint.range),
+            )
+        _add_link_visuals(element, children[body.name])
+
+    for imu in description.imus:
+        ET.SubElement(
+            elements[imu.body],
+            "site",
+            name=imu.name,
+            pos=_fmt(imu.pos),
+            quat=_fmt(imu.quat),
+            size="0.012",
+            group="3",
+            rgba="0.1 0.7 0.2 1",
+        )
+    for foot in description.feet:
+        foot_element = elements[foot.body]
+        for cell in foot.load_cells:
+            ET.SubElement(
+                foot_element,
+                "site",
+                name=cell.name,
+                pos=_fmt(cell.pos),
+                size="0.008",
+                group="2",
+                rgba="0.9 0.8 0.1 1",
+            )
+        sole_in_foot = foot.position_sole_in_foot
+        sole = ET.SubElement(foot_element, "body", name=foot.sole_frame_name, pos=_fmt(sole_in_foot))
+        ET.SubElement(sole, "site", name=foot.sole_frame_name, size="0.01", group="2")
+        ET.SubElement(
+            sole,
+            "geom",
+            name=f"{foot.side}_sole_box",
+            type="box",
+            pos=_fmt(np.asarray(foot.sole_pos) - sole_in_foot),
+            quat=_fmt(foot.sole_quat),
+            size=_fmt(foot.sole_half_size),
+            rgba=_SOLE_RGBA,
+            contype="1",
+            conaffinity="0",
+            condim="3",
+            friction=f"{SOLE_FRICTION} 0.005 0.0001",
+            solref=SOLE_SOLREF,
+            solimp=SOLE_SOLIMP,
+            mass="0",
+        )
+
+    actuators = ET.SubElement(root, "actuator")
+    for joint in description.joints:
+        ET.SubElement(
+            actuators,
+            "motor",
+            name=joint.name,
+            joint=joint.name,
+            gear="1",
+            ctrlrange=_fmt([-joint.torque_limit, joint.torque_limit]),
+        )
+
+    sensors = ET.SubElement(root, "sensor")
+    for joint in description.joints:
+        ET.SubElement(sensors, "jointpos", name=f"{joint.name}_pos", joint=joint.name)
+        ET.SubElement(sensors, "jointvel", name=f"{joint.name}_vel", joint=joint.name)
+    for imu in description.imus:
+        ET.SubElement(sensors, "framequat", name=f"{imu.name}_quat", objtype="site", objname=imu.name)
+        ET.SubElement(sensors, "gyro", name=f"{imu.name}_gyro", site=imu.name)
+        ET.SubElement(sensors, "accelerometer", name=f"{imu.name}_accel", site=imu.name)
+    for foot in description.feet:
+        ET.SubElement(sensors, "force", name=f"{foot.sole_frame_name}_force", site=foot.sole_frame_name)
+        ET.SubElement(sensors, "torque", name=f"{foot.sole_frame_name}_torque", site=foot.sole_frame_name)
+
+    keyframes = ET.SubElement(root, "keyframe")
+    qpos = [0.0, 0.0, description.standing_height(), 1.0, 0.0, 0.0, 0.0] + [0.0] * len(description.joints)
+    ET.SubElement(keyframes, "key", name="stand", qpos=_fmt(qpos))
+
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def build_mujoco_model(description: ExoDescription) -> mujoco.MjModel:
+    """Compile ``description`` into a MuJoCo model."""
+    return mujoco.MjModel.from_xml_string(mjcf_string(description))

@@ -1,0 +1,1 @@
+"""The MuJoCo side: reading the simulated sensors the way the hardware reports them."""
