@@ -54,8 +54,10 @@ def main() -> None:
     print(f"{'operation':<28}{'median [ms]':>12}")
     for name, seconds in rows.items():
         print(f"{name:<28}{1e3 * seconds:>12.2f}")
-    print(f"{'mj_step (double support)':<28}{1e6 / step_rate:>12.3f} µs/step = {step_rate:,.0f} steps/s "
-          f"({step_rate * model.opt.timestep:.0f}x real time)")
+    print(
+        f"{'mj_step (double support)':<28}{1e6 / step_rate:>12.3f} µs/step = {step_rate:,.0f} steps/s "
+        f"({step_rate * model.opt.timestep:.0f}x real time)"
+    )
     if args.json:
         print(json.dumps({"ms": {k: 1e3 * v for k, v in rows.items()}, "mj_steps_per_s": step_rate}))
 

@@ -36,3 +36,9 @@ def test_unknown_model_is_a_one_line_error(tmp_path, capsys):
     error = capsys.readouterr().err.strip()
     assert error.startswith("exostab: error: model:") and "\n" not in error
     assert not path.exists()
+
+
+def test_crosscheck_json(capsys):
+    assert main(["model", "crosscheck", "--seeds", "2", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert payload["passed"] and payload["worst"] < 1e-9

@@ -126,6 +126,33 @@ def _cmd_model_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_model_crosscheck(args: argparse.Namespace) -> int:
+    from exostab.model.crosscheck import crosscheck_backends
+
+    description = _description(args)
+    report = crosscheck_backends(description, seeds=args.seeds)
+    print(f"cross-check of {description.name}: MuJoCo vs Pinocchio vs adam at {report.seeds} random states")
+    print(f"  {'quantity':<36}{'max relative error':>20}")
+    for key, value in report.errors.items():
+        print(f"  {key:<36}{value:>20.2e}")
+    passed = report.worst < args.tolerance
+    print(
+        f"  worst {report.worst:.2e} ({'within' if passed else 'ABOVE'} tolerance {args.tolerance:.0e}), "
+        f"{report.wall_time:.1f} s"
+    )
+    if args.json:
+        _emit_json(
+            {
+                "model": description.name,
+                "seeds": report.seeds,
+                "errors": report.errors,
+                "worst": report.worst,
+                "passed": passed,
+            }
+        )
+    return 0 if passed else 1
+
+
 def _cmd_figure_impact_angle(args: argparse.Namespace) -> int:
     from exostab.experiments.impact_angle import write_impact_angle_figure
 
@@ -176,6 +203,14 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("path", help="output file")
     export.add_argument("--json", action="store_true", help="print a JSON object as the last line")
     export.set_defaults(handler=_cmd_model_export)
+    crosscheck = model_commands.add_parser(
+        "crosscheck", help="MuJoCo vs Pinocchio vs adam agreement at random states (needs Pinocchio)"
+    )
+    _add_model_arguments(crosscheck)
+    crosscheck.add_argument("--seeds", type=int, default=20, help="number of random states")
+    crosscheck.add_argument("--tolerance", type=float, default=1e-9, help="pass threshold (relative)")
+    crosscheck.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    crosscheck.set_defaults(handler=_cmd_model_crosscheck)
 
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
     figure_commands = figure.add_subparsers(dest="figure_command", required=True)
