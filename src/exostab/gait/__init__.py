@@ -1,0 +1,1 @@
+"""Nominal gait generation (Hybrid Zero Dynamics): floating-base dynamics, contact, impact."""
