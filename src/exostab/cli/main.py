@@ -234,6 +234,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ExostabError as error:
         print(f"exostab: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
