@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from exostab.model.crosscheck import random_state
 from exostab.model.description import load_description
 from exostab.model.mjcf import build_mujoco_model
 
@@ -99,12 +100,7 @@ def test_world_poses_of_sensors_and_soles_match(pair, seed):
     """At random configurations: IMU and load-cell sites and the sole boxes are where the
     reference puts them (this also checks the whole kinematic chain)."""
     description, ours, reference = pair
-    rng = np.random.default_rng(seed)
-    qpos = np.zeros(ours.nq)
-    qpos[:3] = rng.uniform(-1, 1, 3)
-    qpos[3:7] = rng.normal(size=4)
-    qpos[3:7] /= np.linalg.norm(qpos[3:7])
-    qpos[7:] = [rng.uniform(*joint.range) for joint in description.joints]
+    qpos, _ = random_state(ours, description, np.random.default_rng(seed))
     data_ours, data_reference = mujoco.MjData(ours), mujoco.MjData(reference)
     data_ours.qpos[:] = qpos
     data_reference.qpos[:] = qpos
