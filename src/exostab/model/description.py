@@ -155,6 +155,12 @@ class Foot:
         return position
 
     @property
+    def position_ankle_in_sole(self) -> np.ndarray:
+        """The ankle (foot body origin, under which the COP area is centred) in the sole
+        frame, in [m]."""
+        return -self.position_sole_in_foot
+
+    @property
     def sole_frame_name(self) -> str:
         """Name of the sole frame (site in MuJoCo, fixed link in the URDF)."""
         return f"{self.side}_sole"

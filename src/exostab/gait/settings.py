@@ -1,0 +1,145 @@
+"""Settings of the gait optimisation: the paper's constraints (Sec. II-B) and the transcription.
+
+Both are frozen dataclasses with the issue's defaults; :func:`load_gait_config` reads them from
+a TOML file with ``[constraints]`` and ``[transcription]`` tables (any field may be omitted).
+The same :class:`GaitConstraints` are what ``exostab gait check`` verifies a gait against.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from exostab.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class GaitConstraints:
+    """Physical constraints and targets of a walking gait.
+
+    step_duration [s]; step_length, step_width [m] (stance-to-swing sole origin at impact,
+    along and across the walking direction); friction_coefficient μ [-] (Fx² + Fy² ≤ μ² Fz²);
+    min_normal_force [N] (Fz ≥ it: the paper's Fz > 0 with a margin);
+    cop_length, cop_width [m]: the COP rectangle, centred under the ankle (paper Fig. 4);
+    yaw_moment_ratio [m]: |Mz| ≤ ratio · Fz;
+    clearance_min, clearance_max [m]: swing-sole height at mid-step ≥ min, everywhere ≤ max;
+    impact_vertical_speed [m/s]: (min, max) of the swing sole's vertical velocity at impact;
+    impact_horizontal_speed_max [m/s]; liftoff_vertical_speed [m/s]: (min, max) at τ = 0;
+    liftoff_horizontal_speed_max [m/s]; pelvis_roll_max, pelvis_pitch_max, pelvis_yaw_max [rad];
+    joint_range_margin [rad]: kept from the model's joint limits.
+    """
+
+    step_duration: float = 1.0
+    step_length: float = 0.12
+    step_width: float = 0.29
+    friction_coefficient: float = 0.6
+    min_normal_force: float = 50.0
+    cop_length: float = 0.096
+    cop_width: float = 0.036
+    yaw_moment_ratio: float = 0.02
+    clearance_min: float = 0.065
+    clearance_max: float = 0.10
+    impact_vertical_speed: tuple[float, float] = (-0.8, -0.1)
+    impact_horizontal_speed_max: float = 0.1
+    liftoff_vertical_speed: tuple[float, float] = (0.0, 0.8)
+    liftoff_horizontal_speed_max: float = 0.2
+    pelvis_roll_max: float = 0.2617993877991494  # 15°
+    pelvis_pitch_max: float = 0.3490658503988659  # 20°
+    pelvis_yaw_max: float = 0.2617993877991494  # 15°
+    joint_range_margin: float = 0.01
+
+
+COSTS = ("torque_squared", "normalized_torque_squared", "joint_acceleration_squared")
+COLLOCATIONS = ("hermite_simpson", "trapezoidal")
+HESSIANS = ("exact", "limited-memory")
+HYBRID_FORMS = ("symmetric_one_domain", "two_domain")
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """How the gait problem is transcribed and solved.
+
+    intervals: collocation intervals per domain; collocation: 'hermite_simpson' or
+    'trapezoidal'; bezier_degree of the outputs; cost: one of :data:`COSTS`; hessian: IPOPT's
+    'exact' or 'limited-memory'; max_iterations, tolerance: IPOPT's; print_level: IPOPT's
+    (0 silent … 5 one line per iteration); hybrid_form: 'symmetric_one_domain' or 'two_domain'.
+    """
+
+    intervals: int = 10
+    collocation: str = "hermite_simpson"
+    bezier_degree: int = 7
+    cost: str = "torque_squared"
+    hessian: str = "exact"
+    max_iterations: int = 1000
+    tolerance: float = 1e-6
+    print_level: int = 5
+    hybrid_form: str = "symmetric_one_domain"
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("collocation", COLLOCATIONS), ("cost", COSTS), ("hessian", HESSIANS),
+                              ("hybrid_form", HYBRID_FORMS)):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ConfigError(f"transcription.{name}: expected one of {', '.join(allowed)}, got {value!r}")
+        if not 2 <= self.intervals <= 200:
+            raise ConfigError(f"transcription.intervals: expected 2..200, got {self.intervals!r}")
+        if not 3 <= self.bezier_degree <= 15:
+            raise ConfigError(f"transcription.bezier_degree: expected 3..15, got {self.bezier_degree!r}")
+
+
+def _coerce(cls: type, table: dict[str, Any], section: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    values = {}
+    for key, value in table.items():
+        if key not in fields:
+            raise ConfigError(f"{section}.{key}: unknown setting (expected one of {', '.join(fields)})")
+        default = fields[key].default
+        where = f"{section}.{key}"
+        if isinstance(default, tuple):
+            if not isinstance(value, list) or len(value) != len(default) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in value
+            ):
+                raise ConfigError(f"{where}: expected a list of {len(default)} numbers, got {value!r}")
+            value = tuple(float(v) for v in value)
+            if value[0] > value[1]:
+                raise ConfigError(f"{where}: expected [min, max] with min <= max, got {list(value)}")
+        elif isinstance(default, bool) or isinstance(default, str):
+            if not isinstance(value, type(default)):
+                raise ConfigError(f"{where}: expected a {type(default).__name__}, got {value!r}")
+        elif isinstance(default, int):
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ConfigError(f"{where}: expected an integer, got {value!r}")
+        elif isinstance(default, float):
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                raise ConfigError(f"{where}: expected a number, got {value!r}")
+            value = float(value)
+            if value < 0 and key not in ("step_length",):
+                raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")
+        values[key] = value
+    return cls(**values)
+
+
+def constraints_from_dict(table: dict[str, Any]) -> GaitConstraints:
+    """:class:`GaitConstraints` from a plain table (e.g. a gait file's ``constraints``)."""
+    return _coerce(GaitConstraints, table, "constraints")
+
+
+def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcription]:
+    """Read ``[constraints]`` and ``[transcription]`` from a TOML file (None → defaults)."""
+    if path is None:
+        return GaitConstraints(), Transcription()
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config: no such file {str(path)!r}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    unknown = sorted(set(data) - {"constraints", "transcription"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown table [{unknown[0]}] (expected [constraints], [transcription])")
+    return (_coerce(GaitConstraints, data.get("constraints", {}), "constraints"),
+            _coerce(Transcription, data.get("transcription", {}), "transcription"))
