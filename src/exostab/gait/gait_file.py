@@ -102,7 +102,10 @@ class Gait:
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "model": {"name": self.model_name, "content_hash": self.model_hash},
-            "hybrid": {"form": self.hybrid_form, "relabel_after_last": self.hybrid_form == "symmetric_one_domain"},
+            "hybrid": {
+                "form": self.hybrid_form,
+                "relabel_after_last": self.hybrid_form == "symmetric_one_domain",
+            },
             "phase": PHASE,
             "coordinates": COORDINATES,
             "step_length": self.step_length,
@@ -117,12 +120,17 @@ class Gait:
                         name: [float(v) for v in row]
                         for name, row in zip(self.joint_names, domain.joint_coefficients, strict=True)
                     },
-                    "base": {name: [float(v) for v in row]
-                             for name, row in zip(BASE_ROWS, domain.base_coefficients, strict=True)},
+                    "base": {
+                        name: [float(v) for v in row]
+                        for name, row in zip(BASE_ROWS, domain.base_coefficients, strict=True)
+                    },
                 }
                 for domain in self.domains
             ],
-            "initial_state": {"x": [float(v) for v in self.initial_x], "xd": [float(v) for v in self.initial_xd]},
+            "initial_state": {
+                "x": [float(v) for v in self.initial_x],
+                "xd": [float(v) for v in self.initial_xd],
+            },
             "constraints": self.constraints,
             "solver": self.solver,
             "provenance": self.provenance,
@@ -193,8 +201,10 @@ def parse_gait(document: Any, joint_names: tuple[str, ...], source: str = "gait"
     raw_domains = _get(document, "domains", source)
     expected_domains = 1 if form == "symmetric_one_domain" else 2
     if not isinstance(raw_domains, list) or len(raw_domains) != expected_domains:
-        raise ConfigError(f"domains: expected {expected_domains} domain(s) for form {form}, got "
-                          f"{len(raw_domains) if isinstance(raw_domains, list) else raw_domains!r}")
+        raise ConfigError(
+            f"domains: expected {expected_domains} domain(s) for form {form}, got "
+            f"{len(raw_domains) if isinstance(raw_domains, list) else raw_domains!r}"
+        )
     domains = []
     for index, raw in enumerate(raw_domains):
         where = f"domains[{index}]"
@@ -204,13 +214,19 @@ def parse_gait(document: Any, joint_names: tuple[str, ...], source: str = "gait"
         stance = _get(raw, "stance", where)
         if stance not in ("left", "right"):
             raise ConfigError(f"{where}.stance: expected 'left' or 'right', got {stance!r}")
-        domains.append(GaitDomain(
-            name=str(_get(raw, "name", where)),
-            stance=stance,
-            step_duration=_float(_get(raw, "step_duration", where), f"{where}.step_duration", positive=True),
-            joint_coefficients=_rows(_get(raw, "joints", where), joint_names, f"{where}.joints", degree + 1),
-            base_coefficients=_rows(_get(raw, "base", where), BASE_ROWS, f"{where}.base", degree + 1),
-        ))
+        domains.append(
+            GaitDomain(
+                name=str(_get(raw, "name", where)),
+                stance=stance,
+                step_duration=_float(
+                    _get(raw, "step_duration", where), f"{where}.step_duration", positive=True
+                ),
+                joint_coefficients=_rows(
+                    _get(raw, "joints", where), joint_names, f"{where}.joints", degree + 1
+                ),
+                base_coefficients=_rows(_get(raw, "base", where), BASE_ROWS, f"{where}.base", degree + 1),
+            )
+        )
     state = _get(document, "initial_state", source)
     nodes_raw = document.get("nodes", {}) or {}
     if not isinstance(nodes_raw, dict):

@@ -79,11 +79,17 @@ class Transcription:
     hybrid_form: str = "symmetric_one_domain"
 
     def __post_init__(self) -> None:
-        for name, allowed in (("collocation", COLLOCATIONS), ("cost", COSTS), ("hessian", HESSIANS),
-                              ("hybrid_form", HYBRID_FORMS)):
+        for name, allowed in (
+            ("collocation", COLLOCATIONS),
+            ("cost", COSTS),
+            ("hessian", HESSIANS),
+            ("hybrid_form", HYBRID_FORMS),
+        ):
             value = getattr(self, name)
             if value not in allowed:
-                raise ConfigError(f"transcription.{name}: expected one of {', '.join(allowed)}, got {value!r}")
+                raise ConfigError(
+                    f"transcription.{name}: expected one of {', '.join(allowed)}, got {value!r}"
+                )
         if not 2 <= self.intervals <= 200:
             raise ConfigError(f"transcription.intervals: expected 2..200, got {self.intervals!r}")
         if not 3 <= self.bezier_degree <= 15:
@@ -99,14 +105,16 @@ def _coerce(cls: type, table: dict[str, Any], section: str) -> Any:
         default = fields[key].default
         where = f"{section}.{key}"
         if isinstance(default, tuple):
-            if not isinstance(value, list) or len(value) != len(default) or not all(
-                isinstance(v, int | float) and not isinstance(v, bool) for v in value
+            if (
+                not isinstance(value, list)
+                or len(value) != len(default)
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
             ):
                 raise ConfigError(f"{where}: expected a list of {len(default)} numbers, got {value!r}")
             value = tuple(float(v) for v in value)
             if value[0] > value[1]:
                 raise ConfigError(f"{where}: expected [min, max] with min <= max, got {list(value)}")
-        elif isinstance(default, bool) or isinstance(default, str):
+        elif isinstance(default, bool | str):
             if not isinstance(value, type(default)):
                 raise ConfigError(f"{where}: expected a {type(default).__name__}, got {value!r}")
         elif isinstance(default, int):
@@ -141,5 +149,7 @@ def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcri
     unknown = sorted(set(data) - {"constraints", "transcription"})
     if unknown:
         raise ConfigError(f"{path}: unknown table [{unknown[0]}] (expected [constraints], [transcription])")
-    return (_coerce(GaitConstraints, data.get("constraints", {}), "constraints"),
-            _coerce(Transcription, data.get("transcription", {}), "transcription"))
+    return (
+        _coerce(GaitConstraints, data.get("constraints", {}), "constraints"),
+        _coerce(Transcription, data.get("transcription", {}), "transcription"),
+    )
