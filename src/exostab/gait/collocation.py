@@ -12,8 +12,10 @@ constraints (named blocks, see :attr:`GaitProblem.blocks`)
     ``dynamics``: M ẍ + h = B u + J_sᵀ λ; ``contact_acceleration``: J_s ẍ + J̇_s ẋ = 0 (the
     holonomic contact is imposed at acceleration level everywhere; its position and velocity
     level at τ = 0 follow from the previous swing target and impact through the reset map);
-    ``collocation``: Hermite–Simpson (or trapezoidal) on (x, ẋ);
-    ``outputs``: joints = Bezier(α, τ_k) (virtual constraints); ``friction``, ``cop``, ``yaw_moment``,
+    ``collocation``: Hermite–Simpson (or trapezoidal) on the base part of (x, ẋ);
+    ``outputs``: joint positions, velocities and accelerations = Bezier(α, τ_k) and its
+    derivatives (virtual constraints; the joints are exact polynomials, only the base is
+    collocated); ``friction``, ``cop``, ``yaw_moment``,
     ``swing_height``; ``swing_target`` (position,
     flat, yaw) at τ = 1; ``clearance`` at τ = ½; ``impact_velocity`` at τ = 1, ``liftoff_velocity``
     at τ = 0; ``impact``: M (ẋ⁺ − ẋ_end) = J_wᵀ Λ, J_w ẋ⁺ = 0, impulse pushing and in the cone;
@@ -22,7 +24,8 @@ constraints (named blocks, see :attr:`GaitProblem.blocks`)
 bounds
     joint ranges (minus a margin), joint speed limits, torque limits, pelvis roll/pitch/yaw.
 cost
-    ∫ ‖u‖² dt (Simpson/trapezoid quadrature) by default; see :data:`~exostab.gait.settings.COSTS`.
+    ∫ ‖u‖² dt (Simpson/trapezoid quadrature) by default, see :data:`~exostab.gait.settings.COSTS`,
+    plus ``base_orientation_weight · ∫ ‖rpy‖² dt``.
 
 World placement: the first domain's stance sole is at (0, ∓W/2, 0) (right stance: −), each step
 advances by the step length L; feet are yawed by the model's natural toe-out at joint zero.
@@ -40,7 +43,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from exostab.errors import ExostabError
-from exostab.gait.bezier import bezier
+from exostab.gait.bezier import bezier, bezier_derivative
 from exostab.gait.contact import impact_map
 from exostab.gait.dynamics import FloatingBaseDynamics, build_floating_base_dynamics
 from exostab.gait.gait_file import Gait, GaitDomain
@@ -353,19 +356,23 @@ def build_gait_problem(
         # Virtual constraints: the joints follow the Bezier polynomials of the phase.
         for k in range(points):
             g.add("outputs", X[6:, k] - bezier(ALPHA, float(tau[k])))
+            g.add("outputs", XD[6:, k] - bezier_derivative(ALPHA, float(tau[k])) / duration)
+            g.add("outputs", XDD[6:, k] - bezier_derivative(ALPHA, float(tau[k]), order=2) / duration**2)
 
+        # The joints are exact polynomials (outputs above, with their derivatives); only the
+        # floating base is integrated by collocation, driven by the contact constraint.
         h = duration / transcription.intervals
         if transcription.collocation == "hermite_simpson":
             for i in range(transcription.intervals):
                 a, m, b = 2 * i, 2 * i + 1, 2 * i + 2
-                g.add("collocation", X[:, b] - X[:, a] - h / 6 * (XD[:, a] + 4 * XD[:, m] + XD[:, b]))
-                g.add("collocation", XD[:, b] - XD[:, a] - h / 6 * (XDD[:, a] + 4 * XDD[:, m] + XDD[:, b]))
-                g.add("collocation", X[:, m] - (X[:, a] + X[:, b]) / 2 - h / 8 * (XD[:, a] - XD[:, b]))
-                g.add("collocation", XD[:, m] - (XD[:, a] + XD[:, b]) / 2 - h / 8 * (XDD[:, a] - XDD[:, b]))
+                g.add("collocation", X[:6, b] - X[:6, a] - h / 6 * (XD[:6, a] + 4 * XD[:6, m] + XD[:6, b]))
+                g.add("collocation", XD[:6, b] - XD[:6, a] - h / 6 * (XDD[:6, a] + 4 * XDD[:6, m] + XDD[:6, b]))
+                g.add("collocation", X[:6, m] - (X[:6, a] + X[:6, b]) / 2 - h / 8 * (XD[:6, a] - XD[:6, b]))
+                g.add("collocation", XD[:6, m] - (XD[:6, a] + XD[:6, b]) / 2 - h / 8 * (XDD[:6, a] - XDD[:6, b]))
         else:
             for i in range(transcription.intervals):
-                g.add("collocation", X[:, i + 1] - X[:, i] - h / 2 * (XD[:, i] + XD[:, i + 1]))
-                g.add("collocation", XD[:, i + 1] - XD[:, i] - h / 2 * (XDD[:, i] + XDD[:, i + 1]))
+                g.add("collocation", X[:6, i + 1] - X[:6, i] - h / 2 * (XD[:6, i] + XD[:6, i + 1]))
+                g.add("collocation", XD[:6, i + 1] - XD[:6, i] - h / 2 * (XDD[:6, i] + XDD[:6, i + 1]))
 
         # The stance sole's pose and rest at τ = 0 are not imposed: they follow from the previous
         # domain's swing target and impact through the reset map, and imposing them again would
@@ -414,8 +421,9 @@ def build_gait_problem(
     # Cost.
     cost = 0
     for handle in handles:
-        U, XDD = handle[3], handle[2]
+        X, U, XDD = handle[0], handle[3], handle[2]
         for k in range(points):
+            cost = cost + weights[k] * transcription.base_orientation_weight * cs.sumsqr(X[3:6, k])
             if transcription.cost == "torque_squared":
                 integrand = cs.sumsqr(U[:, k] * torque_scale)
             elif transcription.cost == "normalized_torque_squared":
@@ -659,6 +667,7 @@ def _gait_from_solution(
 ) -> Gait:
     description, transcription = problem.description, problem.transcription
     domains, node_tau, node_domain, node_x, node_xd, node_u, node_lam = [], [], [], [], [], [], []
+    impulses, post_impact = [], []
     for d, domain in enumerate(problem.system.domains):
         X = values[f"{domain.name}/X"]
         domains.append(
@@ -676,6 +685,8 @@ def _gait_from_solution(
         node_xd.append(values[f"{domain.name}/XD"].T)
         node_u.append(values[f"{domain.name}/U"].T)
         node_lam.append(values[f"{domain.name}/LAMBDA"].T)
+        impulses.append(values[f"{domain.name}/IMPULSE"].ravel())
+        post_impact.append(values[f"{domain.name}/XD_PLUS"].ravel())
     first = problem.system.domains[0].name
     return Gait(
         model_name=description.name,
@@ -699,6 +710,8 @@ def _gait_from_solution(
             "xd": np.concatenate(node_xd),
             "torque": np.concatenate(node_u),
             "wrench": np.concatenate(node_lam),
+            "impact_impulse": np.array(impulses),
+            "xd_post_impact": np.array(post_impact),
         },
     )
 

@@ -65,7 +65,10 @@ class Transcription:
     intervals: collocation intervals per domain; collocation: 'hermite_simpson' or
     'trapezoidal'; bezier_degree of the outputs; cost: one of :data:`COSTS`; hessian: IPOPT's
     'exact' or 'limited-memory'; max_iterations, tolerance: IPOPT's; print_level: IPOPT's
-    (0 silent … 5 one line per iteration); hybrid_form: 'symmetric_one_domain' or 'two_domain'.
+    (0 silent … 5 one line per iteration); hybrid_form: 'symmetric_one_domain' or 'two_domain';
+    base_orientation_weight [N²·m²/rad²]: adds ``weight · ∫ (roll² + pitch² + yaw²) dt`` to the
+    cost, so the optimiser does not buy torque savings with a swaying pelvis (the ankle
+    controller tracks the pelvis orientation of the gait).
     """
 
     intervals: int = 10
@@ -77,6 +80,7 @@ class Transcription:
     tolerance: float = 1e-6
     print_level: int = 5
     hybrid_form: str = "symmetric_one_domain"
+    base_orientation_weight: float = 1.0e5
 
     def __post_init__(self) -> None:
         for name, allowed in (

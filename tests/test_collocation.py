@@ -1,0 +1,96 @@
+"""The gait NLP: structure without solving, and a coarse solve that converges in CI time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exostab.errors import ConfigError
+from exostab.gait.collocation import build_gait_problem, solve_gait_problem
+from exostab.gait.hybrid import relabel_coordinates
+from exostab.gait.settings import GaitConstraints, Transcription, load_gait_config
+
+COARSE = Transcription(intervals=4, print_level=0, max_iterations=300)
+
+
+@pytest.fixture(scope="module")
+def coarse_problem(description):
+    return build_gait_problem(description, GaitConstraints(), COARSE)
+
+
+@pytest.fixture(scope="module")
+def coarse_result(coarse_problem):
+    return solve_gait_problem(coarse_problem)
+
+
+def block_size(problem, name):
+    return sum(s.stop - s.start for s in problem.blocks[name])
+
+
+def test_problem_structure_without_solving(coarse_problem):
+    points = 2 * COARSE.intervals + 1
+    assert coarse_problem.tau.size == points
+    assert block_size(coarse_problem, "dynamics") == 18 * points
+    assert block_size(coarse_problem, "contact_acceleration") == 6 * points
+    assert block_size(coarse_problem, "outputs") == 3 * 12 * points  # positions, velocities, accelerations
+    assert block_size(coarse_problem, "collocation") == 4 * 6 * COARSE.intervals  # base only
+    assert block_size(coarse_problem, "periodicity") == 36
+    assert block_size(coarse_problem, "impact") == 18 + 6 + 2
+    assert coarse_problem.lbg.size == coarse_problem.ubg.size == coarse_problem.nlp["g"].shape[0]
+    assert np.all(coarse_problem.lbx <= coarse_problem.x0) and np.all(coarse_problem.x0 <= coarse_problem.ubx)
+
+
+def test_trapezoidal_structure(description):
+    problem = build_gait_problem(
+        description, GaitConstraints(), Transcription(intervals=4, collocation="trapezoidal", print_level=0)
+    )
+    assert problem.tau.size == 5
+    assert block_size(problem, "collocation") == 2 * 6 * 4
+
+
+def test_coarse_solve_converges(coarse_result):
+    assert coarse_result.success, coarse_result.status
+    assert coarse_result.max_violation < 1e-6
+    assert coarse_result.iterations < 300
+    assert coarse_result.build_time > 0 and coarse_result.solve_time > 0
+
+
+def test_solution_is_periodic_through_the_reset(description, coarse_result):
+    gait = coarse_result.gait
+    x = gait.nodes["x"]
+    mirrored = relabel_coordinates(description, x[-1])
+    mirrored[0] -= gait.step_length
+    np.testing.assert_allclose(x[0], mirrored, atol=1e-6)
+
+
+def test_vertical_momentum_balances_over_a_step(description, coarse_problem, coarse_result):
+    """Periodic vertical momentum: ∫ Fz dt + impact impulse = m g T (quadrature accuracy)."""
+    gait = coarse_result.gait
+    weights = np.zeros(coarse_problem.tau.size)
+    h = gait.domains[0].step_duration / COARSE.intervals
+    for i in range(COARSE.intervals):
+        weights[2 * i : 2 * i + 3] += np.array([1, 4, 1]) * h / 6
+    impulse = gait.nodes["impact_impulse"][0, 2]
+    vertical = weights @ gait.nodes["wrench"][:, 2] + impulse
+    weight = description.total_mass * description.gravity * gait.domains[0].step_duration
+    assert abs(vertical - weight) < 0.02 * weight
+
+
+def test_gait_constraints_are_met_at_the_nodes(coarse_result):
+    gait, limits = coarse_result.gait, GaitConstraints()
+    wrench = gait.nodes["wrench"]
+    assert np.all(wrench[:, 2] >= limits.min_normal_force - 1e-6)
+    assert np.all(np.hypot(wrench[:, 0], wrench[:, 1]) <= limits.friction_coefficient * wrench[:, 2] + 1e-6)
+
+
+def test_config_file_errors_name_the_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[constraints]\nstep_lenght = 0.1\n")
+    with pytest.raises(ConfigError, match="constraints.step_lenght: unknown setting"):
+        load_gait_config(bad)
+    bad.write_text("[transcription]\ncollocation = 'euler'\n")
+    with pytest.raises(ConfigError, match="transcription.collocation"):
+        load_gait_config(bad)
+    bad.write_text("[constraints]\nimpact_vertical_speed = [0.1, -0.8]\n")
+    with pytest.raises(ConfigError, match="constraints.impact_vertical_speed"):
+        load_gait_config(bad)
