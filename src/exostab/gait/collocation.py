@@ -366,9 +366,13 @@ def build_gait_problem(
             for i in range(transcription.intervals):
                 a, m, b = 2 * i, 2 * i + 1, 2 * i + 2
                 g.add("collocation", X[:6, b] - X[:6, a] - h / 6 * (XD[:6, a] + 4 * XD[:6, m] + XD[:6, b]))
-                g.add("collocation", XD[:6, b] - XD[:6, a] - h / 6 * (XDD[:6, a] + 4 * XDD[:6, m] + XDD[:6, b]))
+                g.add(
+                    "collocation", XD[:6, b] - XD[:6, a] - h / 6 * (XDD[:6, a] + 4 * XDD[:6, m] + XDD[:6, b])
+                )
                 g.add("collocation", X[:6, m] - (X[:6, a] + X[:6, b]) / 2 - h / 8 * (XD[:6, a] - XD[:6, b]))
-                g.add("collocation", XD[:6, m] - (XD[:6, a] + XD[:6, b]) / 2 - h / 8 * (XDD[:6, a] - XDD[:6, b]))
+                g.add(
+                    "collocation", XD[:6, m] - (XD[:6, a] + XD[:6, b]) / 2 - h / 8 * (XDD[:6, a] - XDD[:6, b])
+                )
         else:
             for i in range(transcription.intervals):
                 g.add("collocation", X[:6, i + 1] - X[:6, i] - h / 2 * (XD[:6, i] + XD[:6, i + 1]))
