@@ -94,3 +94,17 @@ def test_config_file_errors_name_the_field(tmp_path):
     bad.write_text("[constraints]\nimpact_vertical_speed = [0.1, -0.8]\n")
     with pytest.raises(ConfigError, match="constraints.impact_vertical_speed"):
         load_gait_config(bad)
+
+
+def test_warm_re_solve_for_a_new_step_length_is_short(coarse_problem, coarse_result):
+    from exostab.gait.collocation import GaitSolver
+
+    solver = GaitSolver(coarse_problem)
+    result = solver.solve(step_length=0.13, warm=coarse_result)
+    assert result.success and result.max_violation < 1e-6
+    assert result.iterations < coarse_result.iterations
+    assert result.gait.step_length == 0.13
+    x = result.gait.nodes["x"]
+    mirrored = relabel_coordinates(coarse_problem.description, x[-1])
+    mirrored[0] -= 0.13
+    np.testing.assert_allclose(x[0], mirrored, atol=1e-6)

@@ -33,6 +33,7 @@ advances by the step length L; feet are yawed by the model's natural toe-out at 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import asdict, dataclass, field
@@ -48,7 +49,7 @@ from exostab.gait.contact import impact_map
 from exostab.gait.dynamics import FloatingBaseDynamics, build_floating_base_dynamics
 from exostab.gait.gait_file import Gait, GaitDomain
 from exostab.gait.hybrid import Domain, HybridSystem, symmetric_one_domain, two_domain_cycle
-from exostab.gait.settings import GaitConstraints, Transcription
+from exostab.gait.settings import GaitConstraints, Transcription, backed_off
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.standing import standing_configuration
 from exostab.model.symmetry import joint_relabeling
@@ -126,7 +127,8 @@ class GaitProblem:
 
     nlp: CasADi ``{"x", "f", "g"}``; lbx/ubx/lbg/ubg/x0: bounds and initial guess;
     variable_blocks: name → (slice, shape) into the decision vector (column-major);
-    blocks: name → slices into g; tau: (P,) phases of the points; build_time in [s].
+    blocks: name → slices into g; tau: (P,) phases of the points; parameters: values of the NLP
+    parameters (step length [m], step width [m], step duration [s]); build_time in [s].
     """
 
     description: ExoDescription
@@ -145,6 +147,7 @@ class GaitProblem:
     tau: np.ndarray
     torque_scale: np.ndarray
     force_scale: float
+    parameters: np.ndarray
     build_time: float
     foot_yaw: dict[str, float] = field(default_factory=dict)
 
@@ -200,6 +203,18 @@ def _quadrature_weights(transcription: Transcription, duration: float) -> np.nda
             weights[i] += h / 2
             weights[i + 1] += h / 2
     return weights
+
+
+def _basis_matrices(degree: int, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M+1, P) matrices B, B', B'' with ``Bezier(α, τ_k) = (α @ B)[:, k]`` and likewise for the
+    first and second derivatives with respect to τ."""
+    identity = np.eye(degree + 1)
+    return tuple(
+        np.array(
+            [bezier_derivative(identity, t, order=order) if order else bezier(identity, t) for t in tau]
+        ).T
+        for order in range(3)
+    )
 
 
 def _stance_position(domain_index: int, stance: str, constraints: GaitConstraints) -> np.ndarray:
@@ -276,16 +291,22 @@ def build_gait_problem(
     initial guess; otherwise a kinematic guess is solved.
     """
     start = time.perf_counter()
-    constraints = constraints or GaitConstraints()
+    nominal = constraints or GaitConstraints()
     transcription = transcription or Transcription()
+    # Tightened limits at the points, so the nominal ones hold between them too.
+    constraints = backed_off(nominal, transcription.constraint_backoff)
+    keep = 1.0 - transcription.constraint_backoff
     dynamics = dynamics or build_floating_base_dynamics(description)
     system = (
         symmetric_one_domain() if transcription.hybrid_form == "symmetric_one_domain" else two_domain_cycle()
     )
     tau = _phases(transcription)
     points = tau.size
-    duration = constraints.step_duration
-    weights = _quadrature_weights(transcription, duration)
+    # Step length, width and duration are NLP parameters: a solver built once can re-solve for
+    # new targets (see GaitSolver) without rebuilding or re-deriving anything.
+    targets = cs.MX.sym("targets", 3)
+    step_length, step_width, duration = targets[0], targets[1], targets[2]
+    weights = cs.DM(_quadrature_weights(transcription, 1.0)) * duration
     foot_yaw = _natural_foot_yaw(description)
     torque_scale = np.array([joint.torque_limit for joint in description.joints])
     force_scale = description.total_mass * description.gravity
@@ -305,7 +326,7 @@ def build_gait_problem(
             [j.range[1] - margin for j in joints],
         ]
     )
-    speed = np.concatenate([[np.inf] * 6, [j.velocity_limit for j in joints]])
+    speed = np.concatenate([[np.inf] * 6, [keep * j.velocity_limit for j in joints]])
 
     variables = _Variables()
     g = _Constraints()
@@ -317,7 +338,7 @@ def build_gait_problem(
         X = variables.add(f"{prefix}/X", (NX, points), lower_x[:, None], upper_x[:, None])
         XD = variables.add(f"{prefix}/XD", (NX, points), -speed[:, None], speed[:, None])
         XDD = variables.add(f"{prefix}/XDD", (NX, points))
-        U = variables.add(f"{prefix}/U", (NJ, points), -1.0, 1.0)
+        U = variables.add(f"{prefix}/U", (NJ, points), -keep, keep)
         LAM = variables.add(f"{prefix}/LAMBDA", (6, points))
         ALPHA = variables.add(
             f"{prefix}/ALPHA", (NJ, transcription.bezier_degree + 1), lower_x[6:, None], upper_x[6:, None]
@@ -326,7 +347,9 @@ def build_gait_problem(
         IMPULSE = variables.add(f"{prefix}/IMPULSE", (6, 1))
         handles.append((X, XD, XDD, U, LAM, ALPHA, XD_PLUS, IMPULSE))
 
-        point = _point_function(dynamics, domain, constraints, force_scale, torque_scale).map(points)
+        point = _point_function(dynamics, domain, constraints, force_scale, torque_scale).map(
+            points, "unroll"
+        )
         values = point(X, XD, XDD, U, LAM)
         g.add("dynamics", values[0:18, :])
         g.add("contact_acceleration", values[18:24, :])
@@ -353,35 +376,34 @@ def build_gait_problem(
             constraints.liftoff_horizontal_speed_max**2,
         )
 
-        # Virtual constraints: the joints follow the Bezier polynomials of the phase.
-        for k in range(points):
-            g.add("outputs", X[6:, k] - bezier(ALPHA, float(tau[k])))
-            g.add("outputs", XD[6:, k] - bezier_derivative(ALPHA, float(tau[k])) / duration)
-            g.add("outputs", XDD[6:, k] - bezier_derivative(ALPHA, float(tau[k]), order=2) / duration**2)
+        # Virtual constraints: the joints follow the Bezier polynomials of the phase. Written as
+        # products with constant basis matrices: few MX nodes, so fast derivatives.
+        basis = _basis_matrices(transcription.bezier_degree, tau)
+        g.add("outputs", X[6:, :] - ALPHA @ basis[0])
+        g.add("outputs", XD[6:, :] - ALPHA @ basis[1] / duration)
+        g.add("outputs", XDD[6:, :] - ALPHA @ basis[2] / duration**2)
 
         # The joints are exact polynomials (outputs above, with their derivatives); only the
         # floating base is integrated by collocation, driven by the contact constraint.
         h = duration / transcription.intervals
         if transcription.collocation == "hermite_simpson":
-            for i in range(transcription.intervals):
-                a, m, b = 2 * i, 2 * i + 1, 2 * i + 2
-                g.add("collocation", X[:6, b] - X[:6, a] - h / 6 * (XD[:6, a] + 4 * XD[:6, m] + XD[:6, b]))
-                g.add(
-                    "collocation", XD[:6, b] - XD[:6, a] - h / 6 * (XDD[:6, a] + 4 * XDD[:6, m] + XDD[:6, b])
-                )
-                g.add("collocation", X[:6, m] - (X[:6, a] + X[:6, b]) / 2 - h / 8 * (XD[:6, a] - XD[:6, b]))
-                g.add(
-                    "collocation", XD[:6, m] - (XD[:6, a] + XD[:6, b]) / 2 - h / 8 * (XDD[:6, a] - XDD[:6, b])
-                )
+            a = list(range(0, points - 1, 2))
+            m = list(range(1, points, 2))
+            b = list(range(2, points, 2))
+            g.add("collocation", X[:6, b] - X[:6, a] - h / 6 * (XD[:6, a] + 4 * XD[:6, m] + XD[:6, b]))
+            g.add("collocation", XD[:6, b] - XD[:6, a] - h / 6 * (XDD[:6, a] + 4 * XDD[:6, m] + XDD[:6, b]))
+            g.add("collocation", X[:6, m] - (X[:6, a] + X[:6, b]) / 2 - h / 8 * (XD[:6, a] - XD[:6, b]))
+            g.add("collocation", XD[:6, m] - (XD[:6, a] + XD[:6, b]) / 2 - h / 8 * (XDD[:6, a] - XDD[:6, b]))
         else:
-            for i in range(transcription.intervals):
-                g.add("collocation", X[:6, i + 1] - X[:6, i] - h / 2 * (XD[:6, i] + XD[:6, i + 1]))
-                g.add("collocation", XD[:6, i + 1] - XD[:6, i] - h / 2 * (XDD[:6, i] + XDD[:6, i + 1]))
+            a, b = list(range(points - 1)), list(range(1, points))
+            g.add("collocation", X[:6, b] - X[:6, a] - h / 2 * (XD[:6, a] + XD[:6, b]))
+            g.add("collocation", XD[:6, b] - XD[:6, a] - h / 2 * (XDD[:6, a] + XDD[:6, b]))
 
         # The stance sole's pose and rest at τ = 0 are not imposed: they follow from the previous
         # domain's swing target and impact through the reset map, and imposing them again would
         # make the constraint Jacobian rank-deficient.
-        swing_target = _stance_position(d + 1, domain.swing, constraints)
+        side = -1.0 if domain.swing == "right" else 1.0
+        swing_target = cs.vertcat((d + 1) * step_length, side * step_width / 2, 0.0)
         g.add(
             "swing_target",
             _pose_residual(dynamics, domain.swing, X[:, -1], swing_target, foot_yaw[domain.swing]),
@@ -412,9 +434,9 @@ def build_gait_problem(
         X_end, XD_plus = handles[d][0][:, -1], handles[d][6]
         following = (d + 1) % n_domains
         X_next, XD_next = handles[following][0][:, 0], handles[following][1][:, 0]
-        shift = np.zeros(NX)
+        shift = cs.MX.zeros(NX)
         if following == 0:  # closing the cycle: the world moves on by n_domains steps
-            shift[0] = n_domains * constraints.step_length
+            shift[0] = n_domains * step_length
         if system.relabel_after_last and d == n_domains - 1:
             g.add("periodicity", X_next - (mirror @ X_end - shift))
             g.add("periodicity", XD_next - mirror @ XD_plus)
@@ -426,23 +448,23 @@ def build_gait_problem(
     cost = 0
     for handle in handles:
         X, U, XDD = handle[0], handle[3], handle[2]
-        for k in range(points):
-            cost = cost + weights[k] * transcription.base_orientation_weight * cs.sumsqr(X[3:6, k])
-            if transcription.cost == "torque_squared":
-                integrand = cs.sumsqr(U[:, k] * torque_scale)
-            elif transcription.cost == "normalized_torque_squared":
-                integrand = cs.sumsqr(U[:, k])
-            else:
-                integrand = cs.sumsqr(XDD[6:, k])
-            cost = cost + weights[k] * integrand
+        if transcription.cost == "torque_squared":
+            integrand = cs.sum1((U * torque_scale[:, None]) ** 2)
+        elif transcription.cost == "normalized_torque_squared":
+            integrand = cs.sum1(U**2)
+        else:
+            integrand = cs.sum1(XDD[6:, :] ** 2)
+        integrand = integrand + transcription.base_orientation_weight * cs.sum1(X[3:6, :] ** 2)
+        cost = cost + integrand @ weights
 
     problem = GaitProblem(
         description=description,
-        constraints=constraints,
+        constraints=nominal,
         transcription=transcription,
         system=system,
         dynamics=dynamics,
         nlp={
+            "p": targets,
             "x": cs.vertcat(*[cs.vec(s) for s in variables.symbols]),
             "f": cost,
             "g": cs.vertcat(*g.expressions),
@@ -457,6 +479,7 @@ def build_gait_problem(
         tau=tau,
         torque_scale=torque_scale,
         force_scale=force_scale,
+        parameters=np.array([nominal.step_length, nominal.step_width, nominal.step_duration]),
         build_time=0.0,
         foot_yaw=foot_yaw,
     )
@@ -532,6 +555,9 @@ def _kinematic_guess(problem: GaitProblem, domain_index: int) -> np.ndarray:
 
 
 def _initial_guess(problem: GaitProblem, warm_start: Gait | None) -> dict[str, np.ndarray]:
+    """Initial values of every variable block: from ``warm_start``'s nodes when given, else
+    from the kinematic guess with velocities by finite differences and torques/wrenches by
+    static-contact inverse dynamics."""
     guess: dict[str, np.ndarray] = {}
     dynamics = problem.dynamics
     duration = problem.constraints.step_duration
@@ -539,8 +565,17 @@ def _initial_guess(problem: GaitProblem, warm_start: Gait | None) -> dict[str, n
     degree = problem.transcription.bezier_degree
     for d, domain in enumerate(problem.system.domains):
         prefix = domain.name
-        nodes = _warm_nodes(warm_start, d, tau) if warm_start is not None else None
-        X = nodes if nodes is not None else _kinematic_guess(problem, d)
+        warm = None
+        if warm_start is not None:
+            warm = _warm_nodes(warm_start, d, tau, problem.torque_scale, problem.force_scale)
+        if warm is not None:
+            guess.update({f"{prefix}/{name}": value for name, value in warm.items()})
+            if warm_start.domains[d].degree == degree:
+                guess[f"{prefix}/ALPHA"] = warm_start.domains[d].joint_coefficients
+            else:
+                guess[f"{prefix}/ALPHA"] = _fit_bezier(tau, warm["X"][6:, :], degree)
+            continue
+        X = _kinematic_guess(problem, d)
         XD = np.gradient(X, tau * duration, axis=1, edge_order=2)
         XDD = np.gradient(XD, tau * duration, axis=1, edge_order=2)
         U = np.zeros((NJ, tau.size))
@@ -553,28 +588,46 @@ def _initial_guess(problem: GaitProblem, warm_start: Gait | None) -> dict[str, n
                 np.hstack([dynamics.actuation, jacobian.T]), mass @ XDD[:, k] + bias, rcond=None
             )[0]
             U[:, k], LAM[:, k] = solution[:NJ], solution[NJ:]
-        alpha = _fit_bezier(tau, X[6:, :], degree)
         impact = impact_map(dynamics, X[:, -1], XD[:, -1], domain.swing)
         guess[f"{prefix}/X"] = X
         guess[f"{prefix}/XD"] = XD
         guess[f"{prefix}/XDD"] = XDD
         guess[f"{prefix}/U"] = U / problem.torque_scale[:, None]
         guess[f"{prefix}/LAMBDA"] = LAM / problem.force_scale
-        guess[f"{prefix}/ALPHA"] = alpha
+        guess[f"{prefix}/ALPHA"] = _fit_bezier(tau, X[6:, :], degree)
         guess[f"{prefix}/XD_PLUS"] = impact.xd_post[:, None]
         guess[f"{prefix}/IMPULSE"] = impact.impulse[:, None] / problem.force_scale
     return guess
 
 
-def _warm_nodes(gait: Gait, domain_index: int, tau: np.ndarray) -> np.ndarray | None:
-    """Node configurations of a previous gait resampled at ``tau`` (None if it has none)."""
-    if "x" not in gait.nodes or "tau" not in gait.nodes or "domain" not in gait.nodes:
+WARM_START_NODES = ("tau", "domain", "x", "xd", "xdd", "torque", "wrench", "impact_impulse", "xd_post_impact")
+
+
+def _warm_nodes(
+    gait: Gait, domain_index: int, tau: np.ndarray, torque_scale: np.ndarray, force_scale: float
+) -> dict[str, np.ndarray] | None:
+    """Variable blocks of domain ``domain_index`` from a previous gait's nodes, resampled at
+    ``tau`` (scaled like the decision variables); None if the gait lacks some node array."""
+    if any(name not in gait.nodes for name in WARM_START_NODES):
         return None
     selected = gait.nodes["domain"] == domain_index
     if not np.any(selected):
         return None
-    old_tau, old_x = gait.nodes["tau"][selected], gait.nodes["x"][selected]
-    return np.array([np.interp(tau, old_tau, old_x[:, i]) for i in range(NX)])
+    old_tau = gait.nodes["tau"][selected]
+
+    def resample(name: str) -> np.ndarray:
+        old = np.atleast_2d(gait.nodes[name][selected])
+        return np.array([np.interp(tau, old_tau, old[:, i]) for i in range(old.shape[1])])
+
+    return {
+        "X": resample("x"),
+        "XD": resample("xd"),
+        "XDD": resample("xdd"),
+        "U": resample("torque") / torque_scale[:, None],
+        "LAMBDA": resample("wrench") / force_scale,
+        "XD_PLUS": gait.nodes["xd_post_impact"][domain_index][:, None],
+        "IMPULSE": gait.nodes["impact_impulse"][domain_index][:, None] / force_scale,
+    }
 
 
 # --------------------------------------------------------------------------- solving
@@ -586,7 +639,8 @@ class GaitResult:
 
     status: IPOPT's return status; success: IPOPT converged; iterations; cost in the cost's
     units (∫‖u‖² dt in [N²·m²·s] by default); max_violation: largest constraint violation;
-    violations: per block; build_time, solve_time in [s]; gait: the result as a :class:`Gait`.
+    violations: per block; build_time (problem + solver creation), solve_time in [s]; gait: the
+    result as a :class:`Gait`; z, lam_x, lam_g: primal and dual solution (for warm starts).
     """
 
     status: str
@@ -598,6 +652,9 @@ class GaitResult:
     build_time: float
     solve_time: float
     gait: Gait
+    z: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    lam_x: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    lam_g: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
 
 
 def _fit_bezier(tau: np.ndarray, values: np.ndarray, degree: int) -> np.ndarray:
@@ -609,68 +666,145 @@ def _fit_bezier(tau: np.ndarray, values: np.ndarray, degree: int) -> np.ndarray:
     return np.linalg.lstsq(basis, values.T, rcond=None)[0].T
 
 
+class GaitSolver:
+    """IPOPT (MUMPS) for one built :class:`GaitProblem`, reusable: re-solve for new step
+    targets (the NLP parameters) and warm-start from a previous result's primal and dual values
+    without rebuilding the problem or re-deriving its Jacobians and Hessian.
+
+    creation_time: seconds spent creating the CasADi solver (derivative generation).
+    """
+
+    def __init__(self, problem: GaitProblem) -> None:
+        self.problem = problem
+        self._solvers: dict[bool, Any] = {}
+        self.creation_time = 0.0
+        self._solver(warm=False)
+
+    def _solver(self, warm: bool) -> Any:
+        if warm not in self._solvers:
+            transcription = self.problem.transcription
+            options = {
+                "ipopt.max_iter": transcription.max_iterations,
+                "ipopt.tol": transcription.tolerance,
+                "ipopt.constr_viol_tol": 1e-6,
+                "ipopt.print_level": transcription.print_level,
+                "ipopt.linear_solver": "mumps",
+                "ipopt.hessian_approximation": transcription.hessian,
+                "ipopt.mu_strategy": "adaptive",
+                "print_time": False,
+                "expand": transcription.expand,
+            }
+            if transcription.print_level == 0:
+                options["ipopt.sb"] = "yes"
+            if warm:
+                # Start close to the previous optimum: small barrier, multipliers reused.
+                options.update(
+                    {
+                        "ipopt.warm_start_init_point": "yes",
+                        "ipopt.mu_init": 1e-6,
+                        "ipopt.warm_start_bound_push": 1e-8,
+                        "ipopt.warm_start_mult_bound_push": 1e-8,
+                        "ipopt.mu_strategy": "monotone",
+                    }
+                )
+            start = time.perf_counter()
+            self._solvers[warm] = cs.nlpsol("gait", "ipopt", self.problem.nlp, options)
+            self.creation_time += time.perf_counter() - start
+        return self._solvers[warm]
+
+    def solve(
+        self,
+        step_length: float | None = None,
+        step_width: float | None = None,
+        step_duration: float | None = None,
+        warm: GaitResult | None = None,
+        provenance: dict[str, Any] | None = None,
+    ) -> GaitResult:
+        """Solve for the given targets ([m], [m], [s]; None keeps the problem's), from the
+        problem's initial guess or, with ``warm``, from that result's primal and dual solution."""
+        problem = self.problem
+        parameters = problem.parameters.copy()
+        for index, value in enumerate((step_length, step_width, step_duration)):
+            if value is not None:
+                parameters[index] = value
+        solver = self._solver(warm=warm is not None)
+        arguments = {
+            "x0": problem.x0,
+            "p": parameters,
+            "lbx": problem.lbx,
+            "ubx": problem.ubx,
+            "lbg": problem.lbg,
+            "ubg": problem.ubg,
+        }
+        if warm is not None:
+            arguments.update({"x0": warm.z, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g})
+        start = time.perf_counter()
+        solution = solver(**arguments)
+        solve_time = time.perf_counter() - start
+        stats = solver.stats()
+        z = np.array(solution["x"]).ravel()
+        g = np.array(solution["g"]).ravel()
+        violations = problem.constraint_violation(g)
+        violations["variable_bounds"] = float(
+            np.max(np.maximum(problem.lbx - z, 0) + np.maximum(z - problem.ubx, 0))
+        )
+        max_violation = max(violations.values())
+        status = str(stats.get("return_status", "unknown"))
+        success = bool(stats.get("success", False))
+        iterations = int(stats.get("iter_count", -1))
+        cost = float(solution["f"])
+        build_time = problem.build_time + self.creation_time
+        solver_record = {
+            "name": "ipopt (mumps)",
+            "status": status,
+            "success": success,
+            "iterations": iterations,
+            "cost": cost,
+            "cost_kind": problem.transcription.cost,
+            "max_violation": max_violation,
+            "build_time_s": build_time,
+            "solve_time_s": solve_time,
+            "warm_started": warm is not None,
+        }
+        targets = dataclasses.replace(
+            problem.constraints,
+            step_length=float(parameters[0]),
+            step_width=float(parameters[1]),
+            step_duration=float(parameters[2]),
+        )
+        gait = _gait_from_solution(problem, problem.unpack(z), solver_record, provenance or {}, targets)
+        return GaitResult(
+            status=status,
+            success=success,
+            iterations=iterations,
+            cost=cost,
+            max_violation=max_violation,
+            violations=violations,
+            build_time=build_time,
+            solve_time=solve_time,
+            gait=gait,
+            z=z,
+            lam_x=np.array(solution["lam_x"]).ravel(),
+            lam_g=np.array(solution["lam_g"]).ravel(),
+        )
+
+
 def solve_gait_problem(problem: GaitProblem, provenance: dict[str, Any] | None = None) -> GaitResult:
-    """Solve ``problem`` with IPOPT (MUMPS); IPOPT's iteration log goes to stdout when the
-    transcription's print_level > 0."""
-    transcription = problem.transcription
-    options = {
-        "ipopt.max_iter": transcription.max_iterations,
-        "ipopt.tol": transcription.tolerance,
-        "ipopt.constr_viol_tol": 1e-6,
-        "ipopt.print_level": transcription.print_level,
-        "ipopt.linear_solver": "mumps",
-        "ipopt.hessian_approximation": transcription.hessian,
-        "ipopt.mu_strategy": "adaptive",
-        "print_time": False,
-    }
-    if transcription.print_level == 0:
-        options["ipopt.sb"] = "yes"
-    solver = cs.nlpsol("gait", "ipopt", problem.nlp, options)
-    start = time.perf_counter()
-    solution = solver(x0=problem.x0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg, ubg=problem.ubg)
-    solve_time = time.perf_counter() - start
-    stats = solver.stats()
-    z = np.array(solution["x"]).ravel()
-    g = np.array(solution["g"]).ravel()
-    violations = problem.constraint_violation(g)
-    bound_violation = float(np.max(np.maximum(problem.lbx - z, 0) + np.maximum(z - problem.ubx, 0)))
-    violations["variable_bounds"] = bound_violation
-    max_violation = max(violations.values())
-    values = problem.unpack(z)
-    status = str(stats.get("return_status", "unknown"))
-    success = bool(stats.get("success", False))
-    iterations = int(stats.get("iter_count", -1))
-    cost = float(solution["f"])
-    solver_record = {
-        "name": "ipopt (mumps)",
-        "status": status,
-        "success": success,
-        "iterations": iterations,
-        "cost": cost,
-        "cost_kind": transcription.cost,
-        "max_violation": max_violation,
-        "build_time_s": problem.build_time,
-        "solve_time_s": solve_time,
-    }
-    gait = _gait_from_solution(problem, values, solver_record, provenance or {})
-    return GaitResult(
-        status=status,
-        success=success,
-        iterations=iterations,
-        cost=cost,
-        max_violation=max_violation,
-        violations=violations,
-        build_time=problem.build_time,
-        solve_time=solve_time,
-        gait=gait,
-    )
+    """Solve ``problem`` once with IPOPT (MUMPS) from its initial guess; IPOPT's iteration log
+    goes to stdout when the transcription's print_level > 0."""
+    return GaitSolver(problem).solve(provenance=provenance)
 
 
 def _gait_from_solution(
-    problem: GaitProblem, values: dict[str, np.ndarray], solver: dict[str, Any], provenance: dict[str, Any]
+    problem: GaitProblem,
+    values: dict[str, np.ndarray],
+    solver: dict[str, Any],
+    provenance: dict[str, Any],
+    targets: GaitConstraints,
 ) -> Gait:
     description, transcription = problem.description, problem.transcription
     domains, node_tau, node_domain, node_x, node_xd, node_u, node_lam = [], [], [], [], [], [], []
+    node_xdd = []
     impulses, post_impact = [], []
     for d, domain in enumerate(problem.system.domains):
         X = values[f"{domain.name}/X"]
@@ -678,7 +812,7 @@ def _gait_from_solution(
             GaitDomain(
                 name=domain.name,
                 stance=domain.stance,
-                step_duration=problem.constraints.step_duration,
+                step_duration=targets.step_duration,
                 joint_coefficients=values[f"{domain.name}/ALPHA"],
                 base_coefficients=_fit_bezier(problem.tau, X[:6, :], transcription.bezier_degree),
             )
@@ -687,6 +821,7 @@ def _gait_from_solution(
         node_domain.append(np.full(problem.tau.size, d))
         node_x.append(X.T)
         node_xd.append(values[f"{domain.name}/XD"].T)
+        node_xdd.append(values[f"{domain.name}/XDD"].T)
         node_u.append(values[f"{domain.name}/U"].T)
         node_lam.append(values[f"{domain.name}/LAMBDA"].T)
         impulses.append(values[f"{domain.name}/IMPULSE"].ravel())
@@ -700,11 +835,9 @@ def _gait_from_solution(
         domains=tuple(domains),
         initial_x=values[f"{first}/X"][:, 0].copy(),
         initial_xd=values[f"{first}/XD"][:, 0].copy(),
-        step_length=problem.constraints.step_length,
-        step_width=problem.constraints.step_width,
-        constraints={
-            k: list(v) if isinstance(v, tuple) else v for k, v in asdict(problem.constraints).items()
-        },
+        step_length=targets.step_length,
+        step_width=targets.step_width,
+        constraints={k: list(v) if isinstance(v, tuple) else v for k, v in asdict(targets).items()},
         solver={**solver, "transcription": asdict(transcription)},
         provenance=provenance,
         nodes={
@@ -712,6 +845,7 @@ def _gait_from_solution(
             "domain": np.concatenate(node_domain),
             "x": np.concatenate(node_x),
             "xd": np.concatenate(node_xd),
+            "xdd": np.concatenate(node_xdd),
             "torque": np.concatenate(node_u),
             "wrench": np.concatenate(node_lam),
             "impact_impulse": np.array(impulses),
@@ -738,4 +872,11 @@ def optimize_gait(
     return solve_gait_problem(problem, provenance)
 
 
-__all__ = ["GaitProblem", "GaitResult", "build_gait_problem", "optimize_gait", "solve_gait_problem"]
+__all__ = [
+    "GaitProblem",
+    "GaitResult",
+    "GaitSolver",
+    "build_gait_problem",
+    "optimize_gait",
+    "solve_gait_problem",
+]

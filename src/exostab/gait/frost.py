@@ -29,8 +29,6 @@ quaternion and the body angular velocity are converted on import and back on exp
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +36,7 @@ import mujoco
 import numpy as np
 import yaml
 
+from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError
 from exostab.gait.bezier import bezier
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -307,15 +306,4 @@ def frost_yaml_string(gait: Gait) -> str:
 def save_frost_yaml(gait: Gait, path: str | Path) -> Path:
     """Write ``gait`` as FROST Bezier YAML to ``path`` atomically; on a validation error
     nothing is written."""
-    path = Path(path)
-    text = frost_yaml_string(gait)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, frost_yaml_string(gait))

@@ -34,14 +34,13 @@ frontal hip, transverse hip, Henke, base y, roll, yaw sign-flipped; see
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError
 
 FORMAT = "exostab-gait"
@@ -140,18 +139,7 @@ class Gait:
 
 def save_gait(gait: Gait, path: str | Path) -> Path:
     """Write ``gait`` to ``path`` atomically (a crash leaves no half-written file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(gait.to_json_dict(), indent=1)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text + "\n")
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, json.dumps(gait.to_json_dict(), indent=1) + "\n")
 
 
 def _get(table: Any, key: str, where: str) -> Any:

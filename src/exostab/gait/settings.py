@@ -68,10 +68,14 @@ class Transcription:
     (0 silent … 5 one line per iteration); hybrid_form: 'symmetric_one_domain' or 'two_domain';
     base_orientation_weight [N²·m²/rad²]: adds ``weight · ∫ (roll² + pitch² + yaw²) dt`` to the
     cost, so the optimiser does not buy torque savings with a swaying pelvis (the ankle
-    controller tracks the pelvis orientation of the gait).
+    controller tracks the pelvis orientation of the gait); constraint_backoff [-]: fraction by
+    which inequality limits are tightened at the collocation points, so that they still hold
+    between points (``exostab gait check`` verifies the nominal limits on a dense resampling);
+    expand: let CasADi expand the NLP to scalar expressions: iterations about 5× faster, but
+    about 25 s more to create the solver (worth it for many re-solves of one problem).
     """
 
-    intervals: int = 10
+    intervals: int = 12
     collocation: str = "hermite_simpson"
     bezier_degree: int = 7
     cost: str = "torque_squared"
@@ -81,6 +85,8 @@ class Transcription:
     print_level: int = 5
     hybrid_form: str = "symmetric_one_domain"
     base_orientation_weight: float = 1.0e5
+    constraint_backoff: float = 0.05
+    expand: bool = False
 
     def __post_init__(self) -> None:
         for name, allowed in (
@@ -96,6 +102,9 @@ class Transcription:
                 )
         if not 2 <= self.intervals <= 200:
             raise ConfigError(f"transcription.intervals: expected 2..200, got {self.intervals!r}")
+        if not 0.0 <= self.constraint_backoff < 0.5:
+            value = self.constraint_backoff
+            raise ConfigError(f"transcription.constraint_backoff: expected 0 <= value < 0.5, got {value!r}")
         if not 3 <= self.bezier_degree <= 15:
             raise ConfigError(f"transcription.bezier_degree: expected 3..15, got {self.bezier_degree!r}")
 
@@ -132,6 +141,33 @@ def _coerce(cls: type, table: dict[str, Any], section: str) -> Any:
                 raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")
         values[key] = value
     return cls(**values)
+
+
+def backed_off(constraints: GaitConstraints, fraction: float) -> GaitConstraints:
+    """``constraints`` with every inequality limit tightened by ``fraction`` (targets kept)."""
+    keep = 1.0 - fraction
+    low, high = constraints.impact_vertical_speed
+    span = high - low
+    lift_low, lift_high = constraints.liftoff_vertical_speed
+    lift_span = lift_high - lift_low
+    clearance_span = constraints.clearance_max - constraints.clearance_min
+    return dataclasses.replace(
+        constraints,
+        friction_coefficient=constraints.friction_coefficient * keep,
+        min_normal_force=constraints.min_normal_force / keep,
+        cop_length=constraints.cop_length * keep,
+        cop_width=constraints.cop_width * keep,
+        yaw_moment_ratio=constraints.yaw_moment_ratio * keep,
+        clearance_min=constraints.clearance_min + fraction * clearance_span / 2,
+        clearance_max=constraints.clearance_max - fraction * clearance_span / 2,
+        impact_vertical_speed=(low + fraction * span / 2, high - fraction * span / 2),
+        impact_horizontal_speed_max=constraints.impact_horizontal_speed_max * keep,
+        liftoff_vertical_speed=(lift_low + fraction * lift_span / 2, lift_high - fraction * lift_span / 2),
+        liftoff_horizontal_speed_max=constraints.liftoff_horizontal_speed_max * keep,
+        pelvis_roll_max=constraints.pelvis_roll_max * keep,
+        pelvis_pitch_max=constraints.pelvis_pitch_max * keep,
+        pelvis_yaw_max=constraints.pelvis_yaw_max * keep,
+    )
 
 
 def constraints_from_dict(table: dict[str, Any]) -> GaitConstraints:
