@@ -304,3 +304,15 @@ def test_failed_save_writes_nothing(tmp_path, description):
         save_frost_yaml(broken, target)
     assert good.read_text() == before
     assert sorted(p.name for p in target.parent.iterdir()) == ["gait.yaml"]
+
+
+def test_two_domain_gait_is_not_exported_silently_truncated(description):
+    import dataclasses
+
+    from exostab.gait.frost import frost_yaml_string
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import default_gait_path
+
+    gait = load_gait(default_gait_path(), description.joint_names)
+    with pytest.raises(ConfigError, match="hybrid.form"):
+        frost_yaml_string(dataclasses.replace(gait, hybrid_form="two_domain"))

@@ -252,6 +252,12 @@ def _flat(values: np.ndarray) -> list[float]:
 
 def frost_document(gait: Gait) -> dict[str, Any]:
     """The FROST YAML mapping of ``gait``'s first (right-stance) domain and initial state."""
+    if gait.hybrid_form != "symmetric_one_domain":
+        # The layout holds one right-stance step that readers mirror for the left step; a
+        # two-domain gait would lose its left domain silently.
+        raise ConfigError(
+            f"hybrid.form: FROST export expects a symmetric_one_domain gait, got {gait.hybrid_form!r}"
+        )
     if not gait.domains or gait.domains[0].stance != "right":
         stance = gait.domains[0].stance if gait.domains else "none"
         raise ConfigError(
@@ -288,8 +294,7 @@ def frost_document(gait: Gait) -> dict[str, Any]:
 
 
 def frost_yaml_string(gait: Gait) -> str:
-    """FROST Bezier YAML text of ``gait`` (one right-stance domain; for a two-domain gait only
-    the first domain is written, and a reader will take it as a symmetric gait)."""
+    """FROST Bezier YAML text of a symmetric one-domain ``gait`` (its right-stance step)."""
     document = frost_document(gait)
     degree = gait.domains[0].degree
     header = (
