@@ -15,13 +15,12 @@ from exostab.gait.frost import (
     KEYS,
     frost_yaml_string,
     load_frost_yaml,
-    quat_wxyz_from_rpy,
-    rpy_from_quat_wxyz,
     rpy_rates_from_body_rates,
     save_frost_yaml,
 )
 from exostab.gait.gait_file import load_gait, save_gait
 from exostab.model.description import quat_to_matrix
+from exostab.model.rotations import quat_wxyz_from_rpy, rpy_from_quat_wxyz
 
 # A mid-stance-like posture (model joint order): sagittal hips flexed, knees bent, ankles flat.
 POSTURE = np.array([0.02, 0.0, -0.25, 0.45, -0.2, -0.02, -0.02, 0.0, -0.15, 0.3, -0.15, 0.02])

@@ -16,10 +16,9 @@ from exostab.gait.check import (
     mass_matrix,
     plastic_impact,
     plot_gait_check,
-    qpos_from_x,
-    qvel_from_x,
     site_jacobian,
 )
+from exostab.gait.dynamics import qpos_from_coordinates
 from exostab.gait.gait_file import Gait, GaitDomain
 from exostab.model.standing import standing_configuration
 
@@ -228,7 +227,7 @@ def test_ground_force_obeys_newtons_law(description, mujoco_model, pose):
 def test_plastic_impact_stops_the_sole_and_dissipates(description, mujoco_model, seed):
     rng = np.random.default_rng(seed)
     x = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.15, 0.15, 12)])
-    qpos = qpos_from_x(x)
+    qpos = qpos_from_coordinates(x)
     qvel = rng.normal(size=mujoco_model.nv)
     data = mujoco.MjData(mujoco_model)
     site = mujoco_model.site("left_sole").id
@@ -240,20 +239,6 @@ def test_plastic_impact_stops_the_sole_and_dissipates(description, mujoco_model,
     assert np.abs(jacobian @ impact.qvel).max() < 1e-10
     assert impact.qvel @ mass @ impact.qvel <= qvel @ mass @ qvel + 1e-12
     np.testing.assert_allclose(mass @ (impact.qvel - qvel), jacobian.T @ impact.impulse_in_world, atol=1e-9)
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_own_coordinate_maps_agree_with_the_optimiser_helpers(seed):
-    from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
-
-    rng = np.random.default_rng(seed)
-    x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.2, 0.2, 12)])
-    xd = rng.normal(size=18)
-    ours, theirs = qpos_from_x(x), qpos_from_coordinates(x)
-    sign = np.sign(ours[3] * theirs[3])
-    np.testing.assert_allclose(ours[:3], theirs[:3])
-    np.testing.assert_allclose(ours[3:7], sign * theirs[3:7], atol=1e-12)
-    np.testing.assert_allclose(qvel_from_x(x, xd), qvel_from_coordinates(x, xd), atol=1e-12)
 
 
 def test_report_table_and_plots(static_report, tmp_path):

@@ -98,10 +98,17 @@ import numpy as np
 
 from exostab.errors import ConfigError
 from exostab.gait.bezier import bezier, bezier_derivative
+from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait, GaitDomain
 from exostab.gait.settings import GaitConstraints, constraints_from_dict
-from exostab.model.description import ExoDescription
+from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.mjcf import build_mujoco_model
+from exostab.model.rotations import (
+    quat_wxyz_from_rotation,
+    rotation_angle,
+    rotation_from_rpy,
+    rpy_from_rotation,
+)
 from exostab.model.symmetry import mirror_qpos, mirror_qvel
 
 OTHER_SIDE = {"left": "right", "right": "left"}
@@ -264,79 +271,6 @@ class GaitCheckReport:
 # --------------------------------------------------------------------------- rotations
 
 
-def rotation_from_rpy(rpy: Sequence[float]) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) for ``rpy`` in [rad]."""
-    roll, pitch, yaw = rpy
-    cr, sr, cp, sp, cy, sy = (
-        np.cos(roll),
-        np.sin(roll),
-        np.cos(pitch),
-        np.sin(pitch),
-        np.cos(yaw),
-        np.sin(yaw),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def rpy_from_rotation(rotation: np.ndarray) -> np.ndarray:
-    """(roll, pitch, yaw) [rad] of R = Rz Ry Rx (pitch in [−π/2, π/2])."""
-    return np.array(
-        [
-            np.arctan2(rotation[2, 1], rotation[2, 2]),
-            np.arctan2(-rotation[2, 0], np.hypot(rotation[0, 0], rotation[1, 0])),
-            np.arctan2(rotation[1, 0], rotation[0, 0]),
-        ]
-    )
-
-
-def rotation_angle(rotation_a: np.ndarray, rotation_b: np.ndarray) -> float:
-    """Geodesic distance [rad] between two rotation matrices (accurate at small angles too)."""
-    relative = rotation_a.T @ rotation_b
-    skew = relative - relative.T
-    sine = 0.5 * np.linalg.norm([skew[2, 1], skew[0, 2], skew[1, 0]])
-    cosine = 0.5 * (np.trace(relative) - 1.0)
-    return float(np.arctan2(sine, cosine))
-
-
-def _quat_from_rotation(rotation: np.ndarray) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation).ravel())
-    return quat
-
-
-def _rotation_from_quat(quat: np.ndarray) -> np.ndarray:
-    matrix = np.zeros(9)
-    mujoco.mju_quat2Mat(matrix, np.asarray(quat, dtype=float))
-    return matrix.reshape(3, 3)
-
-
-def qpos_from_x(x: np.ndarray) -> np.ndarray:
-    """MuJoCo qpos of gait coordinates ``x = [p, rpy, q]`` (18,) (re-derived here on purpose)."""
-    x = np.asarray(x, dtype=float)
-    return np.concatenate([x[:3], _quat_from_rotation(rotation_from_rpy(x[3:6])), x[6:]])
-
-
-def qvel_from_x(x: np.ndarray, xd: np.ndarray) -> np.ndarray:
-    """MuJoCo qvel (world linear, base-frame angular) of gait coordinates and their rates."""
-    x, xd = np.asarray(x, dtype=float), np.asarray(xd, dtype=float)
-    roll, pitch = x[3], x[4]
-    # Body angular velocity of R = Rz Ry Rx from the rpy rates: ω = ṙ e_x + Rxᵀ(ṗ e_y) + (Ry Rx)ᵀ(ẏ e_z).
-    rate = np.array(
-        [
-            [1.0, 0.0, -np.sin(pitch)],
-            [0.0, np.cos(roll), np.sin(roll) * np.cos(pitch)],
-            [0.0, -np.sin(roll), np.cos(roll) * np.cos(pitch)],
-        ]
-    )
-    return np.concatenate([xd[:3], rate @ xd[3:6], xd[6:]])
-
-
 def _transform(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
     transform = np.eye(4)
     transform[:3, :3] = rotation
@@ -436,7 +370,7 @@ class _Machine:
         transform_sole_to_base = self.transform_site_to_world(stance)
         transform_base_to_world = transform_sole_to_world @ _inverse(transform_sole_to_base)
         return np.concatenate(
-            [transform_base_to_world[:3, 3], _quat_from_rotation(transform_base_to_world[:3, :3]), joints]
+            [transform_base_to_world[:3, 3], quat_wxyz_from_rotation(transform_base_to_world[:3, :3]), joints]
         )
 
     def differentiate(self, qpos_from: np.ndarray, qpos_to: np.ndarray) -> np.ndarray:
@@ -520,7 +454,7 @@ def _sample_domain(
         arrays["qpos"][i] = qpos
         arrays["qvel"][i] = qvel
         arrays["qacc"][i] = qacc
-        arrays["rpy"][i] = rpy_from_rotation(_rotation_from_quat(qpos[3:7]))
+        arrays["rpy"][i] = rpy_from_rotation(quat_to_matrix(qpos[3:7]))
         arrays["q"][i] = joints
         arrays["qd"][i] = joint_velocities
         arrays["qdd"][i] = joint_accelerations
@@ -590,9 +524,7 @@ def _state_difference(qpos_a: np.ndarray, qpos_b: np.ndarray) -> tuple[float, st
     """Max |Δ| over base position [m], base orientation (geodesic) [rad] and joints [rad]."""
     parts = {
         "base position": float(np.max(np.abs(qpos_a[:3] - qpos_b[:3]))),
-        "base orientation": rotation_angle(
-            _rotation_from_quat(qpos_a[3:7]), _rotation_from_quat(qpos_b[3:7])
-        ),
+        "base orientation": rotation_angle(quat_to_matrix(qpos_a[3:7]), quat_to_matrix(qpos_b[3:7])),
         "joints": float(np.max(np.abs(qpos_a[7:] - qpos_b[7:]))),
     }
     worst = max(parts, key=parts.get)
@@ -633,7 +565,7 @@ def _domain_items(
     position_error = np.linalg.norm(base_rows[:, :3] - samples.qpos[:, :3], axis=1)
     orientation_error = np.array(
         [
-            rotation_angle(rotation_from_rpy(rpy), _rotation_from_quat(qpos[3:7]))
+            rotation_angle(rotation_from_rpy(rpy), quat_to_matrix(qpos[3:7]))
             for rpy, qpos in zip(base_rows[:, 3:], samples.qpos, strict=True)
         ]
     )
@@ -854,7 +786,7 @@ def check_gait(
 
     machine = _Machine(description)
     names = description.joint_names
-    qpos_initial = qpos_from_x(gait.initial_x)
+    qpos_initial = qpos_from_coordinates(gait.initial_x)
     machine.kinematics(qpos_initial)
     transform_initial_stance = machine.transform_site_to_world(domains[0].stance)
 
@@ -873,7 +805,7 @@ def check_gait(
     difference, detail = _state_difference(qpos_initial, sampled[0].qpos[0])
     items.append(_upper("initial_state_qpos", difference, tolerances.state_position, "m|rad", "", detail))
     difference, detail = _velocity_difference(
-        qvel_from_x(gait.initial_x, gait.initial_xd), sampled[0].qvel[0], names
+        qvel_from_coordinates(gait.initial_x, gait.initial_xd), sampled[0].qvel[0], names
     )
     items.append(_upper("initial_state_qvel", difference, tolerances.state_velocity, "m/s|rad/s", "", detail))
 

@@ -27,6 +27,8 @@ import numpy as np
 
 from exostab.model.backends import build_adam
 from exostab.model.description import ExoDescription
+from exostab.model.rotations import body_rate_matrix as body_rate_matrix_numpy
+from exostab.model.rotations import quat_wxyz_from_rpy
 
 BASE_DOF = 6
 
@@ -141,41 +143,13 @@ def build_floating_base_dynamics(description: ExoDescription) -> FloatingBaseDyn
     )
 
 
-def _rpy_to_quat_wxyz(rpy: np.ndarray) -> np.ndarray:
-    half = np.asarray(rpy, dtype=float) / 2.0
-    cr, sr, cp, sp, cy, sy = (
-        np.cos(half[0]),
-        np.sin(half[0]),
-        np.cos(half[1]),
-        np.sin(half[1]),
-        np.cos(half[2]),
-        np.sin(half[2]),
-    )
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
-
-
 def qpos_from_coordinates(x: np.ndarray) -> np.ndarray:
     """MuJoCo ``qpos`` (quaternion w, x, y, z) of coordinates ``x = [p, rpy, q]``."""
     x = np.asarray(x, dtype=float)
-    return np.concatenate([x[:3], _rpy_to_quat_wxyz(x[3:6]), x[6:]])
+    return np.concatenate([x[:3], quat_wxyz_from_rpy(x[3:6]), x[6:]])
 
 
 def qvel_from_coordinates(x: np.ndarray, xd: np.ndarray) -> np.ndarray:
     """MuJoCo ``qvel`` (world linear, base-frame angular) of ``(x, ẋ)``."""
     x, xd = np.asarray(x, dtype=float), np.asarray(xd, dtype=float)
-    roll, pitch = x[3], x[4]
-    rate = np.array(
-        [
-            [1.0, 0.0, -np.sin(pitch)],
-            [0.0, np.cos(roll), np.sin(roll) * np.cos(pitch)],
-            [0.0, -np.sin(roll), np.cos(roll) * np.cos(pitch)],
-        ]
-    )
-    return np.concatenate([xd[:3], rate @ xd[3:6], xd[6:]])
+    return np.concatenate([xd[:3], body_rate_matrix_numpy(x[3:6]) @ xd[3:6], xd[6:]])

@@ -41,8 +41,9 @@ from exostab.errors import ConfigError
 from exostab.gait.bezier import bezier
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import BASE_ROWS, Gait, GaitDomain
-from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.model.description import ExoDescription
 from exostab.model.mjcf import build_mujoco_model
+from exostab.model.rotations import body_rate_matrix, rpy_from_quat_wxyz
 
 FORMAT_NAME = "FROST Bezier YAML (AMBER lab)"
 KEYS = ("coeff_jt", "coeff_b", "step_dur", "ffPos", "ffVel", "startingPos", "startingVel")
@@ -57,38 +58,16 @@ _MIN_COS_PITCH = 1e-9
 # --------------------------------------------------------------------------- orientation
 
 
-def rpy_from_quat_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(roll, pitch, yaw) in [rad] with ``R = Rz(yaw) Ry(pitch) Rx(roll)`` of a (w, x, y, z)
-    quaternion (normalised first); pitch in [−π/2, π/2], roll and yaw in (−π, π]."""
-    rotation = quat_to_matrix(np.asarray(quat_wxyz, dtype=float))
-    # atan2 of sin and cos rather than arcsin keeps full precision near pitch = ±π/2.
-    pitch = np.arctan2(-rotation[2, 0], np.hypot(rotation[0, 0], rotation[1, 0]))
-    roll = np.arctan2(rotation[2, 1], rotation[2, 2])
-    yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
-    return np.array([roll, pitch, yaw])
-
-
-def quat_wxyz_from_rpy(rpy: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of ``R = Rz(yaw) Ry(pitch) Rx(roll)``, rpy in [rad]."""
-    return qpos_from_coordinates(np.concatenate([np.zeros(3), np.asarray(rpy, dtype=float)]))[3:7]
-
-
 def rpy_rates_from_body_rates(rpy: np.ndarray, omega_base: np.ndarray) -> np.ndarray:
     """d(rpy)/dt in [rad/s] from the angular velocity in the base frame [rad/s], solving
     ``ω_base = E(rpy) · d(rpy)/dt`` (E as in :func:`~exostab.gait.dynamics.qvel_from_coordinates`).
 
     Raises :class:`ConfigError` at gimbal lock (pitch = ±π/2), where E is singular.
     """
-    roll, pitch = float(rpy[0]), float(rpy[1])
+    pitch = float(rpy[1])
     if abs(np.cos(pitch)) < _MIN_COS_PITCH:
         raise ConfigError(f"ffPos: base pitch {pitch:.6f} rad is at gimbal lock (±π/2), rpy rates undefined")
-    rate = np.array(
-        [
-            [1.0, 0.0, -np.sin(pitch)],
-            [0.0, np.cos(roll), np.sin(roll) * np.cos(pitch)],
-            [0.0, -np.sin(roll), np.cos(roll) * np.cos(pitch)],
-        ]
-    )
+    rate = body_rate_matrix(rpy)
     return np.linalg.solve(rate, np.asarray(omega_base, dtype=float))
 
 
