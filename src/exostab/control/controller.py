@@ -1,0 +1,381 @@
+"""The walking controller with active ankle compensation (paper Fig. 12).
+
+Per tick (:meth:`AnkleCompensationController.step`):
+
+1. sensor faults (NaN, spikes, dead load cells) are flagged and the last valid value is used;
+2. the step phase τ advances with time; an impact (summed swing-foot Fz above a threshold late
+   in the step) swaps the legs and resets τ;
+3. joint PD tracks the gait's joint trajectory, relabeled for the current stance leg;
+4. the ankles are then replaced, each component switchable:
+   - swing ankle (``swing_foot_ik``): PD to the angles that keep the swing foot flat in the
+     world, solved by Newton–Raphson from the shank IMU;
+   - stance ankle (``pelvis_loop``): PD on the pelvis roll/pitch error measured by the pelvis
+     IMU, mapped to the ankle joints through the stance ankle axes, instead of on the ankle
+     angles;
+   - stance ankle (``cop_filter``): the torques are saturated so the COP implied by the measured
+     corner forces stays inside the sole shrunk by α;
+   - after a leg swap each ankle blends from its old to its new role over ``blend_time``;
+5. torques are clipped to the actuator limits; non-finite values become 0.
+
+The controller knows nothing of MuJoCo: it reads a :class:`SensorReading` and returns a
+:class:`ControlCommand`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
+from exostab.control.cop_filter import CopFilter
+from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
+from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
+from exostab.control.trajectory import GaitTrajectory
+from exostab.gait.gait_file import Gait
+from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.model.rotations import rpy_from_rotation
+
+SIDES = ("left", "right")
+OTHER = {"left": "right", "right": "left"}
+COMPONENTS = ("swing_foot_ik", "pelvis_loop", "cop_filter")
+
+LOAD_CELL_SPIKE = 5000.0
+"""|force| in [N] above which a load-cell reading is treated as a fault."""
+JOINT_SPEED_SPIKE = 50.0
+"""|velocity| in [rad/s] above which an encoder velocity is treated as a fault."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller settings.
+
+    swing_foot_ik, pelvis_loop, cop_filter: the ankle components (all False = the paper's
+    baseline, joint-level tracking everywhere); cop_alpha: sole shrink factor of the COP filter;
+    blend_time [s]: swing/stance blend after a leg swap; impact: the impact detector;
+    kp_scale, kd_scale: factors on the model's PD gains; ik_tolerance, ik_max_iterations: the
+    swing-foot Newton–Raphson; pelvis_kp_scale, pelvis_kd_scale: gains of the pelvis loop relative
+    to the ankle joint gains; start_stance: stance leg of the first step.
+    """
+
+    swing_foot_ik: bool = True
+    pelvis_loop: bool = True
+    cop_filter: bool = True
+    cop_alpha: float = 0.8
+    blend_time: float = 0.05
+    impact: ImpactDetectorConfig = field(default_factory=ImpactDetectorConfig)
+    kp_scale: float = 1.0
+    kd_scale: float = 1.0
+    ik_tolerance: float = 1e-10
+    ik_max_iterations: int = 10
+    pelvis_kp_scale: float = 1.0
+    pelvis_kd_scale: float = 1.0
+    start_stance: str = "right"
+
+    @classmethod
+    def from_components(cls, components: str, **overrides) -> ControllerConfig:
+        """'on' (all three), 'off' (none) or a comma list of :data:`COMPONENTS`."""
+        from exostab.errors import ConfigError
+
+        if components == "on":
+            chosen = set(COMPONENTS)
+        elif components == "off":
+            chosen = set()
+        else:
+            chosen = {name.strip() for name in components.split(",") if name.strip()}
+            unknown = sorted(chosen - set(COMPONENTS))
+            if unknown:
+                raise ConfigError(
+                    f"ankle: unknown component {unknown[0]!r} (expected on, off or a comma list of "
+                    f"{', '.join(COMPONENTS)})"
+                )
+        return cls(**{name: name in chosen for name in COMPONENTS}, **overrides)
+
+    @property
+    def ankle_compensation(self) -> bool:
+        """Any ankle component is on."""
+        return self.swing_foot_ik or self.pelvis_loop or self.cop_filter
+
+
+def _solve2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """2 × 2 linear solve by Cramer's rule (numpy's general solver costs ~15 µs per call)."""
+    (a, b), (c, d) = matrix
+    determinant = a * d - b * c
+    return np.array(
+        [(d * vector[0] - b * vector[1]) / determinant, (a * vector[1] - c * vector[0]) / determinant]
+    )
+
+
+def _smoothstep(x: float) -> float:
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+class AnkleCompensationController:
+    """The paper's controller for one gait and model (see the module docstring)."""
+
+    def __init__(
+        self, gait: Gait, description: ExoDescription, config: ControllerConfig | None = None
+    ) -> None:
+        self.config = config or ControllerConfig()
+        self.description = description
+        self.trajectory = GaitTrajectory(gait, description)
+        joints = description.joints
+        self.kp = np.array([j.kp for j in joints]) * self.config.kp_scale
+        self.kd = np.array([j.kd for j in joints]) * self.config.kd_scale
+        self.torque_limit = np.array([j.torque_limit for j in joints])
+        self.geometry = {side: AnkleGeometry.from_description(description, side) for side in SIDES}
+        self.kinematics = {side: AnkleKinematics(self.geometry[side]) for side in SIDES}
+        self.ik = {
+            side: SwingFootIK(self.kinematics[side], self.config.ik_tolerance, self.config.ik_max_iterations)
+            for side in SIDES
+        }
+        self.cop = {
+            side: CopFilter.from_description(description, side, self.config.cop_alpha) for side in SIDES
+        }
+        self.impact_detector = ImpactDetector(self.config.impact)
+        pelvis_imu = next(imu for imu in description.imus if imu.name == "pelvis_imu")
+        if pelvis_imu.body != description.root.name:
+            raise ValueError("pelvis_imu must be on the pelvis body")
+        self._pelvis_imu_to_body = quat_to_matrix(pelvis_imu.quat).T
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, time: float = 0.0) -> None:
+        """Start a walk at ``time`` [s] on the configured stance leg."""
+        self.stance = self.config.start_stance
+        self.step_start = time
+        self.switch_time = -math.inf
+        self.steps = 0
+        self._last: SensorReading | None = None
+
+    @property
+    def swing(self) -> str:
+        """The current swing side."""
+        return OTHER[self.stance]
+
+    # ------------------------------------------------------------------ faults
+
+    def _sanitize(self, reading: SensorReading) -> tuple[SensorReading, list[str]]:
+        # Fast path (every tick): one vectorised test of everything the controller reads.
+        values = np.concatenate(
+            [reading.joint_positions, reading.joint_velocities / JOINT_SPEED_SPIKE * 10.0]
+            + [np.concatenate((imu.quat, imu.gyro / 5.0, imu.accel / 50.0)) for imu in reading.imus.values()]
+            + [cells.ravel() / LOAD_CELL_SPIKE * 10.0 for cells in reading.load_cells.values()]
+        )
+        if np.all(np.abs(values) <= 10.0) and not self._has_dead_cell(reading):
+            self._last = reading
+            return reading, []
+        return self._sanitize_slow(reading)
+
+    @staticmethod
+    def _has_dead_cell(reading: SensorReading) -> bool:
+        for forces in reading.load_cells.values():
+            if forces[:, 2].sum() > 200.0 and not np.all(np.any(forces != 0.0, axis=1)):
+                return True
+        return False
+
+    def _sanitize_slow(self, reading: SensorReading) -> tuple[SensorReading, list[str]]:
+        faults: list[str] = []
+        last = self._last
+
+        def check(name: str, value: np.ndarray, previous: np.ndarray | None, limit: float) -> np.ndarray:
+            bad = ~np.isfinite(value) | (np.abs(value) > limit)
+            if not bad.any():
+                return value
+            kind = "nan" if (~np.isfinite(value)).any() else "spike"
+            faults.append(f"{kind}:{name}")
+            fallback = previous if previous is not None else np.zeros_like(value)
+            return np.where(bad, fallback, value)
+
+        positions = check("joint_positions", reading.joint_positions, last and last.joint_positions, 10.0)
+        velocities = check(
+            "joint_velocities", reading.joint_velocities, last and last.joint_velocities, JOINT_SPEED_SPIKE
+        )
+        imus = {}
+        for name, imu in reading.imus.items():
+            previous = last.imus.get(name) if last else None
+            quat = check(f"imus.{name}.quat", imu.quat, previous.quat if previous else None, 1.5)
+            if not 0.5 < float(np.dot(quat, quat)) < 1.5:
+                faults.append(f"spike:imus.{name}.quat")
+                quat = previous.quat if previous else np.array([1.0, 0.0, 0.0, 0.0])
+            imus[name] = ImuReading(
+                quat=quat,
+                gyro=check(f"imus.{name}.gyro", imu.gyro, previous.gyro if previous else None, 50.0),
+                accel=check(f"imus.{name}.accel", imu.accel, previous.accel if previous else None, 500.0),
+            )
+        cells = {}
+        for side, forces in reading.load_cells.items():
+            previous = last.load_cells.get(side) if last else None
+            forces = check(f"load_cells.{side}", forces, previous, LOAD_CELL_SPIKE)
+            total = forces[:, 2].sum()
+            if total > 200.0:
+                for index in range(forces.shape[0]):
+                    if not forces[index].any():
+                        faults.append(f"dead_cell:{side}[{index}]")
+            cells[side] = forces
+        clean = SensorReading(reading.time, positions, velocities, imus, cells)
+        self._last = clean
+        return clean, faults
+
+    # ------------------------------------------------------------------ ankle roles
+
+    def _shank_rotation(self, reading: SensorReading, side: str) -> np.ndarray:
+        imu = reading.imus[f"{side}_tibia_imu"]
+        return self.kinematics[side].rotation_shank_from_imu(quat_to_matrix(imu.quat))
+
+    def _swing_torques(
+        self, reading: SensorReading, side: str, q_desired: np.ndarray, v_desired: np.ndarray
+    ) -> tuple[np.ndarray, bool, int]:
+        geometry = self.geometry[side]
+        index = (geometry.index_sagittal, geometry.index_henke)
+        q = reading.joint_positions[list(index)]
+        v = reading.joint_velocities[list(index)]
+        if not self.config.swing_foot_ik:
+            target, target_rate, converged, iterations = (
+                q_desired[list(index)],
+                v_desired[list(index)],
+                True,
+                0,
+            )
+        else:
+            result = self.ik[side].solve(self._shank_rotation(reading, side))
+            target, target_rate = np.array([result.q_sagittal, result.q_henke]), np.zeros(2)
+            converged, iterations = result.converged, result.iterations
+        kp, kd = self.kp[list(index)], self.kd[list(index)]
+        return kp * (target - q) + kd * (target_rate - v), converged, iterations
+
+    def _stance_torques(
+        self,
+        reading: SensorReading,
+        side: str,
+        q_desired: np.ndarray,
+        v_desired: np.ndarray,
+        setpoint_rpy: np.ndarray,
+        setpoint_rate: np.ndarray,
+    ) -> tuple[np.ndarray, bool]:
+        geometry = self.geometry[side]
+        index = [geometry.index_sagittal, geometry.index_henke]
+        q = reading.joint_positions[index]
+        v = reading.joint_velocities[index]
+        kp, kd = self.kp[index], self.kd[index]
+        if self.config.pelvis_loop:
+            imu = reading.imus["pelvis_imu"]
+            rotation_imu = quat_to_matrix(imu.quat)
+            rpy = rpy_from_rotation(rotation_imu @ self._pelvis_imu_to_body)
+            omega_world = rotation_imu @ imu.gyro
+            yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
+            error_local = setpoint_rpy[:2] - rpy[:2]
+            rate_local = setpoint_rate[:2]
+            # Roll/pitch errors and rates as world-axis rotations (the gait yaws a few degrees).
+            error = np.array(
+                [
+                    yaw_c * error_local[0] - yaw_s * error_local[1],
+                    yaw_s * error_local[0] + yaw_c * error_local[1],
+                ]
+            )
+            error_rate = (
+                np.array(
+                    [
+                        yaw_c * rate_local[0] - yaw_s * rate_local[1],
+                        yaw_s * rate_local[0] + yaw_c * rate_local[1],
+                    ]
+                )
+                - omega_world[:2]
+            )
+            # Foot fixed: the body above the ankle turns by −(s q̇_sa + a q̇_ha) in the world.
+            axis_sagittal, axis_henke = self.kinematics[side].axes_in_world(
+                self._shank_rotation(reading, side), q[0]
+            )
+            jacobian = -np.array([[axis_sagittal[0], axis_henke[0]], [axis_sagittal[1], axis_henke[1]]])
+            correction = _solve2(jacobian, error)
+            correction_rate = _solve2(jacobian, error_rate)
+            torques = (
+                self.config.pelvis_kp_scale * kp * correction
+                + self.config.pelvis_kd_scale * kd * correction_rate
+            )
+        else:
+            torques = kp * (q_desired[index] - q) + kd * (v_desired[index] - v)
+        saturated = False
+        if self.config.cop_filter:
+            force = reading.load_cells[side].sum(axis=0)
+            result = self.cop[side].filter(float(torques[0]), float(torques[1]), force, float(q[1]))
+            torques = np.array([result.torque_sagittal, result.torque_henke])
+            saturated = result.saturated
+        return torques, saturated
+
+    # ------------------------------------------------------------------ tick
+
+    def step(self, reading: SensorReading, dt: float = 0.001) -> ControlCommand:
+        """Torques for one control tick. ``dt`` [s] is the nominal control period (unused by the
+        computation, which reads ``reading.time``, kept for the controller interface)."""
+        reading, faults = self._sanitize(reading)
+        time = reading.time
+        phase = (time - self.step_start) / self.trajectory.step_duration[self.stance]
+        swing_force = float(reading.load_cells[self.swing][:, 2].sum())
+        impact = self.impact_detector.detect(phase, swing_force)
+        if impact:
+            previous_swing = self.swing
+            self.stance = previous_swing
+            self.step_start = time
+            self.switch_time = time
+            self.steps += 1
+            phase = 0.0
+            new_swing = self.swing
+            geometry = self.geometry[new_swing]
+            self.ik[new_swing].reset(
+                float(reading.joint_positions[geometry.index_sagittal]),
+                float(reading.joint_positions[geometry.index_henke]),
+            )
+        setpoint = self.trajectory.setpoint(self.stance, phase)
+        q_desired, v_desired = setpoint.joint_positions, setpoint.joint_velocities
+        torques = self.kp * (q_desired - reading.joint_positions) + self.kd * (
+            v_desired - reading.joint_velocities
+        )
+
+        converged, iterations, saturated = True, 0, False
+        if self.config.ankle_compensation:
+            blend = (
+                _smoothstep((time - self.switch_time) / self.config.blend_time)
+                if self.config.blend_time > 0
+                else 1.0
+            )
+            for side in SIDES:
+                index = [self.geometry[side].index_sagittal, self.geometry[side].index_henke]
+                is_stance = side == self.stance
+                new = None
+                old = None
+                for role_stance in (is_stance,) if blend >= 1.0 else (is_stance, not is_stance):
+                    if role_stance:
+                        value, saturated_here = self._stance_torques(
+                            reading, side, q_desired, v_desired, setpoint.pelvis_rpy, setpoint.pelvis_rpy_rate
+                        )
+                        saturated = saturated or (saturated_here and is_stance)
+                    else:
+                        value, converged_here, iterations_here = self._swing_torques(
+                            reading, side, q_desired, v_desired
+                        )
+                        if not is_stance:
+                            converged, iterations = converged_here, iterations_here
+                    if new is None:
+                        new = value
+                    else:
+                        old = value
+                torques[index] = new if old is None else blend * new + (1.0 - blend) * old
+
+        torques = np.where(np.isfinite(torques), torques, 0.0)
+        torques = np.clip(torques, -self.torque_limit, self.torque_limit)
+        status = ControlStatus(
+            stance=self.stance,
+            phase=phase,
+            steps=self.steps,
+            impact=impact,
+            faults=tuple(faults),
+            ik_converged=converged,
+            ik_iterations=iterations,
+            cop_saturated=saturated,
+            desired_pelvis_rpy=setpoint.pelvis_rpy,
+        )
+        return ControlCommand(torques=torques, status=status)

@@ -1,0 +1,93 @@
+"""The nominal trajectory of a gait as a function of time: desired joints and pelvis orientation.
+
+A periodic gait stores one step per domain as Bezier polynomials of the phase τ ∈ [0, 1]. For
+the symmetric one-domain form, the left-stance step is the right-stance step relabeled (legs
+swapped; frontal hip, transverse hip and Henke sign-flipped; pelvis roll and yaw sign-flipped).
+Past τ = 1 (late impact) the trajectory holds its final value with zero velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from exostab.errors import ConfigError
+from exostab.gait.bezier import bezier_derivative_coefficients
+from exostab.gait.gait_file import Gait
+from exostab.model.description import ExoDescription
+from exostab.model.symmetry import joint_relabeling
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """Desired values at one instant: joints [rad], joint velocities [rad/s], pelvis (roll,
+    pitch, yaw) [rad] and their rates [rad/s]."""
+
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    pelvis_rpy: np.ndarray
+    pelvis_rpy_rate: np.ndarray
+
+
+class _Polynomial:
+    """Bezier rows evaluated by precomputed power-basis coefficients (fast at 1 kHz)."""
+
+    def __init__(self, coefficients: np.ndarray) -> None:
+        degree = coefficients.shape[1] - 1
+        # Bernstein → monomial basis: y(τ) = Σ_j c_j τ^j.
+        from math import comb
+
+        conversion = np.zeros((degree + 1, degree + 1))
+        for k in range(degree + 1):
+            for j in range(k, degree + 1):
+                conversion[k, j] = comb(degree, k) * comb(degree - k, j - k) * (-1) ** (j - k)
+        self.monomial = coefficients @ conversion
+        self.degree = degree
+
+    def __call__(self, tau: float) -> np.ndarray:
+        powers = tau ** np.arange(self.degree + 1)
+        return self.monomial @ powers
+
+
+class GaitTrajectory:
+    """Desired joint and pelvis trajectories of ``gait`` for either stance leg."""
+
+    def __init__(self, gait: Gait, description: ExoDescription) -> None:
+        if tuple(gait.joint_names) != tuple(description.joint_names):
+            raise ConfigError("gait: joint names differ from the model's")
+        self.step_duration = {domain.stance: domain.step_duration for domain in gait.domains}
+        permutation, signs = joint_relabeling(description)
+        mirror_base = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+        self._joints: dict[str, tuple[_Polynomial, _Polynomial]] = {}
+        self._base: dict[str, tuple[_Polynomial, _Polynomial]] = {}
+        for domain in gait.domains:
+            self._add(domain.stance, domain.joint_coefficients, domain.base_coefficients)
+        if gait.hybrid_form == "symmetric_one_domain":
+            domain = gait.domains[0]
+            other = "left" if domain.stance == "right" else "right"
+            self.step_duration[other] = domain.step_duration
+            self._add(
+                other,
+                signs[:, None] * domain.joint_coefficients[permutation],
+                mirror_base[:, None] * domain.base_coefficients,
+            )
+
+    def _add(self, stance: str, joints: np.ndarray, base: np.ndarray) -> None:
+        self._joints[stance] = (_Polynomial(joints), _Polynomial(bezier_derivative_coefficients(joints)))
+        self._base[stance] = (_Polynomial(base[3:6]), _Polynomial(bezier_derivative_coefficients(base[3:6])))
+
+    def setpoint(self, stance: str, tau: float) -> Setpoint:
+        """Desired values ``tau`` into a step on ``stance``; τ is clamped to [0, 1]."""
+        duration = self.step_duration[stance]
+        held = tau >= 1.0
+        tau = min(max(tau, 0.0), 1.0)
+        joints, joint_rates = self._joints[stance]
+        base, base_rates = self._base[stance]
+        scale = 0.0 if held else 1.0 / duration
+        return Setpoint(
+            joint_positions=joints(tau),
+            joint_velocities=joint_rates(tau) * scale,
+            pelvis_rpy=base(tau),
+            pelvis_rpy_rate=base_rates(tau) * scale,
+        )
