@@ -56,7 +56,9 @@ class ControllerConfig:
     blend_time [s]: swing/stance blend after a leg swap; impact: the impact detector;
     kp_scale, kd_scale: factors on the model's PD gains; ik_tolerance, ik_max_iterations: the
     swing-foot Newton–Raphson; pelvis_kp_scale, pelvis_kd_scale: gains of the pelvis loop relative
-    to the ankle joint gains; start_stance: stance leg of the first step.
+    to the ankle joint gains (kp 0.5: with the ankle's full kp the loop destabilises the
+    structural flexibility of the ``hardware`` profile — chosen on its seeds 0–3, 15 steps:
+    1.0 → 1 of 4 walks, 0.5 → 4 of 4, 2.0 → 0 of 4); start_stance: stance leg of the first step.
     """
 
     swing_foot_ik: bool = True
@@ -69,7 +71,7 @@ class ControllerConfig:
     kd_scale: float = 1.0
     ik_tolerance: float = 1e-10
     ik_max_iterations: int = 10
-    pelvis_kp_scale: float = 1.0
+    pelvis_kp_scale: float = 0.5
     pelvis_kd_scale: float = 1.0
     start_stance: str = "right"
 

@@ -14,6 +14,10 @@ The generated model has, besides the description's bodies and joints:
   on the floor).
 
 Visual geometry is the project's own: capsules between joint origins, a box for the pelvis.
+
+Simulation-only additions (series flex joints, terrain tiles, contact settings, link
+collisions, timestep) come from an optional :class:`~exostab.model.sim_options.SimulationOptions`;
+without it (or with the defaults) the output is the rigid model on a flat floor.
 """
 
 from __future__ import annotations
@@ -23,7 +27,15 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
+from exostab.errors import ModelError
 from exostab.model.description import ExoDescription
+from exostab.model.rotations import quat_wxyz_from_rpy
+from exostab.model.sim_options import (
+    TILE_THICKNESS,
+    ContactSettings,
+    FlexJoint,
+    SimulationOptions,
+)
 
 SOLE_FRICTION = 1.0
 """Sliding friction coefficient of the sole on the floor (the reference model's value)."""
@@ -34,13 +46,20 @@ TIMESTEP = 0.001
 
 _LINK_RGBA = "0.55 0.6 0.68 1"
 _SOLE_RGBA = "0.8 0.25 0.2 1"
+_TILE_RGBA = "0.45 0.55 0.42 1"
+
+# Collision bits. Soles (contype 1) touch the ground (conaffinity bit 1). With
+# ``collision_links`` the links get contype 2 and the ground conaffinity 1|2: links touch the
+# ground but not each other nor the soles (their conaffinity stays 0).
+_LINK_CONTYPE = "2"
+_GROUND_CONAFFINITY_WITH_LINKS = "3"
 
 
 def _fmt(values: object) -> str:
     return " ".join(f"{float(v):.12g}" for v in np.ravel(values))
 
 
-def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray]) -> None:
+def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray], contype: str = "0") -> None:
     """Capsules from the body origin to each child origin: a readable stick-figure exo."""
     ET.SubElement(
         element,
@@ -48,7 +67,7 @@ def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray]) ->
         type="sphere",
         size="0.035",
         rgba=_LINK_RGBA,
-        contype="0",
+        contype=contype,
         conaffinity="0",
         group="1",
         mass="0",
@@ -63,23 +82,64 @@ def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray]) ->
             fromto=_fmt([0, 0, 0, *position]),
             size="0.025",
             rgba=_LINK_RGBA,
-            contype="0",
+            contype=contype,
             conaffinity="0",
             group="1",
             mass="0",
         )
 
 
-def mjcf_string(description: ExoDescription) -> str:
-    """The MJCF document of ``description`` as a string (loadable by MuJoCo as is)."""
+def _solref(contact: ContactSettings) -> str:
+    return f"{contact.solref_timeconst:.12g} {contact.solref_damping:.12g}"
+
+
+def _friction(contact: ContactSettings) -> str:
+    return f"{contact.friction} 0.005 0.0001"
+
+
+def _flex_joints_by_joint(
+    description: ExoDescription, flex_joints: tuple[FlexJoint, ...]
+) -> dict[str, list[FlexJoint]]:
+    known = set(description.joint_names)
+    by_joint: dict[str, list[FlexJoint]] = {}
+    names: set[str] = set()
+    for flex in flex_joints:
+        if flex.joint not in known:
+            raise ModelError(
+                f"flex joint {flex.name!r}: model {description.name!r} has no joint {flex.joint!r}"
+            )
+        if flex.name in names:
+            raise ModelError(f"flex joint {flex.name!r} is defined twice (give each a distinct label)")
+        names.add(flex.name)
+        by_joint.setdefault(flex.joint, []).append(flex)
+    return by_joint
+
+
+def mjcf_string(description: ExoDescription, *, options: SimulationOptions | None = None) -> str:
+    """The MJCF document of ``description`` as a string (loadable by MuJoCo as is).
+
+    options: simulation-only additions (see :mod:`exostab.model.sim_options`); ``None`` and
+    ``SimulationOptions()`` give the same document.
+    """
+    if options is None:
+        options = SimulationOptions()
+    contact = options.contact
+    # Written only when non-default so that the default document stays byte-identical.
+    ground_solref = _solref(contact) if _solref(contact) != SOLE_SOLREF else None
+    ground_conaffinity = _GROUND_CONAFFINITY_WITH_LINKS if options.collision_links else "1"
+    link_contype = _LINK_CONTYPE if options.collision_links else "0"
+    flex_by_joint = _flex_joints_by_joint(description, options.flex_joints)
+
     root = ET.Element("mujoco", model=description.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     ET.SubElement(
         root,
         "option",
-        timestep=str(TIMESTEP),
+        timestep=str(options.timestep),
         gravity=_fmt([0, 0, -description.gravity]),
         integrator="implicitfast",
+        cone="elliptic",
+        impratio="10",
     )
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "headlight", ambient="0.4 0.4 0.4", diffuse="0.6 0.6 0.6")
@@ -113,7 +173,7 @@ def mjcf_string(description: ExoDescription) -> str:
 
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 -2 4", dir="0 0.4 -1", directional="true")
-    ET.SubElement(
+    floor = ET.SubElement(
         world,
         "geom",
         name="floor",
@@ -121,10 +181,38 @@ def mjcf_string(description: ExoDescription) -> str:
         size="0 0 0.05",
         material="floor",
         contype="0",
-        conaffinity="1",
+        conaffinity=ground_conaffinity,
         condim="3",
-        friction=f"{SOLE_FRICTION} 0.005 0.0001",
+        friction=_friction(contact),
     )
+    if ground_solref is not None:
+        # MuJoCo mixes the two geoms' solref; the ground must carry the same one as the sole.
+        floor.set("solref", ground_solref)
+    if options.terrain is not None:
+        for i, tile in enumerate(options.terrain.tiles):
+            quat = quat_wxyz_from_rpy((tile.roll, tile.pitch, 0.0))
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, quat)
+            # The box centre sits half a thickness below the top-face centre, along the tilted z.
+            centre = (
+                np.array([tile.x, tile.y, tile.height]) - rotation.reshape(3, 3)[:, 2] * TILE_THICKNESS / 2
+            )
+            ET.SubElement(
+                world,
+                "geom",
+                name=f"tile_{i}",
+                type="box",
+                pos=_fmt(centre),
+                quat=_fmt(quat),
+                size=_fmt([tile.size_x / 2, tile.size_y / 2, TILE_THICKNESS / 2]),
+                rgba=_TILE_RGBA,
+                contype="0",
+                conaffinity=ground_conaffinity,
+                condim="3",
+                friction=_friction(contact),
+                solref=_solref(contact),
+                solimp=SOLE_SOLIMP,
+            )
 
     children: dict[str, list[np.ndarray]] = {body.name: [] for body in description.bodies}
     for body in description.bodies:
@@ -132,6 +220,9 @@ def mjcf_string(description: ExoDescription) -> str:
             children[body.parent].append(np.asarray(body.pos))
     for foot in description.feet:
         children[foot.body].append(foot.position_sole_in_foot)
+    # A foot link's stick reaches down to the sole frame, i.e. into the ground when standing:
+    # it never collides; the sole box is that body's contact geometry.
+    foot_bodies = {foot.body for foot in description.feet}
 
     elements: dict[str, ET.Element] = {"world": world}
     for body in description.bodies:
@@ -160,7 +251,7 @@ def mjcf_string(description: ExoDescription) -> str:
                 size="0.08 0.2 0.06",
                 pos="-0.06 0 0.05",
                 rgba=_LINK_RGBA,
-                contype="0",
+                contype=link_contype,
                 conaffinity="0",
                 group="1",
                 mass="0",
@@ -172,13 +263,25 @@ def mjcf_string(description: ExoDescription) -> str:
                 fromto="-0.1 0 0.05 -0.1 0 0.55",
                 size="0.12",
                 rgba="0.85 0.7 0.6 0.6",
-                contype="0",
+                contype=link_contype,
                 conaffinity="0",
                 group="1",
                 mass="0",
             )
         elif body.joint is not None:
             joint = body.joint
+            # Listed first, so nearer the parent: the flex deflects the actuated joint's base.
+            for flex in flex_by_joint.get(joint.name, ()):
+                ET.SubElement(
+                    element,
+                    "joint",
+                    name=flex.name,
+                    type="hinge",
+                    axis=_fmt(np.asarray(flex.axis) / np.linalg.norm(flex.axis)),
+                    stiffness=f"{flex.stiffness:.12g}",
+                    damping=f"{flex.damping:.12g}",
+                    armature=f"{flex.armature:.12g}",
+                )
             ET.SubElement(
                 element,
                 "joint",
@@ -187,7 +290,7 @@ def mjcf_string(description: ExoDescription) -> str:
                 axis=_fmt(joint.axis),
                 range=_fmt(joint.range),
             )
-        _add_link_visuals(element, children[body.name])
+        _add_link_visuals(element, children[body.name], "0" if body.name in foot_bodies else link_contype)
 
     for imu in description.imus:
         ET.SubElement(
@@ -227,8 +330,8 @@ def mjcf_string(description: ExoDescription) -> str:
             contype="1",
             conaffinity="0",
             condim="3",
-            friction=f"{SOLE_FRICTION} 0.005 0.0001",
-            solref=SOLE_SOLREF,
+            friction=_friction(contact),
+            solref=_solref(contact),
             solimp=SOLE_SOLIMP,
             mass="0",
         )
@@ -257,13 +360,39 @@ def mjcf_string(description: ExoDescription) -> str:
         ET.SubElement(sensors, "torque", name=f"{foot.sole_frame_name}_torque", site=foot.sole_frame_name)
 
     keyframes = ET.SubElement(root, "keyframe")
-    qpos = [0.0, 0.0, description.standing_height(), 1.0, 0.0, 0.0, 0.0] + [0.0] * len(description.joints)
+    qpos = [0.0, 0.0, description.standing_height(), 1.0, 0.0, 0.0, 0.0] + [0.0] * (
+        len(description.joints) + len(options.flex_joints)
+    )
     ET.SubElement(keyframes, "key", name="stand", qpos=_fmt(qpos))
 
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def build_mujoco_model(description: ExoDescription) -> mujoco.MjModel:
-    """Compile ``description`` into a MuJoCo model."""
-    return mujoco.MjModel.from_xml_string(mjcf_string(description))
+def build_mujoco_model(
+    description: ExoDescription, *, options: SimulationOptions | None = None
+) -> mujoco.MjModel:
+    """Compile ``description`` (with the simulation-only ``options``, if any) into a MuJoCo model."""
+    return mujoco.MjModel.from_xml_string(mjcf_string(description, options=options))
+
+
+def actuated_addresses(model: mujoco.MjModel, description: ExoDescription) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos addresses, dof addresses) of the actuated joints, in the description's order.
+
+    Equal to ``7 + arange(12)`` and ``6 + arange(12)`` for the rigid model; flex joints shift
+    them (they are interleaved in the tree), so simulation code should always use these.
+    """
+    qpos = np.array([model.joint(name).qposadr[0] for name in description.joint_names], dtype=int)
+    dof = np.array([model.joint(name).dofadr[0] for name in description.joint_names], dtype=int)
+    return qpos, dof
+
+
+def qpos_with_flex(model: mujoco.MjModel, description: ExoDescription, qpos_rigid: np.ndarray) -> np.ndarray:
+    """Embed a rigid-model configuration ``qpos_rigid`` (base 7 + 12 joints, e.g. a
+    :func:`~exostab.model.standing.standing_configuration` pose) into ``model``'s qpos, with
+    every flex joint at its rest angle 0 [rad]."""
+    qpos_rigid = np.asarray(qpos_rigid, dtype=float)
+    qpos = np.zeros(model.nq)
+    qpos[:7] = qpos_rigid[:7]
+    qpos[actuated_addresses(model, description)[0]] = qpos_rigid[7:]
+    return qpos

@@ -1,0 +1,67 @@
+"""Headless video of a simulation (MuJoCo offscreen rendering, ``MUJOCO_GL=egl`` or osmesa)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from exostab.errors import ExostabError
+
+
+class VideoRecorder:
+    """Renders frames at ``fps`` of simulated time with a camera tracking the pelvis and writes
+    an MP4 (imageio-ffmpeg) when closed. width, height in pixels."""
+
+    def __init__(self, path: str | Path, fps: int = 30, width: int = 960, height: int = 540) -> None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        try:
+            import imageio.v2 as imageio
+        except ImportError as error:  # pragma: no cover - depends on the install
+            raise ExostabError(
+                "video needs imageio and imageio-ffmpeg: pip install 'exostab[video]'"
+            ) from error
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.fps = fps
+        self.width, self.height = width, height
+        self._imageio = imageio
+        self._writer = None
+        self._renderer: mujoco.Renderer | None = None
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self._camera.trackbodyid = 1
+        self._camera.distance = 3.0
+        self._camera.azimuth = 135.0
+        self._camera.elevation = -15.0
+        self._next_time = 0.0
+        self.frames = 0
+
+    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Frame callback: renders when the next frame time is reached."""
+        if data.time < self._next_time:
+            return
+        self._next_time += 1.0 / self.fps
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
+            temporary = self.path.with_name(f".{self.path.name}.part.mp4")
+            self._temporary = temporary
+            self._writer = self._imageio.get_writer(
+                temporary, fps=self.fps, codec="libx264", quality=7, macro_block_size=8
+            )
+        self._renderer.update_scene(data, self._camera)
+        frame = self._renderer.render()
+        self._writer.append_data(np.asarray(frame))
+        self.frames += 1
+
+    def close(self) -> Path | None:
+        """Finish the file (atomically renamed into place); returns its path, or None if no
+        frame was rendered."""
+        if self._writer is None:
+            return None
+        self._writer.close()
+        self._renderer.close()
+        os.replace(self._temporary, self.path)
+        return self.path

@@ -1,0 +1,274 @@
+"""Closed-loop walking in MuJoCo: the controller at its own rate, physics at ≤ 1 ms, the
+reality gap, fall detection, step counting and logs.
+
+This adapter is the only place that couples :mod:`exostab.control` to MuJoCo: it turns MuJoCo
+sensors into a :class:`~exostab.control.sensors.SensorReading` (through the reality gap's sensor
+model: noise, bias, quantisation), delays the commands, applies them, and judges the outcome from
+the true state.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
+from exostab.gait.gait_file import Gait
+from exostab.model.description import ExoDescription
+from exostab.model.mjcf import actuated_addresses, build_mujoco_model
+from exostab.model.rotations import rpy_from_rotation
+from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.reality_gap import CommandDelay, RealityGap, sample_gap
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class WalkSettings:
+    """steps: stop after this many steps (impacts); max_time [s]: stop then (None: 1.5 step
+    durations per step + 2 s); control_period [s]; fall_height [m]: pelvis below it is a fall;
+    fall_tilt [rad]: pelvis tilt above it is a fall; initial_sink [m]: the start state is lowered
+    by this much so the soft contact starts near equilibrium; log: keep per-tick arrays."""
+
+    steps: int = 20
+    max_time: float | None = None
+    control_period: float = 0.001
+    fall_height: float = 0.6
+    fall_tilt: float = math.radians(35.0)
+    initial_sink: float = 0.002
+    log: bool = False
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One completed step: index, stance side, duration [s], RMS pelvis roll/pitch tracking
+    error over the step [rad], swing-sole roll/pitch in the world at its impact [rad]."""
+
+    index: int
+    stance: str
+    duration: float
+    pelvis_roll_rms: float
+    pelvis_pitch_rms: float
+    impact_foot_roll: float
+    impact_foot_pitch: float
+
+
+@dataclass(frozen=True)
+class WalkResult:
+    """Outcome of one walk.
+
+    steps_walked: impacts detected; fell and fall_reason ('' if it did not fall); time: simulated
+    [s]; wall_time [s]; pelvis_roll_rms, pelvis_pitch_rms [rad] over the whole walk; steps: per-step
+    records; faults: count of sensor faults flagged; gap: the sampled reality gap (parameters);
+    log: per-tick arrays (see :func:`simulate_walk`) or None.
+    """
+
+    steps_walked: int
+    fell: bool
+    fall_reason: str
+    time: float
+    wall_time: float
+    pelvis_roll_rms: float
+    pelvis_pitch_rms: float
+    steps: tuple[StepRecord, ...]
+    faults: int
+    seed: int
+    profile: str
+    components: tuple[str, ...]
+    gap: dict = field(default_factory=dict)
+    log: dict[str, np.ndarray] | None = None
+
+    def summary(self) -> dict:
+        """JSON-ready summary (no log arrays)."""
+        return {
+            "steps_walked": self.steps_walked,
+            "fell": self.fell,
+            "fall_reason": self.fall_reason,
+            "time": self.time,
+            "wall_time": self.wall_time,
+            "pelvis_roll_rms": self.pelvis_roll_rms,
+            "pelvis_pitch_rms": self.pelvis_pitch_rms,
+            "faults": self.faults,
+            "seed": self.seed,
+            "profile": self.profile,
+            "components": list(self.components),
+            "per_step": [record.__dict__ for record in self.steps],
+        }
+
+
+def _components(config: ControllerConfig) -> tuple[str, ...]:
+    return tuple(name for name in ("swing_foot_ik", "pelvis_loop", "cop_filter") if getattr(config, name))
+
+
+def simulate_walk(
+    description: ExoDescription,
+    gait: Gait,
+    controller_config: ControllerConfig,
+    gap: RealityGap,
+    seed: int = 0,
+    settings: WalkSettings | None = None,
+    progress: Callable[[float, int], None] | None = None,
+    frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+) -> WalkResult:
+    """Walk ``gait`` with the controller in MuJoCo under reality gap ``gap`` sampled with ``seed``.
+
+    The controller is built from the nominal ``description`` (it does not know the gap); the
+    simulated model is the sampled one. ``progress(time, steps)`` is called about 20 times per
+    simulated second; ``frame_callback(model, data)`` at every control tick (for video).
+    Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
+    IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
+    impact, ik_converged, cop_saturated, desired and actual pelvis rpy, swing-sole rpy.
+    """
+    settings = settings or WalkSettings()
+    sampled = sample_gap(gap, seed)
+    simulated_description = sampled.description(description)
+    # Link collisions make "any non-sole body touching the ground" detectable.
+    options = sampled.simulation_options(collision_links=True)
+    model = build_mujoco_model(simulated_description, options=options)
+    data = mujoco.MjData(model)
+    sensor_model = sampled.sensor_model()
+    foot_reader = FootForceReader(model, simulated_description)
+    controller = AnkleCompensationController(gait, description, controller_config)
+
+    substeps = max(1, int(round(settings.control_period / model.opt.timestep)))
+    delay = CommandDelay(sampled.control_delay_ticks)
+    actuated_qpos, actuated_dof = actuated_addresses(model, simulated_description)
+
+    qpos = qpos_from_coordinates(gait.initial_x)
+    qvel = qvel_from_coordinates(gait.initial_x, gait.initial_xd)
+    data.qpos[:7] = qpos[:7]
+    data.qpos[actuated_qpos] = qpos[7:]
+    data.qvel[:6] = qvel[:6]
+    data.qvel[actuated_dof] = qvel[6:]
+    data.qpos[2] -= settings.initial_sink
+    mujoco.mj_forward(model, data)
+    controller.reset(data.time)
+
+    sole_geoms = {model.geom(f"{foot.side}_sole_box").id for foot in description.feet}
+    ground_geoms = {model.geom("floor").id} | {
+        i for i in range(model.ngeom) if model.geom(i).name.startswith("tile_")
+    }
+    sole_sites = {foot.side: model.site(foot.sole_frame_name).id for foot in description.feet}
+    step_duration = gait.domains[0].step_duration
+    max_time = (
+        settings.max_time if settings.max_time is not None else settings.steps * 1.5 * step_duration + 2.0
+    )
+
+    records: list[StepRecord] = []
+    step_errors: list[tuple[float, float]] = []
+    all_errors: list[tuple[float, float]] = []
+    step_start_time = data.time
+    faults = 0
+    fall_reason = ""
+    logs: dict[str, list] = collections.defaultdict(list) if settings.log else {}
+    start = wallclock.perf_counter()
+    next_progress = 0.0
+    status = None
+    while True:
+        # Positions and velocities (encoders, IMU orientation, gyros) are those of data.time;
+        # acceleration-stage sensors (accelerometers, sole force/torque → load cells) are from
+        # the end of the previous step, one physics step old.
+        mujoco.mj_step1(model, data)
+        reading = sensor_model.read(model, data, simulated_description, foot_reader)
+        command = controller.step(reading, settings.control_period)
+        status = command.status
+        faults += len(status.faults)
+        rotation_pelvis = data.xmat[1].reshape(3, 3)
+        rpy = rpy_from_rotation(rotation_pelvis)
+        error = (rpy[0] - status.desired_pelvis_rpy[0], rpy[1] - status.desired_pelvis_rpy[1])
+        if status.impact:
+            swing_before = status.stance  # the foot that just struck is the new stance foot
+            swing_rpy = rpy_from_rotation(data.site_xmat[sole_sites[swing_before]].reshape(3, 3))
+            errors = np.array(step_errors) if step_errors else np.zeros((1, 2))
+            records.append(
+                StepRecord(
+                    index=len(records) + 1,
+                    stance="left" if swing_before == "right" else "right",
+                    duration=data.time - step_start_time,
+                    pelvis_roll_rms=float(np.sqrt(np.mean(errors[:, 0] ** 2))),
+                    pelvis_pitch_rms=float(np.sqrt(np.mean(errors[:, 1] ** 2))),
+                    impact_foot_roll=float(swing_rpy[0]),
+                    impact_foot_pitch=float(swing_rpy[1]),
+                )
+            )
+            step_errors = []
+            step_start_time = data.time
+        step_errors.append(error)
+        all_errors.append(error)
+        if settings.log:
+            swing_site = sole_sites["left" if status.stance == "right" else "right"]
+            logs["time"].append(data.time)
+            logs["qpos"].append(data.qpos.copy())
+            logs["qvel"].append(data.qvel.copy())
+            logs["joint_positions"].append(reading.joint_positions)
+            logs["joint_velocities"].append(reading.joint_velocities)
+            for name, imu in reading.imus.items():
+                logs[f"{name}_quat"].append(imu.quat)
+                logs[f"{name}_gyro"].append(imu.gyro)
+                logs[f"{name}_accel"].append(imu.accel)
+            for side, cells in reading.load_cells.items():
+                logs[f"load_cells_{side}"].append(cells)
+            logs["torques"].append(command.torques)
+            logs["stance"].append(0 if status.stance == "right" else 1)
+            logs["phase"].append(status.phase)
+            logs["impact"].append(status.impact)
+            logs["ik_converged"].append(status.ik_converged)
+            logs["cop_saturated"].append(status.cop_saturated)
+            logs["desired_pelvis_rpy"].append(status.desired_pelvis_rpy)
+            logs["pelvis_rpy"].append(rpy)
+            logs["swing_sole_rpy"].append(rpy_from_rotation(data.site_xmat[swing_site].reshape(3, 3)))
+
+        data.ctrl[:] = delay.push(command.torques)
+        # Second half of this step (step1 ran before the reading), then any further substeps.
+        mujoco.mj_step2(model, data)
+        for _ in range(substeps - 1):
+            mujoco.mj_step(model, data)
+        if frame_callback is not None:
+            frame_callback(model, data)
+
+        up = data.xmat[1].reshape(3, 3)[2, 2]
+        if not np.all(np.isfinite(data.qpos)):
+            fall_reason = "simulation diverged (non-finite state)"
+        elif data.qpos[2] < settings.fall_height:
+            fall_reason = f"pelvis below {settings.fall_height:.2f} m"
+        elif up < math.cos(settings.fall_tilt):
+            fall_reason = f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg"
+        else:
+            for contact in data.contact[: data.ncon]:
+                pair = {int(contact.geom1), int(contact.geom2)}
+                if pair & ground_geoms and not pair & sole_geoms:
+                    other = (pair - ground_geoms).pop() if pair - ground_geoms else contact.geom1
+                    body = model.body(model.geom_bodyid[other]).name
+                    fall_reason = f"{body} touched the ground"
+                    break
+        if fall_reason or status.steps >= settings.steps or data.time >= max_time:
+            break
+        if progress is not None and data.time >= next_progress:
+            progress(data.time, status.steps)
+            next_progress += 0.05
+    errors = np.array(all_errors) if all_errors else np.zeros((1, 2))
+    log = {key: np.asarray(value) for key, value in logs.items()} if settings.log else None
+    return WalkResult(
+        steps_walked=status.steps if status else 0,
+        fell=bool(fall_reason),
+        fall_reason=fall_reason,
+        time=float(data.time),
+        wall_time=wallclock.perf_counter() - start,
+        pelvis_roll_rms=float(np.sqrt(np.mean(errors[:, 0] ** 2))),
+        pelvis_pitch_rms=float(np.sqrt(np.mean(errors[:, 1] ** 2))),
+        steps=tuple(records),
+        faults=faults,
+        seed=seed,
+        profile=gap.name,
+        components=_components(controller_config),
+        gap=sampled.summary(),
+        log=log,
+    )

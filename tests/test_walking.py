@@ -1,0 +1,72 @@
+"""Closed-loop walking in MuJoCo: a short walk in the ideal profile, the CLI, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from exostab.cli.main import main
+from exostab.control.controller import ControllerConfig
+from exostab.gait.gait_file import load_gait
+from exostab.gait.library import default_gait_path
+from exostab.sim.reality_gap import load_reality_gap
+from exostab.sim.walker import WalkSettings, simulate_walk
+
+
+@pytest.fixture(scope="module")
+def gait(description):
+    return load_gait(default_gait_path(), description.joint_names)
+
+
+@pytest.fixture(scope="module")
+def ideal_walk(description, gait):
+    return simulate_walk(
+        description, gait, ControllerConfig(), load_reality_gap("ideal"), 0, WalkSettings(steps=4, log=True)
+    )
+
+
+def test_compensated_walk_takes_its_steps_in_the_ideal_profile(ideal_walk):
+    assert not ideal_walk.fell, ideal_walk.fall_reason
+    assert ideal_walk.steps_walked == 4
+    assert [record.stance for record in ideal_walk.steps] == ["right", "left", "right", "left"]
+    assert all(0.8 <= record.duration <= 1.3 for record in ideal_walk.steps)
+    assert ideal_walk.pelvis_pitch_rms < np.radians(2.0) and ideal_walk.pelvis_roll_rms < np.radians(2.0)
+
+
+def test_log_holds_every_tick_and_impacts_once_per_step(ideal_walk):
+    log = ideal_walk.log
+    ticks = log["time"].size
+    assert ticks == pytest.approx(ideal_walk.time / 0.001, abs=2)
+    for key in ("torques", "joint_positions", "load_cells_left", "pelvis_imu_quat", "desired_pelvis_rpy"):
+        assert log[key].shape[0] == ticks
+    assert int(log["impact"].sum()) == ideal_walk.steps_walked
+    assert np.all(np.isfinite(log["torques"]))
+
+
+def test_uncompensated_walk_is_deterministic(description, gait):
+    runs = [
+        simulate_walk(
+            description,
+            gait,
+            ControllerConfig.from_components("off"),
+            load_reality_gap("hardware"),
+            3,
+            WalkSettings(steps=3),
+        )
+        for _ in range(2)
+    ]
+    assert runs[0].summary() | {"wall_time": 0} == runs[1].summary() | {"wall_time": 0}
+
+
+def test_walk_cli_json(capsys):
+    assert main(["walk", "--profile", "ideal", "--steps", "2", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert payload["steps_walked"] == 2 and not payload["fell"]
+    assert len(payload["per_step"]) == 2
+
+
+def test_walk_cli_rejects_an_unknown_component(capsys):
+    assert main(["walk", "--ankle", "ankle_magic", "--steps", "1"]) == 2
+    assert "ankle: unknown component" in capsys.readouterr().err
