@@ -70,3 +70,19 @@ def test_walk_cli_json(capsys):
 def test_walk_cli_rejects_an_unknown_component(capsys):
     assert main(["walk", "--ankle", "ankle_magic", "--steps", "1"]) == 2
     assert "ankle: unknown component" in capsys.readouterr().err
+
+
+def test_shipped_single_effect_profiles_load():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).resolve().parents[1] / "configs" / "reality_gap").glob("only_*.toml"))
+    assert len(files) == 6
+    for path in files:
+        gap = load_reality_gap(path)
+        effect = path.stem.removeprefix("only_")
+        enabled = [
+            name
+            for name in ("flexibility", "mass", "contact", "terrain", "sensors", "delay")
+            if getattr(gap, name).enabled
+        ]
+        assert enabled == [effect]

@@ -5,7 +5,8 @@ over many seeds of a reality-gap profile.
 :func:`write_compare_figures` draws:
 
 - ``pelvis_tracking.png``: desired vs actual pelvis pitch and roll over one left + one right
-  step, with and without compensation (paper Fig. 13 in simulation, Fig. 15 on hardware);
+  step (the 2nd and 3rd of seed 0, or all of a shorter walk), with and without compensation
+  (paper Fig. 13 in simulation, Fig. 15 on hardware);
 - ``impact_foot_angles.png``: swing-foot roll and pitch at impact, per variant;
 - ``steps_walked.png``: steps walked per seed, per variant.
 """
@@ -134,12 +135,11 @@ def format_table(result: CompareResult) -> str:
 
 
 def _two_steps(log: dict[str, np.ndarray]) -> slice:
-    """Ticks of the last complete left + right step pair before the end of the log."""
+    """Ticks of a representative left + right step: the 2nd and 3rd steps of the walk (the
+    first starts from the gait's initial state), or as much as there is of a shorter walk."""
     impacts = np.flatnonzero(log["impact"])
     if impacts.size >= 3:
-        return slice(impacts[-3], impacts[-1])
-    if impacts.size >= 1:
-        return slice(0, impacts[-1])
+        return slice(impacts[0], impacts[2])
     return slice(0, log["time"].size)
 
 
