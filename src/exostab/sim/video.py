@@ -15,7 +15,7 @@ class VideoRecorder:
     """Renders frames at ``fps`` of simulated time with a camera tracking the pelvis and writes
     an MP4 (imageio-ffmpeg) when closed. width, height in pixels."""
 
-    def __init__(self, path: str | Path, fps: int = 30, width: int = 960, height: int = 540) -> None:
+    def __init__(self, path: str | Path, fps: int = 30, width: int = 960, height: int = 544) -> None:
         os.environ.setdefault("MUJOCO_GL", "egl")
         try:
             import imageio.v2 as imageio
