@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from exostab.config_tables import override_dataclass
 from exostab.errors import ConfigError
 
 
@@ -109,38 +110,11 @@ class Transcription:
             raise ConfigError(f"transcription.bezier_degree: expected 3..15, got {self.bezier_degree!r}")
 
 
+_SIGNED = {"step_length", "impact_vertical_speed", "liftoff_vertical_speed"}
+
+
 def _coerce(cls: type, table: dict[str, Any], section: str) -> Any:
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    values = {}
-    for key, value in table.items():
-        if key not in fields:
-            raise ConfigError(f"{section}.{key}: unknown setting (expected one of {', '.join(fields)})")
-        default = fields[key].default
-        where = f"{section}.{key}"
-        if isinstance(default, tuple):
-            if (
-                not isinstance(value, list)
-                or len(value) != len(default)
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-            ):
-                raise ConfigError(f"{where}: expected a list of {len(default)} numbers, got {value!r}")
-            value = tuple(float(v) for v in value)
-            if value[0] > value[1]:
-                raise ConfigError(f"{where}: expected [min, max] with min <= max, got {list(value)}")
-        elif isinstance(default, bool | str):
-            if not isinstance(value, type(default)):
-                raise ConfigError(f"{where}: expected a {type(default).__name__}, got {value!r}")
-        elif isinstance(default, int):
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        elif isinstance(default, float):
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ConfigError(f"{where}: expected a number, got {value!r}")
-            value = float(value)
-            if value < 0 and key not in ("step_length",):
-                raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")
-        values[key] = value
-    return cls(**values)
+    return override_dataclass(cls(), table, section, signed=_SIGNED)
 
 
 def backed_off(constraints: GaitConstraints, fraction: float) -> GaitConstraints:

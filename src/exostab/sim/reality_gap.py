@@ -37,6 +37,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from exostab.config_tables import override_dataclass
 from exostab.control.sensors import ImuReading, SensorReading
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription, Inertial
@@ -236,50 +237,13 @@ _POSITIVE = {
 }
 
 
-def _parse_value(value: Any, default: Any, where: str, key: str) -> Any:
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"{where}: expected a non-negative integer, got {value!r}")
-        return value
-    if isinstance(default, tuple):
-        if (
-            not isinstance(value, list)
-            or len(value) != len(default)
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-            or not all(math.isfinite(v) and v >= 0 for v in value)
-        ):
-            raise ConfigError(
-                f"{where}: expected a list of {len(default)} non-negative numbers, got {value!r}"
-            )
-        numbers = tuple(float(v) for v in value)
-        if key.endswith("_range") and numbers[0] > numbers[1]:
-            raise ConfigError(f"{where}: expected [min, max] with min <= max, got {value!r}")
-        if key in _POSITIVE and min(numbers) <= 0:
-            raise ConfigError(f"{where}: expected positive numbers, got {value!r}")
-        return numbers
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")
-    if key in _POSITIVE and value <= 0:
-        raise ConfigError(f"{where}: expected a positive number, got {value!r}")
-    if key == "stiffness_scatter" and value >= 1:
-        raise ConfigError(f"{where}: expected a number in [0, 1), got {value!r}")
-    return float(value)
-
-
 def _override(effect: Any, table: Any, section: str) -> Any:
-    if not isinstance(table, dict):
-        raise ConfigError(f"{section}: expected a table, got {table!r}")
-    names = [f.name for f in dataclasses.fields(effect)]
-    changes = {}
-    for key, value in table.items():
-        if key not in names:
-            raise ConfigError(f"{section}.{key}: unknown setting (expected one of {', '.join(names)})")
-        changes[key] = _parse_value(value, getattr(effect, key), f"{section}.{key}", key)
-    return dataclasses.replace(effect, **changes)
+    changed = override_dataclass(effect, table, section, positive=_POSITIVE)
+    if getattr(changed, "stiffness_scatter", 0.0) >= 1:
+        raise ConfigError(
+            f"{section}.stiffness_scatter: expected a number in [0, 1), got {changed.stiffness_scatter!r}"
+        )
+    return changed
 
 
 def parse_reality_gap(data: dict[str, Any], default_name: str = "custom") -> RealityGap:
