@@ -41,6 +41,8 @@ SIDES = ("left", "right")
 OTHER = {"left": "right", "right": "left"}
 COMPONENTS = ("swing_foot_ik", "pelvis_loop", "cop_filter")
 
+USED_IMUS = ("pelvis_imu", "left_tibia_imu", "right_tibia_imu")
+"""The IMUs the controller reads (the others are passed through unchecked)."""
 LOAD_CELL_SPIKE = 5000.0
 """|force| in [N] above which a load-cell reading is treated as a fault."""
 JOINT_SPEED_SPIKE = 50.0
@@ -102,11 +104,10 @@ class ControllerConfig:
 
 def _solve2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """2 × 2 linear solve by Cramer's rule (numpy's general solver costs ~15 µs per call)."""
-    (a, b), (c, d) = matrix
+    (a, b), (c, d) = matrix.tolist()
+    v0, v1 = vector.tolist()
     determinant = a * d - b * c
-    return np.array(
-        [(d * vector[0] - b * vector[1]) / determinant, (a * vector[1] - c * vector[0]) / determinant]
-    )
+    return np.array([(d * v0 - b * v1) / determinant, (a * v1 - c * v0) / determinant])
 
 
 def _smoothstep(x: float) -> float:
@@ -164,7 +165,12 @@ class AnkleCompensationController:
         # Fast path (every tick): one vectorised test of everything the controller reads.
         values = np.concatenate(
             [reading.joint_positions, reading.joint_velocities / JOINT_SPEED_SPIKE * 10.0]
-            + [np.concatenate((imu.quat, imu.gyro / 5.0, imu.accel / 50.0)) for imu in reading.imus.values()]
+            + [
+                np.concatenate(
+                    (reading.imus[name].quat, reading.imus[name].gyro / 5.0, reading.imus[name].accel / 50.0)
+                )
+                for name in USED_IMUS
+            ]
             + [cells.ravel() / LOAD_CELL_SPIKE * 10.0 for cells in reading.load_cells.values()]
         )
         if np.all(np.abs(values) <= 10.0) and not self._has_dead_cell(reading):
@@ -196,8 +202,9 @@ class AnkleCompensationController:
         velocities = check(
             "joint_velocities", reading.joint_velocities, last and last.joint_velocities, JOINT_SPEED_SPIKE
         )
-        imus = {}
-        for name, imu in reading.imus.items():
+        imus = dict(reading.imus)
+        for name in USED_IMUS:
+            imu = reading.imus[name]
             previous = last.imus.get(name) if last else None
             quat = check(f"imus.{name}.quat", imu.quat, previous.quat if previous else None, 1.5)
             if not 0.5 < float(np.dot(quat, quat)) < 1.5:

@@ -119,8 +119,9 @@ class CopFilter:
             return CopFilterResult(0.0, 0.0, True, nan, nan)
         rows, offsets, _ = self._rows(force, q_henke)
         # Implied COP: rows · (x, y) = −u − offsets.
-        (a, b), (c, d) = rows
-        right = (-torque_sagittal - offsets[0], -torque_henke - offsets[1])
+        (a, b), (c, d) = rows.tolist()
+        offset_sagittal, offset_henke = offsets.tolist()
+        right = (-torque_sagittal - offset_sagittal, -torque_henke - offset_henke)
         determinant = a * d - b * c
         cop = ((d * right[0] - b * right[1]) / determinant, (a * right[1] - c * right[0]) / determinant)
         commanded = (float(cop[0]), float(cop[1]))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -37,7 +38,10 @@ Quat = tuple[float, float, float, float]
 
 def quat_to_matrix(quat_wxyz: Quat | np.ndarray) -> np.ndarray:
     """Rotation matrix of a (w, x, y, z) quaternion; the quaternion is normalised first."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
+    # Plain floats: this runs several times per controller tick.
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
