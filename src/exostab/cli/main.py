@@ -411,6 +411,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 "steps_walked": {
                     name: [w.steps_walked for w in walks] for name, walks in result.walks.items()
                 },
+                "fall_reasons": {
+                    name: [w.fall_reason for w in walks] for name, walks in result.walks.items()
+                },
                 "figures": [str(f) for f in figures],
             }
         )
@@ -419,7 +422,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``exostab`` command."""
-    parser = argparse.ArgumentParser(prog="exostab", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="exostab",
+        description="Stabilization of exoskeletons through active ankle compensation (ATALANTE): model, HZD "
+        "gaits, ankle controller and the paper's experiments in MuJoCo.",
+    )
     parser.add_argument("--version", action="version", version=f"exostab {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     commands = parser.add_subparsers(dest="command", required=True)

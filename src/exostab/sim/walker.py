@@ -240,7 +240,12 @@ def simulate_walk(
         elif data.qpos[2] < settings.fall_height:
             fall_reason = f"pelvis below {settings.fall_height:.2f} m"
         elif up < math.cos(settings.fall_tilt):
-            fall_reason = f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg"
+            roll, pitch, _ = rpy_from_rotation(data.xmat[1].reshape(3, 3))
+            plane = "frontal" if abs(roll) > abs(pitch) else "sagittal"
+            fall_reason = (
+                f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg, {plane} plane "
+                f"(roll {math.degrees(roll):+.0f}, pitch {math.degrees(pitch):+.0f} deg)"
+            )
         else:
             for contact in data.contact[: data.ncon]:
                 pair = {int(contact.geom1), int(contact.geom2)}
