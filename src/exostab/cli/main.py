@@ -39,6 +39,10 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_json(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+
+
 def _description(args: argparse.Namespace):
     from exostab.model.description import load_description
 
@@ -435,13 +439,13 @@ def build_parser() -> argparse.ArgumentParser:
     model_commands = model.add_subparsers(dest="model_command", required=True)
     info = model_commands.add_parser("info", help="DOFs, masses per body, sensors")
     _add_model_arguments(info)
-    info.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(info)
     info.set_defaults(handler=_cmd_model_info)
     export = model_commands.add_parser("export", help="write the model as MJCF or URDF")
     _add_model_arguments(export)
     export.add_argument("--format", choices=("mjcf", "urdf"), required=True)
     export.add_argument("path", help="output file")
-    export.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(export)
     export.set_defaults(handler=_cmd_model_export)
     crosscheck = model_commands.add_parser(
         "crosscheck", help="MuJoCo vs Pinocchio vs adam agreement at random states (needs Pinocchio)"
@@ -449,7 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_arguments(crosscheck)
     crosscheck.add_argument("--seeds", type=int, default=20, help="number of random states")
     crosscheck.add_argument("--tolerance", type=float, default=1e-9, help="pass threshold (relative)")
-    crosscheck.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(crosscheck)
     crosscheck.set_defaults(handler=_cmd_model_crosscheck)
 
     gait = commands.add_parser("gait", help="HZD gait optimisation, checking and FROST interop")
@@ -461,26 +465,26 @@ def build_parser() -> argparse.ArgumentParser:
     optimize.add_argument("--warm-start", help="gait file (or 'default') to start from")
     optimize.add_argument("--quiet", action="store_true", help="hide IPOPT's iteration log")
     optimize.add_argument("--save-failed", action="store_true", help="write the gait even if IPOPT fails")
-    optimize.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(optimize)
     optimize.set_defaults(handler=_cmd_gait_optimize)
     check = gait_commands.add_parser("check", help="verify a gait independently (MuJoCo inverse dynamics)")
     _add_model_arguments(check)
     check.add_argument("gait", help="gait file, or 'default' for the shipped gait")
     check.add_argument("--samples", type=int, default=200, help="samples per step")
     check.add_argument("--plot", help="directory for figures")
-    check.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(check)
     check.set_defaults(handler=_cmd_gait_check)
     frost_in = gait_commands.add_parser("import-frost", help="FROST Bezier YAML (AMBER layout) → gait file")
     _add_model_arguments(frost_in)
     frost_in.add_argument("yaml", help="FROST YAML file")
     frost_in.add_argument("--out", required=True, help="gait file to write")
-    frost_in.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(frost_in)
     frost_in.set_defaults(handler=_cmd_gait_import_frost)
     frost_out = gait_commands.add_parser("export-frost", help="gait file → FROST Bezier YAML (AMBER layout)")
     _add_model_arguments(frost_out)
     frost_out.add_argument("gait", help="gait file, or 'default'")
     frost_out.add_argument("--out", required=True, help="YAML file to write")
-    frost_out.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(frost_out)
     frost_out.set_defaults(handler=_cmd_gait_export_frost)
 
     walk = commands.add_parser("walk", help="walk the gait in MuJoCo with the ankle controller")
@@ -494,7 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
     walk.add_argument("--video", help="write an MP4 (headless rendering)")
     walk.add_argument("--log", help="write every sensor and command at the control rate (.npz)")
-    walk.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(walk)
     walk.set_defaults(handler=_cmd_walk)
     compare = commands.add_parser("compare", help="walks with vs without ankle compensation over many seeds")
     _add_model_arguments(compare)
@@ -504,7 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")
     compare.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
     compare.add_argument("--out", default="results/compare", help="directory for figures")
-    compare.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(compare)
     compare.set_defaults(handler=_cmd_compare)
 
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
@@ -513,7 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_arguments(impact)
     impact.add_argument("--out", default="results/impact_angle", help="output directory")
     impact.add_argument("--max-angle", type=float, default=10.0, help="angle range ± in degrees")
-    impact.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+    _add_json(impact)
     impact.set_defaults(handler=_cmd_figure_impact_angle)
     return parser
 
