@@ -424,6 +424,46 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_experiment_hanging_leg(args: argparse.Namespace) -> int:
+    import math
+
+    from exostab.experiments.hanging_leg import run_hanging_leg, write_hanging_leg_figure
+
+    description = _description(args)
+    runs = [run_hanging_leg(description, mode, args.seed, args.duration) for mode in ("ik", "joint")]
+    figure = write_hanging_leg_figure(runs, Path(args.out))
+    print(f"hanging-leg test (seed {args.seed}, {args.duration:.0f} s; statistics after the first second)")
+    print(
+        f"  {'ankle':<22}{'foot roll max/RMS [deg]':>26}{'foot pitch max/RMS [deg]':>27}"
+        f"{'shank roll/pitch range [deg]':>31}"
+    )
+    for run in runs:
+        label = "swing-foot IK" if run.mode == "ik" else "held at zero (no IK)"
+        print(
+            f"  {label:<22}{math.degrees(run.foot.roll_max):>14.2f} / {math.degrees(run.foot.roll_rms):<9.2f}"
+            f"{math.degrees(run.foot.pitch_max):>15.2f} / {math.degrees(run.foot.pitch_rms):<9.2f}"
+            f"{math.degrees(run.shank.roll_range):>19.1f} / {math.degrees(run.shank.pitch_range):<9.1f}"
+        )
+    print(f"  wrote {figure}")
+    if args.json:
+        _emit_json(
+            {
+                "seed": args.seed,
+                "duration": args.duration,
+                "figure": str(figure),
+                "runs": {
+                    run.mode: {
+                        "foot": run.foot.__dict__,
+                        "shank": run.shank.__dict__,
+                        "ik_failures": run.ik_failures,
+                    }
+                    for run in runs
+                },
+            }
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``exostab`` command."""
     parser = argparse.ArgumentParser(
@@ -510,6 +550,18 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", default="results/compare", help="directory for figures")
     _add_json(compare)
     compare.set_defaults(handler=_cmd_compare)
+
+    experiment = commands.add_parser("experiment", help="the paper's component experiments")
+    experiment_commands = experiment.add_subparsers(dest="experiment_command", required=True)
+    hanging = experiment_commands.add_parser(
+        "hanging-leg", help="swing foot kept flat while hanging (Fig. 7)"
+    )
+    _add_model_arguments(hanging)
+    hanging.add_argument("--seed", type=int, default=0, help="seed of the leg disturbance")
+    hanging.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
+    hanging.add_argument("--out", default="results/hanging_leg", help="output directory")
+    _add_json(hanging)
+    hanging.set_defaults(handler=_cmd_experiment_hanging_leg)
 
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
     figure_commands = figure.add_subparsers(dest="figure_command", required=True)
