@@ -464,6 +464,41 @@ def _cmd_experiment_hanging_leg(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_experiment_balance_pose(args: argparse.Namespace) -> int:
+    from exostab.experiments.balance_pose import solve_balance_pose, write_balance_pose_outputs
+
+    description = _description(args)
+    pose = solve_balance_pose(description)
+    cop = pose.cop_in_sole * 1e3
+    print(
+        f"static one-leg balance pose: {pose.status} after {pose.iterations} iterations "
+        f"({pose.solve_time:.2f} s)"
+    )
+    print(
+        f"  stance (right) Fz {pose.wrench[2]:.1f} N; COP in the sole frame "
+        f"({cop[0]:+.1f}, {cop[1]:+.1f}) mm; swing sole height {pose.swing_height * 1e3:.1f} mm"
+    )
+    print(f"  {'joint':<26}{'angle [rad]':>12}{'torque [N·m]':>14}")
+    for name, angle, torque in zip(description.joint_names, pose.x[6:], pose.torques, strict=True):
+        print(f"  {name:<26}{angle:>12.3f}{torque:>14.1f}")
+    paths = write_balance_pose_outputs(description, pose, Path(args.out))
+    for path in paths.values():
+        print(f"  wrote {path}")
+    if args.json:
+        _emit_json(
+            {
+                "status": pose.status,
+                "success": pose.success,
+                "torques": pose.torques.tolist(),
+                "qpos": pose.qpos.tolist(),
+                "cop_in_sole": pose.cop_in_sole.tolist(),
+                "swing_height": pose.swing_height,
+                **paths,
+            }
+        )
+    return 0 if pose.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``exostab`` command."""
     parser = argparse.ArgumentParser(
@@ -562,6 +597,11 @@ def build_parser() -> argparse.ArgumentParser:
     hanging.add_argument("--out", default="results/hanging_leg", help="output directory")
     _add_json(hanging)
     hanging.set_defaults(handler=_cmd_experiment_hanging_leg)
+    balance = experiment_commands.add_parser("balance-pose", help="static one-leg balance pose (Fig. 8)")
+    _add_model_arguments(balance)
+    balance.add_argument("--out", default="results/balance_pose", help="output directory")
+    _add_json(balance)
+    balance.set_defaults(handler=_cmd_experiment_balance_pose)
 
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
     figure_commands = figure.add_subparsers(dest="figure_command", required=True)
