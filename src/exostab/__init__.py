@@ -11,6 +11,12 @@ Data flow of the package (one subpackage per stage):
 from __future__ import annotations
 
 import logging
+import os
+
+# Headless by default: MuJoCo picks its OpenGL backend when it is first imported, so this must
+# happen before any exostab module imports mujoco (an explicit MUJOCO_GL is respected).
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
 
 from exostab.errors import ConfigError, ExostabError, ModelError
 
