@@ -156,7 +156,6 @@ def write_balance_pose_outputs(description: ExoDescription, pose: BalancePose, o
     """Save the pose (JSON: MuJoCo qpos, coordinates, torques, wrench) and a rendered PNG
     (offscreen MuJoCo, ``MUJOCO_GL=egl``); returns the paths."""
     import json
-    import os
     from pathlib import Path
 
     import mujoco
@@ -181,7 +180,6 @@ def write_balance_pose_outputs(description: ExoDescription, pose: BalancePose, o
     paths = {
         "pose": str(write_text_atomic(out_dir / "balance_pose.json", json.dumps(document, indent=1) + "\n"))
     }
-    os.environ.setdefault("MUJOCO_GL", "egl")
     model = build_mujoco_model(description)
     data = mujoco.MjData(model)
     data.qpos[:] = pose.qpos

@@ -16,7 +16,6 @@ class VideoRecorder:
     an MP4 (imageio-ffmpeg) when closed. width, height in pixels."""
 
     def __init__(self, path: str | Path, fps: int = 30, width: int = 960, height: int = 544) -> None:
-        os.environ.setdefault("MUJOCO_GL", "egl")
         try:
             import imageio.v2 as imageio
         except ImportError as error:  # pragma: no cover - depends on the install
