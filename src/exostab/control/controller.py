@@ -153,6 +153,7 @@ class AnkleCompensationController:
         self.switch_time = -math.inf
         self.steps = 0
         self._last: SensorReading | None = None
+        self._tick_cache: dict[str, object] = {}
 
     @property
     def swing(self) -> str:
@@ -232,8 +233,22 @@ class AnkleCompensationController:
     # ------------------------------------------------------------------ ankle roles
 
     def _shank_rotation(self, reading: SensorReading, side: str) -> np.ndarray:
-        imu = reading.imus[f"{side}_tibia_imu"]
-        return self.kinematics[side].rotation_shank_from_imu(quat_to_matrix(imu.quat))
+        # Memoised per tick: during a blend both ankle roles of a leg need it.
+        if side not in self._tick_cache:
+            imu = reading.imus[f"{side}_tibia_imu"]
+            self._tick_cache[side] = self.kinematics[side].rotation_shank_from_imu(quat_to_matrix(imu.quat))
+        return self._tick_cache[side]
+
+    def _pelvis_state(self, reading: SensorReading) -> tuple[np.ndarray, np.ndarray]:
+        """Pelvis (roll, pitch, yaw) [rad] and angular velocity in the world [rad/s], once per tick."""
+        if "pelvis" not in self._tick_cache:
+            imu = reading.imus["pelvis_imu"]
+            rotation_imu = quat_to_matrix(imu.quat)
+            self._tick_cache["pelvis"] = (
+                rpy_from_rotation(rotation_imu @ self._pelvis_imu_to_body),
+                rotation_imu @ imu.gyro,
+            )
+        return self._tick_cache["pelvis"]
 
     def _swing_torques(
         self, reading: SensorReading, side: str, q_desired: np.ndarray, v_desired: np.ndarray
@@ -271,10 +286,7 @@ class AnkleCompensationController:
         v = reading.joint_velocities[index]
         kp, kd = self.kp[index], self.kd[index]
         if self.config.pelvis_loop:
-            imu = reading.imus["pelvis_imu"]
-            rotation_imu = quat_to_matrix(imu.quat)
-            rpy = rpy_from_rotation(rotation_imu @ self._pelvis_imu_to_body)
-            omega_world = rotation_imu @ imu.gyro
+            rpy, omega_world = self._pelvis_state(reading)
             yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
             error_local = setpoint_rpy[:2] - rpy[:2]
             rate_local = setpoint_rate[:2]
@@ -321,6 +333,7 @@ class AnkleCompensationController:
         """Torques for one control tick. ``dt`` [s] is the nominal control period (unused by the
         computation, which reads ``reading.time``, kept for the controller interface)."""
         reading, faults = self._sanitize(reading)
+        self._tick_cache: dict[str, object] = {}
         time = reading.time
         phase = (time - self.step_start) / self.trajectory.step_duration[self.stance]
         swing_force = float(reading.load_cells[self.swing][:, 2].sum())

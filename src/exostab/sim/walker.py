@@ -157,6 +157,7 @@ def simulate_walk(
         i for i in range(model.ngeom) if model.geom(i).name.startswith("tile_")
     }
     sole_sites = {foot.side: model.site(foot.sole_frame_name).id for foot in description.feet}
+    ground_array, sole_array = np.array(sorted(ground_geoms)), np.array(sorted(sole_geoms))
     step_duration = gait.domains[0].step_duration
     max_time = (
         settings.max_time if settings.max_time is not None else settings.steps * 1.5 * step_duration + 2.0
@@ -246,14 +247,16 @@ def simulate_walk(
                 f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg, {plane} plane "
                 f"(roll {math.degrees(roll):+.0f}, pitch {math.degrees(pitch):+.0f} deg)"
             )
-        else:
-            for contact in data.contact[: data.ncon]:
-                pair = {int(contact.geom1), int(contact.geom2)}
-                if pair & ground_geoms and not pair & sole_geoms:
-                    other = (pair - ground_geoms).pop() if pair - ground_geoms else contact.geom1
-                    body = model.body(model.geom_bodyid[other]).name
-                    fall_reason = f"{body} touched the ground"
-                    break
+        elif data.ncon:
+            # Vectorised over the contacts (this runs every tick): ground vs a non-sole geom.
+            pairs = data.contact.geom[: data.ncon]
+            on_ground = np.isin(pairs, ground_array)
+            with_sole = np.isin(pairs, sole_array).any(axis=1)
+            touching = on_ground.any(axis=1) & ~with_sole & ~on_ground.all(axis=1)
+            if touching.any():
+                pair = pairs[np.flatnonzero(touching)[0]]
+                other = pair[1] if on_ground[np.flatnonzero(touching)[0], 0] else pair[0]
+                fall_reason = f"{model.body(model.geom_bodyid[other]).name} touched the ground"
         if fall_reason or status.steps >= settings.steps or data.time >= max_time:
             break
         if progress is not None and data.time >= next_progress:
