@@ -26,6 +26,7 @@ from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
 from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.push import Push, apply_pushes
 from exostab.sim.reality_gap import CommandDelay, RealityGap, sample_gap
 
 logger = logging.getLogger(__name__)
@@ -36,7 +37,8 @@ class WalkSettings:
     """steps: stop after this many steps (impacts); max_time [s]: stop then (None: 1.5 step
     durations per step + 2 s); control_period [s]; fall_height [m]: pelvis below it is a fall;
     fall_tilt [rad]: pelvis tilt above it is a fall; initial_sink [m]: the start state is lowered
-    by this much so the soft contact starts near equilibrium; log: keep per-tick arrays."""
+    by this much so the soft contact starts near equilibrium; log: keep per-tick arrays;
+    pushes: forces on the pelvis (:class:`~exostab.sim.push.Push`, times from the walk's start)."""
 
     steps: int = 20
     max_time: float | None = None
@@ -45,6 +47,7 @@ class WalkSettings:
     fall_tilt: float = math.radians(35.0)
     initial_sink: float = 0.002
     log: bool = False
+    pushes: tuple[Push, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -228,9 +231,13 @@ def simulate_walk(
             logs["swing_sole_rpy"].append(rpy_from_rotation(data.site_xmat[swing_site].reshape(3, 3)))
 
         data.ctrl[:] = delay.push(command.torques)
+        if settings.pushes:
+            apply_pushes(model, data, settings.pushes)
         # Second half of this step (step1 ran before the reading), then any further substeps.
         mujoco.mj_step2(model, data)
         for _ in range(substeps - 1):
+            if settings.pushes:
+                apply_pushes(model, data, settings.pushes)
             mujoco.mj_step(model, data)
         if frame_callback is not None:
             frame_callback(model, data)
