@@ -31,6 +31,7 @@ import numpy as np
 from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
 from exostab.control.cop_filter import CopFilter
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
+from exostab.control.pelvis_loop import pelvis_loop_correction
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.gait_file import Gait
@@ -100,14 +101,6 @@ class ControllerConfig:
     def ankle_compensation(self) -> bool:
         """Any ankle component is on."""
         return self.swing_foot_ik or self.pelvis_loop or self.cop_filter
-
-
-def _solve2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """2 × 2 linear solve by Cramer's rule (numpy's general solver costs ~15 µs per call)."""
-    (a, b), (c, d) = matrix.tolist()
-    v0, v1 = vector.tolist()
-    determinant = a * d - b * c
-    return np.array([(d * v0 - b * v1) / determinant, (a * v1 - c * v0) / determinant])
 
 
 def _smoothstep(x: float) -> float:
@@ -287,32 +280,12 @@ class AnkleCompensationController:
         kp, kd = self.kp[index], self.kd[index]
         if self.config.pelvis_loop:
             rpy, omega_world = self._pelvis_state(reading)
-            yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
-            error_local = setpoint_rpy[:2] - rpy[:2]
-            rate_local = setpoint_rate[:2]
-            # Roll/pitch errors and rates as world-axis rotations (the gait yaws a few degrees).
-            error = np.array(
-                [
-                    yaw_c * error_local[0] - yaw_s * error_local[1],
-                    yaw_s * error_local[0] + yaw_c * error_local[1],
-                ]
-            )
-            error_rate = (
-                np.array(
-                    [
-                        yaw_c * rate_local[0] - yaw_s * rate_local[1],
-                        yaw_s * rate_local[0] + yaw_c * rate_local[1],
-                    ]
-                )
-                - omega_world[:2]
-            )
-            # Foot fixed: the body above the ankle turns by −(s q̇_sa + a q̇_ha) in the world.
             axis_sagittal, axis_henke = self.kinematics[side].axes_in_world(
                 self._shank_rotation(reading, side), q[0]
             )
-            jacobian = -np.array([[axis_sagittal[0], axis_henke[0]], [axis_sagittal[1], axis_henke[1]]])
-            correction = _solve2(jacobian, error)
-            correction_rate = _solve2(jacobian, error_rate)
+            correction, correction_rate = pelvis_loop_correction(
+                rpy, omega_world, setpoint_rpy, setpoint_rate, axis_sagittal, axis_henke
+            )
             torques = (
                 self.config.pelvis_kp_scale * kp * correction
                 + self.config.pelvis_kd_scale * kd * correction_rate

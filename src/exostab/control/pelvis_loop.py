@@ -1,0 +1,58 @@
+"""Pelvis orientation closed through the stance ankle (paper Sec. III-B, "closing the loop").
+
+With the stance foot fixed on the ground, turning the sagittal and Henke ankle joints by
+(q̇_sa, q̇_ha) turns everything above the ankle by −(s q̇_sa + a q̇_ha) in the world, with s, a
+the two ankle axes in the world. So a pelvis roll/pitch error (about the world's x and y) maps
+to ankle-joint corrections through the 2 × 2 matrix −[s a] restricted to (x, y). The controller
+then applies its ankle PD gains to those corrections instead of to the ankle-angle errors.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def solve2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """2 × 2 linear solve by Cramer's rule (numpy's general solver costs ~15 µs per call)."""
+    (a, b), (c, d) = matrix.tolist()
+    v0, v1 = vector.tolist()
+    determinant = a * d - b * c
+    return np.array([(d * v0 - b * v1) / determinant, (a * v1 - c * v0) / determinant])
+
+
+def pelvis_loop_correction(
+    rpy_pelvis: np.ndarray,
+    angular_velocity_pelvis_in_world: np.ndarray,
+    setpoint_rpy: np.ndarray,
+    setpoint_rate: np.ndarray,
+    axis_sagittal_in_world: np.ndarray,
+    axis_henke_in_world: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ankle-joint corrections (sagittal, Henke) in [rad] and their rates in [rad/s] that
+    remove the pelvis roll/pitch error.
+
+    rpy_pelvis: measured (roll, pitch, yaw) [rad]; angular_velocity_pelvis_in_world [rad/s];
+    setpoint_rpy (roll, pitch, …) [rad] and setpoint_rate [rad/s] are in the pelvis's heading
+    frame (the gait yaws a few degrees), rotated here to world axes.
+    """
+    yaw_c, yaw_s = math.cos(rpy_pelvis[2]), math.sin(rpy_pelvis[2])
+    error_local = np.asarray(setpoint_rpy[:2]) - np.asarray(rpy_pelvis[:2])
+    rate_local = np.asarray(setpoint_rate[:2])
+    error = np.array(
+        [yaw_c * error_local[0] - yaw_s * error_local[1], yaw_s * error_local[0] + yaw_c * error_local[1]]
+    )
+    error_rate = (
+        np.array(
+            [yaw_c * rate_local[0] - yaw_s * rate_local[1], yaw_s * rate_local[0] + yaw_c * rate_local[1]]
+        )
+        - np.asarray(angular_velocity_pelvis_in_world)[:2]
+    )
+    jacobian = -np.array(
+        [
+            [axis_sagittal_in_world[0], axis_henke_in_world[0]],
+            [axis_sagittal_in_world[1], axis_henke_in_world[1]],
+        ]
+    )
+    return solve2(jacobian, error), solve2(jacobian, error_rate)
