@@ -1,0 +1,172 @@
+"""The single-support test stand shared by the push test (Fig. 9) and the tilting platform
+(Fig. 10-11).
+
+The exoskeleton starts in the static one-leg balance pose (:mod:`.balance_pose`), right sole
+flat on the ground, and is held there by :class:`~exostab.control.pose_hold.PoseHoldController`.
+Optionally the right foot stands on a platform pivoting about the world's y axis through the
+right ankle's ground projection; its pitch follows a prescribed profile (the platform is
+kinematically driven: its angle and rate are set at every physics step, so contact forces do not
+move it). Pushes (:class:`~exostab.sim.push.Push`) act on the pelvis.
+
+The stand's ground contact is stiffer than the walking default (``CONTACT_TIMECONST``): with
+the default 0.02 s soft contact the whole robot rocks ±2° on the sinking sole while balancing on
+one foot, which hides the effect being tested; a test stand on a rigid floor or steel platform
+is closer to 0.005 s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from exostab.control.pose_hold import PoseHoldConfig, PoseHoldController
+from exostab.experiments.balance_pose import STANCE, BalancePose
+from exostab.model.description import ExoDescription
+from exostab.model.mjcf import actuated_addresses, mjcf_string
+from exostab.model.rotations import rpy_from_rotation
+from exostab.model.sim_options import ContactSettings, SimulationOptions
+from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.push import Push, apply_pushes
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+
+CONTACT_TIMECONST = 0.005
+"""Ground contact time constant of the stand in [s] (see the module docstring)."""
+PLATFORM_THICKNESS = 0.03
+"""Platform thickness in [m]: its top surface is this high above the floor at zero pitch."""
+PLATFORM_HALF_SIZE = (0.25, 0.15)
+"""Platform half length and width in [m]."""
+
+
+@dataclass(frozen=True)
+class SingleSupportRun:
+    """Logs of one stand run, sampled at every 1 ms tick.
+
+    time (N,) [s]; corner_forces (N, 4, 3) [N]: stance load cells in the sole frame (front left,
+    front right, rear left, rear right); cop (N, 2) [m] in the sole frame (NaN when unloaded);
+    foot_rpy, pelvis_rpy (N, 3) [rad] in the world; platform_pitch (N,) [rad] (zeros without a
+    platform); cop_saturated (N,) bool; fell: the pelvis dropped 0.25 m below its start or
+    tilted over 30°, or a non-sole body touched the ground, at ``fall_time`` [s] (NaN if not).
+    """
+
+    time: np.ndarray
+    corner_forces: np.ndarray
+    cop: np.ndarray
+    foot_rpy: np.ndarray
+    pelvis_rpy: np.ndarray
+    platform_pitch: np.ndarray
+    cop_saturated: np.ndarray
+    fell: bool
+    fall_time: float
+
+
+def build_stand_model(description: ExoDescription, platform: bool = False) -> mujoco.MjModel:
+    """The model on the stand's stiff floor, with a pivoting platform body under the right foot
+    if ``platform`` (hinge ``platform_pitch`` about y through the world origin at the platform's
+    top surface: the pose's right sole sits at the origin)."""
+    options = SimulationOptions(
+        contact=ContactSettings(solref_timeconst=CONTACT_TIMECONST), collision_links=True
+    )
+    spec = mujoco.MjSpec.from_string(mjcf_string(description, options=options))
+    if platform:
+        floor = spec.geom("floor")
+        body = spec.worldbody.add_body(name="platform", pos=[0.0, 0.0, PLATFORM_THICKNESS])
+        # Kinematically driven; the large armature keeps the solver from moving it within a step.
+        body.add_joint(name="platform_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0], armature=1e4)
+        body.add_geom(
+            name="platform_top",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[PLATFORM_HALF_SIZE[0], PLATFORM_HALF_SIZE[1], PLATFORM_THICKNESS / 2],
+            pos=[0.0, 0.0, -PLATFORM_THICKNESS / 2],
+            mass=20.0,
+            contype=0,
+            conaffinity=floor.conaffinity,
+            solref=floor.solref,
+            solimp=floor.solimp,
+            friction=floor.friction,
+            condim=floor.condim,
+            rgba=[0.55, 0.45, 0.35, 1.0],
+        )
+    return spec.compile()
+
+
+def run_single_support(
+    description: ExoDescription,
+    pose: BalancePose,
+    config: PoseHoldConfig,
+    duration: float,
+    pushes: tuple[Push, ...] = (),
+    platform_pitch: Callable[[float], tuple[float, float]] | None = None,
+    seed: int = 0,
+) -> SingleSupportRun:
+    """Hold ``pose`` for ``duration`` [s] under ``config``; ``platform_pitch(t) -> (angle [rad],
+    rate [rad/s])`` drives the platform (none if None). Sensors are exact (``ideal`` profile);
+    ``seed`` only seeds the sensor model, for interface symmetry with the walks."""
+    if config.stance != STANCE:
+        raise ValueError(
+            f"config.stance: the balance pose stands on the {STANCE} foot, got {config.stance!r}"
+        )
+    model = build_stand_model(description, platform=platform_pitch is not None)
+    data = mujoco.MjData(model)
+    qpos_address, _ = actuated_addresses(model, description)
+    data.qpos[:7] = pose.qpos[:7]
+    data.qpos[qpos_address] = pose.qpos[7:]
+    # Start with the sole 1 mm into the stiff contact (≈ its static sink) so it does not drop.
+    data.qpos[2] += (PLATFORM_THICKNESS if platform_pitch is not None else 0.0) - 0.001
+    platform_joint = model.joint("platform_pitch") if platform_pitch is not None else None
+    mujoco.mj_forward(model, data)
+    pelvis_rpy_target = rpy_from_rotation(data.xmat[1].reshape(3, 3))
+    controller = PoseHoldController(description, pose.qpos[7:], pelvis_rpy_target, config)
+    sensors = sample_gap(load_reality_gap("ideal"), seed).sensor_model()
+    reader = FootForceReader(model, description)
+    cell_array = reader.arrays[STANCE]
+    foot_site = model.site(f"{STANCE}_sole").id
+    ground = {model.geom("floor").id} | ({model.geom("platform_top").id} if platform_joint else set())
+    sole = model.geom(f"{STANCE}_sole_box").id
+    swing_sole = model.geom(f"{'left' if STANCE == 'right' else 'right'}_sole_box").id
+    start_height = float(data.qpos[2])
+    steps = int(round(duration / model.opt.timestep))
+    logs: dict[str, list] = {key: [] for key in ("time", "cells", "cop", "foot", "pelvis", "platform", "sat")}
+    fall_time = math.nan
+    for _ in range(steps):
+        if platform_joint is not None:
+            angle, rate = platform_pitch(data.time)
+            data.qpos[platform_joint.qposadr[0]] = angle
+            data.qvel[platform_joint.dofadr[0]] = rate
+        mujoco.mj_step1(model, data)
+        reading = sensors.read(model, data, description, reader)
+        command = controller.step(reading, model.opt.timestep)
+        data.ctrl[:] = command.torques
+        apply_pushes(model, data, pushes)
+        mujoco.mj_step2(model, data)
+        cells = reading.load_cells[STANCE]
+        logs["time"].append(reading.time)
+        logs["cells"].append(cells)
+        logs["cop"].append(cell_array.center_of_pressure(cells, min_normal_force=10.0))
+        logs["foot"].append(rpy_from_rotation(data.site_xmat[foot_site].reshape(3, 3)))
+        logs["pelvis"].append(rpy_from_rotation(data.xmat[1].reshape(3, 3)))
+        logs["platform"].append(data.qpos[platform_joint.qposadr[0]] if platform_joint is not None else 0.0)
+        logs["sat"].append(command.cop_saturated)
+        if math.isnan(fall_time):
+            tilt = math.acos(min(1.0, data.xmat[1][8]))
+            touching = any(
+                (int(g0) in ground) != (int(g1) in ground) and not {int(g0), int(g1)} & {sole, swing_sole}
+                for g0, g1 in data.contact.geom[: data.ncon]
+            )
+            if data.qpos[2] < start_height - 0.25 or tilt > math.radians(30.0) or touching:
+                fall_time = float(data.time)
+                break
+    return SingleSupportRun(
+        time=np.asarray(logs["time"]),
+        corner_forces=np.asarray(logs["cells"]),
+        cop=np.asarray(logs["cop"], dtype=float),
+        foot_rpy=np.asarray(logs["foot"]),
+        pelvis_rpy=np.asarray(logs["pelvis"]),
+        platform_pitch=np.asarray(logs["platform"], dtype=float),
+        cop_saturated=np.asarray(logs["sat"], dtype=bool),
+        fell=not math.isnan(fall_time),
+        fall_time=fall_time,
+    )
