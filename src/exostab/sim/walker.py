@@ -27,7 +27,7 @@ from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.push import Push, apply_pushes
-from exostab.sim.reality_gap import CommandDelay, RealityGap, sample_gap
+from exostab.sim.reality_gap import CommandDelay, RealityGap, SampledGap, sample_gap
 
 logger = logging.getLogger(__name__)
 
@@ -120,18 +120,21 @@ def simulate_walk(
     settings: WalkSettings | None = None,
     progress: Callable[[float, int], None] | None = None,
     frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+    realisation: SampledGap | None = None,
 ) -> WalkResult:
     """Walk ``gait`` with the controller in MuJoCo under reality gap ``gap`` sampled with ``seed``.
 
     The controller is built from the nominal ``description`` (it does not know the gap); the
     simulated model is the sampled one. ``progress(time, steps)`` is called about 20 times per
-    simulated second; ``frame_callback(model, data)`` at every control tick (for video).
+    simulated second; ``frame_callback(model, data)`` at every control tick (for video, or cheap
+    per-tick metrics). ``realisation``: a ready sampled gap to simulate instead of
+    ``sample_gap(gap, seed)`` (robustness campaigns set chosen parameter values this way).
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
     impact, ik_converged, cop_saturated, desired and actual pelvis rpy, swing-sole rpy.
     """
     settings = settings or WalkSettings()
-    sampled = sample_gap(gap, seed)
+    sampled = realisation if realisation is not None else sample_gap(gap, seed)
     simulated_description = sampled.description(description)
     # Link collisions make "any non-sole body touching the ground" detectable.
     options = sampled.simulation_options(collision_links=True)
