@@ -48,5 +48,5 @@ def test_cli_writes_pose_and_image(tmp_path, capsys):
     assert main(["experiment", "balance-pose", "--out", str(tmp_path), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     saved = json.loads((tmp_path / "balance_pose.json").read_text())
-    assert len(saved["qpos_mujoco"]) == 19 and payload["success"]
+    assert len(saved["qpos_mujoco"]) == 19 and payload["metrics"]["status"] == "Solve_Succeeded"
     assert (tmp_path / "balance_pose.png").stat().st_size > 10_000

@@ -32,7 +32,8 @@ def test_ik_keeps_the_foot_flat_while_the_shank_sweeps(description):
 
 
 def test_cli(tmp_path, capsys):
-    assert main(["experiment", "hanging-leg", "--duration", "2", "--out", str(tmp_path), "--json"]) == 0
+    assert main(["experiment", "hanging-leg", "--quick", "--out", str(tmp_path), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (tmp_path / "hanging_leg.png").exists()
-    assert set(payload["runs"]) == {"ik", "joint"}
+    assert {"ik", "joint"} <= set(payload["metrics"])
+    assert payload["verdict"] == "matches"

@@ -7,15 +7,14 @@ line of output.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from exostab import __version__
 from exostab.atomic_io import write_text_atomic
+from exostab.cli.common import add_json, emit_json, progress_bar
 from exostab.errors import ExostabError
 
 PATIENT_MODEL = "patient"
@@ -39,8 +38,13 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_json(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true", help="print a JSON object as the last line")
+def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_model_arguments(parser)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random inputs (disturbances, gap)")
+    parser.add_argument("--quick", action="store_true", help="short version (fewer seeds, shorter runs)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="processes for the walks (default: all CPUs)"
+    )
 
 
 def _description(args: argparse.Namespace):
@@ -51,10 +55,6 @@ def _description(args: argparse.Namespace):
 
         return patient_description(Patient(mass=args.user_mass, height=args.user_height))
     return load_description(args.model)
-
-
-def _emit_json(payload: dict[str, Any]) -> None:
-    print(json.dumps(payload, sort_keys=True))
 
 
 def _cmd_model_info(args: argparse.Namespace) -> int:
@@ -95,7 +95,7 @@ def _cmd_model_info(args: argparse.Namespace) -> int:
     for name in load_cells:
         print(f"    {name:<34}{'load cell':<16}dim 3 (from the sole force/torque, rigid-plate model)")
     if args.json:
-        _emit_json(
+        emit_json(
             {
                 "model": description.name,
                 "nq": model.nq,
@@ -123,7 +123,7 @@ def _cmd_model_export(args: argparse.Namespace) -> int:
     if args.format == "mjcf":
         print(f"  view it: python -m mujoco.viewer --mjcf={path}")
     if args.json:
-        _emit_json({"model": description.name, "format": args.format, "path": str(path)})
+        emit_json({"model": description.name, "format": args.format, "path": str(path)})
     return 0
 
 
@@ -142,7 +142,7 @@ def _cmd_model_crosscheck(args: argparse.Namespace) -> int:
         f"{report.wall_time:.1f} s"
     )
     if args.json:
-        _emit_json(
+        emit_json(
             {
                 "model": description.name,
                 "seeds": report.seeds,
@@ -171,7 +171,7 @@ def _cmd_figure_impact_angle(args: argparse.Namespace) -> int:
     )
     print(f"  wrote {result.png} and {result.csv}")
     if args.json:
-        _emit_json(
+        emit_json(
             {
                 "model": description.name,
                 "com_x": geometry.com_x,
@@ -238,7 +238,7 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
     else:
         print("  not written (solver did not converge; --save-failed writes it anyway)")
     if args.json:
-        _emit_json(
+        emit_json(
             {
                 "status": result.status,
                 "success": result.success,
@@ -265,7 +265,7 @@ def _cmd_gait_check(args: argparse.Namespace) -> int:
     for figure in figures:
         print(f"  wrote {figure}")
     if args.json:
-        _emit_json(
+        emit_json(
             {
                 "gait": str(_gait_path(args.gait)),
                 "passed": report.passed,
@@ -299,7 +299,7 @@ def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
         f"{gait.domains[0].step_duration:.3f} s) → {path}"
     )
     if args.json:
-        _emit_json({"out": str(path), "step_length": gait.step_length, "step_width": gait.step_width})
+        emit_json({"out": str(path), "step_length": gait.step_length, "step_width": gait.step_width})
     return 0
 
 
@@ -311,14 +311,8 @@ def _cmd_gait_export_frost(args: argparse.Namespace) -> int:
     path = save_frost_yaml(gait, args.out)
     print(f"exported {_gait_path(args.gait)} as FROST Bezier YAML → {path}")
     if args.json:
-        _emit_json({"out": str(path)})
+        emit_json({"out": str(path)})
     return 0
-
-
-def _progress_bar(total: float, unit: str, description: str):
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit=unit, desc=description, leave=False, dynamic_ncols=True, disable=None)
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:
@@ -340,7 +334,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         from exostab.sim.video import VideoRecorder
 
         recorder = VideoRecorder(args.video)
-    bar = _progress_bar(args.steps, "step", f"walk ({args.ankle}, {gap.name}, seed {args.seed})")
+    bar = progress_bar(args.steps, "step", f"walk ({args.ankle}, {gap.name}, seed {args.seed})")
 
     def progress(_time: float, steps: int) -> None:
         bar.update(steps - bar.n)
@@ -379,7 +373,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     if video:
         print(f"  wrote video {video}")
     if args.json:
-        _emit_json({**result.summary(), "video": str(video) if video else None, "log": args.log})
+        emit_json({**result.summary(), "video": str(video) if video else None, "log": args.log})
     return 0
 
 
@@ -390,7 +384,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     description = _description(args)
     gait = _load_gait_argument(args.gait, description)
     gap = load_reality_gap(args.profile)
-    bar = _progress_bar(2 * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
+    bar = progress_bar(2 * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
 
     def progress(done: int, _total: int) -> None:
         bar.update(done - bar.n)
@@ -406,7 +400,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     for figure in figures:
         print(f"  wrote {figure}")
     if args.json:
-        _emit_json(
+        emit_json(
             {
                 "profile": gap.name,
                 "seeds": args.seeds,
@@ -424,79 +418,111 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_experiment_hanging_leg(args: argparse.Namespace) -> int:
-    import math
+def _experiment_context(args: argparse.Namespace, out_dir: Path, progress=None):
+    from exostab.experiments.catalog import ExperimentContext
 
-    from exostab.experiments.hanging_leg import run_hanging_leg, write_hanging_leg_figure
-
-    description = _description(args)
-    runs = [run_hanging_leg(description, mode, args.seed, args.duration) for mode in ("ik", "joint")]
-    figure = write_hanging_leg_figure(runs, Path(args.out))
-    print(f"hanging-leg test (seed {args.seed}, {args.duration:.0f} s; statistics after the first second)")
-    print(
-        f"  {'ankle':<22}{'foot roll max/RMS [deg]':>26}{'foot pitch max/RMS [deg]':>27}"
-        f"{'shank roll/pitch range [deg]':>31}"
+    return ExperimentContext(
+        description=_description(args),
+        out_dir=out_dir,
+        seed=args.seed,
+        quick=args.quick,
+        workers=args.workers,
+        progress=progress,
     )
-    for run in runs:
-        label = "swing-foot IK" if run.mode == "ik" else "held at zero (no IK)"
-        print(
-            f"  {label:<22}{math.degrees(run.foot.roll_max):>14.2f} / {math.degrees(run.foot.roll_rms):<9.2f}"
-            f"{math.degrees(run.foot.pitch_max):>15.2f} / {math.degrees(run.foot.pitch_rms):<9.2f}"
-            f"{math.degrees(run.shank.roll_range):>19.1f} / {math.degrees(run.shank.pitch_range):<9.1f}"
-        )
-    print(f"  wrote {figure}")
+
+
+def _print_outcome(outcome) -> None:
+    print(f"{outcome.name} ({outcome.paper}), {outcome.wall_time:.1f} s")
+    for line in outcome.lines:
+        print(f"  {line}")
+    print(f"  paper: {outcome.claim}")
+    print(f"  ours:  {outcome.result}")
+    print(f"  verdict: {outcome.verdict} ({outcome.verdict_rule})")
+    for path in (*outcome.figures, *outcome.files):
+        print(f"  wrote {path}")
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from exostab.experiments.catalog import EXPERIMENTS, run_experiment
+
+    name = args.experiment_command
+    out_dir = Path(args.out or f"results/{name.replace('-', '_')}")
+    bar = progress_bar(100, "%", f"{name}{' (quick)' if args.quick else ''}")
+
+    def progress(fraction: float) -> None:
+        bar.update(round(100 * fraction) - bar.n)
+
+    outcome = run_experiment(name, _experiment_context(args, out_dir, progress))
+    bar.close()
+    _print_outcome(outcome)
     if args.json:
-        _emit_json(
-            {
-                "seed": args.seed,
-                "duration": args.duration,
-                "figure": str(figure),
-                "runs": {
-                    run.mode: {
-                        "foot": run.foot.__dict__,
-                        "shank": run.shank.__dict__,
-                        "ik_failures": run.ik_failures,
-                    }
-                    for run in runs
-                },
-            }
-        )
+        emit_json(outcome.to_json() | {"title": EXPERIMENTS[name].title})
     return 0
 
 
-def _cmd_experiment_balance_pose(args: argparse.Namespace) -> int:
-    from exostab.experiments.balance_pose import solve_balance_pose, write_balance_pose_outputs
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import time
 
-    description = _description(args)
-    pose = solve_balance_pose(description)
-    cop = pose.cop_in_sole * 1e3
-    print(
-        f"static one-leg balance pose: {pose.status} after {pose.iterations} iterations "
-        f"({pose.solve_time:.2f} s)"
+    from exostab.errors import ConfigError
+    from exostab.experiments.catalog import EXPERIMENTS, run_experiment
+    from exostab.experiments.report import write_report
+
+    names = list(EXPERIMENTS)
+    if args.only:
+        names = [name.strip() for name in args.only.split(",") if name.strip()]
+        unknown = [name for name in names if name not in EXPERIMENTS]
+        if unknown:
+            raise ConfigError(
+                f"--only: unknown experiment {unknown[0]!r} (expected {', '.join(EXPERIMENTS)})"
+            )
+    out_dir = Path(args.out)
+    costs = {name: EXPERIMENTS[name].quick_cost if args.quick else EXPERIMENTS[name].cost for name in names}
+    total = sum(costs.values())
+    bar = progress_bar(total, "s", "reproduce")
+    outcomes = []
+    start = time.perf_counter()
+    done_before = 0.0
+    for name in names:
+        bar.set_description(f"reproduce: {name}")
+
+        def progress(fraction: float, base=done_before, cost=costs[name]) -> None:
+            bar.update(base + fraction * cost - bar.n)
+
+        outcome = run_experiment(name, _experiment_context(args, out_dir / name.replace("-", "_"), progress))
+        outcomes.append(outcome)
+        done_before += costs[name]
+        bar.update(done_before - bar.n)
+    bar.close()
+    command = (
+        "exostab reproduce"
+        + (" --quick" if args.quick else "")
+        + (f" --only {args.only}" if args.only else "")
     )
-    print(
-        f"  stance (right) Fz {pose.wrench[2]:.1f} N; COP in the sole frame "
-        f"({cop[0]:+.1f}, {cop[1]:+.1f}) mm; swing sole height {pose.swing_height * 1e3:.1f} mm"
+    markdown, report_json = write_report(
+        outcomes,
+        out_dir,
+        quick=args.quick,
+        model=args.model,
+        command=command,
+        wall_time=time.perf_counter() - start,
     )
-    print(f"  {'joint':<26}{'angle [rad]':>12}{'torque [N·m]':>14}")
-    for name, angle, torque in zip(description.joint_names, pose.x[6:], pose.torques, strict=True):
-        print(f"  {name:<26}{angle:>12.3f}{torque:>14.1f}")
-    paths = write_balance_pose_outputs(description, pose, Path(args.out))
-    for path in paths.values():
-        print(f"  wrote {path}")
+    header = f"{'experiment':<22}{'paper':<24}{'verdict':<17}{'time':>7}"
+    print(header)
+    print("-" * len(header))
+    for outcome in outcomes:
+        print(f"{outcome.name:<22}{outcome.paper:<24}{outcome.verdict:<17}{outcome.wall_time:>6.0f}s")
+    print(f"wrote {markdown} and {report_json}")
     if args.json:
-        _emit_json(
+        emit_json(
             {
-                "status": pose.status,
-                "success": pose.success,
-                "torques": pose.torques.tolist(),
-                "qpos": pose.qpos.tolist(),
-                "cop_in_sole": pose.cop_in_sole.tolist(),
-                "swing_height": pose.swing_height,
-                **paths,
+                "report": str(markdown),
+                "report_json": str(report_json),
+                "quick": args.quick,
+                "verdicts": {o.name: o.verdict for o in outcomes},
+                "experiments": [o.to_json() for o in outcomes],
             }
         )
-    return 0 if pose.success else 1
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -514,13 +540,13 @@ def build_parser() -> argparse.ArgumentParser:
     model_commands = model.add_subparsers(dest="model_command", required=True)
     info = model_commands.add_parser("info", help="DOFs, masses per body, sensors")
     _add_model_arguments(info)
-    _add_json(info)
+    add_json(info)
     info.set_defaults(handler=_cmd_model_info)
     export = model_commands.add_parser("export", help="write the model as MJCF or URDF")
     _add_model_arguments(export)
     export.add_argument("--format", choices=("mjcf", "urdf"), required=True)
     export.add_argument("path", help="output file")
-    _add_json(export)
+    add_json(export)
     export.set_defaults(handler=_cmd_model_export)
     crosscheck = model_commands.add_parser(
         "crosscheck", help="MuJoCo vs Pinocchio vs adam agreement at random states (needs Pinocchio)"
@@ -528,7 +554,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_arguments(crosscheck)
     crosscheck.add_argument("--seeds", type=int, default=20, help="number of random states")
     crosscheck.add_argument("--tolerance", type=float, default=1e-9, help="pass threshold (relative)")
-    _add_json(crosscheck)
+    add_json(crosscheck)
     crosscheck.set_defaults(handler=_cmd_model_crosscheck)
 
     gait = commands.add_parser("gait", help="HZD gait optimisation, checking and FROST interop")
@@ -540,26 +566,26 @@ def build_parser() -> argparse.ArgumentParser:
     optimize.add_argument("--warm-start", help="gait file (or 'default') to start from")
     optimize.add_argument("--quiet", action="store_true", help="hide IPOPT's iteration log")
     optimize.add_argument("--save-failed", action="store_true", help="write the gait even if IPOPT fails")
-    _add_json(optimize)
+    add_json(optimize)
     optimize.set_defaults(handler=_cmd_gait_optimize)
     check = gait_commands.add_parser("check", help="verify a gait independently (MuJoCo inverse dynamics)")
     _add_model_arguments(check)
     check.add_argument("gait", help="gait file, or 'default' for the shipped gait")
     check.add_argument("--samples", type=int, default=200, help="samples per step")
     check.add_argument("--plot", help="directory for figures")
-    _add_json(check)
+    add_json(check)
     check.set_defaults(handler=_cmd_gait_check)
     frost_in = gait_commands.add_parser("import-frost", help="FROST Bezier YAML (AMBER layout) → gait file")
     _add_model_arguments(frost_in)
     frost_in.add_argument("yaml", help="FROST YAML file")
     frost_in.add_argument("--out", required=True, help="gait file to write")
-    _add_json(frost_in)
+    add_json(frost_in)
     frost_in.set_defaults(handler=_cmd_gait_import_frost)
     frost_out = gait_commands.add_parser("export-frost", help="gait file → FROST Bezier YAML (AMBER layout)")
     _add_model_arguments(frost_out)
     frost_out.add_argument("gait", help="gait file, or 'default'")
     frost_out.add_argument("--out", required=True, help="YAML file to write")
-    _add_json(frost_out)
+    add_json(frost_out)
     frost_out.set_defaults(handler=_cmd_gait_export_frost)
 
     walk = commands.add_parser("walk", help="walk the gait in MuJoCo with the ankle controller")
@@ -573,7 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
     walk.add_argument("--video", help="write an MP4 (headless rendering)")
     walk.add_argument("--log", help="write every sensor and command at the control rate (.npz)")
-    _add_json(walk)
+    add_json(walk)
     walk.set_defaults(handler=_cmd_walk)
     compare = commands.add_parser("compare", help="walks with vs without ankle compensation over many seeds")
     _add_model_arguments(compare)
@@ -583,25 +609,28 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")
     compare.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
     compare.add_argument("--out", default="results/compare", help="directory for figures")
-    _add_json(compare)
+    add_json(compare)
     compare.set_defaults(handler=_cmd_compare)
 
-    experiment = commands.add_parser("experiment", help="the paper's component experiments")
+    experiment = commands.add_parser("experiment", help="the paper's experiments, one at a time")
     experiment_commands = experiment.add_subparsers(dest="experiment_command", required=True)
-    hanging = experiment_commands.add_parser(
-        "hanging-leg", help="swing foot kept flat while hanging (Fig. 7)"
+    from exostab.experiments.catalog import EXPERIMENTS
+
+    for name, entry in EXPERIMENTS.items():
+        sub = experiment_commands.add_parser(name, help=entry.title)
+        _add_experiment_arguments(sub)
+        sub.add_argument("--out", help=f"output directory (default results/{name.replace('-', '_')})")
+        add_json(sub)
+        sub.set_defaults(handler=_cmd_experiment)
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="run every experiment and write a report (Markdown + PNGs) beside the paper's claims",
     )
-    _add_model_arguments(hanging)
-    hanging.add_argument("--seed", type=int, default=0, help="seed of the leg disturbance")
-    hanging.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
-    hanging.add_argument("--out", default="results/hanging_leg", help="output directory")
-    _add_json(hanging)
-    hanging.set_defaults(handler=_cmd_experiment_hanging_leg)
-    balance = experiment_commands.add_parser("balance-pose", help="static one-leg balance pose (Fig. 8)")
-    _add_model_arguments(balance)
-    balance.add_argument("--out", default="results/balance_pose", help="output directory")
-    _add_json(balance)
-    balance.set_defaults(handler=_cmd_experiment_balance_pose)
+    _add_experiment_arguments(reproduce)
+    reproduce.add_argument("--out", default="results/reproduce", help="report directory")
+    reproduce.add_argument("--only", help="comma list of experiments (default: all)")
+    add_json(reproduce)
+    reproduce.set_defaults(handler=_cmd_reproduce)
 
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
     figure_commands = figure.add_subparsers(dest="figure_command", required=True)
@@ -609,7 +638,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_arguments(impact)
     impact.add_argument("--out", default="results/impact_angle", help="output directory")
     impact.add_argument("--max-angle", type=float, default=10.0, help="angle range ± in degrees")
-    _add_json(impact)
+    add_json(impact)
     impact.set_defaults(handler=_cmd_figure_impact_angle)
     return parser
 

@@ -1,0 +1,534 @@
+"""The paper's experiments as one catalogue: each entry runs one experiment into a directory and
+returns an :class:`ExperimentOutcome` (metrics, figures, the paper's claim, our verdict).
+
+``exostab experiment NAME`` runs one entry, ``exostab reproduce`` runs them all and writes the
+report (:mod:`.report`). Each entry has a full and a ``quick`` size; the verdicts are computed
+from the measured metrics by the rule stated next to each (never written by hand).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from exostab.model.description import ExoDescription
+
+MATCH, PARTIAL, NO_MATCH = "matches", "partly matches", "does not match"
+
+
+@dataclass(frozen=True)
+class ExperimentContext:
+    """What every experiment gets: the model, its output directory, seed, size (quick or
+    full), worker processes for the walking ones (None: all CPUs), and a progress callback
+    ``progress(fraction done in [0, 1])``."""
+
+    description: ExoDescription
+    out_dir: Path
+    seed: int = 0
+    quick: bool = False
+    workers: int | None = None
+    progress: Callable[[float], None] | None = None
+
+    def report(self, fraction: float) -> None:
+        if self.progress is not None:
+            self.progress(min(max(fraction, 0.0), 1.0))
+
+
+@dataclass(frozen=True)
+class ExperimentOutcome:
+    """name; paper: figure/section reference; claim: the paper's statement; result: ours in
+    one sentence with numbers; verdict: :data:`MATCH`, :data:`PARTIAL` or :data:`NO_MATCH`;
+    verdict_rule: how the verdict follows from the metrics; metrics: JSON-ready numbers;
+    figures: PNG paths; lines: console table; command: the CLI command that reruns it;
+    wall_time [s]."""
+
+    name: str
+    paper: str
+    claim: str
+    result: str
+    verdict: str
+    verdict_rule: str
+    metrics: dict[str, Any]
+    figures: tuple[str, ...]
+    lines: tuple[str, ...] = ()
+    command: str = ""
+    wall_time: float = 0.0
+    files: tuple[str, ...] = field(default_factory=tuple)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "paper": self.paper,
+            "claim": self.claim,
+            "result": self.result,
+            "verdict": self.verdict,
+            "verdict_rule": self.verdict_rule,
+            "metrics": self.metrics,
+            "figures": list(self.figures),
+            "files": list(self.files),
+            "command": self.command,
+            "wall_time": self.wall_time,
+        }
+
+
+def _deg(value: float) -> float:
+    return math.degrees(value)
+
+
+# --------------------------------------------------------------------------- impact angle
+
+
+def impact_angle(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. III-A, Fig. 5: COM velocity error from an impact-angle error."""
+    from exostab.experiments.impact_angle import write_impact_angle_figure
+
+    result = write_impact_angle_figure(context.description, context.out_dir, max_angle_deg=10.0)
+    geometry = result.geometry
+    gained, lost = result.velocity_at_plus_5deg, result.velocity_at_minus_5deg
+    # Rule: the paper's point is that a few degrees of impact-angle error give a velocity error
+    # of the order of the walking speed (≈ 0.1–0.3 m/s); ≥ 0.5 m/s at ±5° supports it.
+    verdict = MATCH if min(abs(gained), abs(lost)) >= 0.5 else NO_MATCH
+    return ExperimentOutcome(
+        name="impact-angle",
+        paper="Sec. III-A, Fig. 5",
+        claim="even small deviations in the impact angle give a large deviation of the forward velocity",
+        result=(
+            f"COMx {geometry.com_x:.3f} m, COMz {geometry.com_z:.3f} m: ±5° at impact changes the COM "
+            f"velocity by {gained:+.2f} / {lost:+.2f} m/s (the gait walks at ≈ 0.2 m/s)"
+        ),
+        verdict=verdict,
+        verdict_rule="matches if |ΔV| ≥ 0.5 m/s at both +5° and −5°",
+        metrics={
+            "com_x": geometry.com_x,
+            "com_z": geometry.com_z,
+            "v_plus_5deg": gained,
+            "v_minus_5deg": lost,
+        },
+        figures=(str(result.png),),
+        files=(str(result.csv),),
+        lines=(
+            f"COMx = {geometry.com_x:.4f} m, COMz = {geometry.com_z:.4f} m",
+            f"V(+5°) = {gained:+.3f} m/s, V(−5°) = {lost:+.3f} m/s (signed: + gained, − lost)",
+        ),
+        command="exostab experiment impact-angle",
+    )
+
+
+# --------------------------------------------------------------------------- hanging leg
+
+
+def hanging_leg(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. III-B, Fig. 7: swing foot kept flat from the shank IMU while the leg is moved."""
+    from exostab.experiments.hanging_leg import run_hanging_leg, write_hanging_leg_figure
+
+    duration = 4.0 if context.quick else 10.0
+    runs = []
+    for index, mode in enumerate(("ik", "joint")):
+        runs.append(run_hanging_leg(context.description, mode, context.seed, duration))
+        context.report((index + 1) / 2)
+    figure = write_hanging_leg_figure(runs, context.out_dir)
+    ik, joint = runs
+    foot_ik = max(ik.foot.roll_max, ik.foot.pitch_max)
+    foot_joint = max(joint.foot.roll_max, joint.foot.pitch_max)
+    shank_range = min(ik.shank.roll_range, ik.shank.pitch_range)
+    # Rule: the shank must sweep > 10° in roll and pitch (the disturbance), the IK foot stay
+    # within 1°, and without IK the foot must follow the shank (> 3°).
+    ok = shank_range > math.radians(10.0) and foot_ik < math.radians(1.0) and foot_joint > math.radians(3.0)
+    lines = [f"{'ankle':<22}{'foot roll max':>15}{'foot pitch max':>16}{'shank roll/pitch range':>25}"]
+    for run in runs:
+        label = "swing-foot IK" if run.mode == "ik" else "held at zero (no IK)"
+        lines.append(
+            f"{label:<22}{_deg(run.foot.roll_max):>14.2f}°{_deg(run.foot.pitch_max):>15.2f}°"
+            f"{_deg(run.shank.roll_range):>15.1f}° / {_deg(run.shank.pitch_range):.1f}°"
+        )
+    return ExperimentOutcome(
+        name="hanging-leg",
+        paper="Sec. III-B, Fig. 7",
+        claim="with the leg moved by hand while hanging, the foot stays parallel to the ground",
+        result=(
+            f"shank swept ≥ {_deg(shank_range):.0f}° in roll and pitch; foot stayed within "
+            f"{_deg(foot_ik):.2f}° with the IK vs {_deg(foot_joint):.1f}° without"
+        ),
+        verdict=MATCH if ok else NO_MATCH,
+        verdict_rule="matches if the shank sweeps > 10° in roll and pitch, the foot stays < 1° with the IK "
+        "and moves > 3° without",
+        metrics={
+            run.mode: {"foot": run.foot.__dict__, "shank": run.shank.__dict__, "ik_failures": run.ik_failures}
+            for run in runs
+        }
+        | {"duration": duration, "seed": context.seed},
+        figures=(str(figure),),
+        lines=tuple(lines),
+        command=f"exostab experiment hanging-leg --seed {context.seed}"
+        + (" --quick" if context.quick else ""),
+    )
+
+
+# --------------------------------------------------------------------------- balance pose
+
+
+def _balance_pose(context: ExperimentContext):
+    from exostab.experiments.balance_pose import solve_balance_pose
+
+    return solve_balance_pose(context.description)
+
+
+def balance_pose(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. III-B, Fig. 8: the minimum-torque one-leg balance pose."""
+    from exostab.experiments.balance_pose import BalanceSettings, write_balance_pose_outputs
+
+    pose = _balance_pose(context)
+    paths = write_balance_pose_outputs(context.description, pose, context.out_dir)
+    settings = BalanceSettings()
+    cop_mm = pose.cop_in_sole * 1e3
+    torque_max = float(abs(pose.torques).max())
+    ok = pose.success and pose.swing_height >= settings.swing_clearance - 1e-6
+    return ExperimentOutcome(
+        name="balance-pose",
+        paper="Sec. III-B, Fig. 8",
+        claim="an optimisation finds the pose with the right foot flat, the left foot above the ground and "
+        "the COM over the stance foot, minimising the holding torques",
+        result=(
+            f"IPOPT {pose.status} in {pose.iterations} iterations; "
+            f"COP ({cop_mm[0]:+.1f}, {cop_mm[1]:+.1f}) mm "
+            f"in the sole frame, swing sole {pose.swing_height * 1e3:.0f} mm up, largest torque "
+            f"{torque_max:.0f} N·m"
+        ),
+        verdict=MATCH if ok else NO_MATCH,
+        verdict_rule="matches if IPOPT converges with every constraint met (swing clearance included)",
+        metrics={
+            "status": pose.status,
+            "iterations": pose.iterations,
+            "cop_in_sole": pose.cop_in_sole.tolist(),
+            "com_in_sole": pose.com_in_sole.tolist(),
+            "swing_height": pose.swing_height,
+            "torques": pose.torques.tolist(),
+        },
+        figures=tuple(p for p in paths.values() if p.endswith(".png")),
+        files=tuple(p for p in paths.values() if not p.endswith(".png")),
+        lines=tuple(
+            f"{name:<26}{angle:>+8.3f} rad{torque:>+9.1f} N·m"
+            for name, angle, torque in zip(
+                context.description.joint_names, pose.x[6:], pose.torques, strict=True
+            )
+        ),
+        command="exostab experiment balance-pose",
+    )
+
+
+# --------------------------------------------------------------------------- push test
+
+
+def push(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. III-B, Fig. 9: pushes on the one-leg pose with and without the COP filter."""
+    from exostab.experiments.push_recovery import run_push_test, write_push_figures
+
+    pose = _balance_pose(context)
+    count = 3 if context.quick else 10
+    result = run_push_test(
+        context.description,
+        pose,
+        context.seed,
+        count,
+        progress=lambda done, total: context.report(done / total),
+    )
+    paths = write_push_figures(result, context.out_dir)
+    by_key = {(s.mode, s.direction): s for s in result.summaries}
+    lines = [
+        f"{'stance ankle':<14}{'direction':<11}{'pushes':>7}{'lift-off':>10}{'fell':>7}"
+        f"{'largest impulse, foot flat':>28}{'smallest impulse, lift-off':>28}"
+    ]
+    for s in result.summaries:
+        smallest = (
+            "none lifted"
+            if math.isnan(s.smallest_impulse_with_lift_off)
+            else f"{s.smallest_impulse_with_lift_off:.1f} N·s"
+        )
+        lines.append(
+            f"{s.mode:<14}{s.direction:<11}{s.pushes:>7}{s.lift_off_fraction:>10.0%}{s.fall_fraction:>7.0%}"
+            f"{s.largest_impulse_without_lift_off:>24.1f} N·s{smallest:>28}"
+        )
+    lift_pd = sum(by_key[("pd", d)].lift_off_fraction for d in ("forward", "backward")) / 2
+    lift_filter = sum(by_key[("cop_filter", d)].lift_off_fraction for d in ("forward", "backward")) / 2
+    fall_pd = sum(by_key[("pd", d)].fall_fraction for d in ("forward", "backward")) / 2
+    fall_filter = sum(by_key[("cop_filter", d)].fall_fraction for d in ("forward", "backward")) / 2
+    flat_pd = max(by_key[("pd", d)].largest_impulse_without_lift_off for d in ("forward", "backward"))
+    flat_filter = max(
+        by_key[("cop_filter", d)].largest_impulse_without_lift_off for d in ("forward", "backward")
+    )
+    # Rule: the paper shows the filter keeps the foot flat under pushes that lift it without.
+    # Match: fewer lift-offs with the filter and no more falls; partial: fewer lift-offs but
+    # more falls (the foot stays flat while the robot topples over it); else no match.
+    if lift_filter < lift_pd and fall_filter <= fall_pd:
+        verdict = MATCH
+    elif lift_filter < lift_pd:
+        verdict = PARTIAL
+    else:
+        verdict = NO_MATCH
+    return ExperimentOutcome(
+        name="push",
+        paper="Sec. III-B, Fig. 9",
+        claim="pushed on the pelvis, the stance foot lifts off without the COP filter and stays flat with it",
+        result=(
+            f"{2 * count} seeded pushes per mode (50–350 N, 0.15–0.3 s): "
+            f"the foot lifted in {lift_pd:.0%} without "
+            f"vs {lift_filter:.0%} with the filter; the robot fell in {fall_pd:.0%} vs {fall_filter:.0%}; "
+            f"largest impulse with the foot flat {flat_pd:.1f} vs {flat_filter:.1f} N·s"
+        ),
+        verdict=verdict,
+        verdict_rule="matches if the filter lifts the foot in fewer pushes and topples no more; partly if it "
+        "lifts fewer but topples more",
+        metrics={
+            "summaries": [s.__dict__ for s in result.summaries],
+            "trials": [
+                {
+                    "mode": t.mode,
+                    "direction": t.direction,
+                    "peak_force": t.push.peak_force,
+                    "duration": t.push.duration,
+                    "impulse": t.push.impulse,
+                    "lifted": t.lift_off.lifted,
+                    "edge": t.lift_off.edge,
+                    "fell": t.fell,
+                }
+                for t in result.trials
+            ],
+            "seed": context.seed,
+        },
+        figures=(paths["example"], paths["outcomes"]),
+        lines=tuple(lines),
+        command=f"exostab experiment push --seed {context.seed}" + (" --quick" if context.quick else ""),
+    )
+
+
+# --------------------------------------------------------------------------- tilting platform
+
+
+def tilting_platform(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. III-B, Fig. 10-11: the pelvis loop keeps the pelvis level on a tilting platform."""
+    from exostab.experiments.tilting_platform import (
+        PlatformProfile,
+        run_tilting_platform,
+        write_tilting_figure,
+    )
+
+    pose = _balance_pose(context)
+    profile = PlatformProfile(amplitude=math.radians(5.0), period=4.0, cycles=1 if context.quick else 2)
+    runs = run_tilting_platform(
+        context.description, pose, profile, progress=lambda d, t: context.report(d / t)
+    )
+    figure = write_tilting_figure(runs, profile, context.out_dir)
+    loop, joint = runs["pelvis_loop"], runs["joint"]
+    lines = [
+        f"{'stance ankle':<14}{'pelvis Δ/amplitude':>20}{'RMS ratio':>11}"
+        f"{'foot − platform max':>21}{'fell':>6}"
+    ]
+    for mode, tilt in runs.items():
+        m = tilt.metrics
+        lines.append(
+            f"{mode:<14}{m.pelvis_ratio:>20.2f}{m.pelvis_rms_ratio:>11.2f}"
+            f"{_deg(m.foot_to_platform_max):>20.2f}°{'yes' if tilt.run.fell else 'no':>6}"
+        )
+    # Rule: with the loop the pelvis must stay within 30 % of the platform amplitude, upright
+    # for the whole motion, while the foot follows the platform (≤ 1°).
+    ok = (
+        not loop.run.fell
+        and loop.metrics.pelvis_ratio < 0.3
+        and loop.metrics.foot_to_platform_max < math.radians(1.0)
+    )
+    return ExperimentOutcome(
+        name="tilting-platform",
+        paper="Sec. III-B, Fig. 10-11",
+        claim="on a pivoting platform the pelvis pitch stays fairly constant while the foot pitch changes "
+        "drastically",
+        result=(
+            f"platform ±{_deg(profile.amplitude):.0f}° over {profile.period:.0f} s periods: pelvis deviation "
+            f"{loop.metrics.pelvis_ratio:.2f} × the amplitude with the pelvis loop, foot within "
+            f"{_deg(loop.metrics.foot_to_platform_max):.2f}° of the platform; without the loop "
+            + (
+                f"the robot turned with the platform and fell at {joint.run.fall_time:.1f} s"
+                if joint.run.fell
+                else f"the pelvis deviated {joint.metrics.pelvis_ratio:.2f} × the amplitude"
+            )
+        ),
+        verdict=MATCH if ok else NO_MATCH,
+        verdict_rule="matches if with the loop the pelvis deviates < 0.3 × the platform amplitude, the robot "
+        "stays up and the foot follows the platform within 1°",
+        metrics={
+            mode: {
+                **(tilt.metrics.__dict__ if tilt.metrics else {}),
+                "fell": tilt.run.fell,
+                "fall_time": tilt.run.fall_time,
+            }
+            for mode, tilt in runs.items()
+        }
+        | {"amplitude": profile.amplitude, "period": profile.period, "cycles": profile.cycles},
+        figures=(figure,),
+        lines=tuple(lines),
+        command="exostab experiment tilting-platform" + (" --quick" if context.quick else ""),
+    )
+
+
+# --------------------------------------------------------------------------- walking
+
+
+def _compare(context: ExperimentContext, profile: str, seeds: int, steps: int):
+    from exostab.experiments.walking import compare_walks, write_compare_figures
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import default_gait_path
+    from exostab.sim.reality_gap import load_reality_gap
+
+    gait = load_gait(default_gait_path(), context.description.joint_names)
+    result = compare_walks(
+        context.description,
+        gait,
+        load_reality_gap(profile),
+        seeds,
+        steps,
+        context.workers,
+        progress=lambda done, total: context.report(done / total),
+    )
+    figures = write_compare_figures(result, context.out_dir)
+    return result, figures
+
+
+def _walk_metrics(result) -> dict[str, Any]:
+    return {
+        "profile": result.profile,
+        "target_steps": result.target_steps,
+        "variants": [s.__dict__ for s in result.summaries],
+        "steps_walked": {name: [w.steps_walked for w in walks] for name, walks in result.walks.items()},
+        "fall_reasons": {name: [w.fall_reason for w in walks] for name, walks in result.walks.items()},
+    }
+
+
+def walking(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. IV, Fig. 13: simulated walking with vs without compensation (no reality gap)."""
+    from exostab.experiments.walking import format_table
+
+    seeds, steps = (2, 12) if context.quick else (5, 30)
+    result, figures = _compare(context, "ideal", seeds, steps)
+    off, on = result.summaries
+    # Rule: the paper's simulation fell after 4 steps without and walked > 26 with. Match: the
+    # uncompensated median falls within 8 steps and every compensated walk reaches the target
+    # (≥ 27 steps in the full run); partial: compensation walks clearly further (2× the median).
+    if off.steps_median <= 8 and off.fall_rate == 1.0 and on.success_rate == 1.0 and steps >= 27:
+        verdict = MATCH
+    elif on.steps_median >= 2 * max(off.steps_median, 1):
+        verdict = PARTIAL
+    else:
+        verdict = NO_MATCH
+    return ExperimentOutcome(
+        name="walking",
+        paper="Sec. IV, Fig. 13",
+        claim="in simulation the gait falls after 4 steps without ankle compensation and walks more than 26 "
+        "steps with it, with near perfect pelvis pitch and roll tracking",
+        result=(
+            f"ideal profile, {seeds} seeds × {steps} steps: "
+            f"without compensation median {off.steps_median:.0f} "
+            f"steps ({off.fall_rate:.0%} fell); with it median {on.steps_median:.0f}, {on.success_rate:.0%} "
+            f"reached {steps}; pelvis RMS roll/pitch "
+            f"{_deg(on.pelvis_roll_rms):.2f}°/{_deg(on.pelvis_pitch_rms):.2f}°"
+        ),
+        verdict=verdict,
+        verdict_rule="matches if (full run) every uncompensated walk falls, with a median within 8 steps, "
+        "and every compensated walk reaches ≥ 27; partly if compensation doubles the median",
+        metrics=_walk_metrics(result),
+        figures=tuple(str(f) for f in figures),
+        lines=tuple(format_table(result).splitlines()),
+        command="exostab experiment walking" + (" --quick" if context.quick else ""),
+    )
+
+
+def hardware_comparison(context: ExperimentContext) -> ExperimentOutcome:
+    """Sec. IV, Fig. 15: walking with the simulated reality gap (the hardware stand-in)."""
+    from exostab.experiments.walking import format_table
+
+    seeds, steps = (4, 10) if context.quick else (20, 30)
+    result, figures = _compare(context, "hardware", seeds, steps)
+    off, on = result.summaries
+    compensated = result.walks["with compensation"]
+    falls = [w.fall_reason for w in compensated if w.fell]
+    frontal = sum("frontal" in reason for reason in falls)
+    # Rule: the paper saw better sagittal (pitch) tracking with the controller but no frontal
+    # stabilisation (an operator corrected the frontal plane). Match: pitch RMS lower with
+    # compensation and at least half of the compensated walks' falls frontal; partial: the pitch
+    # improves but there are no compensated falls to show the frontal weakness, or they are not
+    # mostly frontal.
+    pitch_better = on.pelvis_pitch_rms < off.pelvis_pitch_rms
+    if pitch_better and falls and frontal >= len(falls) / 2:
+        verdict = MATCH
+    elif pitch_better:
+        verdict = PARTIAL
+    else:
+        verdict = NO_MATCH
+    return ExperimentOutcome(
+        name="hardware-comparison",
+        paper="Sec. IV, Fig. 15",
+        claim="on hardware the controller improves pelvis pitch tracking (sagittal plane) but does not "
+        "stabilise the frontal plane: the operator had to correct it",
+        result=(
+            f"hardware profile, {seeds} seeds × {steps} steps: "
+            f"pelvis pitch RMS {_deg(on.pelvis_pitch_rms):.2f}° "
+            f"with vs {_deg(off.pelvis_pitch_rms):.2f}° without; median steps {on.steps_median:.0f} vs "
+            f"{off.steps_median:.0f}; {len(falls)} of {len(compensated)} compensated walks fell, "
+            f"{frontal} of them in the frontal plane"
+        ),
+        verdict=verdict,
+        verdict_rule="matches if pitch RMS is lower with compensation and the compensated walks fall, at "
+        "least half of them in the frontal plane; partly if only the pitch improves",
+        metrics=_walk_metrics(result) | {"compensated_falls": len(falls), "frontal_falls": frontal},
+        figures=tuple(str(f) for f in figures),
+        lines=tuple(format_table(result).splitlines()),
+        command="exostab experiment hardware-comparison" + (" --quick" if context.quick else ""),
+    )
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A catalogue entry: name, title, the function, and its rough full/quick duration [s] on
+    one core (for the progress bar's weights)."""
+
+    name: str
+    title: str
+    run: Callable[[ExperimentContext], ExperimentOutcome]
+    cost: float
+    quick_cost: float
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment("impact-angle", "COM velocity vs impact angle (Fig. 5)", impact_angle, 2, 2),
+        Experiment("hanging-leg", "swing foot kept flat while hanging (Fig. 7)", hanging_leg, 12, 5),
+        Experiment("balance-pose", "static one-leg balance pose (Fig. 8)", balance_pose, 5, 5),
+        Experiment("push", "pushes with vs without the COP filter (Fig. 9)", push, 25, 8),
+        Experiment(
+            "tilting-platform", "pelvis loop on a tilting platform (Fig. 10-11)", tilting_platform, 6, 4
+        ),
+        Experiment("walking", "walking with vs without compensation, ideal (Fig. 13)", walking, 60, 10),
+        Experiment(
+            "hardware-comparison", "walking under the reality gap (Fig. 15)", hardware_comparison, 150, 15
+        ),
+    )
+}
+"""Every experiment, in the paper's order."""
+
+
+def run_experiment(name: str, context: ExperimentContext) -> ExperimentOutcome:
+    """Run catalogue entry ``name`` into ``context.out_dir``; the outcome carries its wall time."""
+    from dataclasses import replace
+
+    from exostab.errors import ConfigError
+
+    if name not in EXPERIMENTS:
+        raise ConfigError(f"experiment: unknown name {name!r} (expected one of {', '.join(EXPERIMENTS)})")
+    context.out_dir.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    outcome = EXPERIMENTS[name].run(context)
+    context.report(1.0)
+    return replace(outcome, wall_time=time.perf_counter() - start)
