@@ -86,6 +86,7 @@ def test_summary_bounds_impulses():
     )
     assert summary.smallest_impulse_with_lift_off == pytest.approx(Push(peak_force=200, duration=0.2).impulse)
     assert summary.lift_off_fraction == 0.5 and summary.fall_fraction == 0.25
+    assert summary.lift_off_when_standing == pytest.approx(1 / 3)
 
 
 def test_pushes_are_seeded():

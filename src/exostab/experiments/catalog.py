@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from exostab.model.description import ExoDescription
 
 MATCH, PARTIAL, NO_MATCH = "matches", "partly matches", "does not match"
@@ -239,7 +241,7 @@ def push(context: ExperimentContext) -> ExperimentOutcome:
     paths = write_push_figures(result, context.out_dir)
     by_key = {(s.mode, s.direction): s for s in result.summaries}
     lines = [
-        f"{'stance ankle':<14}{'direction':<11}{'pushes':>7}{'lift-off':>10}{'fell':>7}"
+        f"{'stance ankle':<14}{'direction':<11}{'pushes':>7}{'lift-off':>10}{'fell':>7}{'lift if stood':>15}"
         f"{'largest impulse, foot flat':>28}{'smallest impulse, lift-off':>28}"
     ]
     for s in result.summaries:
@@ -250,22 +252,32 @@ def push(context: ExperimentContext) -> ExperimentOutcome:
         )
         lines.append(
             f"{s.mode:<14}{s.direction:<11}{s.pushes:>7}{s.lift_off_fraction:>10.0%}{s.fall_fraction:>7.0%}"
+            f"{s.lift_off_when_standing:>15.0%}"
             f"{s.largest_impulse_without_lift_off:>24.1f} N·s{smallest:>28}"
         )
-    lift_pd = sum(by_key[("pd", d)].lift_off_fraction for d in ("forward", "backward")) / 2
-    lift_filter = sum(by_key[("cop_filter", d)].lift_off_fraction for d in ("forward", "backward")) / 2
-    fall_pd = sum(by_key[("pd", d)].fall_fraction for d in ("forward", "backward")) / 2
-    fall_filter = sum(by_key[("cop_filter", d)].fall_fraction for d in ("forward", "backward")) / 2
+
+    def pooled(mode: str, predicate) -> float:
+        group = [t for t in result.trials if t.mode == mode and predicate(t)]
+        return float(np.mean([t.lift_off.lifted for t in group])) if group else math.nan
+
+    def fall_rate(mode: str) -> float:
+        return float(np.mean([t.fell for t in result.trials if t.mode == mode]))
+
+    lift_pd, lift_filter = pooled("pd", lambda t: not t.fell), pooled("cop_filter", lambda t: not t.fell)
+    fall_pd, fall_filter = fall_rate("pd"), fall_rate("cop_filter")
     flat_pd = max(by_key[("pd", d)].largest_impulse_without_lift_off for d in ("forward", "backward"))
     flat_filter = max(
         by_key[("cop_filter", d)].largest_impulse_without_lift_off for d in ("forward", "backward")
     )
-    # Rule: the paper shows the filter keeps the foot flat under pushes that lift it without.
-    # Match: fewer lift-offs with the filter and no more falls; partial: fewer lift-offs but
-    # more falls (the foot stays flat while the robot topples over it); else no match.
-    if lift_filter < lift_pd and fall_filter <= fall_pd:
+    # Rule: the paper shows the filter keeps the foot flat under (survivable) pushes that lift it
+    # without. Compared over the pushes each mode survived (a falling robot rolls its foot
+    # whatever the ankle does). Match: fewer lift-offs with the filter and no more falls;
+    # partial: fewer lift-offs but more falls (the foot stays flat while the robot topples over
+    # it); else no match.
+    fewer_lifts = not math.isnan(lift_filter) and (math.isnan(lift_pd) or lift_filter < lift_pd)
+    if fewer_lifts and fall_filter <= fall_pd:
         verdict = MATCH
-    elif lift_filter < lift_pd:
+    elif fewer_lifts:
         verdict = PARTIAL
     else:
         verdict = NO_MATCH
@@ -275,13 +287,13 @@ def push(context: ExperimentContext) -> ExperimentOutcome:
         claim="pushed on the pelvis, the stance foot lifts off without the COP filter and stays flat with it",
         result=(
             f"{2 * count} seeded pushes per mode (50–350 N, 0.15–0.3 s): "
-            f"the foot lifted in {lift_pd:.0%} without "
-            f"vs {lift_filter:.0%} with the filter; the robot fell in {fall_pd:.0%} vs {fall_filter:.0%}; "
+            f"of the pushes the robot stood, the foot lifted in {lift_pd:.0%} without the filter "
+            f"vs {lift_filter:.0%} with it; but the robot fell in {fall_pd:.0%} vs {fall_filter:.0%}; "
             f"largest impulse with the foot flat {flat_pd:.1f} vs {flat_filter:.1f} N·s"
         ),
         verdict=verdict,
-        verdict_rule="matches if the filter lifts the foot in fewer pushes and topples no more; partly if it "
-        "lifts fewer but topples more",
+        verdict_rule="over the pushes each mode survived: matches if the filter lifts the foot in fewer and "
+        "topples no more; partly if it lifts fewer but topples more",
         metrics={
             "summaries": [s.__dict__ for s in result.summaries],
             "trials": [

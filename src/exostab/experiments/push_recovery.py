@@ -130,7 +130,9 @@ class PushTrial:
 class PushSummary:
     """Per mode and direction: pushes; largest impulse [N·s] with no lift-off (0 if all lift);
     smallest impulse [N·s] with lift-off (NaN if none lifts); lift_off_fraction,
-    fall_fraction [-]."""
+    fall_fraction [-]; lift_off_when_standing: fraction of the pushes the robot survived in
+    which the foot still lifted [-] (NaN if it survived none): a falling robot rolls its foot
+    whatever the ankle does, so this is the paper's comparison."""
 
     mode: str
     direction: str
@@ -139,6 +141,7 @@ class PushSummary:
     smallest_impulse_with_lift_off: float
     lift_off_fraction: float
     fall_fraction: float
+    lift_off_when_standing: float
 
 
 @dataclass(frozen=True)
@@ -179,6 +182,7 @@ def summarize_trials(trials: list[PushTrial]) -> tuple[PushSummary, ...]:
         group = [t for t in trials if t.mode == mode and t.direction == direction]
         kept = [t.push.impulse for t in group if not t.lift_off.lifted]
         lifted = [t.push.impulse for t in group if t.lift_off.lifted]
+        standing = [t for t in group if not t.fell]
         summaries.append(
             PushSummary(
                 mode=mode,
@@ -188,6 +192,9 @@ def summarize_trials(trials: list[PushTrial]) -> tuple[PushSummary, ...]:
                 smallest_impulse_with_lift_off=min(lifted, default=math.nan),
                 lift_off_fraction=len(lifted) / len(group),
                 fall_fraction=float(np.mean([t.fell for t in group])),
+                lift_off_when_standing=(
+                    float(np.mean([t.lift_off.lifted for t in standing])) if standing else math.nan
+                ),
             )
         )
     return tuple(summaries)
