@@ -1,0 +1,216 @@
+"""One rollout of a campaign → one flat result row (a dict of scalars).
+
+:func:`run_rollout` never raises on a failing simulation: the row then has status ``error`` and
+the error text, so a crashing rollout is recorded and the campaign goes on. Columns: see
+:func:`row_columns` and docs/campaigns.md.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import traceback
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from exostab.campaign.sampling import plan_rollout, realise_gap
+from exostab.campaign.spec import CampaignSpec
+from exostab.control.controller import ControllerConfig
+from exostab.model.description import ExoDescription
+from exostab.sim.walker import WalkSettings, simulate_walk
+
+logger = logging.getLogger(__name__)
+
+LOADED_FOOT_FORCE = 50.0
+"""Normal force [N] above which a foot counts as loaded for the COP excursion (below it the COP
+of a barely touching foot is meaningless)."""
+
+STATUS_OK = "ok"
+STATUS_ERROR = "error"
+
+# Result columns besides the sampled parameters, with their Arrow type names (see store.py).
+BASE_COLUMNS: dict[str, str] = {
+    "spec_hash": "string",
+    "index": "int64",
+    "seed_index": "int64",
+    "variant": "string",
+    "components": "string",
+    "gap_seed": "int64",
+    "status": "string",
+    "error": "string",
+    "steps_walked": "int64",
+    "reached_horizon": "bool",
+    "fell": "bool",
+    "fall_reason": "string",
+    "fall_kind": "string",
+    "time_to_fall": "float64",
+    "sim_time": "float64",
+    "pelvis_roll_rms_deg": "float64",
+    "pelvis_pitch_rms_deg": "float64",
+    "max_cop_excursion": "float64",
+    "max_cop_x": "float64",
+    "max_cop_y": "float64",
+    "faults": "int64",
+    "wall_time": "float64",
+}
+
+
+def row_columns(spec: CampaignSpec) -> dict[str, str]:
+    """All columns of a row of ``spec`` → Arrow type name: the base columns, one float column
+    per sampled parameter and ``push_impulse`` [N·s] when pushes are sampled."""
+    columns = dict(BASE_COLUMNS)
+    for sampled in spec.sample:
+        columns[sampled.name] = "float64"
+    if spec.sampled("push_peak_force") is not None:
+        columns["push_impulse"] = "float64"
+    return columns
+
+
+class CopMonitor:
+    """Per-tick maximum COP excursion of the stance foot in single support, as a walker
+    ``frame_callback``.
+
+    From the true sole force/torque (MuJoCo sensors, the ground reaction at the sole-frame
+    origin, the centre of the sole's bottom face): COP = (−τ_y, τ_x) / F_z in the sole frame.
+    Only ticks with exactly one loaded foot count: at touch-down the landing foot's COP sits at
+    its heel edge by nature, whereas a stance COP at the edge in single support means the foot
+    starts to tip. Tracks max |x| and |y| [m] and the max of max(|x|/half_length,
+    |y|/half_width) [-] (≈ 1 at the sole's edge; soft-contact penetration lets it exceed 1 by
+    a few %). A few float operations per tick, instead of keeping per-tick logs.
+    """
+
+    def __init__(self, description: ExoDescription) -> None:
+        self._feet = [
+            (foot.sole_frame_name, *(float(h) for h in foot.sole_half_extent_in_foot[:2]))
+            for foot in description.feet
+        ]
+        self._addresses: list[tuple[int, int, float, float]] | None = None
+        self.max_x = 0.0
+        self.max_y = 0.0
+        self.max_ratio = 0.0
+
+    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        if self._addresses is None:
+            self._addresses = [
+                (
+                    int(model.sensor(f"{name}_force").adr[0]),
+                    int(model.sensor(f"{name}_torque").adr[0]),
+                    hx,
+                    hy,
+                )
+                for name, hx, hy in self._feet
+            ]
+        sensordata = data.sensordata
+        loaded = None
+        for foot in self._addresses:
+            # Sensors report sole on ankle: the ground reaction is the negative.
+            if -sensordata[foot[0] + 2] >= LOADED_FOOT_FORCE:
+                if loaded is not None:
+                    return  # double support
+                loaded = foot
+        if loaded is None:
+            return
+        force_address, torque_address, hx, hy = loaded
+        fz = -sensordata[force_address + 2]
+        x = abs(sensordata[torque_address + 1] / fz)
+        y = abs(sensordata[torque_address] / fz)
+        self.max_x = max(self.max_x, x)
+        self.max_y = max(self.max_y, y)
+        self.max_ratio = max(self.max_ratio, x / hx, y / hy)
+
+
+_CACHE: dict[tuple[str, str], tuple[Any, Any]] = {}
+
+
+def _model_and_gait(spec: CampaignSpec):
+    """The description and gait of ``spec``, loaded once per process (workers run many
+    rollouts of the same campaign)."""
+    key = (spec.model_source, spec.gait_path)
+    if key not in _CACHE:
+        from exostab.gait.gait_file import load_gait
+        from exostab.model.description import load_description
+
+        description = load_description(spec.model_source)
+        _CACHE[key] = (description, load_gait(spec.gait_path, description.joint_names))
+    return _CACHE[key]
+
+
+def fall_kind(reason: str) -> str:
+    """The fall reason without its numbers, for counting (e.g. 'pelvis tilted over 35 deg,
+    frontal plane'); '' when it did not fall."""
+    return reason.split(" (", 1)[0]
+
+
+def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
+    """Run rollout ``index`` of ``spec`` and return its row. Everything but ``wall_time`` is
+    a deterministic function of (spec, index)."""
+    start = time.perf_counter()
+    row: dict[str, Any] = {name: _empty(kind) for name, kind in row_columns(spec).items()}
+    row.update(spec_hash=spec.content_hash, index=index, status=STATUS_ERROR)
+    try:
+        plan = plan_rollout(spec, index)
+        row.update(
+            seed_index=plan.seed_index,
+            variant=plan.variant.name,
+            components=plan.variant.components,
+            gap_seed=plan.gap_seed,
+            **plan.parameters,
+        )
+        if "push_impulse" in row:
+            row["push_impulse"] = plan.push_impulse
+        description, gait = _model_and_gait(spec)
+        monitor = CopMonitor(description)
+        result = simulate_walk(
+            description,
+            gait,
+            ControllerConfig.from_components(plan.variant.components),
+            spec.gap,
+            plan.gap_seed,
+            WalkSettings(steps=spec.horizon_steps, max_time=spec.max_time, pushes=plan.pushes),
+            frame_callback=monitor,
+            realisation=realise_gap(spec.gap, plan),
+        )
+        row.update(
+            status=STATUS_OK,
+            steps_walked=result.steps_walked,
+            reached_horizon=result.steps_walked >= spec.horizon_steps and not result.fell,
+            fell=result.fell,
+            fall_reason=result.fall_reason,
+            fall_kind=fall_kind(result.fall_reason),
+            time_to_fall=result.time if result.fell else math.nan,
+            sim_time=result.time,
+            pelvis_roll_rms_deg=math.degrees(result.pelvis_roll_rms),
+            pelvis_pitch_rms_deg=math.degrees(result.pelvis_pitch_rms),
+            max_cop_excursion=monitor.max_ratio,
+            max_cop_x=monitor.max_x,
+            max_cop_y=monitor.max_y,
+            faults=result.faults,
+        )
+    except Exception as error:  # a failing rollout is a result, not the end of the campaign
+        row["error"] = f"{type(error).__name__}: {error}".splitlines()[0]
+        logger.warning("rollout %d failed:\n%s", index, traceback.format_exc())
+    row["wall_time"] = time.perf_counter() - start
+    return row
+
+
+def _empty(kind: str) -> Any:
+    """The value of a column not (yet) set: NaN, -1, False or ''."""
+    return {"float64": math.nan, "int64": -1, "bool": False, "string": ""}[kind]
+
+
+def rows_equal(a: dict[str, Any], b: dict[str, Any], ignore: tuple[str, ...] = ("wall_time",)) -> bool:
+    """Bit-identical rows (NaN equals NaN), ignoring the columns in ``ignore``."""
+    if a.keys() != b.keys():
+        return False
+    for key in a:
+        if key in ignore:
+            continue
+        x, y = a[key], b[key]
+        if isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y):
+            continue
+        if x != y:
+            return False
+    return True

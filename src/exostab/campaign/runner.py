@@ -1,0 +1,218 @@
+"""Run the rollouts of a campaign that are not done yet, on a local process pool or on Ray.
+
+Both backends yield rows as they finish; :func:`run_campaign` batches them into part files
+(:class:`~exostab.campaign.store.CampaignStore`) every ``flush_rows`` rows or ``flush_seconds``
+seconds, whichever comes first, and once more at the end or on an interruption. A run killed
+outright loses at most the rows of its current batch, which a rerun recomputes.
+
+- ``local``: ``workers`` = 1 runs in this process (the serial baseline); more use a
+  :class:`concurrent.futures.ProcessPoolExecutor` with at most 2 rollouts in flight per worker.
+- ``ray``: ``ray.init(address=...)`` joins a running cluster (exostab must be installed on its
+  nodes); without an address it starts a local Ray instance with ``workers`` CPUs. One task per
+  rollout (1 CPU each); a task whose worker dies is recorded as an error row.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import logging
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from exostab.campaign.rollout import STATUS_ERROR, run_rollout
+from exostab.campaign.spec import CampaignSpec
+from exostab.campaign.store import CampaignStore
+from exostab.errors import ConfigError, ExostabError
+
+logger = logging.getLogger(__name__)
+
+BACKENDS = ("local", "ray")
+
+
+class CampaignRunError(ExostabError):
+    """The run could not go on (e.g. a worker process died); rerunning resumes it."""
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What one run did: total rollouts of the spec, already_done before it, ran now, errors
+    among them, wall_time [s], rate [rollouts/s] of this run, backend, workers."""
+
+    total: int
+    already_done: int
+    ran: int
+    errors: int
+    wall_time: float
+    backend: str
+    workers: int
+
+    @property
+    def rate(self) -> float:
+        """Rollouts per second of this run."""
+        return self.ran / self.wall_time if self.wall_time > 0 else 0.0
+
+    @property
+    def complete(self) -> bool:
+        """Every rollout of the spec now has a row."""
+        return self.already_done + self.ran >= self.total
+
+
+def _local_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterator[dict[str, Any]]:
+    if workers == 1:
+        for index in indices:
+            yield run_rollout(spec, index)
+        return
+    pending = iter(indices)
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    try:
+        in_flight = {}
+        for index in pending:
+            in_flight[pool.submit(run_rollout, spec, index)] = index
+            if len(in_flight) >= 2 * workers:
+                break
+        while in_flight:
+            done, _ = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
+            for future in done:
+                index = in_flight.pop(future)
+                try:
+                    yield future.result()
+                except concurrent.futures.process.BrokenProcessPool as error:
+                    raise CampaignRunError(
+                        f"a worker process died while running rollout {index} or a neighbour ({error}); "
+                        "the rows written so far are kept: rerun the same command to resume"
+                    ) from None
+                following = next(pending, None)
+                if following is not None:
+                    in_flight[pool.submit(run_rollout, spec, following)] = following
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _ray_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
+    return run_rollout(spec, index)
+
+
+def _ray_rows(
+    spec: CampaignSpec, indices: list[int], workers: int, address: str | None
+) -> Iterator[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("--backend ray: needs the ray extra (pip install 'exostab[ray]')") from None
+    from exostab.campaign.rollout import _empty, row_columns
+
+    if address:
+        ray.init(address=address, logging_level=logging.WARNING)
+    else:
+        ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING)
+    try:
+        cpus = max(1, int(ray.cluster_resources().get("CPU", workers)))
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_rollout)
+        spec_ref = ray.put(spec)
+        pending = iter(indices)
+        in_flight = {}
+        for index in pending:
+            in_flight[remote.remote(spec_ref, index)] = index
+            if len(in_flight) >= 2 * cpus:
+                break
+        while in_flight:
+            done, _ = ray.wait(list(in_flight), num_returns=1)
+            for ref in done:
+                index = in_flight.pop(ref)
+                try:
+                    yield ray.get(ref)
+                except ray.exceptions.RayError as error:
+                    # The task's worker died (e.g. out of memory): record it like a Python error.
+                    row = {name: _empty(kind) for name, kind in row_columns(spec).items()}
+                    message = f"{type(error).__name__}: {error}".splitlines()[0]
+                    row.update(spec_hash=spec.content_hash, index=index, status=STATUS_ERROR, error=message)
+                    yield row
+                following = next(pending, None)
+                if following is not None:
+                    in_flight[remote.remote(spec_ref, following)] = following
+    finally:
+        ray.shutdown()
+
+
+def iterate_rows(
+    spec: CampaignSpec,
+    indices: Iterable[int],
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+) -> Iterator[dict[str, Any]]:
+    """Rows of ``indices`` in completion order, computed on ``backend``."""
+    indices = list(indices)
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+    if workers < 1:
+        raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers}")
+    if not indices:
+        return iter(())
+    if backend == "ray":
+        return _ray_rows(spec, indices, workers, address)
+    return _local_rows(spec, indices, workers)
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    out_dir: Path | str,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    flush_rows: int = 20,
+    flush_seconds: float = 30.0,
+    retry_errors: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunSummary:
+    """Run every rollout of ``spec`` that ``out_dir`` does not hold yet (``retry_errors``: also
+    those whose row is an error). ``progress(done, total)`` after each row (done counts the
+    rows already there)."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+    if workers < 1:
+        raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers}")
+    if flush_rows < 1:
+        raise ConfigError(f"--flush-rows: expected an integer ≥ 1, got {flush_rows}")
+    start = time.perf_counter()
+    with CampaignStore(out_dir, spec) as store:
+        done = store.done_indices(include_errors=not retry_errors)
+        todo = [index for index in range(spec.rollouts) if index not in done]
+        already = spec.rollouts - len(todo)
+        logger.info(
+            "campaign %s: %d of %d rollouts done, %d to run", spec.name, already, spec.rollouts, len(todo)
+        )
+        if progress:
+            progress(already, spec.rollouts)
+        buffer: list[dict[str, Any]] = []
+        ran = errors = 0
+        last_flush = time.monotonic()
+        rows = iterate_rows(spec, todo, workers, backend, address)
+        try:
+            for row in rows:
+                buffer.append(row)
+                ran += 1
+                errors += row["status"] == STATUS_ERROR
+                if len(buffer) >= flush_rows or time.monotonic() - last_flush >= flush_seconds:
+                    store.write_part(buffer)
+                    buffer, last_flush = [], time.monotonic()
+                if progress:
+                    progress(already + ran, spec.rollouts)
+        finally:
+            # Also on Ctrl-C or a failure: the finished rows are kept, and the pool is stopped.
+            close = getattr(rows, "close", None)
+            if close is not None:
+                close()
+            store.write_part(buffer)
+    return RunSummary(
+        total=spec.rollouts,
+        already_done=already,
+        ran=ran,
+        errors=errors,
+        wall_time=time.perf_counter() - start,
+        backend=backend,
+        workers=workers,
+    )
