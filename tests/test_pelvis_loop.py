@@ -16,7 +16,9 @@ def test_correction_turns_the_body_back_onto_the_setpoint():
         rpy = np.array([*rng.uniform(-0.1, 0.1, 2), yaw])
         setpoint = np.array([*rng.uniform(-0.1, 0.1, 2), 0.0])
         omega = rng.normal(size=3)
-        correction, rate = pelvis_loop_correction(rpy, omega, setpoint, np.zeros(3), axis_sagittal, axis_henke)
+        correction, rate = pelvis_loop_correction(
+            rpy, omega, setpoint, np.zeros(3), axis_sagittal, axis_henke
+        )
         # The body above a fixed foot turns by −(s Δq_sa + a Δq_ha): that must be the error
         # rotated from the heading frame to the world.
         turned = -(axis_sagittal * correction[0] + axis_henke * correction[1])[:2]
