@@ -198,6 +198,8 @@ def test_rows_hold_parameters_outcome_and_metrics(spec, reference):
     assert rows.loc[rows["fell"], "time_to_fall"].notna().all()
     assert rows.loc[~rows["fell"], "time_to_fall"].isna().all()
     assert (rows["max_cop_excursion"] > 0.1).all() and (rows["max_cop_excursion"] < 1.5).all()
+    assert (rows["cop_excursion_p95"] <= rows["max_cop_excursion"] + 0.005).all()
+    assert (rows["cop_edge_time"] >= 0).all() and (rows["cop_edge_time"] <= rows["sim_time"]).all()
     assert (rows["wall_time"] > 0).all() and rows["push_impulse"].ge(0).all()
     # The uncompensated variant tips over at the first step here; the compensated one walks.
     assert rows.loc[rows["variant"] == "ik+pelvis", "reached_horizon"].all()
@@ -342,3 +344,46 @@ def test_register_adds_campaign_commands_to_a_parser():
     assert parser.parse_args(["campaign", "report", "dir", "--json"]).json
     with pytest.raises(SystemExit):
         parser.parse_args(["campaign", "run", "spec.toml", "--out", "dir", "--workers", "0"])
+
+
+def test_cop_monitor_counts_single_support_only(description):
+    import numpy as np
+
+    from exostab.campaign.rollout import CopMonitor
+
+    names = [foot.sole_frame_name for foot in description.feet]
+    addresses = {
+        f"{name}_{kind}": 6 * k + 3 * j
+        for k, name in enumerate(names)
+        for j, kind in enumerate(("force", "torque"))
+    }
+
+    class Sensor:
+        def __init__(self, address):
+            self.adr = [address]
+
+    class Model:
+        def sensor(self, name):
+            return Sensor(addresses[name])
+
+    class Data:
+        sensordata = np.zeros(12)
+
+    monitor, model, data = CopMonitor(description), Model(), Data()
+    half_length = description.feet[0].sole_half_extent_in_foot[0]
+    # Sensors report the sole on the ankle: Fz = -800 N is 800 N of ground reaction; a COP
+    # 0.07 m ahead of the sole centre gives a ground moment τ_y = -0.07 · 800 N·m.
+    data.sensordata[addresses[f"{names[0]}_force"] + 2] = -800.0
+    data.sensordata[addresses[f"{names[0]}_torque"] + 1] = 0.07 * 800.0
+    monitor(model, data)
+    assert monitor.max_x == pytest.approx(0.07) and monitor.max_y == 0.0
+    assert monitor.max_ratio == pytest.approx(0.07 / half_length)
+    assert monitor.ratio_p95 == pytest.approx(math.ceil(0.07 / half_length / 0.005) * 0.005)
+    # Double support (both feet loaded) is ignored; a COP at the edge counts one tick of 1 ms.
+    data.sensordata[addresses[f"{names[1]}_force"] + 2] = -400.0
+    data.sensordata[addresses[f"{names[0]}_torque"] + 1] = 0.2 * 800.0
+    monitor(model, data)
+    assert monitor.max_ratio == pytest.approx(0.07 / half_length) and monitor.edge_time == 0.0
+    data.sensordata[addresses[f"{names[1]}_force"] + 2] = 0.0
+    monitor(model, data)
+    assert monitor.max_ratio == pytest.approx(0.2 / half_length) and monitor.edge_time == pytest.approx(0.001)

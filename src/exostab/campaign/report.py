@@ -1,5 +1,8 @@
 """Campaign report: per-variant summary, paired comparison, plots.
 
+Per-rollout quantities (steps, RMS errors, COP metrics) are summarised by their median over
+the variant's rollouts.
+
 Success means the rollout walked the spec's horizon without falling. Rows with status
 ``error`` are counted apart and left out of every rate. Confidence intervals are Wilson score
 intervals at 95 % (sound for small counts and for rates near 0 or 1, where the normal
@@ -47,8 +50,8 @@ def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float
 class VariantStats:
     """One variant: rollouts with a row, errors, successes, success rate and its 95 % Wilson
     interval [-], steps walked median / min, falls, fall reasons (kind → count), medians of
-    time to fall [s] (falls only), pelvis roll/pitch RMS [deg] and max single-support COP
-    excursion [-]."""
+    time to fall [s] (falls only), pelvis roll/pitch RMS [deg], single-support COP excursion
+    max and 95th percentile [-] and time with the COP at the sole's edge [s]."""
 
     variant: str
     components: str
@@ -66,6 +69,8 @@ class VariantStats:
     pelvis_roll_rms_deg: float
     pelvis_pitch_rms_deg: float
     max_cop_excursion: float
+    cop_excursion_p95: float
+    cop_edge_time: float
 
 
 @dataclass(frozen=True)
@@ -155,6 +160,8 @@ def summarize_results(frame, manifest: dict[str, Any]) -> CampaignReport:
                 pelvis_roll_rms_deg=_median(valid["pelvis_roll_rms_deg"]),
                 pelvis_pitch_rms_deg=_median(valid["pelvis_pitch_rms_deg"]),
                 max_cop_excursion=_median(valid["max_cop_excursion"]),
+                cop_excursion_p95=_median(valid["cop_excursion_p95"]),
+                cop_edge_time=_median(valid["cop_edge_time"]),
             )
         )
     paired = []
@@ -205,8 +212,8 @@ def format_report(report: CampaignReport) -> str:
         f"campaign {report.name} ({report.spec_hash[:12]}), horizon {report.horizon_steps} steps, {status}",
         "",
         "| variant | rollouts | errors | success (95 % CI) | steps median / min | falls "
-        "| median time to fall | pelvis roll / pitch RMS | max COP excursion |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| median time to fall | pelvis roll / pitch RMS | COP excursion max / p95 | COP at edge |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in report.variants:
         ttf = f"{s.time_to_fall_median:.1f} s" if math.isfinite(s.time_to_fall_median) else "–"
@@ -214,7 +221,8 @@ def format_report(report: CampaignReport) -> str:
         lines.append(
             f"| {s.variant} | {s.rollouts} | {s.errors} | {rate} ({s.success_low:.0%}–{s.success_high:.0%}) "
             f"| {s.steps_median:.0f} / {s.steps_min} | {s.falls} | {ttf} "
-            f"| {s.pelvis_roll_rms_deg:.2f}° / {s.pelvis_pitch_rms_deg:.2f}° | {s.max_cop_excursion:.2f} |"
+            f"| {s.pelvis_roll_rms_deg:.2f}° / {s.pelvis_pitch_rms_deg:.2f}° "
+            f"| {s.max_cop_excursion:.2f} / {s.cop_excursion_p95:.2f} | {s.cop_edge_time:.2f} s |"
         )
     lines.append("")
     for s in report.variants:

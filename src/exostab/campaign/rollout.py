@@ -51,6 +51,8 @@ BASE_COLUMNS: dict[str, str] = {
     "pelvis_roll_rms_deg": "float64",
     "pelvis_pitch_rms_deg": "float64",
     "max_cop_excursion": "float64",
+    "cop_excursion_p95": "float64",
+    "cop_edge_time": "float64",
     "max_cop_x": "float64",
     "max_cop_y": "float64",
     "faults": "int64",
@@ -69,28 +71,42 @@ def row_columns(spec: CampaignSpec) -> dict[str, str]:
     return columns
 
 
+COP_BIN = 0.005
+"""Width of the histogram bins of the COP excursion ratio [-] (the resolution of its p95)."""
+
+COP_EDGE = 0.95
+"""Excursion ratio [-] from which the COP counts as at the sole's edge."""
+
+
 class CopMonitor:
-    """Per-tick maximum COP excursion of the stance foot in single support, as a walker
+    """COP excursion of the stance foot in single support, per control tick, as a walker
     ``frame_callback``.
 
     From the true sole force/torque (MuJoCo sensors, the ground reaction at the sole-frame
-    origin, the centre of the sole's bottom face): COP = (−τ_y, τ_x) / F_z in the sole frame.
-    Only ticks with exactly one loaded foot count: at touch-down the landing foot's COP sits at
-    its heel edge by nature, whereas a stance COP at the edge in single support means the foot
-    starts to tip. Tracks max |x| and |y| [m] and the max of max(|x|/half_length,
-    |y|/half_width) [-] (≈ 1 at the sole's edge; soft-contact penetration lets it exceed 1 by
-    a few %). A few float operations per tick, instead of keeping per-tick logs.
+    origin, the centre of the sole's bottom face): COP = (−τ_y, τ_x) / F_z in the sole frame,
+    and its excursion ratio max(|x|/half_length, |y|/half_width) [-] (≈ 1 at the sole's edge;
+    soft-contact penetration lets it exceed 1 by a few %). Only ticks with exactly one loaded
+    foot count: at touch-down the landing foot's COP sits at its heel by nature.
+
+    Kept: max |x|, |y| [m] and max ratio; a histogram of the ratio (bins of :data:`COP_BIN`) for
+    its 95th percentile; the time [s] with the ratio ≥ :data:`COP_EDGE`. The maximum alone is
+    set by the briefest transient (the COP touches the toe for a few ms around most impacts in
+    the ``hardware`` profile); the percentile and the time at the edge say how the walk went.
+    A few float operations per tick, instead of keeping per-tick logs.
     """
 
-    def __init__(self, description: ExoDescription) -> None:
+    def __init__(self, description: ExoDescription, control_period: float = 0.001) -> None:
         self._feet = [
             (foot.sole_frame_name, *(float(h) for h in foot.sole_half_extent_in_foot[:2]))
             for foot in description.feet
         ]
         self._addresses: list[tuple[int, int, float, float]] | None = None
+        self._period = control_period
+        self._histogram = [0] * int(round(1.5 / COP_BIN))
         self.max_x = 0.0
         self.max_y = 0.0
         self.max_ratio = 0.0
+        self.edge_time = 0.0
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self._addresses is None:
@@ -117,9 +133,27 @@ class CopMonitor:
         fz = -sensordata[force_address + 2]
         x = abs(sensordata[torque_address + 1] / fz)
         y = abs(sensordata[torque_address] / fz)
+        ratio = max(x / hx, y / hy)
         self.max_x = max(self.max_x, x)
         self.max_y = max(self.max_y, y)
-        self.max_ratio = max(self.max_ratio, x / hx, y / hy)
+        self.max_ratio = max(self.max_ratio, ratio)
+        self._histogram[min(int(ratio / COP_BIN), len(self._histogram) - 1)] += 1
+        if ratio >= COP_EDGE:
+            self.edge_time += self._period
+
+    @property
+    def ratio_p95(self) -> float:
+        """95th percentile of the excursion ratio over the single-support ticks [-] (upper edge
+        of its histogram bin; NaN without single support)."""
+        total = sum(self._histogram)
+        if total == 0:
+            return math.nan
+        running = 0
+        for k, count in enumerate(self._histogram):
+            running += count
+            if running >= 0.95 * total:
+                return (k + 1) * COP_BIN
+        return math.nan
 
 
 _CACHE: dict[tuple[str, str], tuple[Any, Any]] = {}
@@ -162,14 +196,15 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
         if "push_impulse" in row:
             row["push_impulse"] = plan.push_impulse
         description, gait = _model_and_gait(spec)
-        monitor = CopMonitor(description)
+        settings = WalkSettings(steps=spec.horizon_steps, max_time=spec.max_time, pushes=plan.pushes)
+        monitor = CopMonitor(description, settings.control_period)
         result = simulate_walk(
             description,
             gait,
             ControllerConfig.from_components(plan.variant.components),
             spec.gap,
             plan.gap_seed,
-            WalkSettings(steps=spec.horizon_steps, max_time=spec.max_time, pushes=plan.pushes),
+            settings,
             frame_callback=monitor,
             realisation=realise_gap(spec.gap, plan),
         )
@@ -185,6 +220,8 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
             pelvis_roll_rms_deg=math.degrees(result.pelvis_roll_rms),
             pelvis_pitch_rms_deg=math.degrees(result.pelvis_pitch_rms),
             max_cop_excursion=monitor.max_ratio,
+            cop_excursion_p95=monitor.ratio_p95,
+            cop_edge_time=monitor.edge_time,
             max_cop_x=monitor.max_x,
             max_cop_y=monitor.max_y,
             faults=result.faults,

@@ -40,6 +40,11 @@ from exostab.sim.reality_gap import BUILTIN_GAPS, RealityGap, load_reality_gap
 DEFAULT_GAIT = "default"
 """The ``gait`` value that selects the shipped gait."""
 
+ROW_FORMAT = 2
+"""Version of the result rows (columns and how metrics are computed), part of the spec hash:
+bump it when they change, so that a results directory of older rows is not resumed with new
+ones."""
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -349,9 +354,14 @@ def load_campaign_spec(path: str | Path) -> CampaignSpec:
 
 def spec_hash(spec: CampaignSpec, description_hash: str) -> str:
     """SHA-256 of the canonical JSON of the parsed spec (incl. the full reality-gap profile),
-    the gait file's bytes and the model description's content hash: two specs with the same
-    hash produce the same rollouts."""
+    the gait file's bytes, the model description's content hash and :data:`ROW_FORMAT`: two
+    specs with the same hash produce the same rows (with the same simulator code)."""
     gait_digest = hashlib.sha256(Path(spec.gait_path).read_bytes()).hexdigest()
-    document = {"spec": spec.canonical(), "gait_sha256": gait_digest, "model_hash": description_hash}
+    document = {
+        "spec": spec.canonical(),
+        "gait_sha256": gait_digest,
+        "model_hash": description_hash,
+        "row_format": ROW_FORMAT,
+    }
     canonical = json.dumps(document, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,7 +41,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary = run_campaign(
             spec,
             args.out,
-            workers=args.workers,
+            workers=args.workers or os.cpu_count() or 1,
             backend=args.backend,
             address=args.address,
             flush_rows=args.flush_rows,
@@ -109,7 +110,9 @@ def _add_commands(commands) -> None:
     run = commands.add_parser("run", help="run (or resume) a campaign: one Parquet row per rollout")
     run.add_argument("spec", help="campaign TOML file (see docs/campaigns.md)")
     run.add_argument("--out", required=True, help="results directory (rerun the same command to resume)")
-    run.add_argument("--workers", type=_positive_int, default=1, help="parallel rollouts (default 1)")
+    run.add_argument(
+        "--workers", type=_positive_int, default=None, help="parallel rollouts (default: all CPUs)"
+    )
     run.add_argument("--backend", choices=("local", "ray"), default="local", help="local process pool or Ray")
     run.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
     run.add_argument(
