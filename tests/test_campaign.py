@@ -23,7 +23,7 @@ from exostab.campaign.runner import run_campaign
 from exostab.campaign.sampling import plan_rollout, realise_gap
 from exostab.campaign.spec import load_campaign_spec
 from exostab.campaign.store import CampaignBusyError, CampaignStore, part_paths, read_manifest, read_results
-from exostab.cli.campaign import main as campaign_main
+from exostab.cli.main import main as exostab_main
 from exostab.errors import ConfigError
 
 TINY = """
@@ -158,7 +158,7 @@ def test_a_bad_spec_gives_a_one_line_error_naming_the_field_and_writes_nothing(
     message = str(error.value)
     assert message.startswith(f"{field}: ") and "\n" not in message
     out = tmp_path / "out"
-    assert campaign_main(["run", str(path), "--out", str(out)]) == 2
+    assert exostab_main(["campaign", "run", str(path), "--out", str(out)]) == 2
     stderr = capsys.readouterr().err.strip()
     assert stderr == f"exostab: error: {message}"
     assert not out.exists()
@@ -236,7 +236,7 @@ def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference
 
 def test_resume_after_killing_the_pool_gives_the_uninterrupted_rows(spec_path, reference, tmp_path):
     out = tmp_path / "run"
-    command = [sys.executable, "-m", "exostab.cli.campaign", "run", str(spec_path), "--out", str(out)]
+    command = [sys.executable, "-m", "exostab.cli.main", "campaign", "run", str(spec_path), "--out", str(out)]
     command += ["--workers", "2", "--flush-rows", "1"]
     process = subprocess.Popen(
         command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
@@ -267,7 +267,7 @@ def test_another_spec_into_the_same_directory_is_refused(reference, tmp_path, ca
     other = tmp_path / "other.toml"
     other.write_text(TINY.replace("seed = 11", "seed = 12"))
     before = sorted(p.name for p in (out / "parts").iterdir())
-    assert campaign_main(["run", str(other), "--out", str(out)]) == 2
+    assert exostab_main(["campaign", "run", str(other), "--out", str(out)]) == 2
     message = capsys.readouterr().err.strip()
     assert message.startswith("exostab: error: --out ") and "spec hash" in message and "\n" not in message
     assert sorted(p.name for p in (out / "parts").iterdir()) == before
@@ -306,7 +306,7 @@ def test_report_summarises_per_variant_and_writes_plots(reference, tmp_path, cap
     assert on.success_rate == 1.0 and on.success_low > 0.45
     assert off.falls + off.successes == 4 and sum(off.fall_kinds.values()) == off.falls
     assert report.paired[0].pairs == 4 and report.paired[0].only_variant + report.paired[0].both == 4
-    assert campaign_main(["report", str(out), "--out", str(tmp_path / "report"), "--json"]) == 0
+    assert exostab_main(["campaign", "report", str(out), "--out", str(tmp_path / "report"), "--json"]) == 0
     stdout = capsys.readouterr().out.strip().splitlines()
     payload = json.loads(stdout[-1])
     assert payload["variants"][1]["success_rate"] == 1.0

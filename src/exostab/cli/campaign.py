@@ -1,20 +1,15 @@
 """``exostab campaign run|report``: robustness campaigns from the command line.
 
-:func:`register` adds the commands to the ``exostab`` parser; ``python -m exostab.cli.campaign``
-runs them on their own (same arguments, without the leading ``campaign``).
+:func:`register` adds the commands to the ``exostab`` parser (:mod:`exostab.cli.main`).
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
 import os
-import sys
-from collections.abc import Sequence
 from pathlib import Path
 
 from exostab.cli.common import add_json, emit_json, progress_bar
-from exostab.errors import ExostabError
 
 INTERRUPTED = 130
 """Exit code after Ctrl-C (the finished rows are kept)."""
@@ -133,28 +128,3 @@ def register(commands) -> None:
     campaign = commands.add_parser("campaign", help="robustness campaigns: seeded Monte Carlo walks")
     campaign_commands = campaign.add_subparsers(dest="campaign_command", required=True)
     _add_commands(campaign_commands)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """A parser with only the campaign commands (for ``python -m exostab.cli.campaign``)."""
-    parser = argparse.ArgumentParser(prog="exostab campaign", description="Robustness campaigns.")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
-    _add_commands(parser.add_subparsers(dest="campaign_command", required=True))
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``campaign run|report`` on their own; returns the exit code."""
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
-    )
-    try:
-        return args.handler(args)
-    except ExostabError as error:
-        print(f"exostab: error: {error}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

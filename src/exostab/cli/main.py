@@ -632,6 +632,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_json(reproduce)
     reproduce.set_defaults(handler=_cmd_reproduce)
 
+    from exostab.cli import campaign
+
+    campaign.register(commands)
+
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
     figure_commands = figure.add_subparsers(dest="figure_command", required=True)
     impact = figure_commands.add_parser("impact-angle", help="COM velocity vs impact angle (Fig. 5)")
