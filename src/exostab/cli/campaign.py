@@ -15,7 +15,21 @@ INTERRUPTED = 130
 """Exit code after Ctrl-C (the finished rows are kept)."""
 
 
+def _require_campaign_extra() -> None:
+    """A one-line error instead of a traceback when pandas/pyarrow are missing."""
+    import importlib.util
+
+    from exostab.errors import ConfigError
+
+    missing = [name for name in ("pandas", "pyarrow") if importlib.util.find_spec(name) is None]
+    if missing:
+        raise ConfigError(
+            f"campaign: needs {' and '.join(missing)} (pip install 'exostab[campaign]', or '.[campaign]')"
+        )
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    _require_campaign_extra()
     from exostab.campaign.report import format_report, summarize_results
     from exostab.campaign.runner import run_campaign
     from exostab.campaign.spec import load_campaign_spec
@@ -80,6 +94,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    _require_campaign_extra()
     from exostab.campaign.report import format_report, write_report
 
     report, paths = write_report(args.dir, args.out)
