@@ -30,6 +30,7 @@ from exostab.model.mjcf import actuated_addresses, mjcf_string
 from exostab.model.rotations import rpy_from_rotation
 from exostab.model.sim_options import ContactSettings, SimulationOptions
 from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.push import Push, apply_pushes
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 
@@ -124,9 +125,7 @@ def run_single_support(
     reader = FootForceReader(model, description)
     cell_array = reader.arrays[STANCE]
     foot_site = model.site(f"{STANCE}_sole").id
-    ground = {model.geom("floor").id} | ({model.geom("platform_top").id} if platform_joint else set())
-    sole = model.geom(f"{STANCE}_sole_box").id
-    swing_sole = model.geom(f"{'left' if STANCE == 'right' else 'right'}_sole_box").id
+    ground_contact = GroundContactCheck(model, description, ("platform_top",) if platform_joint else ())
     start_height = float(data.qpos[2])
     steps = int(round(duration / model.opt.timestep))
     logs: dict[str, list] = {key: [] for key in ("time", "cells", "cop", "foot", "pelvis", "platform", "sat")}
@@ -150,15 +149,14 @@ def run_single_support(
         logs["pelvis"].append(rpy_from_rotation(data.xmat[1].reshape(3, 3)))
         logs["platform"].append(data.qpos[platform_joint.qposadr[0]] if platform_joint is not None else 0.0)
         logs["sat"].append(command.cop_saturated)
-        if math.isnan(fall_time):
-            tilt = math.acos(min(1.0, data.xmat[1][8]))
-            touching = any(
-                (int(g0) in ground) != (int(g1) in ground) and not {int(g0), int(g1)} & {sole, swing_sole}
-                for g0, g1 in data.contact.geom[: data.ncon]
-            )
-            if data.qpos[2] < start_height - 0.25 or tilt > math.radians(30.0) or touching:
-                fall_time = float(data.time)
-                break
+        tilt = math.acos(min(1.0, data.xmat[1][8]))
+        if (
+            data.qpos[2] < start_height - 0.25
+            or tilt > math.radians(30.0)
+            or ground_contact.touching_body(model, data) is not None
+        ):
+            fall_time = float(data.time)
+            break
     return SingleSupportRun(
         time=np.asarray(logs["time"]),
         corner_forces=np.asarray(logs["cells"]),

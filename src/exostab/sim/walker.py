@@ -26,6 +26,7 @@ from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
 from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.push import Push, apply_pushes
 from exostab.sim.reality_gap import CommandDelay, RealityGap, SampledGap, sample_gap
 
@@ -158,12 +159,8 @@ def simulate_walk(
     mujoco.mj_forward(model, data)
     controller.reset(data.time)
 
-    sole_geoms = {model.geom(f"{foot.side}_sole_box").id for foot in description.feet}
-    ground_geoms = {model.geom("floor").id} | {
-        i for i in range(model.ngeom) if model.geom(i).name.startswith("tile_")
-    }
+    ground_contact = GroundContactCheck(model, description)
     sole_sites = {foot.side: model.site(foot.sole_frame_name).id for foot in description.feet}
-    ground_array, sole_array = np.array(sorted(ground_geoms)), np.array(sorted(sole_geoms))
     step_duration = gait.domains[0].step_duration
     max_time = (
         settings.max_time if settings.max_time is not None else settings.steps * 1.5 * step_duration + 2.0
@@ -257,16 +254,8 @@ def simulate_walk(
                 f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg, {plane} plane "
                 f"(roll {math.degrees(roll):+.0f}, pitch {math.degrees(pitch):+.0f} deg)"
             )
-        elif data.ncon:
-            # Vectorised over the contacts (this runs every tick): ground vs a non-sole geom.
-            pairs = data.contact.geom[: data.ncon]
-            on_ground = np.isin(pairs, ground_array)
-            with_sole = np.isin(pairs, sole_array).any(axis=1)
-            touching = on_ground.any(axis=1) & ~with_sole & ~on_ground.all(axis=1)
-            if touching.any():
-                pair = pairs[np.flatnonzero(touching)[0]]
-                other = pair[1] if on_ground[np.flatnonzero(touching)[0], 0] else pair[0]
-                fall_reason = f"{model.body(model.geom_bodyid[other]).name} touched the ground"
+        elif (body := ground_contact.touching_body(model, data)) is not None:
+            fall_reason = f"{body} touched the ground"
         if fall_reason or status.steps >= settings.steps or data.time >= max_time:
             break
         if progress is not None and data.time >= next_progress:
