@@ -31,12 +31,11 @@ import numpy as np
 from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
 from exostab.control.cop_filter import CopFilter
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
-from exostab.control.pelvis_loop import pelvis_loop_correction
+from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription, quat_to_matrix
-from exostab.model.rotations import rpy_from_rotation
 
 SIDES = ("left", "right")
 OTHER = {"left": "right", "right": "left"}
@@ -131,10 +130,7 @@ class AnkleCompensationController:
             side: CopFilter.from_description(description, side, self.config.cop_alpha) for side in SIDES
         }
         self.impact_detector = ImpactDetector(self.config.impact)
-        pelvis_imu = next(imu for imu in description.imus if imu.name == "pelvis_imu")
-        if pelvis_imu.body != description.root.name:
-            raise ValueError("pelvis_imu must be on the pelvis body")
-        self._pelvis_imu_to_body = quat_to_matrix(pelvis_imu.quat).T
+        self.pelvis_imu = PelvisImu(description)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -235,12 +231,7 @@ class AnkleCompensationController:
     def _pelvis_state(self, reading: SensorReading) -> tuple[np.ndarray, np.ndarray]:
         """Pelvis (roll, pitch, yaw) [rad] and angular velocity in the world [rad/s], once per tick."""
         if "pelvis" not in self._tick_cache:
-            imu = reading.imus["pelvis_imu"]
-            rotation_imu = quat_to_matrix(imu.quat)
-            self._tick_cache["pelvis"] = (
-                rpy_from_rotation(rotation_imu @ self._pelvis_imu_to_body),
-                rotation_imu @ imu.gyro,
-            )
+            self._tick_cache["pelvis"] = self.pelvis_imu.state(reading.imus["pelvis_imu"])
         return self._tick_cache["pelvis"]
 
     def _swing_torques(

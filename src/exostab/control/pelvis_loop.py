@@ -13,6 +13,29 @@ import math
 
 import numpy as np
 
+from exostab.control.sensors import ImuReading
+from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.model.rotations import rpy_from_rotation
+
+
+class PelvisImu:
+    """The pelvis orientation from the ``pelvis_imu`` (mounted on the pelvis body, possibly
+    rotated in it)."""
+
+    def __init__(self, description: ExoDescription) -> None:
+        imu = next(imu for imu in description.imus if imu.name == "pelvis_imu")
+        if imu.body != description.root.name:
+            raise ValueError("pelvis_imu must be on the pelvis body")
+        self._rotation_imu_to_pelvis = quat_to_matrix(imu.quat).T
+
+    def state(self, reading: ImuReading) -> tuple[np.ndarray, np.ndarray]:
+        """Pelvis (roll, pitch, yaw) [rad] and angular velocity in the world [rad/s]."""
+        rotation_imu_to_world = quat_to_matrix(reading.quat)
+        return (
+            rpy_from_rotation(rotation_imu_to_world @ self._rotation_imu_to_pelvis),
+            rotation_imu_to_world @ reading.gyro,
+        )
+
 
 def solve2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """2 × 2 linear solve by Cramer's rule (numpy's general solver costs ~15 µs per call)."""

@@ -22,10 +22,9 @@ import numpy as np
 
 from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics
 from exostab.control.cop_filter import CopFilter
-from exostab.control.pelvis_loop import pelvis_loop_correction
+from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
 from exostab.control.sensors import SensorReading
 from exostab.model.description import ExoDescription, quat_to_matrix
-from exostab.model.rotations import rpy_from_rotation
 
 
 @dataclass(frozen=True)
@@ -78,8 +77,7 @@ class PoseHoldController:
         self.ankle = [geometry.index_sagittal, geometry.index_henke]
         self.kinematics = AnkleKinematics(geometry)
         self.cop = CopFilter.from_description(description, self.config.stance, self.config.cop_alpha)
-        pelvis_imu = next(imu for imu in description.imus if imu.name == "pelvis_imu")
-        self._pelvis_imu_to_body = quat_to_matrix(pelvis_imu.quat).T
+        self.pelvis_imu = PelvisImu(description)
 
     def step(self, reading: SensorReading, dt: float = 0.001) -> PoseHoldCommand:
         """Torques for one tick; ``dt`` [s] is unused (static targets), kept for the interface."""
@@ -87,15 +85,13 @@ class PoseHoldController:
         torques = self.kp * (self.joint_targets - q) - self.kd * v
         stance = self.config.stance
         if self.config.pelvis_loop:
-            imu = reading.imus["pelvis_imu"]
-            rotation_imu = quat_to_matrix(imu.quat)
-            rpy = rpy_from_rotation(rotation_imu @ self._pelvis_imu_to_body)
+            rpy, angular_velocity = self.pelvis_imu.state(reading.imus["pelvis_imu"])
             shank = self.kinematics.rotation_shank_from_imu(
                 quat_to_matrix(reading.imus[f"{stance}_tibia_imu"].quat)
             )
             axis_sagittal, axis_henke = self.kinematics.axes_in_world(shank, q[self.ankle[0]])
             correction, rate = pelvis_loop_correction(
-                rpy, rotation_imu @ imu.gyro, self.pelvis_rpy_target, np.zeros(3), axis_sagittal, axis_henke
+                rpy, angular_velocity, self.pelvis_rpy_target, np.zeros(3), axis_sagittal, axis_henke
             )
             kp, kd = self.kp[self.ankle], self.kd[self.ankle]
             torques[self.ankle] = (
