@@ -173,10 +173,18 @@ def hanging_leg(context: ExperimentContext) -> ExperimentOutcome:
 # --------------------------------------------------------------------------- balance pose
 
 
+_BALANCE_POSES: dict[str, Any] = {}
+
+
 def _balance_pose(context: ExperimentContext):
+    """The balance pose of the context's model, solved once per process (``balance-pose``,
+    ``push`` and ``tilting-platform`` all start from it; it is deterministic)."""
     from exostab.experiments.balance_pose import solve_balance_pose
 
-    return solve_balance_pose(context.description)
+    key = context.description.content_hash()
+    if key not in _BALANCE_POSES:
+        _BALANCE_POSES[key] = solve_balance_pose(context.description)
+    return _BALANCE_POSES[key]
 
 
 def balance_pose(context: ExperimentContext) -> ExperimentOutcome:
