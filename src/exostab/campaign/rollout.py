@@ -182,8 +182,7 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
     """Run rollout ``index`` of ``spec`` and return its row. Everything but ``wall_time`` is
     a deterministic function of (spec, index)."""
     start = time.perf_counter()
-    row: dict[str, Any] = {name: _empty(kind) for name, kind in row_columns(spec).items()}
-    row.update(spec_hash=spec.content_hash, index=index, status=STATUS_ERROR)
+    row = error_row(spec, index)
     try:
         plan = plan_rollout(spec, index)
         row.update(
@@ -230,6 +229,13 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
         row["error"] = f"{type(error).__name__}: {error}".splitlines()[0]
         logger.warning("rollout %d failed:\n%s", index, traceback.format_exc())
     row["wall_time"] = time.perf_counter() - start
+    return row
+
+
+def error_row(spec: CampaignSpec, index: int, message: str = "") -> dict[str, Any]:
+    """The row of rollout ``index`` with status ``error`` and every result column empty."""
+    row: dict[str, Any] = {name: _empty(kind) for name, kind in row_columns(spec).items()}
+    row.update(spec_hash=spec.content_hash, index=index, status=STATUS_ERROR, error=message)
     return row
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from exostab.campaign.rollout import STATUS_ERROR, run_rollout
+from exostab.campaign.rollout import STATUS_ERROR, error_row, run_rollout
 from exostab.campaign.spec import CampaignSpec
 from exostab.campaign.store import CampaignStore
 from exostab.errors import ConfigError, ExostabError
@@ -91,10 +91,6 @@ def _local_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterato
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _ray_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
-    return run_rollout(spec, index)
-
-
 def _ray_rows(
     spec: CampaignSpec, indices: list[int], workers: int, address: str | None
 ) -> Iterator[dict[str, Any]]:
@@ -102,15 +98,13 @@ def _ray_rows(
         import ray
     except ImportError:
         raise ConfigError("--backend ray: needs the ray extra (pip install 'exostab[ray]')") from None
-    from exostab.campaign.rollout import _empty, row_columns
-
     if address:
         ray.init(address=address, logging_level=logging.WARNING)
     else:
         ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING)
     try:
         cpus = max(1, int(ray.cluster_resources().get("CPU", workers)))
-        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_rollout)
+        remote = ray.remote(num_cpus=1, max_retries=0)(run_rollout)
         spec_ref = ray.put(spec)
         pending = iter(indices)
         in_flight = {}
@@ -126,15 +120,19 @@ def _ray_rows(
                     yield ray.get(ref)
                 except ray.exceptions.RayError as error:
                     # The task's worker died (e.g. out of memory): record it like a Python error.
-                    row = {name: _empty(kind) for name, kind in row_columns(spec).items()}
-                    message = f"{type(error).__name__}: {error}".splitlines()[0]
-                    row.update(spec_hash=spec.content_hash, index=index, status=STATUS_ERROR, error=message)
-                    yield row
+                    yield error_row(spec, index, f"{type(error).__name__}: {error}".splitlines()[0])
                 following = next(pending, None)
                 if following is not None:
                     in_flight[remote.remote(spec_ref, following)] = following
     finally:
         ray.shutdown()
+
+
+def _check_backend(backend: str, workers: int) -> None:
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+    if workers < 1:
+        raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers}")
 
 
 def iterate_rows(
@@ -146,10 +144,7 @@ def iterate_rows(
 ) -> Iterator[dict[str, Any]]:
     """Rows of ``indices`` in completion order, computed on ``backend``."""
     indices = list(indices)
-    if backend not in BACKENDS:
-        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
-    if workers < 1:
-        raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers}")
+    _check_backend(backend, workers)
     if not indices:
         return iter(())
     if backend == "ray":
@@ -171,10 +166,8 @@ def run_campaign(
     """Run every rollout of ``spec`` that ``out_dir`` does not hold yet (``retry_errors``: also
     those whose row is an error). ``progress(done, total)`` after each row (done counts the
     rows already there)."""
-    if backend not in BACKENDS:
-        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
-    if workers < 1:
-        raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers}")
+    # Checked before the store is opened: bad arguments write nothing.
+    _check_backend(backend, workers)
     if flush_rows < 1:
         raise ConfigError(f"--flush-rows: expected an integer ≥ 1, got {flush_rows}")
     start = time.perf_counter()
