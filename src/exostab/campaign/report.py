@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from exostab.atomic_io import write_text_atomic
+from exostab.campaign.rollout import STATUS_OK
 from exostab.campaign.spec import PARAMETERS
 from exostab.campaign.store import read_manifest, read_results
 
@@ -138,7 +139,7 @@ def summarize_results(frame, manifest: dict[str, Any]) -> CampaignReport:
     stats = []
     for name in variants_order:
         rows = frame[frame["variant"] == name]
-        valid = rows[rows["status"] == "ok"]
+        valid = rows[rows["status"] == STATUS_OK]
         successes = int(valid["reached_horizon"].sum())
         low, high = wilson_interval(successes, len(valid))
         falls = valid[valid["fell"]]
@@ -147,7 +148,7 @@ def summarize_results(frame, manifest: dict[str, Any]) -> CampaignReport:
                 variant=name,
                 components=components.get(name, ""),
                 rollouts=len(rows),
-                errors=int((rows["status"] != "ok").sum()),
+                errors=int((rows["status"] != STATUS_OK).sum()),
                 successes=successes,
                 success_rate=successes / len(valid) if len(valid) else math.nan,
                 success_low=low,
@@ -165,7 +166,7 @@ def summarize_results(frame, manifest: dict[str, Any]) -> CampaignReport:
             )
         )
     paired = []
-    valid = frame[frame["status"] == "ok"]
+    valid = frame[frame["status"] == STATUS_OK]
     by_variant = {name: valid[valid["variant"] == name].set_index("seed_index") for name in variants_order}
     baseline = variants_order[0]
     for name in variants_order[1:]:
@@ -259,7 +260,7 @@ def write_figures(frame, report: CampaignReport, out_dir: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    valid = frame[frame["status"] == "ok"]
+    valid = frame[frame["status"] == STATUS_OK]
     names = [s.variant for s in report.variants]
     colours = dict(zip(names, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4, strict=False))
     paths = []

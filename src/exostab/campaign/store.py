@@ -28,7 +28,7 @@ from typing import Any
 
 from exostab import __version__
 from exostab.atomic_io import write_bytes_atomic, write_text_atomic
-from exostab.campaign.rollout import row_columns
+from exostab.campaign.rollout import STATUS_OK, row_columns
 from exostab.campaign.spec import CampaignSpec
 from exostab.errors import ConfigError, ExostabError
 
@@ -156,7 +156,7 @@ class CampaignStore:
                 table.column("index").to_pylist(), table.column("status").to_pylist(), strict=True
             ):
                 latest[index] = status
-        return {index for index, status in latest.items() if include_errors or status == "ok"}
+        return {index for index, status in latest.items() if include_errors or status == STATUS_OK}
 
     def write_part(self, rows: list[dict[str, Any]]) -> Path | None:
         """Write ``rows`` as the next part file (atomically); None when ``rows`` is empty."""
