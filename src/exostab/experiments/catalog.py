@@ -11,11 +11,9 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from exostab.model.description import ExoDescription
 
@@ -235,7 +233,7 @@ def balance_pose(context: ExperimentContext) -> ExperimentOutcome:
 
 def push(context: ExperimentContext) -> ExperimentOutcome:
     """Sec. III-B, Fig. 9: pushes on the one-leg pose with and without the COP filter."""
-    from exostab.experiments.push_recovery import run_push_test, write_push_figures
+    from exostab.experiments.push_recovery import run_push_test, summarize_trials, write_push_figures
 
     pose = _balance_pose(context)
     count = 3 if context.quick else 10
@@ -247,7 +245,6 @@ def push(context: ExperimentContext) -> ExperimentOutcome:
         progress=lambda done, total: context.report(done / total),
     )
     paths = write_push_figures(result, context.out_dir)
-    by_key = {(s.mode, s.direction): s for s in result.summaries}
     lines = [
         f"{'stance ankle':<14}{'direction':<11}{'pushes':>7}{'lift-off':>10}{'fell':>7}{'lift if stood':>15}"
         f"{'largest impulse, foot flat':>28}{'smallest impulse, lift-off':>28}"
@@ -264,19 +261,12 @@ def push(context: ExperimentContext) -> ExperimentOutcome:
             f"{s.largest_impulse_without_lift_off:>24.1f} N·s{smallest:>28}"
         )
 
-    def pooled(mode: str, predicate) -> float:
-        group = [t for t in result.trials if t.mode == mode and predicate(t)]
-        return float(np.mean([t.lift_off.lifted for t in group])) if group else math.nan
-
-    def fall_rate(mode: str) -> float:
-        return float(np.mean([t.fell for t in result.trials if t.mode == mode]))
-
-    lift_pd, lift_filter = pooled("pd", lambda t: not t.fell), pooled("cop_filter", lambda t: not t.fell)
-    fall_pd, fall_filter = fall_rate("pd"), fall_rate("cop_filter")
-    flat_pd = max(by_key[("pd", d)].largest_impulse_without_lift_off for d in ("forward", "backward"))
-    flat_filter = max(
-        by_key[("cop_filter", d)].largest_impulse_without_lift_off for d in ("forward", "backward")
-    )
+    # Both directions pooled, per mode.
+    pooled = {p.mode: p for p in summarize_trials([replace(t, direction="both") for t in result.trials])}
+    lift_pd, lift_filter = pooled["pd"].lift_off_when_standing, pooled["cop_filter"].lift_off_when_standing
+    fall_pd, fall_filter = pooled["pd"].fall_fraction, pooled["cop_filter"].fall_fraction
+    flat_pd = pooled["pd"].largest_impulse_without_lift_off
+    flat_filter = pooled["cop_filter"].largest_impulse_without_lift_off
     # Rule: the paper shows the filter keeps the foot flat under (survivable) pushes that lift it
     # without. Compared over the pushes each mode survived (a falling robot rolls its foot
     # whatever the ankle does). Match: fewer lift-offs with the filter and no more falls;
@@ -541,8 +531,6 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 def run_experiment(name: str, context: ExperimentContext) -> ExperimentOutcome:
     """Run catalogue entry ``name`` into ``context.out_dir``; the outcome carries its wall time."""
-    from dataclasses import replace
-
     from exostab.errors import ConfigError
 
     if name not in EXPERIMENTS:
