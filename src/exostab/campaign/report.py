@@ -254,10 +254,9 @@ def _parameter_columns(frame, report: CampaignReport) -> list[tuple[str, str]]:
 
 def write_figures(frame, report: CampaignReport, out_dir: Path) -> list[Path]:
     """Write the figures (see the module docstring); returns their paths."""
-    import matplotlib
+    from exostab.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     valid = frame[frame["status"] == STATUS_OK]
@@ -282,10 +281,7 @@ def write_figures(frame, report: CampaignReport, out_dir: Path) -> list[Path]:
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
     axis.set_title(f"Survival ({report.name})")
-    figure.tight_layout()
-    paths.append(out_dir / "survival.png")
-    figure.savefig(paths[-1], dpi=130)
-    plt.close(figure)
+    paths.append(save_figure(figure, out_dir / "survival.png", dpi=130))
 
     columns = _parameter_columns(valid, report)
     if columns:
@@ -326,10 +322,7 @@ def write_figures(frame, report: CampaignReport, out_dir: Path) -> list[Path]:
             axis.set_visible(False)
         axes.flat[0].legend(fontsize=7)
         figure.suptitle(f"Success (reached {report.horizon_steps} steps) vs sampled parameters, 95 % CI")
-        figure.tight_layout()
-        paths.append(out_dir / "success_vs_parameters.png")
-        figure.savefig(paths[-1], dpi=130)
-        plt.close(figure)
+        paths.append(save_figure(figure, out_dir / "success_vs_parameters.png", dpi=130))
 
     if len(names) > 1:
         others = names[1:]
@@ -354,10 +347,7 @@ def write_figures(frame, report: CampaignReport, out_dir: Path) -> list[Path]:
                 f"{name} vs {names[0]}: more steps on {paired.more_steps}/{paired.pairs} seeds", fontsize=9
             )
             axis.grid(alpha=0.3)
-        figure.tight_layout()
-        paths.append(out_dir / "variant_vs_variant.png")
-        figure.savefig(paths[-1], dpi=130)
-        plt.close(figure)
+        paths.append(save_figure(figure, out_dir / "variant_vs_variant.png", dpi=130))
     return paths
 
 

@@ -192,12 +192,9 @@ def write_balance_pose_outputs(description: ExoDescription, pose: BalancePose, o
     renderer.update_scene(data, camera)
     image = renderer.render()
     renderer.close()
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from exostab.figures import pyplot
 
     png = out_dir / "balance_pose.png"
-    plt.imsave(png, image)
+    pyplot().imsave(png, image)
     paths["image"] = str(png)
     return paths

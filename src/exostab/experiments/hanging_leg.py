@@ -165,10 +165,9 @@ def run_hanging_leg(
 
 def write_hanging_leg_figure(runs: list[HangingLegRun], out_dir: Path) -> Path:
     """Shank vs foot roll and pitch over time, one column per run; returns the PNG path."""
-    import matplotlib
+    from exostab.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     figure, axes = plt.subplots(2, len(runs), figsize=(5.5 * len(runs), 5.5), squeeze=False, sharey="row")
@@ -188,8 +187,5 @@ def write_hanging_leg_figure(runs: list[HangingLegRun], out_dir: Path) -> Path:
         )
         axes[1, column].set_xlabel("time [s]")
     figure.suptitle("Hanging-leg test: swing foot kept flat from the shank IMU (paper Fig. 7)")
-    figure.tight_layout()
-    path = out_dir / "hanging_leg.png"
-    figure.savefig(path, dpi=130)
-    plt.close(figure)
+    path = save_figure(figure, out_dir / "hanging_leg.png", dpi=130)
     return path

@@ -92,10 +92,9 @@ def write_impact_angle_figure(
     description: ExoDescription, out_dir: Path, max_angle_deg: float = 10.0, samples: int = 201
 ) -> ImpactAngleResult:
     """Write ``impact_angle.png`` and ``impact_angle.csv`` (V over θ ∈ [−max, max] degrees)."""
-    import matplotlib
+    from exostab.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     geometry = impact_geometry(description)
@@ -148,10 +147,7 @@ def write_impact_angle_figure(
     axis.set_title("Effect of impact angle on COM velocity (paper Sec. III-A)")
     axis.legend(loc="upper right", fontsize=8)
     axis.grid(alpha=0.3)
-    figure.tight_layout()
-    png_path = out_dir / "impact_angle.png"
-    figure.savefig(png_path, dpi=150)
-    plt.close(figure)
+    png_path = save_figure(figure, out_dir / "impact_angle.png", dpi=150)
 
     five = np.deg2rad(5.0)
     return ImpactAngleResult(

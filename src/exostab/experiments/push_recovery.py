@@ -245,10 +245,9 @@ def write_push_figures(result: PushTestResult, out_dir) -> dict[str, str]:
     example push) and ``push_outcomes.png`` (lift-off and falls vs push impulse); returns paths."""
     from pathlib import Path
 
-    import matplotlib
+    from exostab.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -281,10 +280,7 @@ def write_push_figures(result: PushTestResult, out_dir) -> dict[str, str]:
         f"Push on the pelvis, {push.peak_force:.0f} N peak forward for {push.duration:.2f} s "
         f"({push.impulse:.1f} N·s), one-leg balance pose (paper Fig. 9)"
     )
-    figure.tight_layout()
-    example_path = out_dir / "push_example.png"
-    figure.savefig(example_path, dpi=120)
-    plt.close(figure)
+    example_path = save_figure(figure, out_dir / "push_example.png", dpi=120)
 
     figure, axes = plt.subplots(1, len(MODES), figsize=(11, 3.8), sharey=True)
     for column, mode in enumerate(MODES):
@@ -309,8 +305,5 @@ def write_push_figures(result: PushTestResult, out_dir) -> dict[str, str]:
         unique = dict(zip(labels, handles, strict=True))
         axis.legend(unique.values(), unique.keys(), fontsize=8, loc="upper left")
     figure.suptitle("Push outcomes vs impulse (seeded pushes)")
-    figure.tight_layout()
-    outcomes_path = out_dir / "push_outcomes.png"
-    figure.savefig(outcomes_path, dpi=120)
-    plt.close(figure)
+    outcomes_path = save_figure(figure, out_dir / "push_outcomes.png", dpi=120)
     return {"example": str(example_path), "outcomes": str(outcomes_path)}

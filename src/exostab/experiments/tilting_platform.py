@@ -162,10 +162,9 @@ def write_tilting_figure(runs: dict[str, TiltRun], profile: PlatformProfile, out
     """``tilting_platform.png``: pelvis pitch vs foot and platform pitch over time per mode."""
     from pathlib import Path
 
-    import matplotlib
+    from exostab.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -192,8 +191,5 @@ def write_tilting_figure(runs: dict[str, TiltRun], profile: PlatformProfile, out
         f"Tilting platform: ±{math.degrees(profile.amplitude):.1f}°, period {profile.period:.1f} s "
         "(paper Fig. 10-11)"
     )
-    figure.tight_layout()
-    path = out_dir / "tilting_platform.png"
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    path = save_figure(figure, out_dir / "tilting_platform.png", dpi=120)
     return str(path)

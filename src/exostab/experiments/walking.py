@@ -145,10 +145,9 @@ def _two_steps(log: dict[str, np.ndarray]) -> slice:
 
 def write_compare_figures(result: CompareResult, out_dir: Path) -> list[Path]:
     """Write the comparison figures (see the module docstring); returns their paths."""
-    import matplotlib
+    from exostab.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -180,10 +179,7 @@ def write_compare_figures(result: CompareResult, out_dir: Path) -> list[Path]:
                 axis.set_xlabel("time over a left + right step [s]")
             axis.legend(fontsize=8)
     figure.suptitle(f"Pelvis orientation tracking ({result.profile} profile)")
-    figure.tight_layout()
-    paths.append(out_dir / "pelvis_tracking.png")
-    figure.savefig(paths[-1], dpi=130)
-    plt.close(figure)
+    paths.append(save_figure(figure, out_dir / "pelvis_tracking.png", dpi=130))
 
     figure, axes = plt.subplots(1, 2, figsize=(9, 4))
     for position, (name, walks) in enumerate(result.walks.items()):
@@ -200,10 +196,7 @@ def write_compare_figures(result: CompareResult, out_dir: Path) -> list[Path]:
         axis.axhline(0.0, color="0.5", lw=0.8)
         axis.grid(alpha=0.3)
     figure.suptitle("Swing-foot orientation at impact (all steps, all seeds)")
-    figure.tight_layout()
-    paths.append(out_dir / "impact_foot_angles.png")
-    figure.savefig(paths[-1], dpi=130)
-    plt.close(figure)
+    paths.append(save_figure(figure, out_dir / "impact_foot_angles.png", dpi=130))
 
     figure, axis = plt.subplots(figsize=(7, 3.5))
     width = 0.8 / max(len(result.walks), 1)
@@ -221,8 +214,5 @@ def write_compare_figures(result: CompareResult, out_dir: Path) -> list[Path]:
     axis.set_ylabel("steps walked")
     axis.legend(fontsize=8)
     axis.set_title(f"Steps walked per seed ({result.profile} profile)")
-    figure.tight_layout()
-    paths.append(out_dir / "steps_walked.png")
-    figure.savefig(paths[-1], dpi=130)
-    plt.close(figure)
+    paths.append(save_figure(figure, out_dir / "steps_walked.png", dpi=130))
     return paths
