@@ -351,39 +351,29 @@ def test_cop_monitor_counts_single_support_only(description):
 
     from exostab.campaign.rollout import CopMonitor
 
-    names = [foot.sole_frame_name for foot in description.feet]
-    addresses = {
-        f"{name}_{kind}": 6 * k + 3 * j
-        for k, name in enumerate(names)
-        for j, kind in enumerate(("force", "torque"))
-    }
+    class Reader:
+        """Ground-on-sole wrenches (Fx, Fy, Fz, τx, τy, τz) per foot, set by the test."""
 
-    class Sensor:
-        def __init__(self, address):
-            self.adr = [address]
+        wrenches = np.zeros((2, 6))
 
-    class Model:
-        def sensor(self, name):
-            return Sensor(addresses[name])
+        def sole_wrenches(self, data):
+            return self.wrenches
 
-    class Data:
-        sensordata = np.zeros(12)
-
-    monitor, model, data = CopMonitor(description), Model(), Data()
+    reader = Reader()
+    monitor, model, data = CopMonitor(description, reader=reader), None, None
     half_length = description.feet[0].sole_half_extent_in_foot[0]
-    # Sensors report the sole on the ankle: Fz = -800 N is 800 N of ground reaction; a COP
-    # 0.07 m ahead of the sole centre gives a ground moment τ_y = -0.07 · 800 N·m.
-    data.sensordata[addresses[f"{names[0]}_force"] + 2] = -800.0
-    data.sensordata[addresses[f"{names[0]}_torque"] + 1] = 0.07 * 800.0
+    # Fz = 800 N of ground reaction with a COP 0.07 m ahead of the sole centre: τ_y = -0.07 · 800.
+    reader.wrenches[0, 2] = 800.0
+    reader.wrenches[0, 4] = -0.07 * 800.0
     monitor(model, data)
     assert monitor.max_x == pytest.approx(0.07) and monitor.max_y == 0.0
     assert monitor.max_ratio == pytest.approx(0.07 / half_length)
     assert monitor.ratio_p95 == pytest.approx(math.ceil(0.07 / half_length / 0.005) * 0.005)
     # Double support (both feet loaded) is ignored; a COP at the edge counts one tick of 1 ms.
-    data.sensordata[addresses[f"{names[1]}_force"] + 2] = -400.0
-    data.sensordata[addresses[f"{names[0]}_torque"] + 1] = 0.2 * 800.0
+    reader.wrenches[1, 2] = 400.0
+    reader.wrenches[0, 4] = -0.2 * 800.0
     monitor(model, data)
     assert monitor.max_ratio == pytest.approx(0.07 / half_length) and monitor.edge_time == 0.0
-    data.sensordata[addresses[f"{names[1]}_force"] + 2] = 0.0
+    reader.wrenches[1, 2] = 0.0
     monitor(model, data)
     assert monitor.max_ratio == pytest.approx(0.2 / half_length) and monitor.edge_time == pytest.approx(0.001)

@@ -20,6 +20,7 @@ from exostab.campaign.sampling import plan_rollout, realise_gap
 from exostab.campaign.spec import CampaignSpec
 from exostab.control.controller import ControllerConfig
 from exostab.model.description import ExoDescription
+from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.walker import WalkSettings, simulate_walk
 
 logger = logging.getLogger(__name__)
@@ -82,8 +83,8 @@ class CopMonitor:
     """COP excursion of the stance foot in single support, per control tick, as a walker
     ``frame_callback``.
 
-    From the true sole force/torque (MuJoCo sensors, the ground reaction at the sole-frame
-    origin, the centre of the sole's bottom face): COP = (−τ_y, τ_x) / F_z in the sole frame,
+    From the true sole force/torque (the ground reaction summed from the sole's contacts, at the
+    sole-frame origin, the centre of the sole's bottom face): COP = (−τ_y, τ_x) / F_z in the sole frame,
     and its excursion ratio max(|x|/half_length, |y|/half_width) [-] (≈ 1 at the sole's edge;
     soft-contact penetration lets it exceed 1 by a few %). Only ticks with exactly one loaded
     foot count: at touch-down the landing foot's COP sits at its heel by nature.
@@ -95,12 +96,19 @@ class CopMonitor:
     A few float operations per tick, instead of keeping per-tick logs.
     """
 
-    def __init__(self, description: ExoDescription, control_period: float = 0.001) -> None:
-        self._feet = [
-            (foot.sole_frame_name, *(float(h) for h in foot.sole_half_extent_in_foot[:2]))
-            for foot in description.feet
+    def __init__(
+        self,
+        description: ExoDescription,
+        control_period: float = 0.001,
+        reader: FootForceReader | None = None,
+    ) -> None:
+        """reader: where the sole wrenches come from (default: a FootForceReader of the model
+        passed at the first call)."""
+        self._description = description
+        self._half_extents = [
+            tuple(float(h) for h in foot.sole_half_extent_in_foot[:2]) for foot in description.feet
         ]
-        self._addresses: list[tuple[int, int, float, float]] | None = None
+        self._reader = reader
         self._period = control_period
         self._histogram = [0] * int(round(1.5 / COP_BIN))
         self.max_x = 0.0
@@ -109,30 +117,17 @@ class CopMonitor:
         self.edge_time = 0.0
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if self._addresses is None:
-            self._addresses = [
-                (
-                    int(model.sensor(f"{name}_force").adr[0]),
-                    int(model.sensor(f"{name}_torque").adr[0]),
-                    hx,
-                    hy,
-                )
-                for name, hx, hy in self._feet
-            ]
-        sensordata = data.sensordata
-        loaded = None
-        for foot in self._addresses:
-            # Sensors report sole on ankle: the ground reaction is the negative.
-            if -sensordata[foot[0] + 2] >= LOADED_FOOT_FORCE:
-                if loaded is not None:
-                    return  # double support
-                loaded = foot
-        if loaded is None:
-            return
-        force_address, torque_address, hx, hy = loaded
-        fz = -sensordata[force_address + 2]
-        x = abs(sensordata[torque_address + 1] / fz)
-        y = abs(sensordata[torque_address] / fz)
+        if self._reader is None:
+            self._reader = FootForceReader(model, self._description)
+        wrenches = self._reader.sole_wrenches(data)
+        loaded_feet = np.flatnonzero(wrenches[:, 2] >= LOADED_FOOT_FORCE)
+        if loaded_feet.size != 1:
+            return  # no support or double support
+        k = int(loaded_feet[0])
+        hx, hy = self._half_extents[k]
+        fz = wrenches[k, 2]
+        x = abs(wrenches[k, 4] / fz)
+        y = abs(wrenches[k, 3] / fz)
         ratio = max(x / hx, y / hy)
         self.max_x = max(self.max_x, x)
         self.max_y = max(self.max_y, y)

@@ -123,6 +123,7 @@ def run_single_support(
     controller = PoseHoldController(description, pose.qpos[7:], pelvis_rpy_target, config)
     sensors = sample_gap(load_reality_gap("ideal"), seed).sensor_model()
     reader = FootForceReader(model, description)
+    reader.capture(data)
     cell_array = reader.arrays[STANCE]
     foot_site = model.site(f"{STANCE}_sole").id
     ground_contact = GroundContactCheck(model, description, ("platform_top",) if platform_joint else ())
@@ -141,6 +142,7 @@ def run_single_support(
         data.ctrl[:] = command.torques
         apply_pushes(model, data, pushes)
         mujoco.mj_step2(model, data)
+        reader.capture(data)
         cells = reading.load_cells[STANCE]
         logs["time"].append(reading.time)
         logs["cells"].append(cells)

@@ -126,7 +126,8 @@ class CheckTolerances:
     sole_tilt [rad]: those soles flat; penetration [m]: the swing sole's lowest point may dip
     this far below the ground within ``penetration_window`` (τ range); step_geometry [m]: step
     length and width at impact versus the gait's targets; finite_difference_step: h / T of the
-    base finite differences (see the module docstring).
+    base finite differences (see the module docstring); impact_impulse [N·s]: the landing sole's
+    vertical impulse must exceed it (a round-off impulse, ~1e-12, is no landing).
     """
 
     base_position: float = 5e-3
@@ -139,6 +140,7 @@ class CheckTolerances:
     penetration_window: tuple[float, float] = (0.05, 0.95)
     step_geometry: float = 5e-3
     finite_difference_step: float = 3e-4
+    impact_impulse: float = 1e-6
 
 
 @dataclass(frozen=True)
@@ -820,7 +822,7 @@ def check_gait(
             _lower(
                 "impact_impulse",
                 impact.impulse_in_sole[2],
-                0.0,
+                tolerances.impact_impulse,
                 "N·s",
                 domain.name,
                 "vertical impulse of the ground on the landing sole (sole frame)",

@@ -7,11 +7,21 @@ The generated model has, besides the description's bodies and joints:
 - per joint an encoder: ``<joint>_pos`` [rad] and ``<joint>_vel`` [rad/s];
 - per IMU: ``<imu>_quat`` (w, x, y, z, site to world), ``<imu>_gyro`` [rad/s] and
   ``<imu>_accel`` [m/s²], both in the IMU frame;
-- per foot a massless ``<side>_sole`` body welded under the ankle, holding the sole box and a
-  force/torque sensor pair ``<side>_sole_force`` [N] / ``<side>_sole_torque`` [N·m] at the
-  sole frame, from which :mod:`exostab.model.load_cells` derives the four corner load cells;
-- sites for the load cells and the sole frames, and a ``stand`` keyframe (joints at zero, soles
-  on the floor).
+- per foot the sole box ``<side>_sole_box`` on the foot (Henke ankle) link itself, as in the
+  reference model, and a ``<side>_sole`` site at the sole frame on that link; the ground
+  reaction on the sole is summed from the sole's contacts at that site
+  (:class:`exostab.sim.foot_sensors.FootForceReader`), and :mod:`exostab.model.load_cells`
+  derives the four corner load cells from it;
+- sites for the load cells, and a ``stand`` keyframe (joints at zero, soles on the floor).
+
+Contact is the reference model's: the same sole box on the same body (so MuJoCo derives the
+same contact regularisation from the same ``body_invweight0``), and the parameters of its
+``<pair>`` elements (:data:`CONTACT_SOLIMP`, :data:`CONTACT_FRICTION_SPIN_ROLL` and the
+time constant on every sole and ground geom, :data:`CONTACT_MARGIN` on the soles), so that
+MuJoCo's geom-pair mixing returns exactly them for any ground geom (floor, tiles, a rig's
+platform). What still differs from the reference,
+and why, is listed once, in :data:`REFERENCE_DEPARTURES`; ``tests/test_reference_contact.py``
+checks that nothing else does, by comparing contacts, forces and accelerations.
 
 Visual geometry is the project's own: capsules between joint origins, a box for the pelvis.
 
@@ -23,6 +33,7 @@ without it (or with the defaults) the output is the rigid model on a flat floor.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -40,9 +51,76 @@ from exostab.model.sim_options import (
 SOLE_FRICTION = 1.0
 """Sliding friction coefficient of the sole on the floor (the reference model's value)."""
 SOLE_SOLREF = "0.02 1"
-SOLE_SOLIMP = "0.9 0.95 0.001 0.4 2"
+"""Contact time constant [s] and damping ratio [-]: the reference ``<pair>``'s (MuJoCo default)."""
+CONTACT_SOLIMP = "0.9 0.95 0.001 0.5 2"
+"""Contact impedance. The reference's sole ``<pair>`` sets no solimp, so MuJoCo uses its default,
+this one; the sole geom's own ``solimp`` (midpoint 0.4) is ignored there. Every sole and ground
+geom carries it, so the mixed value of any sole/ground pair is exactly it."""
+CONTACT_MARGIN = 1e-4
+"""Contact margin in [m]: the reference ``<pair margin>``. MuJoCo adds the two geoms' margins,
+so only the sole geoms carry it (the ground geoms have none)."""
+CONTACT_FRICTION_SPIN_ROLL = "0.005 0.0001"
+"""Torsional and rolling friction [m] of the reference ``<pair>`` (unused with condim 3)."""
 TIMESTEP = 0.001
 """Physics timestep in [s] (the reference model's value)."""
+
+
+@dataclass(frozen=True)
+class ReferenceDeparture:
+    """One physics-relevant ``MjModel`` field whose value differs from the AMBER lab reference
+    model (``loadedExo.xml``), and why. ``field`` is the attribute path on ``MjModel``."""
+
+    field: str
+    ours: str
+    reference: str
+    reason: str
+
+
+REFERENCE_DEPARTURES: tuple[ReferenceDeparture, ...] = (
+    ReferenceDeparture(
+        "opt.integrator",
+        "implicitfast",
+        "Euler",
+        "the series flex joints of the reality gap are stiff spring-dampers (up to 1e5 N·m/rad); "
+        "implicitfast integrates their damping implicitly and stays stable at the 1 ms step",
+    ),
+    ReferenceDeparture(
+        "opt.cone",
+        "elliptic",
+        "pyramidal",
+        "the gait optimiser and gait check use the paper's cone Fx² + Fy² ≤ μ² Fz²; the elliptic "
+        "cone is that cone, the pyramidal one is a 4-sided inner approximation",
+    ),
+    ReferenceDeparture(
+        "opt.impratio",
+        "10",
+        "1",
+        "with the elliptic cone, a larger frictional-to-normal impedance ratio limits the soft "
+        "creep of a loaded sole (MuJoCo's documented use of impratio); not from the reference",
+    ),
+    ReferenceDeparture(
+        "opt.iterations",
+        "100",
+        "5",
+        "the constraint solve runs to its tolerance (1e-8); 5 Newton iterations stop short of it "
+        "in double support (8 contacts), so forces would depend on the iteration budget",
+    ),
+    ReferenceDeparture(
+        "opt.ls_iterations",
+        "50",
+        "20",
+        "line-search budget to match the larger iteration budget",
+    ),
+    ReferenceDeparture(
+        "actuator_*",
+        "motor (torque = ctrl, gear 1)",
+        "general, gain 35, bias −35 q − 0.65 q̇ (position servo)",
+        "the paper's controller computes joint torques itself (joint PD and ankle laws), so the "
+        "actuators are ideal torque sources clipped to the limits of limits.yaml",
+    ),
+)
+"""Everything physics-relevant that differs from the reference, in one place. The contact test
+harmonises exactly these fields and then compares contacts, forces and ``qacc``."""
 
 _LINK_RGBA = "0.55 0.6 0.68 1"
 _SOLE_RGBA = "0.8 0.25 0.2 1"
@@ -94,7 +172,18 @@ def _solref(contact: ContactSettings) -> str:
 
 
 def _friction(contact: ContactSettings) -> str:
-    return f"{contact.friction} 0.005 0.0001"
+    return f"{contact.friction:.12g} {CONTACT_FRICTION_SPIN_ROLL}"
+
+
+def _contact_attributes(contact: ContactSettings) -> dict[str, str]:
+    """The contact parameters every sole and ground geom carries (see the module docstring).
+    The margin is the sole's alone: MuJoCo adds the two geoms' margins."""
+    return {
+        "condim": "3",
+        "friction": _friction(contact),
+        "solref": _solref(contact),
+        "solimp": CONTACT_SOLIMP,
+    }
 
 
 def _flex_joints_by_joint(
@@ -124,8 +213,6 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
     if options is None:
         options = SimulationOptions()
     contact = options.contact
-    # Written only when non-default so that the default document stays byte-identical.
-    ground_solref = _solref(contact) if _solref(contact) != SOLE_SOLREF else None
     ground_conaffinity = _GROUND_CONAFFINITY_WITH_LINKS if options.collision_links else "1"
     link_contype = _LINK_CONTYPE if options.collision_links else "0"
     flex_by_joint = _flex_joints_by_joint(description, options.flex_joints)
@@ -173,7 +260,7 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
 
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 -2 4", dir="0 0.4 -1", directional="true")
-    floor = ET.SubElement(
+    ET.SubElement(
         world,
         "geom",
         name="floor",
@@ -182,12 +269,8 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
         material="floor",
         contype="0",
         conaffinity=ground_conaffinity,
-        condim="3",
-        friction=_friction(contact),
+        **_contact_attributes(contact),
     )
-    if ground_solref is not None:
-        # MuJoCo mixes the two geoms' solref; the ground must carry the same one as the sole.
-        floor.set("solref", ground_solref)
     if options.terrain is not None:
         for i, tile in enumerate(options.terrain.tiles):
             quat = quat_wxyz_from_rpy((tile.roll, tile.pitch, 0.0))
@@ -208,10 +291,7 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
                 rgba=_TILE_RGBA,
                 contype="0",
                 conaffinity=ground_conaffinity,
-                condim="3",
-                friction=_friction(contact),
-                solref=_solref(contact),
-                solimp=SOLE_SOLIMP,
+                **_contact_attributes(contact),
             )
 
     children: dict[str, list[np.ndarray]] = {body.name: [] for body in description.bodies}
@@ -315,25 +395,30 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
                 group="2",
                 rgba="0.9 0.8 0.1 1",
             )
-        sole_in_foot = foot.position_sole_in_foot
-        sole = ET.SubElement(foot_element, "body", name=foot.sole_frame_name, pos=_fmt(sole_in_foot))
-        ET.SubElement(sole, "site", name=foot.sole_frame_name, size="0.01", group="2")
+        # On the foot link itself, as in the reference: a separate massless sole body would
+        # get its own (15x larger) invweight0 and hence a contact about 2x softer.
         ET.SubElement(
-            sole,
+            foot_element,
+            "site",
+            name=foot.sole_frame_name,
+            pos=_fmt(foot.position_sole_in_foot),
+            size="0.01",
+            group="2",
+        )
+        ET.SubElement(
+            foot_element,
             "geom",
             name=f"{foot.side}_sole_box",
             type="box",
-            pos=_fmt(np.asarray(foot.sole_pos) - sole_in_foot),
+            pos=_fmt(foot.sole_pos),
             quat=_fmt(foot.sole_quat),
             size=_fmt(foot.sole_half_size),
             rgba=_SOLE_RGBA,
             contype="1",
             conaffinity="0",
-            condim="3",
-            friction=_friction(contact),
-            solref=_solref(contact),
-            solimp=SOLE_SOLIMP,
             mass="0",
+            margin=f"{CONTACT_MARGIN:.12g}",
+            **_contact_attributes(contact),
         )
 
     actuators = ET.SubElement(root, "actuator")
@@ -355,9 +440,6 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
         ET.SubElement(sensors, "framequat", name=f"{imu.name}_quat", objtype="site", objname=imu.name)
         ET.SubElement(sensors, "gyro", name=f"{imu.name}_gyro", site=imu.name)
         ET.SubElement(sensors, "accelerometer", name=f"{imu.name}_accel", site=imu.name)
-    for foot in description.feet:
-        ET.SubElement(sensors, "force", name=f"{foot.sole_frame_name}_force", site=foot.sole_frame_name)
-        ET.SubElement(sensors, "torque", name=f"{foot.sole_frame_name}_torque", site=foot.sole_frame_name)
 
     keyframes = ET.SubElement(root, "keyframe")
     qpos = [0.0, 0.0, description.standing_height(), 1.0, 0.0, 0.0, 0.0] + [0.0] * (

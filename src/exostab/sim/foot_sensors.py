@@ -1,5 +1,12 @@
-"""Foot force sensing in simulation: MuJoCo's sole force/torque sensors → the four 3-axis load
-cells of each foot (rigid-plate model of :mod:`exostab.model.load_cells`)."""
+"""Foot force sensing in simulation: the ground reaction on each sole, summed from MuJoCo's
+contacts of the sole box and taken to the sole-frame site → the four 3-axis load cells of each
+foot (rigid-plate model of :mod:`exostab.model.load_cells`).
+
+The sole box belongs to the foot (Henke ankle) link, as in the reference model, so a MuJoCo
+force/torque sensor on that link would measure the ankle joint's reaction (foot inertia and
+weight included), not the ground's. The load cells sit between the sole plate and the ground,
+so what they carry is the sum of the sole's contact forces: that is what is computed here.
+"""
 
 from __future__ import annotations
 
@@ -12,28 +19,69 @@ from exostab.model.load_cells import LoadCellArray
 
 class FootForceReader:
     """Reads the ground reaction on each sole from a MuJoCo model built by
-    :func:`exostab.model.mjcf.build_mujoco_model`.
-
-    MuJoCo's force/torque sensors report what the sole body exerts on its parent; the ground
-    reaction on the sole is its negative (sole massless and welded).
-    """
+    :func:`exostab.model.mjcf.build_mujoco_model` (after ``mj_forward`` or ``mj_step``)."""
 
     def __init__(self, model: mujoco.MjModel, description: ExoDescription) -> None:
         self.sides = tuple(foot.side for foot in description.feet)
         self.arrays = {foot.side: LoadCellArray.from_foot(foot) for foot in description.feet}
-        self._force_slices = {}
-        self._torque_slices = {}
-        for side in self.sides:
-            for kind, slices in (("force", self._force_slices), ("torque", self._torque_slices)):
-                sensor = model.sensor(f"{side}_sole_{kind}")
-                slices[side] = slice(int(sensor.adr[0]), int(sensor.adr[0]) + 3)
+        self._geom = {foot.side: int(model.geom(f"{foot.side}_sole_box").id) for foot in description.feet}
+        self._site = {foot.side: int(model.site(foot.sole_frame_name).id) for foot in description.feet}
+        self._model = model
+        self._wrench_in_contact = np.zeros(6)
+        self._captured = np.zeros((len(self.sides), 6))
+
+    def capture(self, data: mujoco.MjData) -> None:
+        """Keep the current sole wrenches for :attr:`captured`. Call it after a completed
+        ``mj_forward``, ``mj_step`` or ``mj_step2``: only then do ``data.contact`` and
+        ``data.efc_force`` belong to the same state. After ``mj_step1`` the contacts are new and
+        the forces are not solved yet, which is why a loop that reads its sensors between
+        ``mj_step1`` and ``mj_step2`` reads the wrenches captured at the end of the previous
+        step (one physics step old, like MuJoCo's acceleration-stage sensors)."""
+        self._captured = self.sole_wrenches(data)
+
+    @property
+    def captured(self) -> np.ndarray:
+        """(n_feet, 6) wrenches of the last :meth:`capture` (zeros before the first)."""
+        return self._captured
+
+    def sole_wrenches(self, data: mujoco.MjData) -> np.ndarray:
+        """(n_feet, 6) ground-on-sole force [N] and torque about the sole origin [N·m], each in
+        its sole frame, in :attr:`sides` order; one pass over the contacts for all feet."""
+        wrenches = np.zeros((len(self.sides), 6))
+        ncon = data.ncon
+        if not ncon:
+            return wrenches
+        contacts = data.contact
+        pairs = contacts.geom[:ncon]
+        if self._model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+            # Elliptic cone, condim 3: efc_force holds (normal, tangent 1, tangent 2) in the
+            # contact frame, which is what mj_contactForce returns.
+            force_in_contact = data.efc_force[contacts.efc_address[:ncon, None] + np.arange(3)]
+        else:
+            force_in_contact = np.empty((ncon, 3))
+            for index in range(ncon):
+                mujoco.mj_contactForce(self._model, data, index, self._wrench_in_contact)
+                force_in_contact[index] = self._wrench_in_contact[:3]
+        # Frame rows are the contact axes in the world (x = normal, from geom1 to geom2); the
+        # force is the one on geom2.
+        force_on_geom2 = np.einsum("nij,ni->nj", contacts.frame[:ncon].reshape(-1, 3, 3), force_in_contact)
+        positions = contacts.pos[:ncon]
+        for k, side in enumerate(self.sides):
+            geom = self._geom[side]
+            sign = (pairs[:, 1] == geom).astype(float) - (pairs[:, 0] == geom)
+            if not sign.any():
+                continue
+            force_in_world = force_on_geom2 * sign[:, None]
+            lever = positions - data.site_xpos[self._site[side]]
+            rotation_sole_in_world = data.site_xmat[self._site[side]].reshape(3, 3)
+            wrenches[k, :3] = rotation_sole_in_world.T @ force_in_world.sum(axis=0)
+            wrenches[k, 3:] = rotation_sole_in_world.T @ np.cross(lever, force_in_world).sum(axis=0)
+        return wrenches
 
     def sole_wrench(self, data: mujoco.MjData, side: str) -> tuple[np.ndarray, np.ndarray]:
         """Ground-on-sole force [N] and torque about the sole origin [N·m], in the sole frame."""
-        return (
-            -data.sensordata[self._force_slices[side]].copy(),
-            -data.sensordata[self._torque_slices[side]].copy(),
-        )
+        wrench = self.sole_wrenches(data)[self.sides.index(side)]
+        return wrench[:3], wrench[3:]
 
     def corner_forces(self, data: mujoco.MjData, side: str) -> np.ndarray:
         """(4, 3) load-cell forces in [N] in the sole frame, in the description's cell order."""

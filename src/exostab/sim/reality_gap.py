@@ -483,22 +483,15 @@ class _Layout:
         linear += [a for name in imus for a in address(f"{name}_accel", 3)]
         self.linear = np.array(linear, dtype=int)
         self.quat = np.array([a for name in imus for a in address(f"{name}_quat", 4)], dtype=int)
-        wrench = [
-            a
-            for side in self.sides
-            for kind in ("force", "torque")
-            for a in address(f"{side}_sole_{kind}", 3)
-        ]
-        self.wrench = np.array(wrench, dtype=int)
         # The load-cell split is linear in the sole wrench: FootForceReader.corner_forces as one
-        # matrix (incl. its sign flip: sensors report sole on ankle), ≈ 50× faster than calling it.
+        # matrix, ≈ 50× faster than calling it.
         nf = len(self.sides)
         self.cell_map = np.zeros((12 * nf, 6 * nf))
         for k, side in enumerate(self.sides):
             array = foot_reader.arrays[side]
             for j in range(6):
                 unit = np.zeros(6)
-                unit[j] = -1.0
+                unit[j] = 1.0
                 self.cell_map[12 * k : 12 * k + 12, 6 * k + j] = array.corner_forces(
                     unit[:3], unit[3:]
                 ).ravel()
@@ -634,7 +627,9 @@ class SensorModel:
             layout = self._layout
         sensordata = data.sensordata
         linear = sensordata[layout.linear]
-        cells = layout.cell_map @ sensordata[layout.wrench]
+        # The sole wrenches the loop captured at the end of the last completed physics step
+        # (see FootForceReader.capture): as old as the acceleration-stage sensordata.
+        cells = layout.cell_map @ foot_reader.captured.ravel()
         quats = sensordata[layout.quat].reshape(-1, 4)
         if self.settings.enabled:
             if self._next == len(self._additive):

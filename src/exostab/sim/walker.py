@@ -38,7 +38,9 @@ class WalkSettings:
     """steps: stop after this many steps (impacts); max_time [s]: stop then (None: 1.5 step
     durations per step + 2 s); control_period [s]; fall_height [m]: pelvis below it is a fall;
     fall_tilt [rad]: pelvis tilt above it is a fall; initial_sink [m]: the start state is lowered
-    by this much so the soft contact starts near equilibrium; log: keep per-tick arrays;
+    by this much so the contact starts near equilibrium (0.5 mm: the soles' static sink in double
+    support on the reference-equivalent contact, measured with the standing pose; it was 2 mm on
+    the old, 2x softer contact); log: keep per-tick arrays;
     pushes: forces on the pelvis (:class:`~exostab.sim.push.Push`, times from the walk's start)."""
 
     steps: int = 20
@@ -46,7 +48,7 @@ class WalkSettings:
     control_period: float = 0.001
     fall_height: float = 0.6
     fall_tilt: float = math.radians(35.0)
-    initial_sink: float = 0.002
+    initial_sink: float = 0.0005
     log: bool = False
     pushes: tuple[Push, ...] = ()
 
@@ -157,6 +159,7 @@ def simulate_walk(
     data.qvel[actuated_dof] = qvel[6:]
     data.qpos[2] -= settings.initial_sink
     mujoco.mj_forward(model, data)
+    foot_reader.capture(data)
     controller.reset(data.time)
 
     ground_contact = GroundContactCheck(model, description)
@@ -178,8 +181,8 @@ def simulate_walk(
     status = None
     while True:
         # Positions and velocities (encoders, IMU orientation, gyros) are those of data.time;
-        # acceleration-stage sensors (accelerometers, sole force/torque → load cells) are from
-        # the end of the previous step, one physics step old.
+        # acceleration-stage sensors (accelerometers) and the sole wrenches (→ load cells,
+        # captured after the last step) are one physics step old.
         mujoco.mj_step1(model, data)
         reading = sensor_model.read(model, data, simulated_description, foot_reader)
         command = controller.step(reading, settings.control_period)
@@ -239,6 +242,7 @@ def simulate_walk(
             if settings.pushes:
                 apply_pushes(model, data, settings.pushes)
             mujoco.mj_step(model, data)
+        foot_reader.capture(data)
         if frame_callback is not None:
             frame_callback(model, data)
 
