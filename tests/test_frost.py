@@ -10,17 +10,36 @@ import pytest
 import yaml
 
 from exostab.errors import ConfigError
+from exostab.gait.bezier import bezier, bezier_derivative
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.frost import (
+    EXOSTAB_RPY,
+    FROST_XYZ,
     KEYS,
+    LAB_FLOOR_TOP_Z,
+    base_height_offset,
+    exostab_base_to_frost,
+    frost_angle_rate_matrix,
+    frost_angles_from_rotation,
+    frost_base_to_exostab,
+    frost_document,
     frost_yaml_string,
+    lab_sole_centre_height,
     load_frost_yaml,
+    rotation_from_frost_angles,
     rpy_rates_from_body_rates,
     save_frost_yaml,
 )
 from exostab.gait.gait_file import load_gait, save_gait
+from exostab.gait.library import default_gait_path
 from exostab.model.description import quat_to_matrix
-from exostab.model.rotations import quat_wxyz_from_rpy, rpy_from_quat_wxyz
+from exostab.model.rotations import (
+    body_rate_matrix,
+    quat_wxyz_from_rpy,
+    rotation_angle,
+    rotation_from_rpy,
+    rpy_from_quat_wxyz,
+)
 
 # A mid-stance-like posture (model joint order): sagittal hips flexed, knees bent, ankles flat.
 POSTURE = np.array([0.02, 0.0, -0.25, 0.45, -0.2, -0.02, -0.02, 0.0, -0.15, 0.3, -0.15, 0.02])
@@ -72,9 +91,19 @@ def test_load_builds_a_symmetric_right_stance_gait(tmp_path, description):
     assert gait.domains[0].degree == 7
     assert gait.joint_names == description.joint_names
     assert (gait.model_name, gait.model_hash) == (description.name, description.content_hash())
-    assert gait.provenance == {"imported_from": str(path), "format": "FROST Bezier YAML (AMBER lab)"}
-    # The initial state in exostab coordinates maps back to the file's MuJoCo state.
-    np.testing.assert_allclose(qpos_from_coordinates(gait.initial_x)[:3], document["ffPos"][:3])
+    assert {key: gait.provenance[key] for key in ("imported_from", "format")} == {
+        "imported_from": str(path),
+        "format": "FROST Bezier YAML (AMBER lab)",
+    }
+    assert 0 < gait.provenance["base_angle_fit_residual"] < 1e-3
+    assert 0 < gait.provenance["base_angle_rate_fit_residual"] < 1e-2
+    # The initial state in exostab coordinates maps back to the file's MuJoCo state, 5 mm
+    # higher (exostab's floor is 5 mm above the lab's).
+    np.testing.assert_allclose(
+        qpos_from_coordinates(gait.initial_x)[:3],
+        np.add(document["ffPos"][:3], [0.0, 0.0, 0.005]),
+        atol=1e-15,
+    )
     np.testing.assert_allclose(
         quat_to_matrix(qpos_from_coordinates(gait.initial_x)[3:7]),
         quat_to_matrix(document["ffPos"][3:]),
@@ -86,6 +115,30 @@ def test_load_builds_a_symmetric_right_stance_gait(tmp_path, description):
     np.testing.assert_array_equal(gait.initial_x[6:], document["startingPos"])
     np.testing.assert_array_equal(gait.initial_xd[6:], document["startingVel"])
     assert 0.1 < gait.step_width < 0.4
+
+
+def default_gait(description):
+    return load_gait(default_gait_path(), description.joint_names)
+
+
+def test_export_import_export_round_trip(tmp_path, description):
+    """The shipped gait → FROST → exostab → FROST: every number of the file comes back (the
+    export is the exact inverse of the import, see exostab_base_to_frost)."""
+    gait = default_gait(description)
+    first = save_frost_yaml(gait, tmp_path / "first.yaml", description)
+    imported = load_frost_yaml(first, description)
+    exported, again = yaml.safe_load(first.read_text()), frost_document(imported, description)
+    for key in KEYS:
+        np.testing.assert_allclose(again[key], exported[key], rtol=0, atol=1e-12, err_msg=key)
+    # The import also gives back the original gait (base rows, initial state) ...
+    np.testing.assert_allclose(
+        imported.domains[0].base_coefficients, gait.domains[0].base_coefficients, rtol=0, atol=1e-12
+    )
+    np.testing.assert_allclose(imported.initial_x, gait.initial_x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(imported.initial_xd, gait.initial_xd, rtol=0, atol=1e-12)
+    # ... although the file's angle rows are not the gait's: the conventions differ by ~1.3°.
+    frost_angles = np.reshape(exported["coeff_b"], (6, -1), order="F")[3:]
+    assert np.max(np.abs(frost_angles - gait.domains[0].base_coefficients[3:])) > 0.01
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -101,10 +154,16 @@ def test_load_save_load_round_trip(tmp_path, description, seed):
     assert sorted(p.name for p in saved.parent.iterdir()) == ["gait.yaml"]  # no leftover temp file
 
 
-def test_other_bezier_degrees_are_accepted(tmp_path, description):
-    gait = load_frost_yaml(write(tmp_path / "g.yaml", synthetic_document(4, degree=5)), description)
-    assert gait.domains[0].joint_coefficients.shape == (12, 6)
-    assert gait.domains[0].base_coefficients.shape == (6, 6)
+@pytest.mark.parametrize("degree", [2, 5])
+def test_other_bezier_degrees_are_accepted(tmp_path, description, degree):
+    path = write(tmp_path / "g.yaml", synthetic_document(4, degree=degree))
+    gait = load_frost_yaml(path, description)
+    assert gait.domains[0].joint_coefficients.shape == (12, degree + 1)
+    assert gait.domains[0].base_coefficients.shape == (6, degree + 1)
+    exported = yaml.safe_load(frost_yaml_string(gait))
+    np.testing.assert_allclose(
+        exported["coeff_b"], yaml.safe_load(path.read_text())["coeff_b"], rtol=0, atol=1e-12
+    )
 
 
 def test_coefficients_are_read_in_fortran_order(tmp_path, description):
@@ -123,11 +182,17 @@ def test_coefficients_are_read_in_fortran_order(tmp_path, description):
     for i in range(12):
         for k in range(8):
             assert gait.domains[0].joint_coefficients[i, k] == pytest.approx(1e-4 * (100 * i + k), abs=1e-15)
-    np.testing.assert_allclose(gait.domains[0].base_coefficients, base_known, rtol=0, atol=1e-15)
-    # And the export writes the same flat order back.
+    base = gait.domains[0].base_coefficients
+    # x and y are copied; z is shifted by the floor offset; the angle rows are refitted in
+    # exostab's convention, which moves these small (≤ 0.06 rad) angles by products of two of
+    # them (≤ 0.003 rad).
+    np.testing.assert_allclose(base[:2], base_known[:2], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(base[2], base_known[2] + 0.005, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(base[3:], base_known[3:], rtol=0, atol=0.003)
+    # And the export writes the same flat order back (the angle rows through the inverse refit).
     exported = yaml.safe_load(frost_yaml_string(gait))
     np.testing.assert_array_equal(exported["coeff_jt"], document["coeff_jt"])
-    np.testing.assert_array_equal(exported["coeff_b"], document["coeff_b"])
+    np.testing.assert_allclose(exported["coeff_b"], document["coeff_b"], rtol=0, atol=1e-12)
 
 
 def test_step_estimate_from_kinematics_at_tau_one(tmp_path, description):
@@ -179,6 +244,113 @@ def test_rpy_matches_the_rotation_convention():
     np.testing.assert_allclose(
         quat_to_matrix(quat_wxyz_from_rpy([roll, pitch, yaw])), rz @ ry @ rx, atol=1e-14
     )
+
+
+def elementary_rotations(angles):
+    roll, pitch, yaw = angles
+    rx = np.array([[1, 0, 0], [0, np.cos(roll), -np.sin(roll)], [0, np.sin(roll), np.cos(roll)]])
+    ry = np.array([[np.cos(pitch), 0, np.sin(pitch)], [0, 1, 0], [-np.sin(pitch), 0, np.cos(pitch)]])
+    rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    return rx, ry, rz
+
+
+def test_frost_angles_are_intrinsic_xyz():
+    rng = np.random.default_rng(11)
+    for angles in np.column_stack(
+        [rng.uniform(-3, 3, 50), rng.uniform(-1.5, 1.5, 50), rng.uniform(-3, 3, 50)]
+    ):
+        rx, ry, rz = elementary_rotations(angles)
+        np.testing.assert_allclose(rotation_from_frost_angles(angles), rx @ ry @ rz, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(frost_angles_from_rotation(rx @ ry @ rz), angles, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("convention", [FROST_XYZ, EXOSTAB_RPY], ids=lambda c: c.name.split(",")[0])
+def test_angle_rate_matrices_match_finite_differences(convention):
+    """ω_base = E(angles) · d(angles)/dt, with ω_base from Rᵀ dR/dt by central differences."""
+    rng = np.random.default_rng(5)
+    step = 1e-6
+    for _ in range(20):
+        angles, rates = rng.uniform(-1.2, 1.2, 3), rng.normal(size=3)
+        rotation = convention.rotation(angles)
+        derivative = (
+            convention.rotation(angles + step * rates) - convention.rotation(angles - step * rates)
+        ) / (2 * step)
+        skew = rotation.T @ derivative
+        omega = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+        np.testing.assert_allclose(convention.rate_matrix(angles) @ rates, omega, rtol=0, atol=1e-8)
+    assert FROST_XYZ.rate_matrix is frost_angle_rate_matrix and EXOSTAB_RPY.rate_matrix is body_rate_matrix
+
+
+def rotations_and_rates(angle_rows, convention, tau):
+    """Rotation matrices and base-frame angular velocities [rad per unit phase] of angle rows."""
+    rotations = [convention.rotation(bezier(angle_rows, t)) for t in tau]
+    omegas = [convention.rate_matrix(bezier(angle_rows, t)) @ bezier_derivative(angle_rows, t) for t in tau]
+    return rotations, np.array(omegas)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_refit_keeps_the_rotations_and_rates(description, seed):
+    """The imported rows describe the file's rotations, to the reported residual, with the
+    ends (values and angular velocity) exact; the old reading (X-Y-Z angles taken as Z-Y-X)
+    is far off."""
+    frost_base = np.reshape(synthetic_document(seed)["coeff_b"], (6, 8), order="F")
+    # Smooth pelvis-like angle rows (roll ±0.25 rad, like the default gait's, pitch, yaw ±0.1
+    # rad): the conventions then differ by ~1°.
+    phase = (
+        2 * np.pi * np.linspace(0.0, 1.0, 8) + np.random.default_rng(seed).uniform(0, 2 * np.pi, 3)[:, None]
+    )
+    frost_base[3:] = np.array([[0.25], [0.1], [0.1]]) * np.sin(phase) + np.array([[0.0], [0.03], [0.0]])
+    fit = frost_base_to_exostab(frost_base, description)
+    tau = np.linspace(0.0, 1.0, 301)
+    frost_rotations, frost_omega = rotations_and_rates(frost_base[3:], FROST_XYZ, tau)
+    rotations, omega = rotations_and_rates(fit.coefficients[3:], EXOSTAB_RPY, tau)
+    error = [rotation_angle(a, b) for a, b in zip(frost_rotations, rotations, strict=True)]
+    # The geodesic error is bounded by the per-angle residual (√3 for three axes).
+    assert max(error) <= np.sqrt(3) * fit.angle_residual * 1.05
+    assert fit.angle_residual < 2e-3 and fit.rate_residual < 0.05
+    for end in (0, -1):
+        assert error[end] < 1e-14
+        np.testing.assert_allclose(omega[end], frost_omega[end], rtol=0, atol=1e-13)
+    old_rotations = [rotation_from_rpy(bezier(frost_base[3:], t)) for t in tau]
+    old = [rotation_angle(a, b) for a, b in zip(frost_rotations, old_rotations, strict=True)]
+    assert max(old) > 10 * max(error)
+
+
+def test_export_is_the_inverse_of_the_import(description):
+    gait = default_gait(description)
+    base = gait.domains[0].base_coefficients
+    exported = exostab_base_to_frost(base, description)
+    imported = frost_base_to_exostab(exported.coefficients, description)
+    np.testing.assert_allclose(imported.coefficients, base, rtol=0, atol=1e-13)
+    # Default gait (pelvis roll up to 0.3 rad): the refit error of a degree-7 row.
+    assert 1e-5 < exported.angle_residual < 1e-3
+    assert imported.angle_residual < 1e-3
+
+
+def test_angle_rows_across_the_pi_branch(description):
+    """Yaw crossing ±π stays continuous, and the round trips still close."""
+    base = np.zeros((6, 8))
+    base[2] = 0.9
+    base[3] = 0.1 * np.sin(np.arange(8))
+    base[4] = 0.05
+    base[5] = np.linspace(2.9, 3.4, 8)
+    exported = exostab_base_to_frost(base, description)
+    assert np.all(np.diff(exported.coefficients[5]) > 0)  # no 2π jump
+    imported = frost_base_to_exostab(exported.coefficients, description)
+    np.testing.assert_allclose(imported.coefficients, base, rtol=0, atol=1e-12)
+
+
+def test_height_convention(description):
+    """The lab's sole-box centre on the lab's floor ↔ exostab's sole bottom on z = 0."""
+    foot = description.foot("right")
+    half_thickness = foot.sole_half_extent_in_foot[2]
+    assert half_thickness == pytest.approx(0.0049535, abs=1e-6)
+    assert lab_sole_centre_height(description) == pytest.approx(LAB_FLOOR_TOP_Z + half_thickness, abs=1e-15)
+    # Both centres sit one half thickness above their floor: the offset is the floors' shift.
+    assert base_height_offset(description) == pytest.approx(-LAB_FLOOR_TOP_Z, abs=1e-15)
+    base = np.reshape(synthetic_document(0)["coeff_b"], (6, 8), order="F")
+    imported = frost_base_to_exostab(base, description).coefficients
+    np.testing.assert_allclose(imported[2], base[2] + base_height_offset(description), rtol=0, atol=1e-15)
 
 
 def test_angular_velocity_round_trip():
