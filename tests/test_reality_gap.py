@@ -66,13 +66,61 @@ def _contact_geoms(model, data):
 
 
 def test_builtin_profiles_load():
-    assert BUILTIN_GAPS == ("ideal", "hardware")
-    ideal, hardware = load_reality_gap("ideal"), load_reality_gap("hardware")
+    assert BUILTIN_GAPS == ("ideal", "hardware", "hardware_legacy")
+    ideal, hardware, legacy = (load_reality_gap(name) for name in BUILTIN_GAPS)
     assert not any(getattr(ideal, key).enabled for key in EFFECTS)
     assert all(getattr(hardware, key).enabled for key in EFFECTS)
-    assert hardware.delay.control_delay_ticks == 1
+    assert all(getattr(legacy, key).enabled for key in EFFECTS)
+    assert (hardware.name, legacy.name) == ("hardware", "hardware_legacy")
     with pytest.raises(ConfigError, match="reality_gap"):
         load_reality_gap("no_such_profile")
+
+
+def test_hardware_profile_uses_the_public_anchors():
+    """The values the docstrings cite (Jiminy, AMBER lab, an Isaac Lab ATALANTE environment);
+    the ones without an anchor are the previous engineering estimates."""
+    hardware = load_reality_gap("hardware")
+    flex = hardware.flexibility
+    assert (flex.stiffness_hip_frontal, flex.damping_hip_frontal) == (1.0e5, 10.0)
+    assert (flex.stiffness_ankle, flex.damping_ankle, flex.armature_ankle) == (1.5e4, 100.0, 0.01)
+    assert hardware.mass.torso_mass_scale_range == (0.8, 1.2)
+    assert hardware.mass.com_offset_max == (0.05, 0.05)
+    assert hardware.contact.friction_range == (0.7, 1.4)
+    assert hardware.contact.solref_timeconst_range == (0.02, 0.03)
+    assert hardware.terrain.tilt_max_deg == 2.0
+    assert (hardware.terrain.height_std, hardware.terrain.height_max) == (0.002, 0.005)
+    assert (hardware.sensors.load_cell_noise, hardware.sensors.load_cell_bias_max) == (2.0, 4.0)
+    assert hardware.sensors.imu_orientation_bias_max == 0.01
+    assert hardware.delay.control_delay_ticks_range == (0, 1)
+    # ``ideal`` keeps the hardware values, switched off.
+    ideal = load_reality_gap("ideal")
+    assert all(
+        dataclasses.replace(getattr(ideal, key), enabled=True) == getattr(hardware, key) for key in EFFECTS
+    )
+
+
+def test_legacy_profile_reproduces_the_previous_hardware_profile():
+    """Numbers drawn by the ``hardware`` profile of commit 5c372e5 (before the recalibration)
+    for seed 7: the legacy profile must draw them again, bit for bit."""
+    sampled = sample_gap(load_reality_gap("hardware_legacy"), 7)
+    assert sampled.torso_mass_scale == 1.0270140951003475
+    assert sampled.torso_com_offset == (-0.007761455113646314, -0.006218045334057449, 0.0)
+    assert sampled.contact.solref_timeconst == 0.02277970282193581
+    assert sampled.contact.friction == 0.8890306247935098
+    assert [flex.stiffness for flex in sampled.flex_joints] == [
+        20500.38186641867,
+        16191.641402908728,
+        15827.057070735584,
+        18900.82875996237,
+        14400.498854733678,
+        16120.660336188786,
+    ]
+    assert sampled.flex_joints[0].damping == 300.0 and sampled.flex_joints[0].armature == 1.0
+    assert len(sampled.terrain.tiles) == 110 and sampled.terrain.tiles[0].roll == 0.005193621145161972
+    assert sampled.control_delay_ticks == 1
+    legacy = sampled.gap
+    assert (legacy.sensors.load_cell_noise, legacy.sensors.load_cell_bias_max) == (5.0, 10.0)
+    assert legacy.sensors.imu_orientation_bias_max == 5e-3
 
 
 def test_toml_overrides_the_hardware_profile(tmp_path):
@@ -84,6 +132,15 @@ def test_toml_overrides_the_hardware_profile(tmp_path):
     assert gap.sensors == dataclasses.replace(hardware.sensors, gyro_noise=0.01)
     assert gap.contact.friction_range == (0.5, 0.6)
     assert gap.flexibility == hardware.flexibility and gap.delay == hardware.delay
+
+
+def test_toml_can_start_from_the_legacy_profile(tmp_path):
+    path = tmp_path / "legacy_no_delay.toml"
+    path.write_text('base = "hardware_legacy"\n[delay]\nenabled = false\n')
+    gap = load_reality_gap(path)
+    legacy = load_reality_gap("hardware_legacy")
+    assert gap.flexibility == legacy.flexibility and gap.sensors == legacy.sensors
+    assert not gap.delay.enabled and sample_gap(gap, 3).control_delay_ticks == 0
 
 
 def test_toml_can_start_from_ideal(tmp_path):
@@ -100,7 +157,12 @@ def test_toml_can_start_from_ideal(tmp_path):
     [
         ("[sensors]\ngyro_nois = 0.1\n", "sensors.gyro_nois: unknown setting"),
         ("[sensor]\ngyro_noise = 0.1\n", "sensor: unknown table"),
-        ("[delay]\ncontrol_delay_ticks = 1.5\n", "delay.control_delay_ticks"),
+        ("[delay]\ncontrol_delay_ticks = 1\n", "delay.control_delay_ticks: unknown setting"),
+        ("[delay]\ncontrol_delay_ticks_range = [0.5, 2]\n", "delay.control_delay_ticks_range"),
+        ("[delay]\ncontrol_delay_ticks_range = [true, 2]\n", "delay.control_delay_ticks_range"),
+        ("[delay]\ncontrol_delay_ticks_range = [3, 1]\n", "delay.control_delay_ticks_range"),
+        ("[delay]\ncontrol_delay_ticks_range = [-1, 1]\n", "delay.control_delay_ticks_range"),
+        ("[delay]\ncontrol_delay_ticks_range = 2\n", "delay.control_delay_ticks_range"),
         ("[contact]\nfriction_range = [1.0, 0.5]\n", "contact.friction_range"),
         ("[flexibility]\nenabled = 1\n", "flexibility.enabled"),
         ("[sensors]\naccel_noise = -1.0\n", "sensors.accel_noise"),
@@ -126,20 +188,87 @@ def test_sampling_is_deterministic_per_seed():
     assert first.summary() == again.summary()
     assert first.torso_mass_scale != other.torso_mass_scale
     assert first.flex_joints != other.flex_joints and first.terrain != other.terrain
-    assert 0.95 <= first.torso_mass_scale <= 1.05
-    assert max(abs(v) for v in first.torso_com_offset) <= 0.01
-    assert 0.02 <= first.contact.solref_timeconst <= 0.03 and 0.8 <= first.contact.friction <= 1.0
-    assert first.control_delay_ticks == 1
 
 
-def test_effects_use_independent_streams():
-    """Switching one effect off must not change another effect's draws."""
+def test_draws_span_the_hardware_ranges():
+    """Over many seeds each draw stays inside its range and reaches near both ends of it."""
+    samples = [sample_gap(load_reality_gap("hardware"), seed) for seed in range(200)]
+    scales = np.array([s.torso_mass_scale for s in samples])
+    offsets = np.array([s.torso_com_offset[:2] for s in samples])
+    friction = np.array([s.contact.friction for s in samples])
+    softness = np.array([s.contact.solref_timeconst for s in samples])
+    assert 0.8 <= scales.min() < 0.82 and 1.18 < scales.max() <= 1.2
+    assert np.abs(offsets).max() <= 0.05 and np.abs(offsets).max(axis=0).min() > 0.048
+    assert 0.7 <= friction.min() < 0.72 and 1.38 < friction.max() <= 1.4
+    assert softness.min() >= 0.02 and softness.max() <= 0.03
+    hip = np.array([s.flex_joints[0].stiffness for s in samples])
+    assert 0.9e5 <= hip.min() < 0.91e5 and 1.09e5 < hip.max() <= 1.1e5
+    assert {s.flex_joints[0].damping for s in samples} == {10.0}
+    tilts = np.array([[t.roll, t.pitch] for t in samples[0].terrain.tiles])
+    assert np.deg2rad(1.5) < np.abs(tilts).max() <= np.deg2rad(2.0)
+    ticks = np.array([s.control_delay_ticks for s in samples])
+    assert set(ticks) == {0, 1} and 0.4 < ticks.mean() < 0.6
+
+
+def test_delay_range_is_sampled_per_seed(tmp_path):
+    """A range of ticks is drawn uniformly per seed (both ends included); (n, n) is always n."""
+    path = tmp_path / "jiminy_delay.toml"
+    path.write_text("[delay]\ncontrol_delay_ticks_range = [0, 3]\n")
+    wide = load_reality_gap(path)
+    assert wide.delay.control_delay_ticks_range == (0, 3)
+    assert all(isinstance(v, int) for v in wide.delay.control_delay_ticks_range)
+    ticks = np.array([sample_gap(wide, seed).control_delay_ticks for seed in range(400)])
+    counts = np.bincount(ticks, minlength=4)
+    assert len(counts) == 4 and counts.min() > 70  # 100 expected per value
+    assert all(type(sample_gap(wide, seed).control_delay_ticks) is int for seed in range(3))
+    path.write_text("[delay]\ncontrol_delay_ticks_range = [2, 2]\n")
+    assert {sample_gap(load_reality_gap(path), seed).control_delay_ticks for seed in range(20)} == {2}
+
+
+def _draws(sampled):
+    """Each effect's draws in one realisation (the sensor noise has its own seeded generator)."""
+    return {
+        "flexibility": sampled.flex_joints,
+        "mass": (sampled.torso_mass_scale, sampled.torso_com_offset),
+        "contact": sampled.contact,
+        "terrain": sampled.terrain,
+        "delay": sampled.control_delay_ticks,
+    }
+
+
+@pytest.mark.parametrize("effect", ["flexibility", "mass", "contact", "terrain", "delay"])
+def test_effects_use_independent_streams(effect):
+    """Switching one effect off, or changing its range, must not change another effect's draws."""
     hardware = load_reality_gap("hardware")
-    no_flex = dataclasses.replace(
-        hardware, flexibility=dataclasses.replace(hardware.flexibility, enabled=False)
+    setting = getattr(hardware, effect)
+    off = dataclasses.replace(hardware, **{effect: dataclasses.replace(setting, enabled=False)})
+    ranges = {
+        "flexibility": {"stiffness_scatter": 0.3},
+        "mass": {"torso_mass_scale_range": (0.5, 0.6)},
+        "contact": {"friction_range": (0.2, 2.0)},
+        "terrain": {"tilt_max_deg": 5.0},
+        "delay": {"control_delay_ticks_range": (0, 3)},
+    }
+    changed = dataclasses.replace(hardware, **{effect: dataclasses.replace(setting, **ranges[effect])})
+    for seed in range(5):
+        reference = _draws(sample_gap(hardware, seed))
+        for variant in (off, changed):
+            draws = _draws(sample_gap(variant, seed))
+            assert {k: v for k, v in draws.items() if k != effect} == {
+                k: v for k, v in reference.items() if k != effect
+            }
+        assert _draws(sample_gap(off, seed))[effect] in (
+            (),
+            (1.0, (0.0, 0.0, 0.0)),
+            ContactSettings(),
+            None,
+            0,
+        )
+    # The changed range does change this effect's draws (the comparison above can fail).
+    assert any(
+        _draws(sample_gap(changed, seed))[effect] != _draws(sample_gap(hardware, seed))[effect]
+        for seed in range(5)
     )
-    assert sample_gap(no_flex, 3).terrain == sample_gap(hardware, 3).terrain
-    assert sample_gap(no_flex, 3).flex_joints == ()
 
 
 def test_ideal_profile_changes_nothing(description):
@@ -197,6 +326,68 @@ def test_hardware_model_stands_and_flexes_the_right_way(description, pose):
             assert angle == pytest.approx(expected, rel=0.1, abs=2e-5), flex.name
     # Static double support leans on the ankles: dorsiflexion, i.e. negative sagittal flex.
     assert data.qpos[model.joint("LeftSagittalAnkleJoint_flex_y").qposadr[0]] < 0
+
+
+def _frame_kick_chatter(description, pose, flexibility, delay_ticks, kick=1.0):
+    """Tick-to-tick change RMS [N·m] of the left frontal hip torque 0.4–0.5 s after kicking the
+    frame between that hip's flex and actuated joints (flex dof +kick, actuated dof −kick
+    [rad/s]: the leg stays, the frame spins), standing on the joint PD at 1 kHz with a command
+    delay of ``delay_ticks``. ≈ 0.1 N·m when the frame mode decays, hundreds when it chatters."""
+    flexibility = dataclasses.replace(flexibility, enabled=True, stiffness_scatter=0.0)
+    sampled = sample_gap(dataclasses.replace(load_reality_gap("ideal"), flexibility=flexibility), 0)
+    model = build_mujoco_model(description, options=sampled.simulation_options())
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos_with_flex(model, description, pose.qpos)
+    kp, kd = _gains(description)
+    qpos_adr, dof_adr = actuated_addresses(model, description)
+    hip = list(description.joint_names).index("LeftFrontalHipJoint")
+    flex_dof = model.joint("LeftFrontalHipJoint_flex").dofadr[0]
+    delay = CommandDelay(delay_ticks)
+    torques = []
+    for tick in range(1000):
+        if tick == 500:
+            data.qvel[flex_dof] += kick
+            data.qvel[dof_adr[hip]] -= kick
+        data.ctrl[:] = delay.push(kp * (pose.qpos[7:] - data.qpos[qpos_adr]) - kd * data.qvel[dof_adr])
+        mujoco.mj_step(model, data)
+        torques.append(data.ctrl[hip])
+    return float(np.sqrt(np.mean(np.diff(torques[900:]) ** 2)))
+
+
+@pytest.mark.parametrize("delay_ticks", [0, 1])
+def test_hip_flex_armature_keeps_the_joint_pd_from_chattering(description, pose, delay_ticks):
+    """The hardware hip flex at the top of its stiffness scatter, with the profile's delays
+    (0–1 tick): a kick of the flex frame decays. With 0.8 kg·m² instead of the profile's armature
+    the same kick chatters at 1 tick (measured threshold ≈ 0.85–0.9 kg·m²)."""
+    flex = load_reality_gap("hardware").flexibility
+    stiffest = dataclasses.replace(
+        flex, stiffness_hip_frontal=flex.stiffness_hip_frontal * (1 + flex.stiffness_scatter)
+    )
+    assert _frame_kick_chatter(description, pose, stiffest, delay_ticks) < 1.0
+    assert _frame_kick_chatter(description, pose, stiffest, delay_ticks, kick=3.0) < 1.0
+    if delay_ticks == 1:
+        light = dataclasses.replace(stiffest, armature_hip_frontal=0.8)
+        assert _frame_kick_chatter(description, pose, light, delay_ticks) > 100.0
+
+
+def test_two_ticks_of_delay_make_the_rigid_joint_pd_chatter(description, mujoco_model, pose):
+    """Why the hardware delay range stops at 1 tick (Jiminy draws 0–3 ms): standing on the joint
+    PD at 1 kHz, the rigid model is quiet with a 1-tick command delay and chatters with 2."""
+
+    def chatter(delay_ticks):
+        data = mujoco.MjData(mujoco_model)
+        data.qpos[:] = pose.qpos
+        kp, kd = _gains(description)
+        qpos_adr, dof_adr = actuated_addresses(mujoco_model, description)
+        delay, torques = CommandDelay(delay_ticks), []
+        for _ in range(1000):
+            data.ctrl[:] = delay.push(kp * (pose.qpos[7:] - data.qpos[qpos_adr]) - kd * data.qvel[dof_adr])
+            mujoco.mj_step(mujoco_model, data)
+            torques.append(data.ctrl.copy())
+        return float(np.sqrt(np.mean(np.diff(np.array(torques[800:]), axis=0) ** 2, axis=0)).max())
+
+    assert chatter(1) < 1.0
+    assert chatter(2) > 100.0
 
 
 def test_encoders_measure_the_actuated_joint_only(description, pose):
@@ -287,6 +478,7 @@ def standing_data(description, mujoco_model, pose):
 def test_sensor_model_without_errors_is_exact(description, mujoco_model, standing_data):
     model, data = mujoco_model, standing_data
     reader = FootForceReader(model, description)
+    reader.capture(data)  # after mj_forward: contacts and forces of the same state
     reading = sample_gap(load_reality_gap("ideal"), 0).sensor_model().read(model, data, description, reader)
     assert reading.time == data.time
     np.testing.assert_array_equal(reading.joint_positions, data.qpos[7:])
@@ -315,6 +507,7 @@ def test_sensor_noise_and_bias_statistics(description, mujoco_model, standing_da
     model, data = mujoco_model, standing_data
     settings = SensorGap(enabled=True)
     reader = FootForceReader(model, description)
+    reader.capture(data)  # after mj_forward: contacts and forces of the same state
     sensors = SensorModel(settings, seed=11, model=model, description=description, foot_reader=reader)
     biases = {key: {k: v.copy() for k, v in d.items()} for key, d in sensors.biases.items()}
     exact = SensorModel(SensorGap(), seed=0).read(model, data, description, reader)
@@ -362,6 +555,7 @@ def test_sensor_noise_and_bias_statistics(description, mujoco_model, standing_da
 def test_sensor_noise_is_deterministic_per_seed(description, mujoco_model, standing_data):
     model, data = mujoco_model, standing_data
     reader = FootForceReader(model, description)
+    reader.capture(data)  # after mj_forward: contacts and forces of the same state
     sampled = sample_gap(load_reality_gap("hardware"), 3)
 
     def sequence(sensors):
