@@ -174,10 +174,16 @@ def test_unloaded_foot_gets_no_ankle_torque(description):
 # ------------------------------------------------------------------ impact detection
 
 
+_MID_STEP_JOINTS: dict[tuple[int, int, str], np.ndarray] = {}
+
+
 def reading_at(description, gait, time, swing_fz, stance_fz=1200.0, stance="right"):
     from exostab.control.trajectory import GaitTrajectory
 
-    setpoint = GaitTrajectory(gait, description).setpoint(stance, 0.5)
+    key = (id(description), id(gait), stance)
+    if key not in _MID_STEP_JOINTS:  # a trajectory per reading would dominate the test's time
+        _MID_STEP_JOINTS[key] = GaitTrajectory(gait, description).setpoint(stance, 0.5).joint_positions
+    joints = _MID_STEP_JOINTS[key]
     imus = {
         imu.name: ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, 9.81]))
         for imu in description.imus
@@ -186,7 +192,7 @@ def reading_at(description, gait, time, swing_fz, stance_fz=1200.0, stance="righ
         side: np.tile([0.0, 0.0, (stance_fz if side == stance else swing_fz) / 4], (4, 1))
         for side in ("left", "right")
     }
-    return SensorReading(time, setpoint.joint_positions.copy(), np.zeros(12), imus, cells)
+    return SensorReading(time, joints.copy(), np.zeros(12), imus, cells)
 
 
 def test_impact_detection_triggers_once_per_step_despite_chatter(description, gait):

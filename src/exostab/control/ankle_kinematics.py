@@ -9,7 +9,9 @@ joints:
 with R_ankle_mount the fixed rotation of the sagittal-ankle body in the shank (an 8° yaw on
 ATALANTE) and a_henke = (0.788, 0, 0.616). :class:`SwingFootIK` solves
 ``FK(IMU_shank, q_sa, q_ha) = (roll 0, pitch 0)`` (foot flat in the world, any yaw) by
-Newton–Raphson with the analytic Jacobian.
+Newton–Raphson with the analytic Jacobian. With a target tilt (the gait's own swing-foot
+orientation, :mod:`exostab.control.gait_references`) it solves for the foot whose z-components
+of its x and y axes equal the target's instead of zero.
 """
 
 from __future__ import annotations
@@ -199,14 +201,21 @@ class SwingFootIK:
         """Set the warm start [rad]."""
         self._last = (q_sagittal, q_henke)
 
-    def solve(self, rotation_shank_to_world: np.ndarray) -> IKResult:
-        """Ankle angles [rad] that make the foot flat given the shank orientation."""
+    def solve(
+        self, rotation_shank_to_world: np.ndarray, target_up_in_foot: tuple[float, float] = (0.0, 0.0)
+    ) -> IKResult:
+        """Ankle angles [rad] that make the foot flat given the shank orientation, or, with
+        ``target_up_in_foot`` = (x, y) of the world's up direction in the desired foot frame,
+        tilted as that target."""
         geometry = self.kinematics.geometry
         row = self.kinematics.flatness_row(rotation_shank_to_world)
         residual_of = self.kinematics._residual
+        t0, t1 = float(target_up_in_foot[0]), float(target_up_in_foot[1])
         q_sa, q_h = self._last
         iterations = 0
         r0, r1, j00, j01, j10, j11 = residual_of(row, q_sa, q_h)
+        r0 -= t0
+        r1 -= t1
         residual_norm = max(abs(r0), abs(r1))
         while residual_norm >= self.tolerance and iterations < self.max_iterations:
             determinant = j00 * j11 - j01 * j10
@@ -216,6 +225,8 @@ class SwingFootIK:
             q_h -= (-j10 * r0 + j00 * r1) / determinant
             iterations += 1
             r0, r1, j00, j01, j10, j11 = residual_of(row, q_sa, q_h)
+            r0 -= t0
+            r1 -= t1
             residual_norm = max(abs(r0), abs(r1))
         finite = math.isfinite(q_sa) and math.isfinite(q_h)
         inside = (

@@ -34,6 +34,8 @@ from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
 from exostab.control.trajectory import GaitTrajectory
+from exostab.errors import ConfigError
+from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription, quat_to_matrix
 
@@ -47,6 +49,14 @@ LOAD_CELL_SPIKE = 5000.0
 """|force| in [N] above which a load-cell reading is treated as a fault."""
 JOINT_SPEED_SPIKE = 50.0
 """|velocity| in [rad/s] above which an encoder velocity is treated as a fault."""
+COP_ALPHA_DEFAULT = 0.8
+"""The COP filter's sole shrink factor α when the gait allows it. The paper determined its α
+experimentally and does not give it; 0.8 is chosen (not tuned): a fifth of the sole kept as a
+rim against load-cell error and contact-patch uncertainty."""
+COP_WINDOW_MARGIN = 0.05
+"""Margin [-, fraction of the sole's half extents] the filter's window keeps around the gait's
+own nominal COP envelope (≈ 7 mm along, 3 mm across the sole): chosen, not tuned, so the filter
+never clips the planned COP and only acts on deviations from it."""
 
 
 @dataclass(frozen=True)
@@ -54,7 +64,10 @@ class ControllerConfig:
     """Controller settings.
 
     swing_foot_ik, pelvis_loop, cop_filter: the ankle components (all False = the paper's
-    baseline, joint-level tracking everywhere); cop_alpha: sole shrink factor of the COP filter;
+    baseline, joint-level tracking everywhere); cop_alpha: sole shrink factor of the COP filter
+    (None: :data:`COP_ALPHA_DEFAULT`, raised to the smallest value whose window contains the
+    gait's nominal COP with :data:`COP_WINDOW_MARGIN` when the gait needs more; an explicit value
+    too small for the gait is refused at construction);
     blend_time [s]: swing/stance blend after a leg swap; impact: the impact detector;
     kp_scale, kd_scale: factors on the model's PD gains; ik_tolerance, ik_max_iterations: the
     swing-foot Newton–Raphson; pelvis_kp_scale, pelvis_kd_scale: gains of the pelvis loop relative
@@ -66,7 +79,7 @@ class ControllerConfig:
     swing_foot_ik: bool = True
     pelvis_loop: bool = True
     cop_filter: bool = True
-    cop_alpha: float = 0.8
+    cop_alpha: float | None = None
     blend_time: float = 0.05
     impact: ImpactDetectorConfig = field(default_factory=ImpactDetectorConfig)
     kp_scale: float = 1.0
@@ -80,8 +93,6 @@ class ControllerConfig:
     @classmethod
     def from_components(cls, components: str, **overrides) -> ControllerConfig:
         """'on' (all three), 'off' (none) or a comma list of :data:`COMPONENTS`."""
-        from exostab.errors import ConfigError
-
         if components == "on":
             chosen = set(COMPONENTS)
         elif components == "off":
@@ -107,15 +118,56 @@ def _smoothstep(x: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
+def cop_alpha_for_gait(alpha: float | None, nominal_cop: CopEnvelope | None) -> float:
+    """The COP filter's α for a gait whose nominal COP reaches ``nominal_cop`` (None: unknown).
+
+    Raises :class:`~exostab.errors.ConfigError` when the gait and α are incompatible: the window
+    α × sole must contain the nominal COP envelope with :data:`COP_WINDOW_MARGIN`.
+    """
+    if alpha is not None and not 0.0 < alpha <= 1.0:
+        raise ConfigError(f"cop_alpha: expected 0 < alpha <= 1, got {alpha}")
+    if nominal_cop is None:
+        return COP_ALPHA_DEFAULT if alpha is None else alpha
+    needed = nominal_cop.max_fraction + COP_WINDOW_MARGIN
+    if needed > 1.0:
+        raise ConfigError(
+            f"cop_filter: the gait's nominal COP reaches {nominal_cop.max_fraction:.2f} of the sole's half "
+            f"extent; no window alpha <= 1 keeps a {COP_WINDOW_MARGIN:.2f} margin around it (use --ankle "
+            "without cop_filter for this gait)"
+        )
+    if alpha is None:
+        return max(COP_ALPHA_DEFAULT, needed)
+    if alpha < needed:
+        raise ConfigError(
+            f"cop_alpha: {alpha:g} would clip this gait's own COP (it reaches {nominal_cop.max_fraction:.2f} "
+            f"of the sole's half extent); expected alpha >= {needed:.2f}"
+        )
+    return alpha
+
+
 class AnkleCompensationController:
-    """The paper's controller for one gait and model (see the module docstring)."""
+    """The paper's controller for one gait and model (see the module docstring).
+
+    nominal_cop: the gait's nominal COP envelope
+    (:func:`exostab.gait.check.nominal_cop_envelope`, computed by the caller: it needs the
+    model's inverse dynamics), which sets or checks the COP filter's α; None leaves α unchecked.
+    """
 
     def __init__(
-        self, gait: Gait, description: ExoDescription, config: ControllerConfig | None = None
+        self,
+        gait: Gait,
+        description: ExoDescription,
+        config: ControllerConfig | None = None,
+        nominal_cop: CopEnvelope | None = None,
     ) -> None:
         self.config = config or ControllerConfig()
         self.description = description
         self.trajectory = GaitTrajectory(gait, description)
+        self.cop_alpha = (
+            cop_alpha_for_gait(self.config.cop_alpha, nominal_cop)
+            if self.config.cop_filter
+            else (self.config.cop_alpha or COP_ALPHA_DEFAULT)
+        )
         joints = description.joints
         self.kp = np.array([j.kp for j in joints]) * self.config.kp_scale
         self.kd = np.array([j.kd for j in joints]) * self.config.kd_scale
@@ -126,9 +178,7 @@ class AnkleCompensationController:
             side: SwingFootIK(self.kinematics[side], self.config.ik_tolerance, self.config.ik_max_iterations)
             for side in SIDES
         }
-        self.cop = {
-            side: CopFilter.from_description(description, side, self.config.cop_alpha) for side in SIDES
-        }
+        self.cop = {side: CopFilter.from_description(description, side, self.cop_alpha) for side in SIDES}
         self.impact_detector = ImpactDetector(self.config.impact)
         self.pelvis_imu = PelvisImu(description)
         self.reset()
@@ -235,7 +285,12 @@ class AnkleCompensationController:
         return self._tick_cache["pelvis"]
 
     def _swing_torques(
-        self, reading: SensorReading, side: str, q_desired: np.ndarray, v_desired: np.ndarray
+        self,
+        reading: SensorReading,
+        side: str,
+        q_desired: np.ndarray,
+        v_desired: np.ndarray,
+        target_up: np.ndarray,
     ) -> tuple[np.ndarray, bool, int]:
         geometry = self.geometry[side]
         index = (geometry.index_sagittal, geometry.index_henke)
@@ -249,7 +304,7 @@ class AnkleCompensationController:
                 0,
             )
         else:
-            result = self.ik[side].solve(self._shank_rotation(reading, side))
+            result = self.ik[side].solve(self._shank_rotation(reading, side), target_up)
             target, target_rate = np.array([result.q_sagittal, result.q_henke]), np.zeros(2)
             converged, iterations = result.converged, result.iterations
         kp, kd = self.kp[list(index)], self.kd[list(index)]
@@ -340,8 +395,11 @@ class AnkleCompensationController:
                         )
                         saturated = saturated or (saturated_here and is_stance)
                     else:
+                        # Past a leg swap, the new stance leg's blended-out swing role keeps the
+                        # target of the step that just ended (its foot is flat at impact).
+                        target_up = setpoint.swing_up_in_swing_foot if not is_stance else (0.0, 0.0)
                         value, converged_here, iterations_here = self._swing_torques(
-                            reading, side, q_desired, v_desired
+                            reading, side, q_desired, v_desired, target_up
                         )
                         if not is_stance:
                             converged, iterations = converged_here, iterations_here

@@ -1,9 +1,15 @@
-"""The nominal trajectory of a gait as a function of time: desired joints and pelvis orientation.
+"""The nominal trajectory of a gait as a function of time: desired joints, pelvis orientation
+and swing-foot tilt.
 
 A periodic gait stores one step per domain as Bezier polynomials of the phase τ ∈ [0, 1]. For
 the symmetric one-domain form, the left-stance step is the right-stance step relabeled (legs
 swapped; frontal hip, transverse hip and Henke sign-flipped; pelvis roll and yaw sign-flipped).
 Past τ = 1 (late impact) the trajectory holds its final value with zero velocity.
+
+The desired pelvis roll and pitch and the swing foot's tilt come from the joints by stance-leg
+forward kinematics with the stance sole flat (:mod:`exostab.control.gait_references`), not from
+the gait's base columns, which agree with them only for a consistent gait; the desired yaw is the
+base column's (the pelvis loop does not act on it).
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from exostab.control.gait_references import LegRotations, OrientationReference, orientation_reference
 from exostab.errors import ConfigError
 from exostab.gait.bezier import bezier_derivative_coefficients
 from exostab.gait.gait_file import Gait
@@ -22,15 +29,17 @@ from exostab.model.symmetry import joint_relabeling
 @dataclass(frozen=True)
 class Setpoint:
     """Desired values at one instant: joints [rad], joint velocities [rad/s], pelvis (roll,
-    pitch, yaw) [rad] and their rates [rad/s]."""
+    pitch, yaw) [rad] and their rates [rad/s], and swing_up_in_swing_foot: (x, y) of the world's
+    up direction in the swing foot frame [-] (0, 0 for a flat swing foot)."""
 
     joint_positions: np.ndarray
     joint_velocities: np.ndarray
     pelvis_rpy: np.ndarray
     pelvis_rpy_rate: np.ndarray
+    swing_up_in_swing_foot: np.ndarray
 
 
-class _Polynomial:
+class Polynomial:
     """Bezier rows evaluated by precomputed power-basis coefficients (fast at 1 kHz)."""
 
     def __init__(self, coefficients: np.ndarray) -> None:
@@ -59,8 +68,12 @@ class GaitTrajectory:
         self.step_duration = {domain.stance: domain.step_duration for domain in gait.domains}
         permutation, signs = joint_relabeling(description)
         mirror_base = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
-        self._joints: dict[str, tuple[_Polynomial, _Polynomial]] = {}
-        self._base: dict[str, tuple[_Polynomial, _Polynomial]] = {}
+        self._joints: dict[str, tuple[Polynomial, Polynomial]] = {}
+        self._base: dict[str, tuple[Polynomial, Polynomial]] = {}
+        self._pelvis: dict[str, tuple[Polynomial, Polynomial]] = {}
+        self._swing_up: dict[str, Polynomial] = {}
+        self.references: dict[str, OrientationReference] = {}
+        self._legs = LegRotations(description)
         for domain in gait.domains:
             self._add(domain.stance, domain.joint_coefficients, domain.base_coefficients)
         if gait.hybrid_form == "symmetric_one_domain":
@@ -74,8 +87,16 @@ class GaitTrajectory:
             )
 
     def _add(self, stance: str, joints: np.ndarray, base: np.ndarray) -> None:
-        self._joints[stance] = (_Polynomial(joints), _Polynomial(bezier_derivative_coefficients(joints)))
-        self._base[stance] = (_Polynomial(base[3:6]), _Polynomial(bezier_derivative_coefficients(base[3:6])))
+        self._joints[stance] = (Polynomial(joints), Polynomial(bezier_derivative_coefficients(joints)))
+        self._base[stance] = (Polynomial(base[3:6]), Polynomial(bezier_derivative_coefficients(base[3:6])))
+        base_angles = Polynomial(base[3:5])
+        reference = orientation_reference(self._legs, stance, self._joints[stance][0], base_angles)
+        self.references[stance] = reference
+        self._pelvis[stance] = (
+            Polynomial(reference.pelvis),
+            Polynomial(bezier_derivative_coefficients(reference.pelvis)),
+        )
+        self._swing_up[stance] = Polynomial(reference.swing_up)
 
     def setpoint(self, stance: str, tau: float) -> Setpoint:
         """Desired values ``tau`` into a step on ``stance``; τ is clamped to [0, 1]."""
@@ -84,10 +105,15 @@ class GaitTrajectory:
         tau = min(max(tau, 0.0), 1.0)
         joints, joint_rates = self._joints[stance]
         base, base_rates = self._base[stance]
+        pelvis, pelvis_rates = self._pelvis[stance]
         scale = 0.0 if held else 1.0 / duration
+        rpy, rpy_rate = base(tau), base_rates(tau) * scale
+        rpy[:2] = pelvis(tau)
+        rpy_rate[:2] = pelvis_rates(tau) * scale
         return Setpoint(
             joint_positions=joints(tau),
             joint_velocities=joint_rates(tau) * scale,
-            pelvis_rpy=base(tau),
-            pelvis_rpy_rate=base_rates(tau) * scale,
+            pelvis_rpy=rpy,
+            pelvis_rpy_rate=rpy_rate,
+            swing_up_in_swing_foot=self._swing_up[stance](tau),
         )

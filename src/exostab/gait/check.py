@@ -98,6 +98,7 @@ import numpy as np
 
 from exostab.errors import ConfigError
 from exostab.gait.bezier import bezier, bezier_derivative
+from exostab.gait.cop_envelope import CopEnvelope, cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait, GaitDomain
 from exostab.gait.settings import GaitConstraints, constraints_from_dict
@@ -268,6 +269,17 @@ class GaitCheckReport:
     def swing_height(self) -> np.ndarray:
         """(N_total,) swing sole origin height [m]."""
         return self._stack("swing_height")
+
+
+def nominal_cop_envelope(gait: Gait, description: ExoDescription, samples: int = 101) -> CopEnvelope:
+    """The COP envelope of ``gait`` on ``description`` (each domain sampled with its stance
+    sole flat at the origin; the COP in the sole frame does not depend on where)."""
+    machine = _Machine(description)
+    sampled = [
+        _sample_domain(machine, domain, np.eye(4), samples, CheckTolerances().finite_difference_step)
+        for domain in gait.domains
+    ]
+    return cop_envelope(sampled, description.foot(gait.domains[0].stance).sole_half_extent_in_foot[:2])
 
 
 # --------------------------------------------------------------------------- rotations
@@ -853,6 +865,20 @@ def check_gait(
         )
 
     foot = description.foot(domains[0].stance)
+    envelope = cop_envelope(sampled, foot.sole_half_extent_in_foot[:2])
+    items.append(
+        _upper(
+            "cop_envelope",
+            envelope.max_fraction,
+            1.0,
+            "-",
+            "",
+            "nominal COP as a fraction of the sole's half extents about its centre: "
+            f"x {envelope.fraction[0]:.3f} (x in [{envelope.x_range[0] * 1e3:.1f}, "
+            f"{envelope.x_range[1] * 1e3:.1f}] mm), y {envelope.fraction[1]:.3f}; "
+            "the COP filter's window must contain it",
+        )
+    )
     return GaitCheckReport(
         items=tuple(items),
         domains=tuple(sampled),

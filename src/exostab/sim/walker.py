@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
@@ -145,7 +146,11 @@ def simulate_walk(
     data = mujoco.MjData(model)
     sensor_model = sampled.sensor_model()
     foot_reader = FootForceReader(model, simulated_description)
-    controller = AnkleCompensationController(gait, description, controller_config)
+    # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
+    # which is all the controller knows.
+    controller = AnkleCompensationController(
+        gait, description, controller_config, nominal_cop=nominal_cop_envelope(gait, description)
+    )
 
     substeps = max(1, int(round(settings.control_period / model.opt.timestep)))
     delay = CommandDelay(sampled.control_delay_ticks)
