@@ -66,8 +66,15 @@ def _contact_geoms(model, data):
 
 
 def test_builtin_profiles_load():
-    assert BUILTIN_GAPS == ("ideal", "hardware", "hardware_legacy")
-    ideal, hardware, legacy = (load_reality_gap(name) for name in BUILTIN_GAPS)
+    assert BUILTIN_GAPS == ("ideal", "hardware", "hardware_legacy", "terrain", "imperfections")
+    ideal, hardware, legacy, terrain, imperfections = (load_reality_gap(name) for name in BUILTIN_GAPS)
+    assert [key for key in EFFECTS if getattr(terrain, key).enabled] == ["terrain"]
+    assert {key for key in EFFECTS if getattr(imperfections, key).enabled} == {
+        "terrain",
+        "flexibility",
+        "delay",
+    }
+    assert imperfections.delay.control_delay_ticks_range == (1, 1)
     assert not any(getattr(ideal, key).enabled for key in EFFECTS)
     assert all(getattr(hardware, key).enabled for key in EFFECTS)
     assert all(getattr(legacy, key).enabled for key in EFFECTS)
@@ -578,3 +585,9 @@ def test_command_delay():
     assert delay.push(np.array([2.0]))[0] == 1.0
     assert delay.push(np.array([3.0]))[0] == 2.0
     assert CommandDelay(0).push(np.array([5.0]))[0] == 5.0
+
+
+def test_cli_help_names_every_builtin_profile():
+    from exostab.cli.main import PROFILE_CHOICES
+
+    assert all(name in PROFILE_CHOICES for name in BUILTIN_GAPS)

@@ -9,7 +9,7 @@ Example (``configs/campaigns/default.toml`` is the shipped one)::
     name = "ankle-off-vs-on"
     seeds = 50               # seeds per variant; rollouts = seeds × variants
     horizon_steps = 20       # a rollout succeeds when it walks this many steps
-    profile = "hardware"     # ideal, hardware or a reality-gap TOML (relative to this file)
+    profile = "hardware"     # ideal, hardware, hardware_legacy or a reality-gap TOML (relative to this file)
 
     [[variants]]
     name = "off"

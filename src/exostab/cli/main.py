@@ -18,6 +18,8 @@ from exostab.cli.common import add_json, emit_json, progress_bar
 from exostab.errors import ExostabError
 
 PATIENT_MODEL = "patient"
+PROFILE_CHOICES = "ideal, hardware, hardware_legacy, terrain, imperfections or a TOML file"
+"""The names of exostab.sim.reality_gap.BUILTIN_GAPS (tests/test_reality_gap.py checks it), or a file."""
 
 
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
@@ -308,7 +310,7 @@ def _cmd_gait_export_frost(args: argparse.Namespace) -> int:
 
     description = _description(args)
     gait = _load_gait_argument(args.gait, description)
-    path = save_frost_yaml(gait, args.out)
+    path = save_frost_yaml(gait, args.out, description)
     print(f"exported {_gait_path(args.gait)} as FROST Bezier YAML → {path}")
     if args.json:
         emit_json({"out": str(path)})
@@ -467,7 +469,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from exostab.experiments.catalog import EXPERIMENTS, run_experiment
     from exostab.experiments.report import write_report
 
-    names = list(EXPERIMENTS)
+    names = [name for name, entry in EXPERIMENTS.items() if entry.in_reproduce]
     if args.only:
         names = [name.strip() for name in args.only.split(",") if name.strip()]
         unknown = [name for name in names if name not in EXPERIMENTS]
@@ -594,7 +596,7 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument(
         "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
     )
-    walk.add_argument("--profile", default="hardware", help="reality gap: ideal, hardware or a TOML file")
+    walk.add_argument("--profile", default="hardware", help=f"reality gap: {PROFILE_CHOICES}")
     walk.add_argument("--steps", type=int, default=20, help="stop after this many steps")
     walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
     walk.add_argument("--video", help="write an MP4 (headless rendering)")
@@ -604,7 +606,12 @@ def build_parser() -> argparse.ArgumentParser:
     compare = commands.add_parser("compare", help="walks with vs without ankle compensation over many seeds")
     _add_model_arguments(compare)
     compare.add_argument("--gait", default="default", help="gait file or 'default'")
-    compare.add_argument("--profile", default="hardware", help="reality gap: ideal, hardware or a TOML file")
+    compare.add_argument(
+        "--profile",
+        default="terrain",
+        help=f"reality gap: {PROFILE_CHOICES} (default terrain: the ideal simulator on mm-scale tiles, the "
+        "imperfection that makes joint PD fall; see exostab experiment imperfections)",
+    )
     compare.add_argument("--seeds", type=int, default=20, help="seeds per variant")
     compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")
     compare.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")

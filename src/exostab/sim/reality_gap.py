@@ -21,7 +21,9 @@ does not change the others' draws.
 Built-in profiles (:data:`BUILTIN_GAPS`): ``ideal`` (every effect off: the simulated model is the
 optimisation model, up to MuJoCo's soft contact), ``hardware`` (every effect on, with the values
 documented on each dataclass's defaults, calibrated against public anchors: exostab issue 10)
-and ``hardware_legacy`` (every effect on, with the values of the ``hardware`` profile before that
+``terrain`` (ideal + the tiled floor) and ``imperfections`` (ideal + tiles, flexibility and a 1 ms
+delay), the scenarios of ``exostab experiment imperfections``, and ``hardware_legacy`` (every
+effect on, with the values of the ``hardware`` profile before that
 recalibration, kept so that earlier results stay reproducible). TOML files override any of them,
 see :func:`load_reality_gap`.
 
@@ -79,7 +81,7 @@ from exostab.model.sim_options import (
 )
 from exostab.sim.foot_sensors import FootForceReader
 
-BUILTIN_GAPS = ("ideal", "hardware", "hardware_legacy")
+BUILTIN_GAPS = ("ideal", "hardware", "hardware_legacy", "terrain", "imperfections")
 """Names accepted by :func:`load_reality_gap` besides TOML file paths."""
 
 _SIDES = ("Left", "Right")
@@ -350,7 +352,33 @@ HARDWARE_LEGACY = RealityGap(
 """The ``hardware`` profile as it was before the recalibration, every value spelled out (so that
 later changes of the defaults leave it alone): same seed, same realisation as that profile."""
 
-_BUILTIN = {"ideal": IDEAL, "hardware": HARDWARE, "hardware_legacy": HARDWARE_LEGACY}
+TERRAIN = dataclasses.replace(
+    IDEAL,
+    name="terrain",
+    description="the ideal simulator on mm-scale tiles (2 mm height std, tilts up to 2 deg): the one "
+    "single imperfection that makes joint PD fall within a few steps (exostab experiment imperfections)",
+    terrain=dataclasses.replace(IDEAL.terrain, enabled=True),
+)
+"""Ideal + the ``hardware`` terrain: the paper's simulation stand-in (``exostab compare``'s default)."""
+
+IMPERFECTIONS = dataclasses.replace(
+    IDEAL,
+    name="imperfections",
+    description="the paper's documented imperfections on the ideal simulator: mm-scale tiles, joint "
+    "flexibility and a 1 ms command delay (no mass, contact or sensor-noise effects)",
+    terrain=dataclasses.replace(IDEAL.terrain, enabled=True),
+    flexibility=dataclasses.replace(IDEAL.flexibility, enabled=True),
+    delay=dataclasses.replace(IDEAL.delay, enabled=True, control_delay_ticks_range=(1, 1)),
+)
+"""Terrain + flexibility + a fixed 1-tick delay (with the user mismatch, the paper's situation)."""
+
+_BUILTIN = {
+    "ideal": IDEAL,
+    "hardware": HARDWARE,
+    "hardware_legacy": HARDWARE_LEGACY,
+    "terrain": TERRAIN,
+    "imperfections": IMPERFECTIONS,
+}
 
 
 # --------------------------------------------------------------------------- TOML loading

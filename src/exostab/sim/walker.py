@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait
@@ -125,6 +126,7 @@ def simulate_walk(
     progress: Callable[[float, int], None] | None = None,
     frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     realisation: SampledGap | None = None,
+    plant: ExoDescription | None = None,
 ) -> WalkResult:
     """Walk ``gait`` with the controller in MuJoCo under reality gap ``gap`` sampled with ``seed``.
 
@@ -133,13 +135,18 @@ def simulate_walk(
     simulated second; ``frame_callback(model, data)`` at every control tick (for video, or cheap
     per-tick metrics). ``realisation``: a ready sampled gap to simulate instead of
     ``sample_gap(gap, seed)`` (robustness campaigns set chosen parameter values this way).
+    ``plant``: the exoskeleton + user that is simulated, if it is not the one the gait and the
+    controller were made for (e.g. the gait of ``atalante_loaded`` walked by a ``patient`` user);
+    the reality gap perturbs it. The controller keeps ``description``.
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
     impact, ik_converged, cop_saturated, desired and actual pelvis rpy, swing-sole rpy.
     """
     settings = settings or WalkSettings()
     sampled = realisation if realisation is not None else sample_gap(gap, seed)
-    simulated_description = sampled.description(description)
+    if plant is not None and tuple(plant.joint_names) != tuple(description.joint_names):
+        raise ConfigError("plant: its joints are not the controller model's (names or order differ)")
+    simulated_description = sampled.description(plant if plant is not None else description)
     # Link collisions make "any non-sole body touching the ground" detectable.
     options = sampled.simulation_options(collision_links=True)
     model = build_mujoco_model(simulated_description, options=options)
