@@ -8,10 +8,10 @@ right ankle's ground projection; its pitch follows a prescribed profile (the pla
 kinematically driven: its angle and rate are set at every physics step, so contact forces do not
 move it). Pushes (:class:`~exostab.sim.push.Push`) act on the pelvis.
 
-The stand's ground contact is stiffer than the walking default (``CONTACT_TIMECONST``): with
-the default 0.02 s soft contact the whole robot rocks ±2° on the sinking sole while balancing on
-one foot, which hides the effect being tested; a test stand on a rigid floor or steel platform
-is closer to 0.005 s.
+The stand's ground contact is the reference model's (``CONTACT_TIMECONST`` = its 0.02 s). An
+earlier version used a stiffer 0.005 s floor because the then 2× too soft contact let the robot
+rock by ±2° on one foot; with the faithful contact the push and tilting-platform outcomes are the
+same at 0.005 s and 0.02 s (quick runs, seed 0), so no departure is kept.
 """
 
 from __future__ import annotations
@@ -34,8 +34,8 @@ from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.push import Push, apply_pushes
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 
-CONTACT_TIMECONST = 0.005
-"""Ground contact time constant of the stand in [s] (see the module docstring)."""
+CONTACT_TIMECONST = 0.02
+"""Ground contact time constant of the stand in [s]: the reference model's (module docstring)."""
 PLATFORM_THICKNESS = 0.03
 """Platform thickness in [m]: its top surface is this high above the floor at zero pitch."""
 PLATFORM_HALF_SIZE = (0.25, 0.15)
@@ -115,7 +115,7 @@ def run_single_support(
     qpos_address, _ = actuated_addresses(model, description)
     data.qpos[:7] = pose.qpos[:7]
     data.qpos[qpos_address] = pose.qpos[7:]
-    # Start with the sole 1 mm into the stiff contact (≈ its static sink) so it does not drop.
+    # Start with the sole 1 mm into the contact (≈ its static sink on one foot) so it does not drop.
     data.qpos[2] += (PLATFORM_THICKNESS if platform_pitch is not None else 0.0) - 0.001
     platform_joint = model.joint("platform_pitch") if platform_pitch is not None else None
     mujoco.mj_forward(model, data)
