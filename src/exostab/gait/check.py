@@ -63,6 +63,9 @@ checker's own tolerances of :class:`CheckTolerances`:
   ≤ half of ``cop_length`` / ``cop_width`` (rectangle centred at ``position_ankle_in_sole``).
   ``friction``: max |F_t| / F_z ≤ μ. ``normal_force``: min F_z ≥ ``min_normal_force``.
   ``yaw_moment``: max |M_z| / F_z ≤ ``yaw_moment_ratio`` [m].
+- ``cop_envelope`` (whole gait): the nominal COP's largest excursion as a fraction of the sole's
+  half extents about the sole centre (≤ 1: on the sole). The controller's COP filter must not
+  clip it (:func:`nominal_cop_envelope`, :func:`exostab.control.controller.cop_alpha_for_gait`).
 - ``swing_clearance``: the max swing-sole (origin) height within
   [``clearance_min``, ``clearance_max``]. ``swing_penetration``: the lowest point of the swing
   sole box ≥ −1 mm for τ in (0.05, 0.95).
@@ -121,7 +124,9 @@ NV = 18
 class CheckTolerances:
     """The checker's own tolerances (the physical limits are in :class:`GaitConstraints`).
 
-    base_position [m], base_orientation [rad]: base Bezier rows versus the reconstruction;
+    base_position [m], base_orientation [rad]: base Bezier rows versus the reconstruction
+    (5e-3 rad = 0.29°: well below the 1.3° that reading FROST's X-Y-Z angles as Z-Y-X costs, and
+    above the 4e-4 rad that a consistent gait's degree-7 base rows miss by);
     state_position [m or rad], state_velocity [m/s or rad/s]: reset/periodicity and initial
     state; ground_height [m]: stance sole at τ = 0 and swing sole at τ = 1 on z = 0;
     sole_tilt [rad]: those soles flat; penetration [m]: the swing sole's lowest point may dip
@@ -132,7 +137,7 @@ class CheckTolerances:
     """
 
     base_position: float = 5e-3
-    base_orientation: float = 0.02
+    base_orientation: float = 5e-3
     state_position: float = 1e-3
     state_velocity: float = 1e-2
     ground_height: float = 1e-3
