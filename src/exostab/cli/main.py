@@ -328,7 +328,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
 
     description = _description(args)
     gait = _load_gait_argument(args.gait, description)
-    config = ControllerConfig.from_components(args.ankle)
+    config = ControllerConfig.from_components(args.ankle, hips=args.hips)
     gap = load_reality_gap(args.profile)
     settings = WalkSettings(steps=args.steps, log=bool(args.log))
     recorder = None
@@ -345,7 +345,8 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     bar.close()
     video = recorder.close() if recorder else None
     print(
-        f"walk: gait {_gait_path(args.gait).name}, ankle {args.ankle}, profile {gap.name}, seed {args.seed}"
+        f"walk: gait {_gait_path(args.gait).name}, ankle {args.ankle}, hips {args.hips}, profile {gap.name}, "
+        f"seed {args.seed}"
     )
     outcome = f"fell ({result.fall_reason})" if result.fell else "did not fall"
     print(
@@ -380,18 +381,26 @@ def _cmd_walk(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from exostab.experiments.walking import compare_walks, format_table, write_compare_figures
+    from exostab.control.hip_regulator import HIP_COMPONENTS, parse_hip_components
+    from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
     from exostab.sim.reality_gap import load_reality_gap
 
     description = _description(args)
     gait = _load_gait_argument(args.gait, description)
     gap = load_reality_gap(args.profile)
-    bar = progress_bar(2 * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
+    variants = dict(VARIANTS)
+    if args.hips != "off":
+        chosen = zip(HIP_COMPONENTS, parse_hip_components(args.hips), strict=True)
+        hip_components = ",".join(name for name, on in chosen if on)
+        variants["with compensation + hips"] = ("on", hip_components)
+    bar = progress_bar(len(variants) * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
 
     def progress(done: int, _total: int) -> None:
         bar.update(done - bar.n)
 
-    result = compare_walks(description, gait, gap, args.seeds, args.steps, args.workers, progress=progress)
+    result = compare_walks(
+        description, gait, gap, args.seeds, args.steps, args.workers, variants=variants, progress=progress
+    )
     bar.close()
     print(
         f"compare: gait {_gait_path(args.gait).name}, profile {gap.name}, {args.seeds} seeds, "
@@ -597,6 +606,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
     )
     walk.add_argument("--profile", default="hardware", help=f"reality gap: {PROFILE_CHOICES}")
+    walk.add_argument(
+        "--hips",
+        default="off",
+        help="hip regulator on the pelvis orientation: off (default: the paper's controller), on, or a comma "
+        "list of hip_roll, hip_pitch",
+    )
     walk.add_argument("--steps", type=int, default=20, help="stop after this many steps")
     walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
     walk.add_argument("--video", help="write an MP4 (headless rendering)")
@@ -611,6 +626,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="terrain",
         help=f"reality gap: {PROFILE_CHOICES} (default terrain: the ideal simulator on mm-scale tiles, the "
         "imperfection that makes joint PD fall; see exostab experiment imperfections)",
+    )
+    compare.add_argument(
+        "--hips",
+        default="off",
+        help="also walk the ankle controller with the hip regulator (on, or hip_roll, hip_pitch) as a "
+        "third variant",
     )
     compare.add_argument("--seeds", type=int, default=20, help="seeds per variant")
     compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")

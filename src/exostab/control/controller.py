@@ -30,6 +30,7 @@ import numpy as np
 
 from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
 from exostab.control.cop_filter import CopFilter
+from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
@@ -78,7 +79,9 @@ class ControllerConfig:
     the old ``hardware`` profile's seeds 0–3; on the faithful contact 0.5 lets the frontal-plane
     error grow step by step in the ``ideal`` profile (roll RMS 1.6° vs 0.4° without the loop;
     1.0: 0.18°). blend_time 0.05 s: chosen (a tenth of the double-support-free step's impact
-    transient), not tuned. start_stance: stance leg of the first step.
+    transient), not tuned. start_stance: stance leg of the first step. hip_roll, hip_pitch,
+    hip_roll_gain, hip_pitch_gain: the hip regulator on the pelvis orientation
+    (:mod:`exostab.control.hip_regulator`, off by default so the paper's controller is unchanged).
     """
 
     swing_foot_ik: bool = True
@@ -94,10 +97,17 @@ class ControllerConfig:
     pelvis_kp_scale: float = 1.0
     pelvis_kd_scale: float = 1.0
     start_stance: str = "right"
+    hip_roll: bool = False
+    hip_pitch: bool = False
+    hip_roll_gain: float = 0.15
+    hip_pitch_gain: float = 0.1
 
     @classmethod
-    def from_components(cls, components: str, **overrides) -> ControllerConfig:
-        """'on' (all three), 'off' (none) or a comma list of :data:`COMPONENTS`."""
+    def from_components(cls, components: str, hips: str = "off", **overrides) -> ControllerConfig:
+        """Ankle components: 'on' (all three), 'off' (none) or a comma list of
+        :data:`COMPONENTS`; hips: the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`."""
+        hip_roll, hip_pitch = parse_hip_components(hips)
+        overrides = {"hip_roll": hip_roll, "hip_pitch": hip_pitch, **overrides}
         if components == "on":
             chosen = set(COMPONENTS)
         elif components == "off":
@@ -186,6 +196,13 @@ class AnkleCompensationController:
         self.cop = {side: CopFilter.from_description(description, side, self.cop_alpha) for side in SIDES}
         self.impact_detector = ImpactDetector(self.config.impact)
         self.pelvis_imu = PelvisImu(description)
+        self.hips = HipRegulator(
+            description,
+            self.config.hip_roll,
+            self.config.hip_pitch,
+            self.config.hip_roll_gain,
+            self.config.hip_pitch_gain,
+        )
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -377,6 +394,13 @@ class AnkleCompensationController:
             )
         setpoint = self.trajectory.setpoint(self.stance, phase)
         q_desired, v_desired = setpoint.joint_positions, setpoint.joint_velocities
+        if self.hips.enabled:
+            rpy, _ = self._pelvis_state(reading)
+            error_roll = math.remainder(float(setpoint.pelvis_rpy[0] - rpy[0]), math.tau)
+            error_pitch = math.remainder(float(setpoint.pelvis_rpy[1] - rpy[1]), math.tau)
+            q_desired = self.hips.apply(
+                q_desired, self.hips.correction(self.stance, phase, error_roll, error_pitch)
+            )
         torques = self.kp * (q_desired - reading.joint_positions) + self.kd * (
             v_desired - reading.joint_velocities
         )

@@ -57,17 +57,26 @@ class CompareResult:
     profile: str
 
 
+def _config(components: str | tuple[str, str]) -> ControllerConfig:
+    """A variant's controller: ankle components, or (ankle components, hip components)."""
+    if isinstance(components, tuple):
+        return ControllerConfig.from_components(components[0], hips=components[1])
+    return ControllerConfig.from_components(components)
+
+
 def _run(arguments: tuple) -> WalkResult:
     description, gait, components, gap, seed, settings = arguments
-    return simulate_walk(description, gait, ControllerConfig.from_components(components), gap, seed, settings)
+    return simulate_walk(description, gait, _config(components), gap, seed, settings)
 
 
-def summarize(name: str, components: str, walks: list[WalkResult], target_steps: int) -> VariantSummary:
+def summarize(
+    name: str, components: str | tuple[str, str], walks: list[WalkResult], target_steps: int
+) -> VariantSummary:
     """Statistics of ``walks`` (one variant)."""
     steps = np.array([walk.steps_walked for walk in walks])
     return VariantSummary(
         name=name,
-        components=components,
+        components=components if isinstance(components, str) else f"{components[0]} + hips {components[1]}",
         seeds=len(walks),
         steps_median=float(np.median(steps)),
         steps_min=int(steps.min()),
@@ -85,7 +94,7 @@ def compare_walks(
     seeds: int,
     steps: int,
     workers: int | None = None,
-    variants: dict[str, str] | None = None,
+    variants: dict[str, str | tuple[str, str]] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> CompareResult:
     """Walk every variant on seeds 0 … seeds−1 for up to ``steps`` steps. Seed 0 of each variant

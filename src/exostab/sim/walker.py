@@ -113,7 +113,8 @@ class WalkResult:
 
 
 def _components(config: ControllerConfig) -> tuple[str, ...]:
-    return tuple(name for name in ("swing_foot_ik", "pelvis_loop", "cop_filter") if getattr(config, name))
+    names = ("swing_foot_ik", "pelvis_loop", "cop_filter", "hip_roll", "hip_pitch")
+    return tuple(name for name in names if getattr(config, name))
 
 
 def simulate_walk(

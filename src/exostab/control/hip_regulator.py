@@ -1,0 +1,150 @@
+"""Hip regulator on the pelvis orientation (issue 11, first part; the paper's future work:
+"closing the loop on the pelvis roll through active control of the hips").
+
+The pelvis IMU's roll (and pitch) error against the gait's desired pelvis orientation,
+``e = desired − measured`` (Z-Y-X angles, so both are relative to the pelvis heading), shifts
+the frontal (and sagittal) hip joint targets of both legs:
+
+- stance leg: with its foot on the ground, the pelvis turns opposite to the leg's rotation in
+  the pelvis frame, so the stance hip rotates the leg by ``−k e`` (the pelvis then turns by
+  ``+k e``, toward the desired orientation);
+- swing leg: the leg's world orientation is the pelvis's plus its own in the pelvis, so the swing
+  hip rotates it by ``+k e``, keeping the swing leg (and where it lands) where the gait put it in
+  the world while the pelvis is off.
+
+The leg rotation a hip joint produces about the pelvis x (roll) or y (pitch) axis is its axis's
+component on that axis at the gait's posture; ``∂(leg angle)/∂q`` is computed from the model by
+forward kinematics at construction (:class:`HipRegulator`), so signs and left/right mirroring
+come from the description, not from conventions typed in here.
+
+Blending over the step phase τ: the stance hip's correction is weighted by τ, the swing hip's by
+``1 − τ``; so each hip's correction fades out before its leg changes role at the impact and the
+joint targets stay continuous across the leg swap. Targets are clipped to the joint ranges.
+
+Gains: ``roll_gain`` 0.15 and ``pitch_gain`` 0.1 rad of hip per rad of pelvis error, the values of
+the AMBER lab's ATALANTE MuJoCo environment (prior art named in issue 11; not tuned here).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from exostab.control.gait_references import LegRotations
+from exostab.errors import ConfigError
+from exostab.model.description import ExoDescription
+from exostab.model.rotations import rpy_from_rotation
+
+HIP_COMPONENTS = ("hip_roll", "hip_pitch")
+"""Switchable parts of the hip regulator (``--hips``)."""
+PREFIX = {"left": "Left", "right": "Right"}
+_DERIVATIVE_STEP = 1e-6
+"""[rad] finite-difference step for ∂(leg angle)/∂q."""
+
+
+def parse_hip_components(components: str) -> tuple[bool, bool]:
+    """'on' (both), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` → (roll, pitch)."""
+    if components == "on":
+        chosen = set(HIP_COMPONENTS)
+    elif components == "off":
+        chosen = set()
+    else:
+        chosen = {name.strip() for name in components.split(",") if name.strip()}
+        unknown = sorted(chosen - set(HIP_COMPONENTS))
+        if unknown:
+            raise ConfigError(
+                f"hips: unknown component {unknown[0]!r} (expected on, off or a comma list of "
+                f"{', '.join(HIP_COMPONENTS)})"
+            )
+    return "hip_roll" in chosen, "hip_pitch" in chosen
+
+
+@dataclass(frozen=True)
+class HipCorrection:
+    """Joint indices and the target offsets [rad] to add to them."""
+
+    indices: tuple[int, ...]
+    offsets: tuple[float, ...]
+
+
+class HipRegulator:
+    """Hip target corrections from the pelvis orientation error, for one model.
+
+    roll, pitch: which corrections are on; roll_gain, pitch_gain [rad/rad]; reference_joints:
+    the posture at which ∂(leg angle)/∂q is evaluated (default: all joints at 0).
+    """
+
+    def __init__(
+        self,
+        description: ExoDescription,
+        roll: bool = True,
+        pitch: bool = True,
+        roll_gain: float = 0.15,
+        pitch_gain: float = 0.1,
+        reference_joints: np.ndarray | None = None,
+    ) -> None:
+        if roll_gain < 0 or pitch_gain < 0:
+            raise ConfigError(f"hips: gains must be non-negative, got roll {roll_gain}, pitch {pitch_gain}")
+        self.roll, self.pitch = roll, pitch
+        self.gains = (roll_gain, pitch_gain)
+        names = description.joint_names
+        q0 = np.zeros(len(names)) if reference_joints is None else np.asarray(reference_joints, dtype=float)
+        legs = LegRotations(description)
+        self._index: dict[str, tuple[int, int]] = {}
+        self._rate: dict[str, tuple[float, float]] = {}
+        self._range: dict[int, tuple[float, float]] = {}
+        for side in PREFIX:
+            frontal = names.index(f"{PREFIX[side]}FrontalHipJoint")
+            sagittal = names.index(f"{PREFIX[side]}SagittalHipJoint")
+            self._index[side] = (frontal, sagittal)
+            rates = []
+            for axis, index in ((0, frontal), (1, sagittal)):
+                # Leg (foot frame) roll/pitch in the pelvis frame as the hip joint turns.
+                plus, minus = q0.copy(), q0.copy()
+                plus[index] += _DERIVATIVE_STEP
+                minus[index] -= _DERIVATIVE_STEP
+                angle_plus = rpy_from_rotation(legs.rotation_foot_in_pelvis(side, plus))[axis]
+                angle_minus = rpy_from_rotation(legs.rotation_foot_in_pelvis(side, minus))[axis]
+                rate = (angle_plus - angle_minus) / (2 * _DERIVATIVE_STEP)
+                if abs(rate) < 0.1:
+                    raise ConfigError(
+                        f"hips: {names[index]} barely turns the leg about the pelvis "
+                        f"{'xy'[axis]} axis (rate {rate:.3f}); the regulator needs it"
+                    )
+                rates.append(rate)
+            self._rate[side] = (rates[0], rates[1])
+            for index in (frontal, sagittal):
+                self._range[index] = description.joints[index].range
+
+    @property
+    def enabled(self) -> bool:
+        """Any correction is on."""
+        return self.roll or self.pitch
+
+    def correction(self, stance: str, phase: float, error_roll: float, error_pitch: float) -> HipCorrection:
+        """Offsets for the four hip joints at step phase τ = ``phase`` given the pelvis errors
+        (desired − measured, [rad])."""
+        weight_stance = min(max(phase, 0.0), 1.0)
+        indices, offsets = [], []
+        for side in PREFIX:
+            is_stance = side == stance
+            # Stance: leg turns by −k e (the pelvis by +k e); swing: leg by +k e.
+            sign = -1.0 if is_stance else 1.0
+            weight = weight_stance if is_stance else 1.0 - weight_stance
+            for on, gain, error, index, rate in (
+                (self.roll, self.gains[0], error_roll, self._index[side][0], self._rate[side][0]),
+                (self.pitch, self.gains[1], error_pitch, self._index[side][1], self._rate[side][1]),
+            ):
+                if on:
+                    indices.append(index)
+                    offsets.append(sign * weight * gain * error / rate)
+        return HipCorrection(tuple(indices), tuple(offsets))
+
+    def apply(self, joint_targets: np.ndarray, correction: HipCorrection) -> np.ndarray:
+        """``joint_targets`` [rad] with the correction added and clipped to the joint ranges."""
+        targets = joint_targets.copy()
+        for index, offset in zip(correction.indices, correction.offsets, strict=True):
+            low, high = self._range[index]
+            targets[index] = min(max(targets[index] + offset, low), high)
+        return targets

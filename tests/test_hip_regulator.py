@@ -1,0 +1,124 @@
+"""Hip regulator on the pelvis orientation (issue 11, part 1): signs from the kinematics,
+phase blending, clipping, and the default-off controller unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.gait_references import LegRotations, pelvis_roll_pitch_on_flat_stance
+from exostab.control.hip_regulator import HipRegulator, parse_hip_components
+from exostab.control.sensors import ImuReading, SensorReading
+from exostab.control.trajectory import GaitTrajectory
+from exostab.errors import ConfigError
+from exostab.gait.gait_file import load_gait
+from exostab.gait.library import default_gait_path
+from exostab.model.description import load_description
+from exostab.model.rotations import rpy_from_rotation
+
+
+@pytest.fixture(scope="module")
+def description():
+    return load_description("atalante_loaded")
+
+
+@pytest.fixture(scope="module")
+def gait(description):
+    return load_gait(default_gait_path(), description.joint_names)
+
+
+def test_components_parse():
+    assert parse_hip_components("on") == (True, True)
+    assert parse_hip_components("off") == (False, False)
+    assert parse_hip_components("hip_roll") == (True, False)
+    with pytest.raises(ConfigError, match="hips: unknown component 'knee'"):
+        parse_hip_components("hip_roll,knee")
+
+
+@pytest.mark.parametrize("stance", ["right", "left"])
+def test_stance_correction_turns_the_pelvis_toward_the_target(description, gait, stance):
+    """With the stance foot flat, the stance hip's offset turns the pelvis by + gain × error (roll
+    and pitch, both legs), checked by forward kinematics of the whole leg."""
+    regulator = HipRegulator(description)
+    legs = LegRotations(description)
+    joints = GaitTrajectory(gait, description).setpoint(stance, 0.5).joint_positions
+    before = pelvis_roll_pitch_on_flat_stance(legs, stance, joints)
+    for error_roll, error_pitch in ((0.02, 0.0), (0.0, -0.03), (-0.01, 0.015)):
+        correction = regulator.correction(stance, 1.0, error_roll, error_pitch)  # full stance weight
+        after = pelvis_roll_pitch_on_flat_stance(legs, stance, regulator.apply(joints, correction))
+        turned = after - before
+        # The rates are taken at joint zero: at mid-stance posture the axes couple roll and pitch
+        # by a few %, and the magnitudes differ by as much.
+        scale = max(0.15 * abs(error_roll), 0.1 * abs(error_pitch))
+        assert turned[0] == pytest.approx(0.15 * error_roll, abs=0.15 * scale)
+        assert turned[1] == pytest.approx(0.1 * error_pitch, abs=0.15 * scale)
+
+
+def test_swing_correction_keeps_the_swing_leg_in_the_world(description, gait):
+    """The swing hip turns the leg in the pelvis by + gain × error: the leg's world angle is the
+    pelvis's plus the leg's in the pelvis, so the leg comes back toward the plan."""
+    regulator = HipRegulator(description)
+    legs = LegRotations(description)
+    joints = GaitTrajectory(gait, description).setpoint("right", 0.0).joint_positions
+    correction = regulator.correction("right", 0.0, 0.02, 0.0)  # phase 0: full swing weight
+    before = rpy_from_rotation(legs.rotation_foot_in_pelvis("left", joints))[0]
+    after = rpy_from_rotation(legs.rotation_foot_in_pelvis("left", regulator.apply(joints, correction)))[0]
+    assert after - before == pytest.approx(0.15 * 0.02, abs=2e-4)
+
+
+def test_blending_and_clipping(description):
+    regulator = HipRegulator(description)
+    start = dict(zip(*_as_lists(regulator.correction("right", 0.0, 0.1, 0.1)), strict=True))
+    end = dict(zip(*_as_lists(regulator.correction("right", 1.0, 0.1, 0.1)), strict=True))
+    names = description.joint_names
+    right_frontal, left_frontal = names.index("RightFrontalHipJoint"), names.index("LeftFrontalHipJoint")
+    assert start[right_frontal] == 0.0 and end[left_frontal] == 0.0  # stance ∝ τ, swing ∝ 1 − τ
+    assert start[left_frontal] != 0.0 and end[right_frontal] != 0.0
+    huge = regulator.correction("right", 1.0, 100.0, 100.0)
+    targets = regulator.apply(np.zeros(12), huge)
+    for index, offset in zip(huge.indices, huge.offsets, strict=True):
+        if offset == 0.0:  # the swing hip at τ = 1
+            continue
+        low, high = description.joints[index].range
+        assert low <= targets[index] <= high and targets[index] in (low, high)
+
+
+def _as_lists(correction):
+    return list(correction.indices), list(correction.offsets)
+
+
+def _reading(description, gait, roll: float) -> SensorReading:
+    joints = GaitTrajectory(gait, description).setpoint("right", 0.5).joint_positions
+    imus = {
+        imu.name: ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, 9.81]))
+        for imu in description.imus
+    }
+    pelvis_imu = next(imu for imu in description.imus if imu.name == "pelvis_imu")
+    from exostab.model.description import quat_to_matrix
+    from exostab.model.rotations import quat_wxyz_from_rotation, rotation_from_rpy
+
+    rotation_imu = rotation_from_rpy((roll, 0.0, 0.0)) @ quat_to_matrix(pelvis_imu.quat)
+    imus["pelvis_imu"] = ImuReading(
+        quat_wxyz_from_rotation(rotation_imu), np.zeros(3), np.array([0.0, 0.0, 9.81])
+    )
+    cells = {
+        side: np.tile([0.0, 0.0, (1200.0 if side == "right" else 0.0) / 4], (4, 1))
+        for side in ("left", "right")
+    }
+    return SensorReading(0.5, joints.copy(), np.zeros(12), imus, cells)
+
+
+def test_default_controller_ignores_the_hips_and_on_moves_only_hip_torques(description, gait):
+    reading = _reading(description, gait, roll=0.05)
+    plain = AnkleCompensationController(gait, description, ControllerConfig()).step(reading)
+    with_hips = AnkleCompensationController(
+        gait, description, ControllerConfig.from_components("on", hips="on")
+    ).step(reading)
+    changed = np.flatnonzero(np.abs(plain.torques - with_hips.torques) > 1e-9)
+    hips = {
+        description.joint_names.index(f"{s}{j}HipJoint")
+        for s in ("Left", "Right")
+        for j in ("Frontal", "Sagittal")
+    }
+    assert changed.size and set(changed.tolist()) <= hips
