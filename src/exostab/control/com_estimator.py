@@ -1,0 +1,130 @@
+"""COM state from the robot's own sensors (issue 11, part 3): encoders, the pelvis IMU and the
+stance leg (from the controller's impact logic / load cells), no simulator truth.
+
+Position: forward kinematics of the description (NumPy, every body's pose in the pelvis frame)
+gives the whole-body COM and the stance sole origin in the pelvis frame; the pelvis IMU's
+orientation turns their difference into world axes:
+
+    r = R_world_pelvis · (c_pelvis(q) − s_pelvis(q)),
+
+the COM relative to the stance sole, the quantity step-to-step laws (H-LIP) act on. It assumes
+the model's masses (a heavier user biases it) and rigid links (the hip and ankle flexibility of
+the reality gap is invisible to the encoders).
+
+Velocity: the time derivative of r by a backward difference over the control period, low-passed
+by a first-order filter (time constant ``velocity_time_constant``, 20 ms by default: chosen to
+reject encoder quantisation and IMU noise at 1 kHz while lagging a 1 s step by 2 %). At a leg swap
+r jumps to the new stance sole, so that tick is not differenced; the filtered velocity carries
+over (relative to a planted sole the COM velocity is the world one, continuous at the swap).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from exostab.control.ankle_kinematics import skew
+from exostab.model.description import ExoDescription, quat_to_matrix
+
+
+@dataclass(frozen=True)
+class ComState:
+    """COM relative to the stance sole origin, world axes: position [m], velocity [m/s]."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+class BodyKinematics:
+    """Every body's pose in the pelvis (root) frame as a function of the 12 joints (NumPy FK)."""
+
+    def __init__(self, description: ExoDescription) -> None:
+        names = description.joint_names
+        self._bodies = []
+        index_of = {body.name: i for i, body in enumerate(description.bodies)}
+        for body in description.bodies[1:]:
+            axis = np.asarray(body.joint.axis, dtype=float) if body.joint is not None else np.zeros(3)
+            norm = np.linalg.norm(axis)
+            axis_skew = skew(axis / norm) if norm > 0 else np.zeros((3, 3))
+            self._bodies.append(
+                (
+                    index_of[body.parent],
+                    quat_to_matrix(body.quat),
+                    np.asarray(body.pos, dtype=float),
+                    axis_skew,
+                    axis_skew @ axis_skew,
+                    names.index(body.joint.name) if body.joint is not None else None,
+                )
+            )
+        self.masses = np.array([body.inertial.mass for body in description.bodies])
+        self.coms_in_body = np.array(
+            [np.asarray(body.inertial.com, dtype=float) for body in description.bodies]
+        )
+        self.total_mass = float(self.masses.sum())
+        self.index = index_of
+
+    def poses(self, joint_positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rotations (n, 3, 3), positions (n, 3)) of every body in the pelvis frame."""
+        n = len(self._bodies) + 1
+        rotations = np.empty((n, 3, 3))
+        positions = np.empty((n, 3))
+        rotations[0], positions[0] = np.eye(3), np.zeros(3)
+        for k, (parent, fixed, offset, axis_skew, axis_skew_squared, joint) in enumerate(
+            self._bodies, start=1
+        ):
+            rotation = rotations[parent] @ fixed
+            if joint is not None:
+                angle = float(joint_positions[joint])
+                rotation = rotation @ (
+                    np.eye(3) + np.sin(angle) * axis_skew + (1 - np.cos(angle)) * axis_skew_squared
+                )
+            rotations[k] = rotation
+            positions[k] = positions[parent] + rotations[parent] @ offset
+        return rotations, positions
+
+    def com_in_pelvis(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """Whole-body COM [m] in the pelvis frame from :meth:`poses`."""
+        coms = positions + np.einsum("nij,nj->ni", rotations, self.coms_in_body)
+        return self.masses @ coms / self.total_mass
+
+
+class ComEstimator:
+    """Estimates :class:`ComState` at each control tick (see the module docstring)."""
+
+    def __init__(self, description: ExoDescription, velocity_time_constant: float = 0.02) -> None:
+        self.kinematics = BodyKinematics(description)
+        self._feet = {
+            foot.side: (self.kinematics.index[foot.body], foot.position_sole_in_foot)
+            for foot in description.feet
+        }
+        imu = next(imu for imu in description.imus if imu.name == "pelvis_imu")
+        self._rotation_imu_in_pelvis = quat_to_matrix(imu.quat)
+        self.time_constant = velocity_time_constant
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the velocity history (call at a leg swap or a new walk)."""
+        self._last: tuple[float, np.ndarray, str] | None = None
+        self._velocity = np.zeros(3)
+
+    def position(self, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str) -> np.ndarray:
+        """COM − stance sole origin [m] in world axes."""
+        rotations, positions = self.kinematics.poses(joint_positions)
+        body, sole_in_foot = self._feet[stance]
+        sole = positions[body] + rotations[body] @ sole_in_foot
+        rotation_pelvis_in_world = quat_to_matrix(quat_pelvis_imu) @ self._rotation_imu_in_pelvis.T
+        return rotation_pelvis_in_world @ (self.kinematics.com_in_pelvis(rotations, positions) - sole)
+
+    def update(
+        self, time: float, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
+    ) -> ComState:
+        """The state at ``time`` [s]: position now, filtered velocity."""
+        position = self.position(joint_positions, quat_pelvis_imu, stance)
+        if self._last is not None and self._last[2] == stance and time > self._last[0]:
+            dt = time - self._last[0]
+            raw = (position - self._last[1]) / dt
+            blend = dt / (self.time_constant + dt)
+            self._velocity = self._velocity + blend * (raw - self._velocity)
+        self._last = (time, position, stance)
+        return ComState(position, self._velocity.copy())
