@@ -19,9 +19,13 @@ def test_catalogue_covers_the_paper_in_order():
         "hardware-comparison",
         "imperfections",
         "held-out",
+        "lateral-push",
     ]
-    # The held-out study needs gaits built by benchmarks/build_gaits.py: not part of reproduce.
-    assert [name for name, entry in EXPERIMENTS.items() if not entry.in_reproduce] == ["held-out"]
+    # Beyond the paper (and long): not part of reproduce.
+    assert [name for name, entry in EXPERIMENTS.items() if not entry.in_reproduce] == [
+        "held-out",
+        "lateral-push",
+    ]
 
 
 def test_reproduce_writes_a_self_contained_report(tmp_path, capsys):

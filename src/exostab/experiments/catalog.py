@@ -628,6 +628,64 @@ def held_out(context: ExperimentContext) -> ExperimentOutcome:
     )
 
 
+def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
+    """Issue 11: pushes during walking, ankle-only vs ankle + hips."""
+    from exostab.experiments.lateral_push import run_push_trials, summarize_trials, write_push_figure
+
+    count, steps = (2, 6) if context.quick else (12, 10)
+    trials = run_push_trials(
+        count,
+        steps=steps,
+        seed=context.seed,
+        workers=context.workers,
+        progress=lambda done, total: context.report(done / total),
+    )
+    rows = summarize_trials(trials)
+    figure = write_push_figure(trials, context.out_dir / "push_survival.png")
+    half = {(r["direction"], r["variant"]): r["half_fall_impulse"] for r in rows}
+    directions = sorted({r["direction"] for r in rows})
+
+    def ratio(direction: str) -> float:
+        ankle, hips = half[(direction, "ankle only")], half[(direction, "ankle + hips")]
+        if math.isinf(ankle):
+            return 1.0 if math.isinf(hips) else 0.0
+        return math.inf if math.isinf(hips) else hips / ankle
+
+    ratios = {direction: ratio(direction) for direction in directions}
+    # Rule (issue 11's target): the half-fall impulse with the hips at least twice the ankle-only
+    # one in every direction; partly if it is at least as large in every direction.
+    if all(r >= 2.0 for r in ratios.values()):
+        verdict = MATCH
+    elif all(r >= 1.0 for r in ratios.values()):
+        verdict = PARTIAL
+    else:
+        verdict = NO_MATCH
+    lines = [f"{'direction':<10}{'variant':<14}{'trials':>7}{'survival':>10}{'half-fall impulse':>19}"]
+    for r in rows:
+        lines.append(
+            f"{r['direction']:<10}{r['variant']:<14}{r['trials']:>7}{r['survival']:>10.0%}"
+            f"{r['half_fall_impulse']:>15.1f} N·s"
+        )
+    return ExperimentOutcome(
+        name="lateral-push",
+        paper="beyond the paper (issue 11)",
+        claim="closing the loop on the pelvis through the hips makes the walk survive at least twice the "
+        "push impulse of the ankle controller alone, laterally and sagittally",
+        result=(
+            f"{count} pushes per direction (0–300 N, 0.2 s, at 2–6 s), {steps} steps, ideal profile: "
+            "half-fall impulse with hips / ankle-only: "
+            + ", ".join(f"{d} {ratios[d]:.2f}×" for d in directions)
+        ),
+        verdict=verdict,
+        verdict_rule="matches if the hips double the half-fall impulse in every direction; partly if they "
+        "never lower it",
+        metrics={"rows": rows, "ratios": ratios},
+        figures=(str(figure),),
+        lines=tuple(lines),
+        command="exostab experiment lateral-push" + (" --quick" if context.quick else ""),
+    )
+
+
 @dataclass(frozen=True)
 class Experiment:
     """A catalogue entry: name, title, the function, and its rough full/quick duration [s] on
@@ -664,6 +722,14 @@ EXPERIMENTS: dict[str, Experiment] = {
             held_out,
             1500,
             60,
+            in_reproduce=False,
+        ),
+        Experiment(
+            "lateral-push",
+            "pushes while walking, ankle-only vs ankle + hips (issue 11)",
+            lateral_push,
+            600,
+            30,
             in_reproduce=False,
         ),
     )

@@ -1,0 +1,180 @@
+"""Pushes during walking, ankle-only vs ankle + hips (issue 11, part 4).
+
+Each trial walks the shipped gait (``ideal`` profile by default) with one half-sine push on the
+pelvis (:class:`~exostab.sim.push.Push`, 0.2 s): direction lateral (left or right), forward or
+backward; peak force uniform in [0, ``max_peak``]; start uniform in [2, 6] s, i.e. at a random
+phase of the 2nd–6th step. The same pushes are walked by both variants. A trial survives when it
+walks ``steps`` steps without a fall. Per direction and variant: survival against impulse, and the
+impulse at which half the walks fall (:func:`half_fall_impulse`: the threshold that best separates
+survivals below from falls above).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from exostab.control.controller import ControllerConfig
+from exostab.figures import pyplot, save_figure
+from exostab.sim.push import Push
+
+DIRECTIONS = {"left": math.pi / 2, "right": -math.pi / 2, "forward": 0.0, "backward": math.pi}
+"""Push headings [rad] in the world (the robot walks along +x)."""
+VARIANTS = {"ankle only": "off", "ankle + hips": "on"}
+"""Variant name → hip components (the ankle controller is on in both)."""
+PUSH_DURATION = 0.2
+"""[s]"""
+
+
+@dataclass(frozen=True)
+class PushTrial:
+    """One push walked by one variant: direction name, impulse [N·s], start [s], steps, fell."""
+
+    direction: str
+    variant: str
+    impulse: float
+    start: float
+    steps_walked: int
+    fell: bool
+
+
+def _trial(arguments: tuple) -> PushTrial:
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import default_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.reality_gap import load_reality_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    direction, variant, push, profile, seed, steps = arguments
+    description = load_description("atalante_loaded")
+    gait = load_gait(default_gait_path(), description.joint_names)
+    config = ControllerConfig.from_components("on", hips=VARIANTS[variant])
+    result = simulate_walk(
+        description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps, pushes=(push,))
+    )
+    fell = result.fell or result.steps_walked < steps
+    return PushTrial(direction, variant, push.impulse, push.start, result.steps_walked, fell)
+
+
+def plan_pushes(direction: str, count: int, max_peak: float, seed: int) -> list[Push]:
+    """``count`` seeded pushes in ``direction`` (peak uniform in [0, max_peak] N)."""
+    rng = np.random.default_rng([seed, sorted(DIRECTIONS).index(direction)])
+    return [
+        Push(
+            peak_force=float(rng.uniform(0.0, max_peak)),
+            direction=DIRECTIONS[direction],
+            start=float(rng.uniform(2.0, 6.0)),
+            duration=PUSH_DURATION,
+        )
+        for _ in range(count)
+    ]
+
+
+def run_push_trials(
+    pushes_per_direction: int,
+    max_peak: float = 300.0,
+    steps: int = 10,
+    profile: str = "ideal",
+    seed: int = 0,
+    directions: Sequence[str] = tuple(DIRECTIONS),
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[PushTrial]:
+    """Every planned push of every direction, walked by both variants."""
+    jobs = [
+        (direction, variant, push, profile, seed, steps)
+        for direction in directions
+        for push in plan_pushes(direction, pushes_per_direction, max_peak, seed)
+        for variant in VARIANTS
+    ]
+    trials: list[PushTrial] = []
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        for job in jobs:
+            trials.append(_trial(job))
+            if progress:
+                progress(len(trials), len(jobs))
+        return trials
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+        for trial in pool.map(_trial, jobs):
+            trials.append(trial)
+            if progress:
+                progress(len(trials), len(jobs))
+    return trials
+
+
+def half_fall_impulse(trials: Sequence[PushTrial]) -> float:
+    """The impulse [N·s] that best separates survivals (below) from falls (above): the threshold
+    with the fewest trials on the wrong side (survived above it or fell below it), taken at the
+    midpoint between two tried impulses, the smallest on ties; the smallest tried impulse when
+    every push topples the robot, inf when none does."""
+    ordered = sorted(trials, key=lambda t: t.impulse)
+    if not any(t.fell for t in ordered):
+        return math.inf
+    impulses = [t.impulse for t in ordered]
+    # Candidate k: threshold between trial k-1 and k (k = 0: below all; k = n: above all).
+    best, best_errors = 0, math.inf
+    for k in range(len(ordered) + 1):
+        errors = sum(t.fell for t in ordered[:k]) + sum(not t.fell for t in ordered[k:])
+        if errors < best_errors:
+            best, best_errors = k, errors
+    if best == 0:
+        return impulses[0]
+    if best == len(ordered):
+        return math.inf
+    return 0.5 * (impulses[best - 1] + impulses[best])
+
+
+def summarize_trials(trials: Sequence[PushTrial]) -> list[dict]:
+    """Per (direction, variant): trials, survival rate, half-fall impulse [N·s]."""
+    rows = []
+    for direction in DIRECTIONS:
+        for variant in VARIANTS:
+            group = [t for t in trials if t.direction == direction and t.variant == variant]
+            if not group:
+                continue
+            rows.append(
+                {
+                    "direction": direction,
+                    "variant": variant,
+                    "trials": len(group),
+                    "survival": float(np.mean([not t.fell for t in group])),
+                    "half_fall_impulse": half_fall_impulse(group),
+                    "max_impulse": float(max(t.impulse for t in group)),
+                }
+            )
+    return rows
+
+
+def write_push_figure(trials: Sequence[PushTrial], path: Path) -> Path:
+    """Outcome (survived 1 / fell 0) against impulse, one panel per direction, both variants."""
+    plt = pyplot()
+    figure, axes = plt.subplots(1, len(DIRECTIONS), figsize=(4 * len(DIRECTIONS), 3.4), sharey=True)
+    for axis, direction in zip(np.atleast_1d(axes), DIRECTIONS, strict=True):
+        for offset, (variant, colour) in zip(
+            (-0.04, 0.04), zip(VARIANTS, ("tab:blue", "tab:green"), strict=True), strict=True
+        ):
+            group = sorted(
+                (t for t in trials if t.direction == direction and t.variant == variant),
+                key=lambda t: t.impulse,
+            )
+            if not group:
+                continue
+            impulses = [t.impulse for t in group]
+            axis.scatter(
+                impulses, [offset + (0 if t.fell else 1) for t in group], s=14, color=colour, label=variant
+            )
+            half = half_fall_impulse(group)
+            if math.isfinite(half):
+                axis.axvline(half, color=colour, linestyle=":", linewidth=1)
+        axis.set_title(f"{direction} pushes")
+        axis.set_xlabel("impulse [N·s] (dotted: half fall)")
+        axis.set_yticks([0, 1], ["fell", "walked on"])
+    np.atleast_1d(axes)[0].legend(fontsize=8, loc="center left")
+    return save_figure(figure, path)

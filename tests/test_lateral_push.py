@@ -1,0 +1,43 @@
+"""Pushes while walking (issue 11, part 4): planning, the half-fall impulse, a tiny run."""
+
+from __future__ import annotations
+
+import math
+
+from exostab.experiments.lateral_push import (
+    DIRECTIONS,
+    PushTrial,
+    half_fall_impulse,
+    plan_pushes,
+    run_push_trials,
+    summarize_trials,
+)
+
+
+def _trial(impulse: float, fell: bool) -> PushTrial:
+    return PushTrial("left", "ankle only", impulse, 3.0, 3 if fell else 10, fell)
+
+
+def test_half_fall_impulse():
+    assert half_fall_impulse([_trial(1, False), _trial(2, False), _trial(3, True), _trial(4, True)]) == 2.5
+    # One survival among the falls and one fall among the survivals: the first best split.
+    assert half_fall_impulse([_trial(1, False), _trial(2, True), _trial(3, False), _trial(4, True)]) == 1.5
+    assert math.isinf(half_fall_impulse([_trial(1, False), _trial(5, False)]))
+    assert half_fall_impulse([_trial(0.5, True)]) == 0.5
+
+
+def test_pushes_are_seeded_and_point_where_named():
+    a, b = plan_pushes("left", 5, 300.0, 0), plan_pushes("left", 5, 300.0, 0)
+    assert a == b and a != plan_pushes("left", 5, 300.0, 1)
+    for push in a:
+        assert 0 <= push.peak_force <= 300 and 2 <= push.start <= 6
+        assert push.force_at(push.start + push.duration / 2)[1] > 0  # +y: to the robot's left
+    assert set(DIRECTIONS) == {"left", "right", "forward", "backward"}
+
+
+def test_a_tiny_run_walks_both_variants_on_the_same_push():
+    trials = run_push_trials(1, max_peak=10.0, steps=3, directions=("left",), workers=1)
+    assert [t.variant for t in trials] == ["ankle only", "ankle + hips"]
+    assert trials[0].impulse == trials[1].impulse and not any(t.fell for t in trials)
+    rows = summarize_trials(trials)
+    assert [r["survival"] for r in rows] == [1.0, 1.0]
