@@ -40,3 +40,37 @@ def test_body_rate_matrix_matches_finite_differences(seed):
 def test_rotation_angle():
     assert rotation_angle(np.eye(3), rotation_from_rpy([0.0, 0.0, 0.3])) == pytest.approx(0.3, abs=1e-12)
     assert rotation_angle(np.eye(3), rotation_from_rpy([1e-9, 0.0, 0.0])) == pytest.approx(1e-9, rel=1e-6)
+
+
+def test_quaternion_of_a_rotation_is_mujocos():
+    """The NumPy port of mju_mat2Quat, on random rotations and the four branch corner cases."""
+    import mujoco
+    from scipy.spatial.transform import Rotation
+
+    from exostab.model.rotations import quat_wxyz_from_rotation
+
+    rotations = list(Rotation.random(2000, random_state=3).as_matrix())
+    rotations += [
+        np.eye(3),
+        np.diag([1.0, -1.0, -1.0]),
+        np.diag([-1.0, 1.0, -1.0]),
+        np.diag([-1.0, -1.0, 1.0]),
+    ]
+    for rotation in rotations:
+        expected = np.zeros(4)
+        mujoco.mju_mat2Quat(expected, rotation.ravel())
+        assert np.abs(quat_wxyz_from_rotation(rotation) - expected).max() < 1e-14
+
+
+def test_the_controller_does_not_load_mujoco():
+    """STYLE.md: the controller and its imports know nothing of the simulator."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import exostab.control.controller, exostab.control.pose_hold, exostab.control.hip_regulator\n"
+        "import exostab.control.com_estimator\n"
+        "assert 'mujoco' not in sys.modules, 'mujoco was imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

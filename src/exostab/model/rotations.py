@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 
 from exostab.model.description import quat_to_matrix
@@ -47,10 +46,34 @@ def rpy_from_rotation(rotation: np.ndarray) -> np.ndarray:
 
 
 def quat_wxyz_from_rotation(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix."""
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).ravel())
-    return quat
+    """Unit quaternion (w, x, y, z) of a rotation matrix.
+
+    The branch-on-the-largest-diagonal method of MuJoCo's ``mju_mat2Quat`` (same branches, same
+    signs), in NumPy so that this module (used by the controller) does not load MuJoCo;
+    ``tests/test_rotations.py`` checks it against ``mju_mat2Quat``."""
+    m = np.asarray(rotation, dtype=float)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0:
+        w = 0.5 * np.sqrt(trace + 1.0)
+        quat = np.array(
+            [w, (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w), (m[1, 0] - m[0, 1]) / (4 * w)]
+        )
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        x = 0.5 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        quat = np.array(
+            [(m[2, 1] - m[1, 2]) / (4 * x), x, (m[0, 1] + m[1, 0]) / (4 * x), (m[0, 2] + m[2, 0]) / (4 * x)]
+        )
+    elif m[1, 1] > m[2, 2]:
+        y = 0.5 * np.sqrt(1.0 - m[0, 0] + m[1, 1] - m[2, 2])
+        quat = np.array(
+            [(m[0, 2] - m[2, 0]) / (4 * y), (m[0, 1] + m[1, 0]) / (4 * y), y, (m[1, 2] + m[2, 1]) / (4 * y)]
+        )
+    else:
+        z = 0.5 * np.sqrt(1.0 - m[0, 0] - m[1, 1] + m[2, 2])
+        quat = np.array(
+            [(m[1, 0] - m[0, 1]) / (4 * z), (m[0, 2] + m[2, 0]) / (4 * z), (m[1, 2] + m[2, 1]) / (4 * z), z]
+        )
+    return quat / np.linalg.norm(quat)
 
 
 def quat_wxyz_from_rpy(rpy: Sequence[float]) -> np.ndarray:
