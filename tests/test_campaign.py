@@ -146,6 +146,7 @@ def test_a_parameter_added_to_the_spec_leaves_the_others_draws_unchanged(spec_pa
         (('profile = "ideal"', 'profile = "nowhere.toml"'), "profile"),
         (('name = "ik+pelvis"', 'name = "off"'), "variants[1].name"),
         (("seed = 11", "seed = 11\nhorizon = 3"), "horizon"),
+        (('components = "off"', 'components = "off"\nhips = "knees"'), "variants[0].hips"),
     ],
 )
 def test_a_bad_spec_gives_a_one_line_error_naming_the_field_and_writes_nothing(
@@ -162,6 +163,19 @@ def test_a_bad_spec_gives_a_one_line_error_naming_the_field_and_writes_nothing(
     stderr = capsys.readouterr().err.strip()
     assert stderr == f"exostab: error: {message}"
     assert not out.exists()
+
+
+def test_a_variant_can_switch_the_hips_on_without_changing_other_specs_hashes(tmp_path, spec):
+    path = tmp_path / "hips.toml"
+    path.write_text(
+        TINY.replace(
+            'components = "pelvis_loop, swing_foot_ik"', 'components = "on"\nhips = "hip_pitch, hip_roll"'
+        )
+    )
+    with_hips = load_campaign_spec(path)
+    assert with_hips.variants[1].hips == "on" and with_hips.variants[0].hips == "off"
+    assert "hips" not in spec.canonical()["variants"][0]  # off: not hashed, old hashes unchanged
+    assert with_hips.canonical()["variants"][1]["hips"] == "on"
 
 
 def test_invalid_toml_is_one_line(tmp_path):

@@ -195,7 +195,7 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
         result = simulate_walk(
             description,
             gait,
-            ControllerConfig.from_components(plan.variant.components),
+            ControllerConfig.from_components(plan.variant.components, hips=plan.variant.hips),
             spec.gap,
             plan.gap_seed,
             settings,

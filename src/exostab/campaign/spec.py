@@ -14,6 +14,7 @@ Example (``configs/campaigns/default.toml`` is the shipped one)::
     [[variants]]
     name = "off"
     components = "off"       # on, off or a comma list of swing_foot_ik, pelvis_loop, cop_filter
+    hips = "off"             # optional: on, off or hip_roll, hip_pitch (the hip regulator)
 
     [sample]                 # [min, max] (uniform) or a number (fixed)
     push_peak_force = [0.0, 100.0]
@@ -34,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from exostab.control.controller import COMPONENTS
+from exostab.control.hip_regulator import HIP_COMPONENTS, parse_hip_components
 from exostab.errors import ConfigError
 from exostab.sim.reality_gap import BUILTIN_GAPS, RealityGap, load_reality_gap
 
@@ -85,11 +87,20 @@ PUSH_PARAMETERS = ("push_peak_force", "push_direction_deg", "push_start", "push_
 
 @dataclass(frozen=True)
 class Variant:
-    """A controller variant: name (unique in the spec) and components (``on``, ``off`` or a
-    comma list of :data:`~exostab.control.controller.COMPONENTS` in their canonical order)."""
+    """A controller variant: name (unique in the spec), components (``on``, ``off`` or a
+    comma list of :data:`~exostab.control.controller.COMPONENTS` in their canonical order) and
+    hips (the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`; default ``off``)."""
 
     name: str
     components: str
+    hips: str = "off"
+
+    def canonical(self) -> dict[str, str]:
+        """As hashed: ``hips`` only when on, so specs without it keep their hash."""
+        data = {"name": self.name, "components": self.components}
+        if self.hips != "off":
+            data["hips"] = self.hips
+        return data
 
 
 @dataclass(frozen=True)
@@ -153,7 +164,7 @@ class CampaignSpec:
             "seeds": self.seeds,
             "horizon_steps": self.horizon_steps,
             "max_time": self.max_time,
-            "variants": [dataclasses.asdict(v) for v in self.variants],
+            "variants": [v.canonical() for v in self.variants],
             "sample": [dataclasses.asdict(r) for r in self.sample],
             "gap": dataclasses.asdict(self.gap),
         }
@@ -206,6 +217,20 @@ def parse_components(value: Any, where: str) -> str:
     return ",".join(name for name in COMPONENTS if name in chosen)
 
 
+def _hips(value: Any, where: str) -> str:
+    """``on``, ``off`` or a comma list of hip components, in canonical form."""
+    text = _string(value, where)
+    try:
+        roll, pitch = parse_hip_components(text)
+    except ConfigError:
+        raise ConfigError(
+            f"{where}: expected on, off or a comma list of {', '.join(HIP_COMPONENTS)}, got {value!r}"
+        ) from None
+    if roll and pitch:
+        return "on"
+    return ",".join(name for name, on in zip(HIP_COMPONENTS, (roll, pitch), strict=True) if on) or "off"
+
+
 def _variants(value: Any) -> tuple[Variant, ...]:
     if not isinstance(value, list) or not value:
         raise ConfigError(f"variants: expected one or more [[variants]] tables, got {value!r}")
@@ -215,8 +240,8 @@ def _variants(value: Any) -> tuple[Variant, ...]:
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: expected a table with name and components, got {table!r}")
         for key in table:
-            if key not in ("name", "components"):
-                raise ConfigError(f"{where}.{key}: unknown setting (expected name, components)")
+            if key not in ("name", "components", "hips"):
+                raise ConfigError(f"{where}.{key}: unknown setting (expected name, components, hips)")
         for key in ("name", "components"):
             if key not in table:
                 raise ConfigError(f"{where}.{key}: missing (required)")
@@ -224,7 +249,11 @@ def _variants(value: Any) -> tuple[Variant, ...]:
         if any(v.name == name for v in variants):
             raise ConfigError(f"{where}.name: duplicate variant name {name!r}")
         variants.append(
-            Variant(name=name, components=parse_components(table["components"], f"{where}.components"))
+            Variant(
+                name=name,
+                components=parse_components(table["components"], f"{where}.components"),
+                hips=_hips(table.get("hips", "off"), f"{where}.hips"),
+            )
         )
     return tuple(variants)
 
