@@ -33,6 +33,7 @@ from exostab.control.cop_filter import CopFilter
 from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
+from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
@@ -108,18 +109,7 @@ class ControllerConfig:
         :data:`COMPONENTS`; hips: the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`."""
         hip_roll, hip_pitch = parse_hip_components(hips)
         overrides = {"hip_roll": hip_roll, "hip_pitch": hip_pitch, **overrides}
-        if components == "on":
-            chosen = set(COMPONENTS)
-        elif components == "off":
-            chosen = set()
-        else:
-            chosen = {name.strip() for name in components.split(",") if name.strip()}
-            unknown = sorted(chosen - set(COMPONENTS))
-            if unknown:
-                raise ConfigError(
-                    f"ankle: unknown component {unknown[0]!r} (expected on, off or a comma list of "
-                    f"{', '.join(COMPONENTS)})"
-                )
+        chosen = select_components(components, COMPONENTS, "ankle")
         return cls(**{name: name in chosen for name in COMPONENTS}, **overrides)
 
     @property

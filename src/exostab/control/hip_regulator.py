@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.gait_references import LegRotations
+from exostab.control.selection import select_components
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
 from exostab.model.rotations import rpy_from_rotation
@@ -45,18 +46,7 @@ _DERIVATIVE_STEP = 1e-6
 
 def parse_hip_components(components: str) -> tuple[bool, bool]:
     """'on' (both), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` → (roll, pitch)."""
-    if components == "on":
-        chosen = set(HIP_COMPONENTS)
-    elif components == "off":
-        chosen = set()
-    else:
-        chosen = {name.strip() for name in components.split(",") if name.strip()}
-        unknown = sorted(chosen - set(HIP_COMPONENTS))
-        if unknown:
-            raise ConfigError(
-                f"hips: unknown component {unknown[0]!r} (expected on, off or a comma list of "
-                f"{', '.join(HIP_COMPONENTS)})"
-            )
+    chosen = select_components(components, HIP_COMPONENTS, "hips")
     return "hip_roll" in chosen, "hip_pitch" in chosen
 
 

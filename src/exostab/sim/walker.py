@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.controller import COMPONENTS, AnkleCompensationController, ControllerConfig
+from exostab.control.hip_regulator import HIP_COMPONENTS
 from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -113,8 +114,7 @@ class WalkResult:
 
 
 def _components(config: ControllerConfig) -> tuple[str, ...]:
-    names = ("swing_foot_ik", "pelvis_loop", "cop_filter", "hip_roll", "hip_pitch")
-    return tuple(name for name in names if getattr(config, name))
+    return tuple(name for name in COMPONENTS + HIP_COMPONENTS if getattr(config, name))
 
 
 def simulate_walk(
