@@ -25,7 +25,6 @@ JSON). Nothing here is tuned to match the paper: the verdicts state what was mea
 from __future__ import annotations
 
 import concurrent.futures
-import dataclasses
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -38,7 +37,7 @@ from exostab.control.controller import ControllerConfig
 from exostab.control.impact_detector import ImpactDetectorConfig
 from exostab.errors import ConfigError
 from exostab.figures import pyplot, save_figure
-from exostab.sim.reality_gap import IDEAL, RealityGap, load_reality_gap
+from exostab.sim.reality_gap import FIXED_ONE_TICK_DELAY, RealityGap, ideal_with, load_reality_gap
 
 HELD_OUT_GAITS = ("two_domain", "long_step", "short_step", "slow", "fast", "narrow", "frost_like", "patient")
 """Gaits built by ``python benchmarks/build_gaits.py`` into ``results/gaits/<name>.json``."""
@@ -156,17 +155,9 @@ def _profile_name(profile: str | RealityGap) -> str:
 
 def imperfection_scenarios() -> list[Scenario]:
     """The candidate imperfections one at a time on the default gait, then combined."""
-    delay = dataclasses.replace(
-        IDEAL,
-        name="delay_1tick",
-        description="ideal + a fixed 1 ms command delay",
-        delay=dataclasses.replace(IDEAL.delay, enabled=True, control_delay_ticks_range=(1, 1)),
-    )
-    flexibility = dataclasses.replace(
-        IDEAL,
-        name="flexibility",
-        description="ideal + the hardware profile's joint flexibility",
-        flexibility=dataclasses.replace(IDEAL.flexibility, enabled=True),
+    delay = ideal_with("delay_1tick", "ideal + a fixed 1 ms command delay", delay=FIXED_ONE_TICK_DELAY)
+    flexibility = ideal_with(
+        "flexibility", "ideal + the hardware profile's joint flexibility", flexibility={}
     )
     return [
         Scenario("none (ideal)", group="single"),

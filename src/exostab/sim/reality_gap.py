@@ -352,23 +352,39 @@ HARDWARE_LEGACY = RealityGap(
 """The ``hardware`` profile as it was before the recalibration, every value spelled out (so that
 later changes of the defaults leave it alone): same seed, same realisation as that profile."""
 
-TERRAIN = dataclasses.replace(
-    IDEAL,
-    name="terrain",
-    description="the ideal simulator on mm-scale tiles (2 mm height std, tilts up to 2 deg): the one "
+
+def ideal_with(name: str, description: str, **effects: dict[str, Any]) -> RealityGap:
+    """The ``ideal`` profile with the named effects switched on, each with optional field
+    overrides, e.g. ``ideal_with("d", "...", delay={"control_delay_ticks_range": (1, 1)})``."""
+    return dataclasses.replace(
+        IDEAL,
+        name=name,
+        description=description,
+        **{
+            effect: dataclasses.replace(getattr(IDEAL, effect), enabled=True, **overrides)
+            for effect, overrides in effects.items()
+        },
+    )
+
+
+FIXED_ONE_TICK_DELAY = {"control_delay_ticks_range": (1, 1)}
+"""Delay overrides: one control tick (1 ms) on every seed."""
+
+TERRAIN = ideal_with(
+    "terrain",
+    "the ideal simulator on mm-scale tiles (2 mm height std, tilts up to 2 deg): the one "
     "single imperfection that makes joint PD fall within a few steps (exostab experiment imperfections)",
-    terrain=dataclasses.replace(IDEAL.terrain, enabled=True),
+    terrain={},
 )
 """Ideal + the ``hardware`` terrain: the paper's simulation stand-in (``exostab compare``'s default)."""
 
-IMPERFECTIONS = dataclasses.replace(
-    IDEAL,
-    name="imperfections",
-    description="the paper's documented imperfections on the ideal simulator: mm-scale tiles, joint "
+IMPERFECTIONS = ideal_with(
+    "imperfections",
+    "the paper's documented imperfections on the ideal simulator: mm-scale tiles, joint "
     "flexibility and a 1 ms command delay (no mass, contact or sensor-noise effects)",
-    terrain=dataclasses.replace(IDEAL.terrain, enabled=True),
-    flexibility=dataclasses.replace(IDEAL.flexibility, enabled=True),
-    delay=dataclasses.replace(IDEAL.delay, enabled=True, control_delay_ticks_range=(1, 1)),
+    terrain={},
+    flexibility={},
+    delay=FIXED_ONE_TICK_DELAY,
 )
 """Terrain + flexibility + a fixed 1-tick delay (with the user mismatch, the paper's situation)."""
 
