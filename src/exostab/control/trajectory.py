@@ -58,6 +58,18 @@ class Polynomial:
         powers = tau ** np.arange(self.degree + 1)
         return self.monomial @ powers
 
+    @classmethod
+    def stack(cls, *polynomials: Polynomial) -> Polynomial:
+        """One polynomial whose rows are those of ``polynomials`` (lower degrees padded with zero
+        monomial coefficients, which is exact), evaluated in one product."""
+        degree = max(p.degree for p in polynomials)
+        stacked = cls.__new__(cls)
+        stacked.degree = degree
+        stacked.monomial = np.vstack(
+            [np.pad(p.monomial, ((0, 0), (0, degree - p.degree))) for p in polynomials]
+        )
+        return stacked
+
 
 class GaitTrajectory:
     """Desired joint and pelvis trajectories of ``gait`` for either stance leg."""
@@ -69,7 +81,6 @@ class GaitTrajectory:
         permutation, signs = joint_relabeling(description)
         mirror_base = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
         self._joints: dict[str, tuple[Polynomial, Polynomial]] = {}
-        self._base: dict[str, tuple[Polynomial, Polynomial]] = {}
         self._pelvis: dict[str, tuple[Polynomial, Polynomial]] = {}
         self._swing_up: dict[str, Polynomial] = {}
         self.references: dict[str, OrientationReference] = {}
@@ -88,13 +99,15 @@ class GaitTrajectory:
 
     def _add(self, stance: str, joints: np.ndarray, base: np.ndarray) -> None:
         self._joints[stance] = (Polynomial(joints), Polynomial(bezier_derivative_coefficients(joints)))
-        self._base[stance] = (Polynomial(base[3:6]), Polynomial(bezier_derivative_coefficients(base[3:6])))
-        base_angles = Polynomial(base[3:5])
-        reference = orientation_reference(self._legs, stance, self._joints[stance][0], base_angles)
+        reference = orientation_reference(self._legs, stance, self._joints[stance][0], Polynomial(base[3:5]))
         self.references[stance] = reference
+        # (roll, pitch) from the joints' kinematics, yaw from the base row: one 3-row polynomial.
         self._pelvis[stance] = (
-            Polynomial(reference.pelvis),
-            Polynomial(bezier_derivative_coefficients(reference.pelvis)),
+            Polynomial.stack(Polynomial(reference.pelvis), Polynomial(base[5:6])),
+            Polynomial.stack(
+                Polynomial(bezier_derivative_coefficients(reference.pelvis)),
+                Polynomial(bezier_derivative_coefficients(base[5:6])),
+            ),
         )
         self._swing_up[stance] = Polynomial(reference.swing_up)
 
@@ -104,16 +117,12 @@ class GaitTrajectory:
         held = tau >= 1.0
         tau = min(max(tau, 0.0), 1.0)
         joints, joint_rates = self._joints[stance]
-        base, base_rates = self._base[stance]
         pelvis, pelvis_rates = self._pelvis[stance]
         scale = 0.0 if held else 1.0 / duration
-        rpy, rpy_rate = base(tau), base_rates(tau) * scale
-        rpy[:2] = pelvis(tau)
-        rpy_rate[:2] = pelvis_rates(tau) * scale
         return Setpoint(
             joint_positions=joints(tau),
             joint_velocities=joint_rates(tau) * scale,
-            pelvis_rpy=rpy,
-            pelvis_rpy_rate=rpy_rate,
+            pelvis_rpy=pelvis(tau),
+            pelvis_rpy_rate=pelvis_rates(tau) * scale,
             swing_up_in_swing_foot=self._swing_up[stance](tau),
         )
