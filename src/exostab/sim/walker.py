@@ -155,10 +155,9 @@ def simulate_walk(
     sensor_model = sampled.sensor_model()
     foot_reader = FootForceReader(model, simulated_description)
     # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
-    # which is all the controller knows.
-    controller = AnkleCompensationController(
-        gait, description, controller_config, nominal_cop=nominal_cop_envelope(gait, description)
-    )
+    # which is all the controller knows, and only when there is a filter to set.
+    nominal_cop = nominal_cop_envelope(gait, description) if controller_config.cop_filter else None
+    controller = AnkleCompensationController(gait, description, controller_config, nominal_cop=nominal_cop)
 
     substeps = max(1, int(round(settings.control_period / model.opt.timestep)))
     delay = CommandDelay(sampled.control_delay_ticks)
