@@ -15,14 +15,7 @@ from exostab.control.cop_filter import CopFilter
 from exostab.control.impact_detector import ImpactDetector
 from exostab.control.sensors import ImuReading, SensorReading
 from exostab.errors import ConfigError
-from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
 from exostab.model.rotations import rotation_from_rpy, rpy_from_rotation
-
-
-@pytest.fixture(scope="module")
-def gait(description):
-    return load_gait(default_gait_path(), description.joint_names)
 
 
 def kinematics(description, side="left"):

@@ -25,21 +25,8 @@ from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
 from exostab.gait.check import check_gait, nominal_cop_envelope
 from exostab.gait.cop_envelope import CopEnvelope
-from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
-from exostab.model.description import load_description
 from exostab.model.mjcf import build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
-
-
-@pytest.fixture(scope="module")
-def description():
-    return load_description("atalante_loaded")
-
-
-@pytest.fixture(scope="module")
-def gait(description):
-    return load_gait(default_gait_path(), description.joint_names)
 
 
 @pytest.mark.parametrize("stance", ["right", "left"])

@@ -12,20 +12,7 @@ from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.sensors import ImuReading, SensorReading
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
-from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
-from exostab.model.description import load_description
 from exostab.model.rotations import rpy_from_rotation
-
-
-@pytest.fixture(scope="module")
-def description():
-    return load_description("atalante_loaded")
-
-
-@pytest.fixture(scope="module")
-def gait(description):
-    return load_gait(default_gait_path(), description.joint_names)
 
 
 def test_components_parse():

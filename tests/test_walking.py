@@ -9,15 +9,8 @@ import pytest
 
 from exostab.cli.main import main
 from exostab.control.controller import ControllerConfig
-from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
 from exostab.sim.reality_gap import load_reality_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
-
-
-@pytest.fixture(scope="module")
-def gait(description):
-    return load_gait(default_gait_path(), description.joint_names)
 
 
 @pytest.fixture(scope="module")
