@@ -41,14 +41,17 @@ def test_shipped_gait_records_how_it_was_made(description):
 
 
 def test_shipped_gait_is_reproducible(description, tmp_path, capsys):
-    """Re-running the recorded command gives the same gait (IPOPT is deterministic; 1e-5 rad
-    allows for floating-point differences between machines)."""
+    """Re-running the recorded command gives the same gait. IPOPT is deterministic on one
+    software stack; across stacks (CasADi/IPOPT/MUMPS/NumPy builds) the converged solutions
+    differ within the NLP's tolerance: 1.9e-5 rad on one coefficient between the stack that made
+    the shipped gait and CasADi 3.8.2 + NumPy 2.4.6 (2026-12-17). 1e-4 rad (0.006°) allows for
+    that and still catches any change of the problem."""
     out = tmp_path / "gait.json"
     assert main(["gait", "optimize", "--config", str(DEFAULT_CONFIG), "--out", str(out), "--quiet"]) == 0
     fresh = load_gait(out, description.joint_names)
     shipped = load_gait(default_gait_path(), description.joint_names)
     np.testing.assert_allclose(
-        fresh.domains[0].joint_coefficients, shipped.domains[0].joint_coefficients, atol=1e-5
+        fresh.domains[0].joint_coefficients, shipped.domains[0].joint_coefficients, atol=1e-4
     )
 
 

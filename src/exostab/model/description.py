@@ -266,9 +266,25 @@ class ExoDescription:
         return dataclasses.asdict(self)
 
     def content_hash(self) -> str:
-        """SHA-256 of the canonical JSON form: identifies the exact model a gait was made for."""
-        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 of the canonical JSON form: identifies the exact model a gait was made for.
+
+        Floats enter rounded to 12 significant digits: the parsed quaternions and axes are
+        normalised by floating-point arithmetic whose last bit depends on the NumPy build (the
+        same TOML hashed differently under two NumPy releases), far below any physical meaning.
+        """
+        canonical = json.dumps(_rounded(self.to_dict()), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def _rounded(value: Any) -> Any:
+    """``value`` with every float rounded to 12 significant digits (for hashing)."""
+    if isinstance(value, float):
+        return float(f"{value:.12g}")
+    if isinstance(value, dict):
+        return {key: _rounded(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_rounded(item) for item in value]
+    return value
 
 
 # --------------------------------------------------------------------------- TOML loading
