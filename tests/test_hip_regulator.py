@@ -8,7 +8,7 @@ import pytest
 
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.gait_references import LegRotations, pelvis_roll_pitch_on_flat_stance
-from exostab.control.hip_regulator import HipRegulator, parse_hip_components
+from exostab.control.hip_regulator import HipRegulator, canonical_hips, parse_hip_components
 from exostab.control.sensors import ImuReading, SensorReading
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
@@ -16,9 +16,11 @@ from exostab.model.rotations import rpy_from_rotation
 
 
 def test_components_parse():
-    assert parse_hip_components("on") == (True, True)
-    assert parse_hip_components("off") == (False, False)
-    assert parse_hip_components("hip_roll") == (True, False)
+    assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, "foot_placement": True}
+    assert not any(parse_hip_components("off").values())
+    assert parse_hip_components("hip_roll") == {"hip_roll": True, "hip_pitch": False, "foot_placement": False}
+    assert canonical_hips("foot_placement, hip_roll") == "hip_roll,foot_placement"
+    assert canonical_hips("hip_roll,hip_pitch,foot_placement") == "on"
     with pytest.raises(ConfigError, match="hips: unknown component 'knee'"):
         parse_hip_components("hip_roll,knee")
 
@@ -100,7 +102,7 @@ def test_default_controller_ignores_the_hips_and_on_moves_only_hip_torques(descr
     reading = _reading(description, gait, roll=0.05)
     plain = AnkleCompensationController(gait, description, ControllerConfig()).step(reading)
     with_hips = AnkleCompensationController(
-        gait, description, ControllerConfig.from_components("on", hips="on")
+        gait, description, ControllerConfig.from_components("on", hips="hip_roll,hip_pitch")
     ).step(reading)
     changed = np.flatnonzero(np.abs(plain.torques - with_hips.torques) > 1e-9)
     hips = {

@@ -14,7 +14,7 @@ Example (``configs/campaigns/default.toml`` is the shipped one)::
     [[variants]]
     name = "off"
     components = "off"       # on, off or a comma list of swing_foot_ik, pelvis_loop, cop_filter
-    hips = "off"             # optional: on, off or hip_roll, hip_pitch (the hip regulator)
+    hips = "off"             # optional: on, off or hip_roll, hip_pitch, foot_placement
 
     [sample]                 # [min, max] (uniform) or a number (fixed)
     push_peak_force = [0.0, 100.0]
@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from exostab.control.controller import COMPONENTS
-from exostab.control.hip_regulator import HIP_COMPONENTS, parse_hip_components
+from exostab.control.hip_regulator import HIP_COMPONENTS, canonical_hips
 from exostab.errors import ConfigError
 from exostab.sim.reality_gap import BUILTIN_GAPS, RealityGap, load_reality_gap
 
@@ -221,14 +221,11 @@ def _hips(value: Any, where: str) -> str:
     """``on``, ``off`` or a comma list of hip components, in canonical form."""
     text = _string(value, where)
     try:
-        roll, pitch = parse_hip_components(text)
+        return canonical_hips(text)
     except ConfigError:
         raise ConfigError(
             f"{where}: expected on, off or a comma list of {', '.join(HIP_COMPONENTS)}, got {value!r}"
         ) from None
-    if roll and pitch:
-        return "on"
-    return ",".join(name for name, on in zip(HIP_COMPONENTS, (roll, pitch), strict=True) if on) or "off"
 
 
 def _variants(value: Any) -> tuple[Variant, ...]:

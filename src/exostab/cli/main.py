@@ -47,6 +47,13 @@ def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers", type=int, default=None, help="processes for the walks (default: all CPUs)"
     )
+    parser.add_argument(
+        "--hips",
+        default=None,
+        help="walking experiments: the compensated controller also runs these hip components (on, or a "
+        "comma list of hip_roll, hip_pitch, foot_placement; default off; lateral-push: its hip variant, "
+        "default on). The pose experiments ignore it",
+    )
 
 
 def _description(args: argparse.Namespace):
@@ -381,7 +388,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from exostab.control.hip_regulator import HIP_COMPONENTS, parse_hip_components
+    from exostab.control.hip_regulator import canonical_hips
     from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
     from exostab.sim.reality_gap import load_reality_gap
 
@@ -390,9 +397,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     gap = load_reality_gap(args.profile)
     variants = dict(VARIANTS)
     if args.hips != "off":
-        chosen = zip(HIP_COMPONENTS, parse_hip_components(args.hips), strict=True)
-        hip_components = ",".join(name for name, on in chosen if on)
-        variants["with compensation + hips"] = ("on", hip_components)
+        variants["with compensation + hips"] = ("on", canonical_hips(args.hips))
     bar = progress_bar(len(variants) * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
 
     def progress(done: int, _total: int) -> None:
@@ -430,6 +435,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _experiment_context(args: argparse.Namespace, out_dir: Path, progress=None):
+    from exostab.control.hip_regulator import canonical_hips
     from exostab.experiments.catalog import ExperimentContext
 
     return ExperimentContext(
@@ -439,6 +445,7 @@ def _experiment_context(args: argparse.Namespace, out_dir: Path, progress=None):
         quick=args.quick,
         workers=args.workers,
         progress=progress,
+        hips=None if args.hips is None else canonical_hips(args.hips),
     )
 
 
@@ -609,8 +616,8 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument(
         "--hips",
         default="off",
-        help="hip regulator on the pelvis orientation: off (default: the paper's controller), on, or a comma "
-        "list of hip_roll, hip_pitch",
+        help="stabilization beyond the ankles: off (default: the paper's controller), on, or a comma list "
+        "of hip_roll, hip_pitch (hip regulator on the pelvis orientation), foot_placement (H-LIP steps)",
     )
     walk.add_argument("--steps", type=int, default=20, help="stop after this many steps")
     walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
@@ -630,8 +637,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument(
         "--hips",
         default="off",
-        help="also walk the ankle controller with the hip regulator (on, or hip_roll, hip_pitch) as a "
-        "third variant",
+        help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
+        "hip_roll, hip_pitch, foot_placement) as a third variant",
     )
     compare.add_argument("--seeds", type=int, default=20, help="seeds per variant")
     compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")

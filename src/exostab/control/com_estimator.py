@@ -90,9 +90,21 @@ class BodyKinematics:
 
 
 class ComEstimator:
-    """Estimates :class:`ComState` at each control tick (see the module docstring)."""
+    """Estimates :class:`ComState` at each control tick (see the module docstring).
 
-    def __init__(self, description: ExoDescription, velocity_time_constant: float = 0.02) -> None:
+    axes: 'world' (default) or 'stance_heading' (see :meth:`position`)."""
+
+    def __init__(
+        self,
+        description: ExoDescription,
+        velocity_time_constant: float = 0.02,
+        axes: str = "world",
+        heading_offset: dict[str, float] | None = None,
+    ) -> None:
+        if axes not in ("world", "stance_heading"):
+            raise ValueError(f"axes: expected 'world' or 'stance_heading', got {axes!r}")
+        self.axes = axes
+        self.heading_offset = dict(heading_offset or {})
         self.kinematics = BodyKinematics(description)
         self._feet = {
             foot.side: (self.kinematics.index[foot.body], foot.position_sole_in_foot)
@@ -107,24 +119,49 @@ class ComEstimator:
         """Forget the velocity history (call at a leg swap or a new walk)."""
         self._last: tuple[float, np.ndarray, str] | None = None
         self._velocity = np.zeros(3)
+        self._heading = 0.0
 
     def position(self, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str) -> np.ndarray:
-        """COM − stance sole origin [m] in world axes."""
+        """COM − stance sole origin [m] in world axes, or in the stance sole's heading axes
+        (``axes="stance_heading"``: world axes turned by the sole's yaw minus
+        ``heading_offset[stance]`` [rad], e.g. the foot's toe-out, so that x is the walking
+        direction whichever foot is down)."""
+        return self._position_and_heading(joint_positions, quat_pelvis_imu, stance)[0]
+
+    def _position_and_heading(
+        self, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
+    ) -> tuple[np.ndarray, float]:
         rotations, positions = self.kinematics.poses(joint_positions)
         body, sole_in_foot = self._feet[stance]
         sole = positions[body] + rotations[body] @ sole_in_foot
         rotation_pelvis_in_world = quat_to_matrix(quat_pelvis_imu) @ self._rotation_imu_in_pelvis.T
-        return rotation_pelvis_in_world @ (self.kinematics.com_in_pelvis(rotations, positions) - sole)
+        offset = rotation_pelvis_in_world @ (self.kinematics.com_in_pelvis(rotations, positions) - sole)
+        if self.axes == "world":
+            return offset, 0.0
+        rotation_sole_in_world = rotation_pelvis_in_world @ rotations[body]
+        yaw = float(np.arctan2(rotation_sole_in_world[1, 0], rotation_sole_in_world[0, 0]))
+        yaw -= self.heading_offset.get(stance, 0.0)
+        return _yawed(offset, -yaw), yaw
 
     def update(
         self, time: float, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
     ) -> ComState:
         """The state at ``time`` [s]: position now, filtered velocity."""
-        position = self.position(joint_positions, quat_pelvis_imu, stance)
-        if self._last is not None and self._last[2] == stance and time > self._last[0]:
+        position, heading = self._position_and_heading(joint_positions, quat_pelvis_imu, stance)
+        if self._last is not None and self._last[2] != stance:
+            # New stance frame: carry the velocity over into its axes.
+            self._velocity = _yawed(self._velocity, self._heading - heading)
+        elif self._last is not None and time > self._last[0]:
             dt = time - self._last[0]
             raw = (position - self._last[1]) / dt
             blend = dt / (self.time_constant + dt)
             self._velocity = self._velocity + blend * (raw - self._velocity)
         self._last = (time, position, stance)
+        self._heading = heading
         return ComState(position, self._velocity.copy())
+
+
+def _yawed(vector: np.ndarray, angle: float) -> np.ndarray:
+    """``vector`` turned by ``angle`` [rad] about z."""
+    cos, sin = np.cos(angle), np.sin(angle)
+    return np.array([cos * vector[0] - sin * vector[1], sin * vector[0] + cos * vector[1], vector[2]])

@@ -29,9 +29,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
+from exostab.control.com_estimator import ComEstimator
 from exostab.control.cop_filter import CopFilter
+from exostab.control.foot_placement import HlipPlacement
 from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
+from exostab.control.leg_kinematics import SwingLegIK
 from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
 from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
@@ -83,6 +86,8 @@ class ControllerConfig:
     transient), not tuned. start_stance: stance leg of the first step. hip_roll, hip_pitch,
     hip_roll_gain, hip_pitch_gain: the hip regulator on the pelvis orientation
     (:mod:`exostab.control.hip_regulator`, off by default so the paper's controller is unchanged).
+    foot_placement, placement_gain, placement_max_offset, placement_ramp: the H-LIP foot placement
+    (:mod:`exostab.control.foot_placement`, off by default; gain 1 = the deadbeat gain).
     """
 
     swing_foot_ik: bool = True
@@ -102,13 +107,16 @@ class ControllerConfig:
     hip_pitch: bool = False
     hip_roll_gain: float = 0.15
     hip_pitch_gain: float = 0.1
+    foot_placement: bool = False
+    placement_gain: float = 1.0
+    placement_max_offset: tuple[float, float] = (0.08, 0.05)
+    placement_ramp: float = 0.5
 
     @classmethod
     def from_components(cls, components: str, hips: str = "off", **overrides) -> ControllerConfig:
         """Ankle components: 'on' (all three), 'off' (none) or a comma list of
         :data:`COMPONENTS`; hips: the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`."""
-        hip_roll, hip_pitch = parse_hip_components(hips)
-        overrides = {"hip_roll": hip_roll, "hip_pitch": hip_pitch, **overrides}
+        overrides = {**parse_hip_components(hips), **overrides}
         chosen = select_components(components, COMPONENTS, "ankle")
         return cls(**{name: name in chosen for name in COMPONENTS}, **overrides)
 
@@ -193,6 +201,22 @@ class AnkleCompensationController:
             self.config.hip_roll_gain,
             self.config.hip_pitch_gain,
         )
+        self.placement: HlipPlacement | None = None
+        if self.config.foot_placement:
+            self.placement = HlipPlacement(
+                self.trajectory,
+                description,
+                self.config.placement_gain,
+                self.config.placement_max_offset,
+                self.config.placement_ramp,
+            )
+            self.com_estimator = ComEstimator(
+                description, axes="stance_heading", heading_offset=self.placement.reference.toe_out
+            )
+            self._walking_in_sole = {side: self.placement.walking_axes_in_sole(side) for side in SIDES}
+            self.leg_ik = {side: SwingLegIK(description, side) for side in SIDES}
+            self._legs = {side: self.leg_ik[side].kinematics for side in SIDES}
+            self._leg_joints = {side: np.array(self._legs[side].joint_indices) for side in SIDES}
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -205,6 +229,14 @@ class AnkleCompensationController:
         self.steps = 0
         self._last: SensorReading | None = None
         self._tick_cache: dict[str, object] = {}
+        # Foot placement: the swing leg's IK offset from the gait (five joints) and the landing
+        # offset the stance leg fades out; the last Δu [m] (along, across).
+        self._swing_offset = np.zeros(5)
+        self._stance_offset = np.zeros(5)
+        self.placement_offset = np.zeros(2)
+        self._landing_shift = np.zeros(3)
+        if self.placement is not None:
+            self.com_estimator.reset()
 
     @property
     def swing(self) -> str:
@@ -358,6 +390,51 @@ class AnkleCompensationController:
             saturated = result.saturated
         return torques, saturated
 
+    def _place_swing_foot(
+        self, reading: SensorReading, phase: float, q_desired: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
+        """Joint targets with the H-LIP landing offset on the swing leg and the fading landing
+        offset on the stance leg (:mod:`exostab.control.foot_placement`)."""
+        placement = self.placement
+        # The law acts on the COM as it would be with the swing leg where the gait puts it: the
+        # offset the law itself gives the swing leg (and its tracking lag) moves the whole-body
+        # COM too (the legs are a third of the mass), which would feed back into the offset.
+        joints = reading.joint_positions.copy()
+        swing_joints = self._leg_joints[self.swing]
+        joints[swing_joints] = q_desired[swing_joints]
+        state = self.com_estimator.update(reading.time, joints, reading.imus["pelvis_imu"].quat, self.stance)
+        offset = placement.offset(self.stance, phase, state.position, state.velocity, self._landing_shift)
+        self.placement_offset = offset
+        q = q_desired.copy()
+        stance_ik = self.leg_ik[self.stance]
+        q[stance_ik.indices] += placement.stance_weight(phase) * self._stance_offset
+        weight = placement.swing_weight(phase)
+        swing_ik = self.leg_ik[self.swing]
+        if weight <= 0.0:
+            self._swing_offset = np.zeros(5)
+            return q, True
+        # Target: the gait's swing sole moved by w·Δu along the stance sole's ground axes, both
+        # taken at the gait's posture (stance sole flat), so sensor noise does not move the leg.
+        stance_pose = self._legs[self.stance].pose(q_desired)
+        swing_pose = self._legs[self.swing].pose(q_desired)
+        shift = (stance_pose.rotation_foot @ self._walking_in_sole[self.stance]) @ np.array(
+            [weight * offset[0], weight * offset[1], 0.0]
+        )
+        # Tilt to keep: the gait's own swing-foot tilt at this posture (exact, so a zero offset
+        # leaves the joints untouched).
+        up_in_pelvis = stance_pose.rotation_foot[:, 2]
+        target_up = (swing_pose.rotation_foot.T @ up_in_pelvis)[:2]
+        result = swing_ik.solve(
+            q_desired,
+            swing_pose.sole + shift,
+            up_in_pelvis,
+            target_up,
+            start=q_desired[swing_ik.indices] + self._swing_offset,
+        )
+        self._swing_offset = result.joint_positions[swing_ik.indices] - q_desired[swing_ik.indices]
+        q[swing_ik.indices] = result.joint_positions[swing_ik.indices]
+        return q, result.converged
+
     # ------------------------------------------------------------------ tick
 
     def step(self, reading: SensorReading, dt: float = 0.001) -> ControlCommand:
@@ -382,8 +459,18 @@ class AnkleCompensationController:
                 float(reading.joint_positions[geometry.index_sagittal]),
                 float(reading.joint_positions[geometry.index_henke]),
             )
+            # The leg that landed keeps its placement offset and fades it out.
+            self._stance_offset, self._swing_offset = self._swing_offset, np.zeros(5)
+            if self.placement is not None:
+                nominal = self.trajectory.setpoint(self.stance, 0.0).joint_positions
+                landed = nominal.copy()
+                landed[self.leg_ik[self.stance].indices] += self._stance_offset
+                self._landing_shift = self.placement.landing_shift(self.stance, nominal, landed)
         setpoint = self.trajectory.setpoint(self.stance, phase)
         q_desired, v_desired = setpoint.joint_positions, setpoint.joint_velocities
+        placement_converged = True
+        if self.placement is not None:
+            q_desired, placement_converged = self._place_swing_foot(reading, phase, q_desired)
         if self.hips.enabled:
             rpy, _ = self._pelvis_state(reading)
             error_roll = math.remainder(float(setpoint.pelvis_rpy[0] - rpy[0]), math.tau)
@@ -436,7 +523,7 @@ class AnkleCompensationController:
             steps=self.steps,
             impact=impact,
             faults=tuple(faults),
-            ik_converged=converged,
+            ik_converged=converged and placement_converged,
             ik_iterations=iterations,
             cop_saturated=saturated,
             desired_pelvis_rpy=setpoint.pelvis_rpy,

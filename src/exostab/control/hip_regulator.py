@@ -37,17 +37,28 @@ from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
 from exostab.model.rotations import rpy_from_rotation
 
-HIP_COMPONENTS = ("hip_roll", "hip_pitch")
-"""Switchable parts of the hip regulator (``--hips``)."""
+HIP_COMPONENTS = ("hip_roll", "hip_pitch", "foot_placement")
+"""Switchable parts of the stabilization beyond the ankles (``--hips``): the hip regulator on
+the pelvis roll and pitch (this module) and the H-LIP foot placement
+(:mod:`exostab.control.foot_placement`)."""
 PREFIX = {"left": "Left", "right": "Right"}
 _DERIVATIVE_STEP = 1e-6
 """[rad] finite-difference step for ∂(leg angle)/∂q."""
 
 
-def parse_hip_components(components: str) -> tuple[bool, bool]:
-    """'on' (both), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` → (roll, pitch)."""
+def parse_hip_components(components: str) -> dict[str, bool]:
+    """'on' (all), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` → {name: chosen}."""
     chosen = select_components(components, HIP_COMPONENTS, "hips")
-    return "hip_roll" in chosen, "hip_pitch" in chosen
+    return {name: name in chosen for name in HIP_COMPONENTS}
+
+
+def canonical_hips(components: str) -> str:
+    """The selection in canonical form: 'on', 'off' or the chosen names in
+    :data:`HIP_COMPONENTS` order."""
+    chosen = [name for name, on in parse_hip_components(components).items() if on]
+    if len(chosen) == len(HIP_COMPONENTS):
+        return "on"
+    return ",".join(chosen) or "off"
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,11 @@ MATCH, PARTIAL, NO_MATCH = "matches", "partly matches", "does not match"
 @dataclass(frozen=True)
 class ExperimentContext:
     """What every experiment gets: the model, its output directory, seed, size (quick or
-    full), worker processes for the walking ones (None: all CPUs), and a progress callback
-    ``progress(fraction done in [0, 1])``."""
+    full), worker processes for the walking ones (None: all CPUs), a progress callback
+    ``progress(fraction done in [0, 1])``, and ``hips``: the stabilization beyond the ankles
+    (:data:`~exostab.control.hip_regulator.HIP_COMPONENTS` selection) that the compensated
+    controller of the walking experiments also runs (None: off; lateral-push: its hip variant,
+    default on). The pose experiments (one leg or the rig) have no hips to switch and ignore it."""
 
     description: ExoDescription
     out_dir: Path
@@ -35,6 +38,12 @@ class ExperimentContext:
     quick: bool = False
     workers: int | None = None
     progress: Callable[[float], None] | None = None
+    hips: str | None = None
+
+    @property
+    def compensated(self) -> str | tuple[str, str]:
+        """The walking experiments' compensated variant: 'on', or ('on', hips)."""
+        return "on" if self.hips in (None, "off") else ("on", self.hips)
 
     def report(self, fraction: float) -> None:
         if self.progress is not None:
@@ -403,6 +412,7 @@ def _compare(context: ExperimentContext, profile: str, seeds: int, steps: int):
         seeds,
         steps,
         context.workers,
+        variants={"without compensation": "off", "with compensation": context.compensated},
         progress=lambda done, total: context.report(done / total),
     )
     figures = write_compare_figures(result, context.out_dir)
@@ -417,6 +427,10 @@ def _walk_metrics(result) -> dict[str, Any]:
         "steps_walked": {name: [w.steps_walked for w in walks] for name, walks in result.walks.items()},
         "fall_reasons": {name: [w.fall_reason for w in walks] for name, walks in result.walks.items()},
     }
+
+
+def _hips_flag(context: ExperimentContext) -> str:
+    return "" if context.hips in (None, "off") else f" --hips {context.hips}"
 
 
 WALKING_PROFILE = "terrain"
@@ -461,7 +475,7 @@ def walking(context: ExperimentContext) -> ExperimentOutcome:
         metrics=_walk_metrics(result),
         figures=tuple(str(f) for f in figures),
         lines=tuple(format_table(result).splitlines()),
-        command="exostab experiment walking" + (" --quick" if context.quick else ""),
+        command="exostab experiment walking" + (" --quick" if context.quick else "") + _hips_flag(context),
     )
 
 
@@ -505,7 +519,9 @@ def hardware_comparison(context: ExperimentContext) -> ExperimentOutcome:
         metrics=_walk_metrics(result) | {"compensated_falls": len(falls), "frontal_falls": frontal},
         figures=tuple(str(f) for f in figures),
         lines=tuple(format_table(result).splitlines()),
-        command="exostab experiment hardware-comparison" + (" --quick" if context.quick else ""),
+        command="exostab experiment hardware-comparison"
+        + (" --quick" if context.quick else "")
+        + _hips_flag(context),
     )
 
 
@@ -516,7 +532,12 @@ def _scenario_outcome(context: ExperimentContext, scenarios, seeds: int, steps: 
     from exostab.experiments.scenarios import ScenarioReport, run_scenarios, write_scenario_figure
 
     results = run_scenarios(
-        scenarios, seeds, steps, context.workers, progress=lambda done, total: context.report(done / total)
+        scenarios,
+        seeds,
+        steps,
+        context.workers,
+        progress=lambda done, total: context.report(done / total),
+        hips=context.hips or "off",
     )
     figure = write_scenario_figure(results, steps, context.out_dir / f"{stem}.png", title)
     report = ScenarioReport(results, steps, seeds, [figure])
@@ -577,7 +598,9 @@ def imperfections(context: ExperimentContext) -> ExperimentOutcome:
         figures=tuple(str(f) for f in report.files),
         files=(str(context.out_dir / "imperfections.json"),),
         lines=tuple(format_scenario_table(report.results, steps).splitlines()),
-        command="exostab experiment imperfections" + (" --quick" if context.quick else ""),
+        command="exostab experiment imperfections"
+        + (" --quick" if context.quick else "")
+        + _hips_flag(context),
     )
 
 
@@ -624,7 +647,7 @@ def held_out(context: ExperimentContext) -> ExperimentOutcome:
         figures=tuple(str(f) for f in report.files),
         files=(str(context.out_dir / "held_out.json"),),
         lines=tuple(format_scenario_table(report.results, steps).splitlines()),
-        command="exostab experiment held-out" + (" --quick" if context.quick else ""),
+        command="exostab experiment held-out" + (" --quick" if context.quick else "") + _hips_flag(context),
     )
 
 
@@ -633,12 +656,14 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
     from exostab.experiments.lateral_push import run_push_trials, summarize_trials, write_push_figure
 
     count, steps = (2, 6) if context.quick else (12, 10)
+    hips = context.hips if context.hips not in (None, "off") else "on"
     trials = run_push_trials(
         count,
         steps=steps,
         seed=context.seed,
         workers=context.workers,
         progress=lambda done, total: context.report(done / total),
+        hips=hips,
     )
     rows = summarize_trials(trials)
     figure = write_push_figure(trials, context.out_dir / "push_survival.png")
@@ -682,7 +707,7 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
         metrics={"rows": rows, "ratios": ratios},
         figures=(str(figure),),
         lines=tuple(lines),
-        command="exostab experiment lateral-push" + (" --quick" if context.quick else ""),
+        command="exostab experiment lateral-push" + (" --quick" if context.quick else "") + f" --hips {hips}",
     )
 
 

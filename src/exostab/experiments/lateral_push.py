@@ -26,8 +26,9 @@ from exostab.sim.push import Push
 
 DIRECTIONS = {"left": math.pi / 2, "right": -math.pi / 2, "forward": 0.0, "backward": math.pi}
 """Push headings [rad] in the world (the robot walks along +x)."""
-VARIANTS = {"ankle only": "off", "ankle + hips": "on"}
-"""Variant name → hip components (the ankle controller is on in both)."""
+VARIANTS = ("ankle only", "ankle + hips")
+"""The two variants: the ankle controller alone, and with the hip components of the run
+(``hips`` of :func:`run_push_trials`, default on)."""
 PUSH_DURATION = 0.2
 """[s]"""
 
@@ -51,10 +52,10 @@ def _trial(arguments: tuple) -> PushTrial:
     from exostab.sim.reality_gap import load_reality_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    direction, variant, push, profile, seed, steps = arguments
+    direction, variant, push, profile, seed, steps, hips = arguments
     description = load_description("atalante_loaded")
     gait = load_gait(default_gait_path(), description.joint_names)
-    config = ControllerConfig.from_components("on", hips=VARIANTS[variant])
+    config = ControllerConfig.from_components("on", hips=hips if variant == VARIANTS[1] else "off")
     result = simulate_walk(
         description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps, pushes=(push,))
     )
@@ -85,10 +86,12 @@ def run_push_trials(
     directions: Sequence[str] = tuple(DIRECTIONS),
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    hips: str = "on",
 ) -> list[PushTrial]:
-    """Every planned push of every direction, walked by both variants."""
+    """Every planned push of every direction, walked by both variants (``hips``: the hip
+    components of the second)."""
     jobs = [
-        (direction, variant, push, profile, seed, steps)
+        (direction, variant, push, profile, seed, steps, hips)
         for direction in directions
         for push in plan_pushes(direction, pushes_per_direction, max_peak, seed)
         for variant in VARIANTS

@@ -217,13 +217,13 @@ def _load(scenario: Scenario):
     return _LOADED[key]
 
 
-def _walk(arguments: tuple[Scenario, str, int, int]) -> tuple[int, bool, str, float, float]:
+def _walk(arguments: tuple[Scenario, str, int, int, str]) -> tuple[int, bool, str, float, float]:
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    scenario, components, seed, steps = arguments
+    scenario, components, seed, steps, hips = arguments
     description, plant, gait, gap = _load(scenario)
     overrides = {"impact": TIME_BASED_SWITCHING} if scenario.time_switching else {}
-    config = ControllerConfig.from_components(components, **overrides)
+    config = ControllerConfig.from_components(components, hips=hips, **overrides)
     result = simulate_walk(description, gait, config, gap, seed, WalkSettings(steps=steps), plant=plant)
     return (
         result.steps_walked,
@@ -244,8 +244,10 @@ def run_scenarios(
     steps: int,
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    hips: str = "off",
 ) -> list[ScenarioResult]:
-    """Walk every scenario off and on, seeds 0 … seeds−1, up to ``steps`` steps each."""
+    """Walk every scenario off and on, seeds 0 … seeds−1, up to ``steps`` steps each; ``hips``:
+    the hip components the compensated (``on``) controller also runs."""
     usable, results = [], {}
     for scenario in scenarios:
         try:
@@ -254,7 +256,10 @@ def run_scenarios(
         except (ConfigError, OSError) as error:
             results[scenario.name] = ScenarioResult(scenario, tuple(range(seeds)), error=str(error))
     jobs = [
-        (s, components, seed, steps) for s in usable for components in ("off", "on") for seed in range(seeds)
+        (s, components, seed, steps, hips if components == "on" else "off")
+        for s in usable
+        for components in ("off", "on")
+        for seed in range(seeds)
     ]
     outcomes: dict[tuple[str, str, int], tuple | Exception] = {}
     workers = workers or os.cpu_count() or 1

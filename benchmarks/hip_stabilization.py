@@ -1,0 +1,139 @@
+"""Stabilization beyond the ankles (issue 11): steps walked per seed, ankle-only against the hip
+regulator and the H-LIP foot placement, on one reality-gap profile and one or more gaits.
+
+    python benchmarks/hip_stabilization.py [--profile hardware] [--seeds 0:50] [--steps 100]
+        [--gaits default] [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--workers 2] [--json]
+
+Each variant is ``ankle components / hip components`` with optional controller overrides, e.g.
+``placement=on/foot_placement/placement_gain=0.5``. Defaults: ankle only, ankle + hip regulator,
+ankle + hip regulator + foot placement. Prints, per gait and variant, the share of seeds that
+walk every step, median and min steps, and per seed whether the variant walked fewer steps than
+the first (ankle-only) variant (a regression); the last line is one JSON object with every
+walk's steps (``--json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from exostab.control.controller import ControllerConfig
+from exostab.gait.gait_file import load_gait
+from exostab.gait.library import default_gait_path
+from exostab.model.description import load_description
+from exostab.sim.reality_gap import load_reality_gap
+from exostab.sim.walker import WalkSettings, simulate_walk
+
+DEFAULT_VARIANTS = (
+    "ankle=on/off",
+    "ankle+hips=on/hip_roll,hip_pitch",
+    "ankle+hips+placement=on/on",
+)
+
+
+def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
+    """'NAME=ANKLE/HIPS[/key=value,...]' → (name, ankle, hips, overrides)."""
+    name, _, rest = text.partition("=")
+    parts = rest.split("/")
+    if not name or len(parts) not in (2, 3):
+        raise SystemExit(f"--variant: expected NAME=ANKLE/HIPS[/key=value,...], got {text!r}")
+    overrides = {}
+    if len(parts) == 3 and parts[2]:
+        for item in parts[2].split(","):
+            key, _, value = item.partition("=")
+            overrides[key] = float(value)
+    return name, parts[0], parts[1], overrides
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'A:B' (A … B−1) or a comma list."""
+    if ":" in text:
+        start, stop = text.split(":")
+        return list(range(int(start), int(stop)))
+    return [int(seed) for seed in text.split(",")]
+
+
+def _walk(arguments: tuple) -> tuple[str, str, int, int, str, float]:
+    gait_name, variant, seed, profile, steps = arguments
+    name, ankle, hips, overrides = parse_variant(variant)
+    description = load_description("atalante_loaded")
+    path = default_gait_path() if gait_name == "default" else Path(gait_name)
+    gait = load_gait(path, description.joint_names)
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    result = simulate_walk(
+        description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps)
+    )
+    return gait_name, name, seed, result.steps_walked, result.fall_reason, result.wall_time
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--profile", default="hardware")
+    parser.add_argument("--seeds", default="0:10")
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--gaits", default="default", help="comma list of gait files or 'default'")
+    parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    variants = args.variant or list(DEFAULT_VARIANTS)
+    names = [parse_variant(variant)[0] for variant in variants]
+    seeds = parse_seeds(args.seeds)
+    gaits = args.gaits.split(",")
+    jobs = [
+        (gait, variant, seed, args.profile, args.steps)
+        for gait in gaits
+        for seed in seeds
+        for variant in variants
+    ]
+    steps: dict[tuple[str, str, int], int] = {}
+    reasons: dict[tuple[str, str, int], str] = {}
+    start = time.perf_counter()
+    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for done, (gait, name, seed, walked, reason, _wall) in enumerate(pool.map(_walk, jobs), start=1):
+            steps[gait, name, seed] = walked
+            reasons[gait, name, seed] = reason
+            print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    rows = []
+    print(
+        f"profile {args.profile}, seeds {args.seeds}, {args.steps} steps, {time.perf_counter() - start:.0f} s"
+    )
+    print(f"{'gait':<28} {'variant':<24} {'all steps':>9} {'median':>7} {'min':>4} {'worse than first':>17}")
+    for gait in gaits:
+        first = names[0]
+        for name in names:
+            walked = np.array([steps[gait, name, seed] for seed in seeds])
+            baseline = np.array([steps[gait, first, seed] for seed in seeds])
+            worse = [seed for seed, a, b in zip(seeds, walked, baseline, strict=True) if a < b]
+            row = {
+                "gait": gait,
+                "variant": name,
+                "success_rate": float(np.mean(walked >= args.steps)),
+                "steps_median": float(np.median(walked)),
+                "steps_min": int(walked.min()),
+                "seeds_worse_than_first": worse,
+                "steps": {str(seed): int(steps[gait, name, seed]) for seed in seeds},
+                "fall_reasons": {
+                    str(seed): reasons[gait, name, seed] for seed in seeds if reasons[gait, name, seed]
+                },
+            }
+            rows.append(row)
+            print(
+                f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} {row['steps_median']:>7.1f} "
+                f"{row['steps_min']:>4} {len(worse):>17}"
+            )
+    if args.json:
+        print(json.dumps({"profile": args.profile, "seeds": seeds, "steps": args.steps, "rows": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
