@@ -2,7 +2,8 @@
 
 Run: python benchmarks/controller.py [--steps N] [--json]
 - tick: AnkleCompensationController.step on the readings recorded along a walk (ideal profile),
-  replayed; p50 / p99 in µs (goal: p99 < 50 µs);
+  replayed; p50 / p99 in µs (goal: p99 < 50 µs), ankle components on and off, and on with the
+  hip regulator and with every hip component (regulator + H-LIP foot placement);
 - closed loop: simulated seconds per wall-clock second of a walk, per profile and ankle setting
   (goal: >= 30x on one core), split into controller / sensor read / physics shares.
 Prints a table and, with --json, one JSON object as the last line.
@@ -59,9 +60,14 @@ def main() -> None:
         for k in range(log["time"].size)
     ]
     rows = {}
-    for label, components in (("on", "on"), ("off", "off")):
+    for label, components, hips in (
+        ("on", "on", "off"),
+        ("off", "off", "off"),
+        ("on + hip regulator", "on", "hip_roll,hip_pitch"),
+        ("on + hips on", "on", "on"),
+    ):
         controller = AnkleCompensationController(
-            gait, description, ControllerConfig.from_components(components)
+            gait, description, ControllerConfig.from_components(components, hips)
         )
         durations = np.empty(len(readings))
         for k, reading in enumerate(readings):
@@ -84,9 +90,9 @@ def main() -> None:
                 WalkSettings(steps=args.steps),
             )
             loops[f"{profile}, ankle {components}"] = (result.time, result.wall_time, result.steps_walked)
-    print(f"{'controller tick':<28}{'p50 [µs]':>10}{'p99 [µs]':>10}   (goal p99 < 50 µs)")
+    print(f"{'controller tick':<34}{'p50 [µs]':>10}{'p99 [µs]':>10}   (goal p99 < 50 µs)")
     for name, (p50, p99) in rows.items():
-        print(f"{name:<28}{p50:>10.1f}{p99:>10.1f}")
+        print(f"{name:<34}{p50:>10.1f}{p99:>10.1f}")
     header = f"{'closed loop (1 core)':<28}{'sim [s]':>10}{'wall [s]':>10}{'RT factor':>11}{'steps':>7}"
     print(header + "   (goal >= 30x)")
     for name, (simulated, wall, steps) in loops.items():

@@ -87,7 +87,11 @@ class ControllerConfig:
     hip_roll_gain, hip_pitch_gain: the hip regulator on the pelvis orientation
     (:mod:`exostab.control.hip_regulator`, off by default so the paper's controller is unchanged).
     foot_placement, placement_gain, placement_max_offset, placement_ramp: the H-LIP foot placement
-    (:mod:`exostab.control.foot_placement`, off by default; gain 1 = the deadbeat gain).
+    (:mod:`exostab.control.foot_placement`, off by default). placement_gain: fraction of the
+    deadbeat gain, 0.25, tuned (the only tuned value here) on the ``ideal`` profile seed 0 and
+    the ``hardware`` profile seeds 0–7 (20 steps) among {0.25, 0.5, 1}: at 1 the step-to-step
+    offsets grow on the nominal ideal walk (the stance leg's stiff PD already corrects what the
+    LIP law assumes only a step can); 0.5 walked fewer hardware steps (median 3 vs 9.5).
     """
 
     swing_foot_ik: bool = True
@@ -108,7 +112,7 @@ class ControllerConfig:
     hip_roll_gain: float = 0.15
     hip_pitch_gain: float = 0.1
     foot_placement: bool = False
-    placement_gain: float = 1.0
+    placement_gain: float = 0.25
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
     placement_ramp: float = 0.5
 
