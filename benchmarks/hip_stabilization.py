@@ -5,11 +5,13 @@ regulator and the H-LIP foot placement, on one reality-gap profile and one or mo
         [--gaits default] [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--workers 2] [--json]
 
 Each variant is ``ankle components / hip components`` with optional controller overrides, e.g.
-``placement=on/foot_placement/placement_gain=0.5``. Defaults: ankle only, ankle + hip regulator,
+``placement=on/foot_placement/placement_gain=0.5`` (``a:b`` for a tuple, e.g.
+``placement_max_offset=0:0.12``). Defaults: ankle only, ankle + hip regulator,
 ankle + hip regulator + foot placement. Prints, per gait and variant, the share of seeds that
 walk every step, median and min steps, and per seed whether the variant walked fewer steps than
 the first (ankle-only) variant (a regression); the last line is one JSON object with every
-walk's steps (``--json``).
+walk's steps (``--json``). A walk that cannot run (missing gait, a gait the controller refuses)
+counts −1 steps and its reason is kept.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from exostab.control.controller import ControllerConfig
+from exostab.errors import ExostabError
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import load_description
@@ -44,11 +47,12 @@ def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
     parts = rest.split("/")
     if not name or len(parts) not in (2, 3):
         raise SystemExit(f"--variant: expected NAME=ANKLE/HIPS[/key=value,...], got {text!r}")
-    overrides = {}
+    overrides: dict[str, float | tuple[float, ...]] = {}
     if len(parts) == 3 and parts[2]:
         for item in parts[2].split(","):
             key, _, value = item.partition("=")
-            overrides[key] = float(value)
+            # 'a:b' is a tuple (e.g. placement_max_offset=0:0.12).
+            overrides[key] = tuple(float(v) for v in value.split(":")) if ":" in value else float(value)
     return name, parts[0], parts[1], overrides
 
 
@@ -65,11 +69,16 @@ def _walk(arguments: tuple) -> tuple[str, str, int, int, str, float]:
     name, ankle, hips, overrides = parse_variant(variant)
     description = load_description("atalante_loaded")
     path = default_gait_path() if gait_name == "default" else Path(gait_name)
-    gait = load_gait(path, description.joint_names)
-    config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = simulate_walk(
-        description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps)
-    )
+    try:
+        gait = load_gait(path, description.joint_names)
+        config = ControllerConfig.from_components(ankle, hips, **overrides)
+        result = simulate_walk(
+            description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps)
+        )
+    except (ExostabError, OSError) as error:
+        # A gait that is missing, or that the controller refuses (e.g. its COP needs a window
+        # beyond the sole): reported as not run, the other walks go on.
+        return gait_name, name, seed, -1, f"not run: {error}", 0.0
     return gait_name, name, seed, result.steps_walked, result.fall_reason, result.wall_time
 
 

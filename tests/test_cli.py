@@ -42,3 +42,18 @@ def test_crosscheck_json(capsys):
     assert main(["model", "crosscheck", "--seeds", "2", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert payload["passed"] and payload["worst"] < 1e-9
+
+
+def test_experiment_hips_selection_is_checked_and_reaches_the_context(tmp_path, capsys):
+    assert main(["experiment", "walking", "--hips", "knees", "--out", str(tmp_path / "w")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("exostab: error: hips: unknown component 'knees'") and "\n" not in error
+    assert not (tmp_path / "w").exists()
+
+    from exostab.experiments.catalog import ExperimentContext
+
+    context = ExperimentContext(description=None, out_dir=tmp_path)
+    assert context.compensated == "on"
+    assert ExperimentContext(description=None, out_dir=tmp_path, hips="off").compensated == "on"
+    hips = ExperimentContext(description=None, out_dir=tmp_path, hips="hip_roll")
+    assert hips.compensated == ("on", "hip_roll")
