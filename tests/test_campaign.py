@@ -173,9 +173,9 @@ def test_a_variant_can_switch_the_hips_on_without_changing_other_specs_hashes(tm
         )
     )
     with_hips = load_campaign_spec(path)
-    assert with_hips.variants[1].hips == "hip_roll,hip_pitch" and with_hips.variants[0].hips == "off"
+    assert with_hips.variants[1].hips == "on" and with_hips.variants[0].hips == "off"
     assert "hips" not in spec.canonical()["variants"][0]  # off: not hashed, old hashes unchanged
-    assert with_hips.canonical()["variants"][1]["hips"] == "hip_roll,hip_pitch"
+    assert with_hips.canonical()["variants"][1]["hips"] == "on"
 
 
 def test_invalid_toml_is_one_line(tmp_path):

@@ -16,11 +16,13 @@ from exostab.model.rotations import rpy_from_rotation
 
 
 def test_components_parse():
-    assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, "foot_placement": True}
+    # 'on' is the hip regulator; the foot placement is chosen by name only.
+    assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, "foot_placement": False}
     assert not any(parse_hip_components("off").values())
     assert parse_hip_components("hip_roll") == {"hip_roll": True, "hip_pitch": False, "foot_placement": False}
     assert canonical_hips("foot_placement, hip_roll") == "hip_roll,foot_placement"
-    assert canonical_hips("hip_roll,hip_pitch,foot_placement") == "on"
+    assert canonical_hips("hip_pitch, hip_roll") == "on"
+    assert canonical_hips("hip_roll,hip_pitch,foot_placement") == "hip_roll,hip_pitch,foot_placement"
     with pytest.raises(ConfigError, match="hips: unknown component 'knee'"):
         parse_hip_components("hip_roll,knee")
 
@@ -102,7 +104,7 @@ def test_default_controller_ignores_the_hips_and_on_moves_only_hip_torques(descr
     reading = _reading(description, gait, roll=0.05)
     plain = AnkleCompensationController(gait, description, ControllerConfig()).step(reading)
     with_hips = AnkleCompensationController(
-        gait, description, ControllerConfig.from_components("on", hips="hip_roll,hip_pitch")
+        gait, description, ControllerConfig.from_components("on", hips="on")
     ).step(reading)
     changed = np.flatnonzero(np.abs(plain.torques - with_hips.torques) > 1e-9)
     hips = {

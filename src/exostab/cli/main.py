@@ -616,8 +616,9 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument(
         "--hips",
         default="off",
-        help="stabilization beyond the ankles: off (default: the paper's controller), on, or a comma list "
-        "of hip_roll, hip_pitch (hip regulator on the pelvis orientation), foot_placement (H-LIP steps)",
+        help="stabilization beyond the ankles: off (default: the paper's controller), on (the hip "
+        "regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of hip_roll, hip_pitch, "
+        "foot_placement (H-LIP steps, by name only)",
     )
     walk.add_argument("--steps", type=int, default=20, help="stop after this many steps")
     walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")

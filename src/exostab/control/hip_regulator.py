@@ -41,14 +41,20 @@ HIP_COMPONENTS = ("hip_roll", "hip_pitch", "foot_placement")
 """Switchable parts of the stabilization beyond the ankles (``--hips``): the hip regulator on
 the pelvis roll and pitch (this module) and the H-LIP foot placement
 (:mod:`exostab.control.foot_placement`)."""
+HIPS_ON = ("hip_roll", "hip_pitch")
+"""What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
+the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50
+held-out seeds (``python benchmarks/hip_stabilization.py --profile hardware --seeds 100:150
+--steps 100``, see docs/control.md)."""
 PREFIX = {"left": "Left", "right": "Right"}
 _DERIVATIVE_STEP = 1e-6
 """[rad] finite-difference step for ∂(leg angle)/∂q."""
 
 
 def parse_hip_components(components: str) -> dict[str, bool]:
-    """'on' (all), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` → {name: chosen}."""
-    chosen = select_components(components, HIP_COMPONENTS, "hips")
+    """'on' (:data:`HIPS_ON`), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` →
+    {name: chosen}."""
+    chosen = select_components(components, HIP_COMPONENTS, "hips", on=HIPS_ON)
     return {name: name in chosen for name in HIP_COMPONENTS}
 
 
@@ -56,7 +62,7 @@ def canonical_hips(components: str) -> str:
     """The selection in canonical form: 'on', 'off' or the chosen names in
     :data:`HIP_COMPONENTS` order."""
     chosen = [name for name, on in parse_hip_components(components).items() if on]
-    if len(chosen) == len(HIP_COMPONENTS):
+    if tuple(chosen) == HIPS_ON:
         return "on"
     return ",".join(chosen) or "off"
 

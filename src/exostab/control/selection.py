@@ -7,13 +7,16 @@ from collections.abc import Sequence
 from exostab.errors import ConfigError
 
 
-def select_components(text: str, names: Sequence[str], field: str) -> set[str]:
-    """The chosen names among ``names``: all for 'on', none for 'off', else the comma list.
+def select_components(
+    text: str, names: Sequence[str], field: str, on: Sequence[str] | None = None
+) -> set[str]:
+    """The chosen names among ``names``: ``on`` (default: all of them) for 'on', none for 'off',
+    else the comma list.
 
     Raises :class:`~exostab.errors.ConfigError` naming ``field`` for an unknown name.
     """
     if text == "on":
-        return set(names)
+        return set(names if on is None else on)
     if text == "off":
         return set()
     chosen = {name.strip() for name in text.split(",") if name.strip()}
