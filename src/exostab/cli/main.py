@@ -52,7 +52,7 @@ def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="walking experiments: the compensated controller also runs these hip components (on, or a "
         "comma list of hip_roll, hip_pitch, foot_placement; default off; lateral-push: its hip variant, "
-        "default on). The pose experiments ignore it",
+        "default all three). The pose experiments ignore it",
     )
 
 

@@ -30,7 +30,8 @@ class ExperimentContext:
     ``progress(fraction done in [0, 1])``, and ``hips``: the stabilization beyond the ankles
     (:data:`~exostab.control.hip_regulator.HIP_COMPONENTS` selection) that the compensated
     controller of the walking experiments also runs (None: off; lateral-push: its hip variant,
-    default on). The pose experiments (one leg or the rig) have no hips to switch and ignore it."""
+    default every hip component). The pose experiments (one leg or the rig) have no hips to
+    switch and ignore it."""
 
     description: ExoDescription
     out_dir: Path
@@ -652,11 +653,17 @@ def held_out(context: ExperimentContext) -> ExperimentOutcome:
 
 
 def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
-    """Issue 11: pushes during walking, ankle-only vs ankle + hips."""
-    from exostab.experiments.lateral_push import run_push_trials, summarize_trials, write_push_figure
+    """Issue 11: pushes during walking, ankle-only vs ankle + hips (default: the hip regulator
+    and the foot placement, what the experiment is about; ``--hips`` narrows it)."""
+    from exostab.experiments.lateral_push import (
+        ALL_HIPS,
+        run_push_trials,
+        summarize_trials,
+        write_push_figure,
+    )
 
     count, steps = (2, 6) if context.quick else (12, 10)
-    hips = context.hips if context.hips not in (None, "off") else "on"
+    hips = context.hips if context.hips not in (None, "off") else ALL_HIPS
     trials = run_push_trials(
         count,
         steps=steps,

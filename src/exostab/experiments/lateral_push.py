@@ -28,7 +28,10 @@ DIRECTIONS = {"left": math.pi / 2, "right": -math.pi / 2, "forward": 0.0, "backw
 """Push headings [rad] in the world (the robot walks along +x)."""
 VARIANTS = ("ankle only", "ankle + hips")
 """The two variants: the ankle controller alone, and with the hip components of the run
-(``hips`` of :func:`run_push_trials`, default on)."""
+(``hips`` of :func:`run_push_trials`, default :data:`ALL_HIPS`)."""
+ALL_HIPS = "hip_roll,hip_pitch,foot_placement"
+"""Every hip component: the hip regulator and the foot placement (``--hips on`` is the regulator
+only; the pushes are where the placement shows, so the experiment takes both by default)."""
 PUSH_DURATION = 0.2
 """[s]"""
 
@@ -86,7 +89,7 @@ def run_push_trials(
     directions: Sequence[str] = tuple(DIRECTIONS),
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
-    hips: str = "on",
+    hips: str = ALL_HIPS,
 ) -> list[PushTrial]:
     """Every planned push of every direction, walked by both variants (``hips``: the hip
     components of the second)."""
