@@ -25,10 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exostab.control.ankle_kinematics import skew
+from exostab.control.ankle_kinematics import PREFIX, skew
 from exostab.model.description import ExoDescription, quat_to_matrix
 
-PREFIX = {"left": "Left", "right": "Right"}
 IK_JOINTS = (
     "FrontalHipJoint",
     "SagittalHipJoint",
