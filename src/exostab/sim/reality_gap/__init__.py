@@ -80,6 +80,32 @@ from exostab.model.sim_options import (
     random_tiles,
 )
 from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.reality_gap.command_delay import CommandDelay
+
+__all__ = [
+    "BUILTIN_GAPS",
+    "FIXED_ONE_TICK_DELAY",
+    "HARDWARE",
+    "HARDWARE_LEGACY",
+    "IDEAL",
+    "IMPERFECTIONS",
+    "NOISE_BATCH",
+    "TERRAIN",
+    "CommandDelay",
+    "ContactGap",
+    "DelayGap",
+    "FlexibilityGap",
+    "MassGap",
+    "RealityGap",
+    "SampledGap",
+    "SensorGap",
+    "SensorModel",
+    "TerrainGap",
+    "ideal_with",
+    "load_reality_gap",
+    "parse_reality_gap",
+    "sample_gap",
+]
 
 BUILTIN_GAPS = ("ideal", "hardware", "hardware_legacy", "terrain", "imperfections")
 """Names accepted by :func:`load_reality_gap` besides TOML file paths."""
@@ -841,28 +867,3 @@ class SensorModel:
             imus=dict(zip(layout.imu_names, map(ImuReading, quats, gyro, accel), strict=True)),
             load_cells=dict(zip(layout.sides, cells, strict=True)),
         )
-
-
-class CommandDelay:
-    """A FIFO delaying torque commands by ``ticks`` control ticks (0: pass-through).
-
-    :meth:`push` takes this tick's command and returns the one to apply now. Until ``ticks``
-    commands have been pushed, the first command is repeated (the motors hold the start-up
-    torque instead of dropping to zero for a tick).
-    """
-
-    def __init__(self, ticks: int) -> None:
-        if ticks < 0:
-            raise ValueError(f"ticks: expected a non-negative integer, got {ticks}")
-        self.ticks = ticks
-        self._buffer: list[np.ndarray] = []
-
-    def push(self, torques: np.ndarray) -> np.ndarray:
-        """Queue ``torques`` (N·m) and return the command issued ``ticks`` ticks ago."""
-        if self.ticks == 0:
-            return torques
-        command = np.array(torques, dtype=float)
-        if not self._buffer:
-            self._buffer = [command] * self.ticks
-        self._buffer.append(command)
-        return self._buffer.pop(0)

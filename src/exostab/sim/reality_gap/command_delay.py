@@ -1,0 +1,35 @@
+"""The command delay: torque commands reach the motors a whole number of control ticks late.
+
+The closed loop (:mod:`exostab.sim.walker`) pushes each tick's command through a
+:class:`CommandDelay` of :attr:`~exostab.sim.reality_gap.sampling.SampledGap.control_delay_ticks`
+ticks, the realisation of the :class:`~exostab.sim.reality_gap.profiles.DelayGap` effect.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class CommandDelay:
+    """A FIFO delaying torque commands by ``ticks`` control ticks (0: pass-through).
+
+    :meth:`push` takes this tick's command and returns the one to apply now. Until ``ticks``
+    commands have been pushed, the first command is repeated (the motors hold the start-up
+    torque instead of dropping to zero for a tick).
+    """
+
+    def __init__(self, ticks: int) -> None:
+        if ticks < 0:
+            raise ValueError(f"ticks: expected a non-negative integer, got {ticks}")
+        self.ticks = ticks
+        self._buffer: list[np.ndarray] = []
+
+    def push(self, torques: np.ndarray) -> np.ndarray:
+        """Queue ``torques`` (N·m) and return the command issued ``ticks`` ticks ago."""
+        if self.ticks == 0:
+            return torques
+        command = np.array(torques, dtype=float)
+        if not self._buffer:
+            self._buffer = [command] * self.ticks
+        self._buffer.append(command)
+        return self._buffer.pop(0)
