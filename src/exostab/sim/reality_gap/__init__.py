@@ -58,14 +58,11 @@ Public anchors cited by the dataclass docstrings (repository, path @ commit of t
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from exostab.control.sensors import ImuReading, SensorReading
 from exostab.model.description import ExoDescription, Inertial
 from exostab.model.sim_options import (
     ContactSettings,
@@ -74,7 +71,6 @@ from exostab.model.sim_options import (
     Terrain,
     random_tiles,
 )
-from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.reality_gap.command_delay import CommandDelay
 from exostab.sim.reality_gap.profiles import (
     _EFFECTS,
@@ -95,6 +91,14 @@ from exostab.sim.reality_gap.profiles import (
     ideal_with,
     load_reality_gap,
     parse_reality_gap,
+)
+from exostab.sim.reality_gap.sensor_model import NOISE_BATCH, SensorModel
+from exostab.sim.reality_gap.streams import (
+    _STREAM_CONTACT,
+    _STREAM_DELAY,
+    _STREAM_FLEX,
+    _STREAM_MASS,
+    _STREAM_TERRAIN,
 )
 
 __all__ = [
@@ -123,10 +127,6 @@ __all__ = [
 ]
 
 _SIDES = ("Left", "Right")
-
-# One independent random stream per effect: [seed, stream]. Fixed forever: a new effect takes the
-# next number, so adding it does not change the existing effects' draws.
-_STREAM_FLEX, _STREAM_MASS, _STREAM_CONTACT, _STREAM_TERRAIN, _STREAM_SENSORS, _STREAM_DELAY = range(6)
 
 
 # --------------------------------------------------------------------------- sampling
@@ -275,224 +275,3 @@ def sample_gap(gap: RealityGap, seed: int) -> SampledGap:
         terrain=terrain,
         control_delay_ticks=delay_ticks,
     )
-
-
-# --------------------------------------------------------------------------- sensors
-
-
-def _hamilton_tensor() -> np.ndarray:
-    """(4, 16) T with a ⊗ b = T @ vec(a bᵀ) for (w, x, y, z) quaternions."""
-    tensor = np.zeros((4, 4, 4))
-    for b, c, sign, a in (
-        (0, 0, 1, 0), (1, 1, -1, 0), (2, 2, -1, 0), (3, 3, -1, 0),
-        (0, 1, 1, 1), (1, 0, 1, 1), (2, 3, 1, 1), (3, 2, -1, 1),
-        (0, 2, 1, 2), (1, 3, -1, 2), (2, 0, 1, 2), (3, 1, 1, 2),
-        (0, 3, 1, 3), (1, 2, 1, 3), (2, 1, -1, 3), (3, 0, 1, 3),
-    ):  # fmt: skip
-        tensor[a, b, c] = sign
-    return tensor.reshape(4, 16)
-
-
-_HAMILTON = _hamilton_tensor()
-
-NOISE_BATCH = 128
-"""Reads whose noise :class:`SensorModel` draws at once."""
-
-
-class _Layout:
-    """Sensor addresses of one model, and the per-entry noise std and bias vectors."""
-
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        description: ExoDescription,
-        foot_reader: FootForceReader,
-        settings: SensorGap,
-        bias_rng: np.random.Generator,
-    ) -> None:
-        def address(name: str, size: int) -> list[int]:
-            start = int(model.sensor(name).adr[0])
-            return list(range(start, start + size))
-
-        joints = description.joint_names
-        imus = [imu.name for imu in description.imus]
-        self.model = model
-        self.imu_names = tuple(imus)
-        self.sides = foot_reader.sides
-        linear = [a for name in joints for a in address(f"{name}_pos", 1)]
-        linear += [a for name in joints for a in address(f"{name}_vel", 1)]
-        linear += [a for name in imus for a in address(f"{name}_gyro", 3)]
-        linear += [a for name in imus for a in address(f"{name}_accel", 3)]
-        self.linear = np.array(linear, dtype=int)
-        self.quat = np.array([a for name in imus for a in address(f"{name}_quat", 4)], dtype=int)
-        # The load-cell split is linear in the sole wrench: FootForceReader.corner_forces as one
-        # matrix, ≈ 50× faster than calling it.
-        nf = len(self.sides)
-        self.cell_map = np.zeros((12 * nf, 6 * nf))
-        for k, side in enumerate(self.sides):
-            array = foot_reader.arrays[side]
-            for j in range(6):
-                unit = np.zeros(6)
-                unit[j] = 1.0
-                self.cell_map[12 * k : 12 * k + 12, 6 * k + j] = array.corner_forces(
-                    unit[:3], unit[3:]
-                ).ravel()
-        nj, ni = len(joints), len(imus)
-        self.positions = slice(0, nj)
-        self.velocities = slice(nj, 2 * nj)
-        self.gyro = slice(2 * nj, 2 * nj + 3 * ni)
-        self.accel = slice(2 * nj + 3 * ni, 2 * nj + 6 * ni)
-        step = settings.encoder_quantization
-        self.inverse_step = 1.0 / step if step > 0 else 0.0
-        # Noise vector layout: [linear entries, cell forces, IMU rotation vectors].
-        self.n_linear, self.n_cells = len(linear), 12 * nf
-        s = settings
-        sigma = np.concatenate(
-            [
-                np.full(nj, s.encoder_noise),
-                np.full(nj, s.encoder_velocity_noise),
-                np.full(3 * ni, s.gyro_noise),
-                np.full(3 * ni, s.accel_noise),
-                np.full(12 * nf, s.load_cell_noise),
-                np.full(3 * ni, s.imu_orientation_noise),
-            ]
-        )
-        # Drawn in a fixed order (gyro, load cells, orientation) from their own stream: constant
-        # over time and the same for the same seed whatever the noise stream has produced.
-        gyro_bias = bias_rng.uniform(-s.gyro_bias_max, s.gyro_bias_max, 3 * ni)
-        cell_bias = bias_rng.uniform(-s.load_cell_bias_max, s.load_cell_bias_max, 12 * nf)
-        orientation_bias = bias_rng.uniform(-s.imu_orientation_bias_max, s.imu_orientation_bias_max, 3 * ni)
-        bias = np.zeros_like(sigma)
-        bias[self.gyro] = gyro_bias
-        bias[self.n_linear : self.n_linear + self.n_cells] = cell_bias
-        bias[self.n_linear + self.n_cells :] = orientation_bias
-        self.sigma, self.bias = sigma, bias
-        self.biases = {
-            "gyro": {name: gyro_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)},
-            "imu_orientation": {
-                name: orientation_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)
-            },
-            "load_cells": {
-                side: cell_bias[12 * k : 12 * k + 12].reshape(4, 3).copy()
-                for k, side in enumerate(self.sides)
-            },
-        }
-
-
-class SensorModel:
-    """Turns MuJoCo sensor data into a :class:`~exostab.control.sensors.SensorReading` the way
-    the hardware reports it, with the noise, bias and quantisation of ``settings``.
-
-    Noise comes from a numpy Generator seeded with ``seed``; biases from a second, independent
-    one, drawn once when the model is bound (at construction if ``model``/``description``/
-    ``foot_reader`` are given, else at the first :meth:`read`) and constant afterwards. With
-    ``settings.enabled`` false the reading holds MuJoCo's exact values (load cells: the
-    :class:`~exostab.sim.foot_sensors.FootForceReader` split, up to rounding ≈ 1e-13 N).
-
-    Orientation error is a rotation by the vector r = bias + noise [rad] in the IMU frame:
-    q_measured = q ⊗ [1, r/2]/‖[1, r/2]‖ (rotation angle ≈ ‖r‖ for small r).
-    """
-
-    def __init__(
-        self,
-        settings: SensorGap,
-        seed: int | Sequence[int] = 0,
-        model: mujoco.MjModel | None = None,
-        description: ExoDescription | None = None,
-        foot_reader: FootForceReader | None = None,
-    ) -> None:
-        self.settings = settings
-        self.seed = seed
-        entropy = [int(seed)] if np.ndim(seed) == 0 else [int(v) for v in seed]
-        self._rng = np.random.default_rng([*entropy, _STREAM_SENSORS, 0])
-        self._bias_entropy = [*entropy, _STREAM_SENSORS, 1]
-        self._layout: _Layout | None = None
-        self._additive = np.zeros((0, 0))
-        self._rotations = np.zeros((0, 0, 4))
-        self._next = 0
-        if model is not None and description is not None:
-            self.bind(model, description, foot_reader or FootForceReader(model, description))
-
-    def bind(self, model: mujoco.MjModel, description: ExoDescription, foot_reader: FootForceReader) -> None:
-        """Precompute the sensor addresses of ``model`` and draw the biases."""
-        self._layout = _Layout(
-            model, description, foot_reader, self.settings, np.random.default_rng(self._bias_entropy)
-        )
-        self._additive = np.zeros((0, 0))
-        self._rotations = np.zeros((0, 0, 4))
-        self._next = 0
-
-    def _draw_batch(self, layout: _Layout) -> None:
-        """Noise for the next :data:`NOISE_BATCH` reads in one draw (a per-read draw and its
-        scaling would cost about a third of a read); the sequence depends on the seed only."""
-        noise = self._rng.standard_normal((NOISE_BATCH, layout.sigma.size))
-        noise *= layout.sigma
-        noise += layout.bias
-        split = layout.n_linear + layout.n_cells
-        self._additive = noise[:, :split]
-        # Rotation by r in the IMU frame: q ⊗ [1, r/2] / ‖[1, r/2]‖.
-        rotations = np.ones((NOISE_BATCH, len(layout.imu_names), 4))
-        rotations[:, :, 1:] = 0.5 * noise[:, split:].reshape(NOISE_BATCH, -1, 3)
-        rotations /= np.linalg.norm(rotations, axis=2, keepdims=True)
-        self._rotations = rotations
-        self._next = 0
-
-    @property
-    def biases(self) -> dict[str, dict[str, np.ndarray]]:
-        """The drawn biases (gyro [rad/s] and orientation [rad] per IMU, (4, 3) load cells [N]
-        per side), all zero when sensor errors are off; empty before the model is bound."""
-        if self._layout is None:
-            return {}
-        if not self.settings.enabled:
-            return {
-                key: {k: np.zeros_like(v) for k, v in d.items()} for key, d in self._layout.biases.items()
-            }
-        return self._layout.biases
-
-    def read(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        description: ExoDescription,
-        foot_reader: FootForceReader,
-    ) -> SensorReading:
-        """The reading of ``data.sensordata``, stamped ``data.time`` [s].
-
-        MuJoCo computes sensordata in the forward pass: after ``mj_forward`` it is the current
-        state, after ``mj_step`` the state at the start of that step (one timestep older than
-        ``data.time``); a loop that reads right after ``mj_step`` thus adds one tick of sensing
-        delay.
-        """
-        layout = self._layout
-        if layout is None or layout.model is not model:
-            self.bind(model, description, foot_reader)
-            layout = self._layout
-        sensordata = data.sensordata
-        linear = sensordata[layout.linear]
-        # The sole wrenches the loop captured at the end of the last completed physics step
-        # (see FootForceReader.capture): as old as the acceleration-stage sensordata.
-        cells = layout.cell_map @ foot_reader.captured.ravel()
-        quats = sensordata[layout.quat].reshape(-1, 4)
-        if self.settings.enabled:
-            if self._next == len(self._additive):
-                self._draw_batch(layout)
-            noise, delta = self._additive[self._next], self._rotations[self._next]
-            self._next += 1
-            linear += noise[: layout.n_linear]
-            cells += noise[layout.n_linear :]
-            if layout.inverse_step > 0:
-                positions = linear[layout.positions]
-                positions *= layout.inverse_step
-                np.rint(positions, out=positions)
-                positions *= self.settings.encoder_quantization
-            quats = (quats[:, :, None] * delta[:, None, :]).reshape(-1, 16) @ _HAMILTON.T
-        gyro = linear[layout.gyro].reshape(-1, 3)
-        accel = linear[layout.accel].reshape(-1, 3)
-        cells = cells.reshape(-1, 4, 3)
-        return SensorReading(
-            time=float(data.time),
-            joint_positions=linear[layout.positions],
-            joint_velocities=linear[layout.velocities],
-            imus=dict(zip(layout.imu_names, map(ImuReading, quats, gyro, accel), strict=True)),
-            load_cells=dict(zip(layout.sides, cells, strict=True)),
-        )
