@@ -22,14 +22,22 @@ class CommandDelay:
         if ticks < 0:
             raise ValueError(f"ticks: expected a non-negative integer, got {ticks}")
         self.ticks = ticks
-        self._buffer: list[np.ndarray] = []
+        # A ring of the last ``ticks`` commands and the output, allocated at the first push.
+        self._ring: np.ndarray | None = None
+        self._out = np.zeros(0)
+        self._next = 0
 
     def push(self, torques: np.ndarray) -> np.ndarray:
-        """Queue ``torques`` (N·m) and return the command issued ``ticks`` ticks ago."""
+        """Queue ``torques`` (N·m) and return the command issued ``ticks`` ticks ago (an array
+        this delay rewrites at the next push: apply it, or copy it)."""
         if self.ticks == 0:
             return torques
-        command = np.array(torques, dtype=float)
-        if not self._buffer:
-            self._buffer = [command] * self.ticks
-        self._buffer.append(command)
-        return self._buffer.pop(0)
+        ring = self._ring
+        if ring is None:
+            ring = self._ring = np.tile(np.asarray(torques, dtype=float), (self.ticks, 1))
+            self._out = np.empty(ring.shape[1])
+        slot = self._next
+        self._out[:] = ring[slot]
+        ring[slot] = torques
+        self._next = (slot + 1) % self.ticks
+        return self._out

@@ -13,7 +13,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from exostab.control.sensors import ImuReading, SensorReading
+from exostab.control.sensors import SensorLayout, SensorReading
+from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.reality_gap.profiles import SensorGap
@@ -34,6 +35,8 @@ def _hamilton_tensor() -> np.ndarray:
 
 
 _HAMILTON = _hamilton_tensor()
+_HAMILTON_T = _HAMILTON.T
+"""The transposed view the numpy read used (same layout, so the same BLAS call)."""
 
 NOISE_BATCH = 128
 """Reads whose noise :class:`SensorModel` draws at once."""
@@ -107,6 +110,15 @@ class _Layout:
         bias[self.n_linear : self.n_linear + self.n_cells] = cell_bias
         bias[self.n_linear + self.n_cells :] = orientation_bias
         self.sigma, self.bias = sigma, bias
+        # The flat reading's layout and the read's scratch (so a read allocates nothing).
+        self.n_joints = nj
+        self.reading_layout = SensorLayout(nj, self.imu_names, tuple(self.sides))
+        self.scratch_linear = np.zeros(len(linear))
+        self.scratch_cells = np.zeros(12 * nf)
+        self.scratch_products = np.zeros((ni, 16))
+        self.scratch_quats = np.zeros((ni, 4))
+        self.no_noise = np.zeros(sigma.size)
+        self.no_rotation = np.zeros((ni, 4))
         self.biases = {
             "gyro": {name: gyro_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)},
             "imu_orientation": {
@@ -149,6 +161,8 @@ class SensorModel:
         self._layout: _Layout | None = None
         self._additive = np.zeros((0, 0))
         self._rotations = np.zeros((0, 0, 4))
+        self._noise = np.zeros((0, 0))
+        self._rotation_batch = np.zeros((0, 0, 4))
         self._next = 0
         if model is not None and description is not None:
             self.bind(model, description, foot_reader or FootForceReader(model, description))
@@ -165,13 +179,18 @@ class SensorModel:
     def _draw_batch(self, layout: _Layout) -> None:
         """Noise for the next :data:`NOISE_BATCH` reads in one draw (a per-read draw and its
         scaling would cost about a third of a read); the sequence depends on the seed only."""
-        noise = self._rng.standard_normal((NOISE_BATCH, layout.sigma.size))
+        # Drawn into the same arrays every batch (the same numbers as a fresh draw).
+        if self._noise.shape != (NOISE_BATCH, layout.sigma.size):
+            self._noise = np.empty((NOISE_BATCH, layout.sigma.size))
+            self._rotation_batch = np.empty((NOISE_BATCH, len(layout.imu_names), 4))
+        noise = self._rng.standard_normal(out=self._noise)
         noise *= layout.sigma
         noise += layout.bias
         split = layout.n_linear + layout.n_cells
         self._additive = noise[:, :split]
         # Rotation by r in the IMU frame: q ⊗ [1, r/2] / ‖[1, r/2]‖.
-        rotations = np.ones((NOISE_BATCH, len(layout.imu_names), 4))
+        rotations = self._rotation_batch
+        rotations[:, :, 0] = 1.0
         rotations[:, :, 1:] = 0.5 * noise[:, split:].reshape(NOISE_BATCH, -1, 3)
         rotations /= np.linalg.norm(rotations, axis=2, keepdims=True)
         self._rotations = rotations
@@ -189,14 +208,23 @@ class SensorModel:
             }
         return self._layout.biases
 
+    def layout(self) -> SensorLayout:
+        """The layout of the readings of the bound model (bind first)."""
+        if self._layout is None:
+            raise RuntimeError("sensor model: not bound to a model yet")
+        return self._layout.reading_layout
+
     def read(
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
         description: ExoDescription,
         foot_reader: FootForceReader,
+        out: SensorReading | None = None,
     ) -> SensorReading:
-        """The reading of ``data.sensordata``, stamped ``data.time`` [s].
+        """The reading of ``data.sensordata``, stamped ``data.time`` [s]: written in place into
+        ``out`` (a reading of :meth:`layout`, as a driver fills its packet; no allocation) and
+        returned, or into a new reading when ``out`` is None.
 
         MuJoCo computes sensordata in the forward pass: after ``mj_forward`` it is the current
         state, after ``mj_step`` the state at the start of that step (one timestep older than
@@ -207,32 +235,95 @@ class SensorModel:
         if layout is None or layout.model is not model:
             self.bind(model, description, foot_reader)
             layout = self._layout
-        sensordata = data.sensordata
-        linear = sensordata[layout.linear]
-        # The sole wrenches the loop captured at the end of the last completed physics step
-        # (see FootForceReader.capture): as old as the acceleration-stage sensordata.
-        cells = layout.cell_map @ foot_reader.captured.ravel()
-        quats = sensordata[layout.quat].reshape(-1, 4)
-        if self.settings.enabled:
+        if out is None:
+            out = SensorReading.on_buffer(layout.reading_layout)
+        elif out.layout != layout.reading_layout:
+            raise ValueError(f"out: expected a reading of layout {layout.reading_layout}, got {out.layout}")
+        enabled = self.settings.enabled
+        if enabled:
             if self._next == len(self._additive):
                 self._draw_batch(layout)
             noise, delta = self._additive[self._next], self._rotations[self._next]
             self._next += 1
-            linear += noise[: layout.n_linear]
-            cells += noise[layout.n_linear :]
-            if layout.inverse_step > 0:
-                positions = linear[layout.positions]
-                positions *= layout.inverse_step
-                np.rint(positions, out=positions)
-                positions *= self.settings.encoder_quantization
-            quats = (quats[:, :, None] * delta[:, None, :]).reshape(-1, 16) @ _HAMILTON.T
-        gyro = linear[layout.gyro].reshape(-1, 3)
-        accel = linear[layout.accel].reshape(-1, 3)
-        cells = cells.reshape(-1, 4, 3)
-        return SensorReading(
-            time=float(data.time),
-            joint_positions=linear[layout.positions],
-            joint_velocities=linear[layout.velocities],
-            imus=dict(zip(layout.imu_names, map(ImuReading, quats, gyro, accel), strict=True)),
-            load_cells=dict(zip(layout.sides, cells, strict=True)),
+        else:
+            noise, delta = layout.no_noise, layout.no_rotation
+        _read_into(
+            data.sensordata,
+            data.time,
+            layout.linear,
+            layout.quat,
+            foot_reader.captured.reshape(-1),
+            layout.cell_map,
+            noise,
+            delta,
+            enabled,
+            layout.inverse_step,
+            self.settings.encoder_quantization,
+            layout.n_joints,
+            layout.scratch_linear,
+            layout.scratch_cells,
+            layout.scratch_products,
+            _HAMILTON_T,
+            layout.scratch_quats,
+            out.buffer,
         )
+        return out
+
+
+@njit
+def _read_into(
+    sensordata,
+    time,
+    linear_index,
+    quat_index,
+    captured,
+    cell_map,
+    noise,
+    delta,
+    enabled,
+    inverse_step,
+    step,
+    n_joints,
+    linear,
+    cells,
+    products,
+    hamilton_t,
+    quats,
+    out,
+):
+    """SensorModel.read's arithmetic (the same operations, in the same order, with the same BLAS
+    calls as the numpy version it replaced, so bit-equal) into the flat buffer ``out``."""
+    n_imus = quats.shape[0]
+    for k in range(linear_index.size):
+        linear[k] = sensordata[linear_index[k]]
+    np.dot(cell_map, captured, cells)
+    for i in range(n_imus):
+        for a in range(4):
+            quats[i, a] = sensordata[quat_index[4 * i + a]]
+    if enabled:
+        n_linear = linear.size
+        for k in range(n_linear):
+            linear[k] += noise[k]
+        for k in range(cells.size):
+            cells[k] += noise[n_linear + k]
+        if inverse_step > 0:
+            for k in range(n_joints):
+                linear[k] = np.rint(linear[k] * inverse_step) * step
+        for i in range(n_imus):
+            for a in range(4):
+                for b in range(4):
+                    products[i, 4 * a + b] = quats[i, a] * delta[i, b]
+        np.dot(products, hamilton_t, quats)
+    out[0] = time
+    for k in range(2 * n_joints):
+        out[1 + k] = linear[k]
+    start = 1 + 2 * n_joints
+    for i in range(n_imus):
+        for a in range(4):
+            out[start + 10 * i + a] = quats[i, a]
+        for a in range(3):
+            out[start + 10 * i + 4 + a] = linear[2 * n_joints + 3 * i + a]
+            out[start + 10 * i + 7 + a] = linear[2 * n_joints + 3 * n_imus + 3 * i + a]
+    start += 10 * n_imus
+    for k in range(cells.size):
+        out[start + k] = cells[k]
