@@ -262,7 +262,12 @@ class AnkleCompensationController:
             + [cells.ravel() / LOAD_CELL_SPIKE * 10.0 for cells in reading.load_cells.values()]
         )
         if np.all(np.abs(values) <= 10.0) and not self._has_dead_cell(reading):
-            self._last = reading
+            # A copy: a sensor driver rewrites the reading's buffer in place every tick.
+            last = self._last
+            if last is not None and last.layout == reading.layout:
+                last.buffer[:] = reading.buffer
+            else:
+                self._last = reading.copy()
             return reading, []
         return self._sanitize_slow(reading)
 
@@ -440,6 +445,36 @@ class AnkleCompensationController:
         return q, result.converged
 
     # ------------------------------------------------------------------ tick
+
+    def tick(self, reading: SensorReading) -> None:
+        """:meth:`step` for a loop that reads the result from attributes (the interface of
+        :class:`~exostab.control.compiled.CompiledController`): :attr:`torques`, :attr:`impact`,
+        :attr:`faults`, :attr:`desired_pelvis_rpy`, :meth:`status`."""
+        self._command = self.step(reading)
+
+    @property
+    def torques(self) -> np.ndarray:
+        """Torques [N·m] of the last :meth:`tick`."""
+        return self._command.torques
+
+    @property
+    def impact(self) -> bool:
+        """An impact was detected at the last :meth:`tick`."""
+        return self._command.status.impact
+
+    @property
+    def faults(self) -> tuple[str, ...]:
+        """Faults flagged at the last :meth:`tick`."""
+        return self._command.status.faults
+
+    @property
+    def desired_pelvis_rpy(self) -> np.ndarray:
+        """The gait's pelvis (roll, pitch, yaw) [rad] at the last :meth:`tick`."""
+        return self._command.status.desired_pelvis_rpy
+
+    def status(self) -> ControlStatus:
+        """The last :meth:`tick`'s status."""
+        return self._command.status
 
     def step(self, reading: SensorReading, dt: float = 0.001) -> ControlCommand:
         """Torques for one control tick. ``dt`` [s] is the nominal control period (unused by the

@@ -111,6 +111,20 @@ class GaitTrajectory:
         )
         self._swing_up[stance] = Polynomial(reference.swing_up)
 
+    def polynomials(self, stance: str) -> tuple[np.ndarray, ...]:
+        """The monomial coefficients :meth:`setpoint` evaluates for ``stance``, for a compiled
+        evaluation: joints (n, d + 1), joint rates per unit τ (n, d), pelvis rpy (3, ·), its
+        rates per unit τ (3, ·), swing up x/y (2, ·)."""
+        joints, joint_rates = self._joints[stance]
+        pelvis, pelvis_rates = self._pelvis[stance]
+        return (
+            joints.monomial,
+            joint_rates.monomial,
+            pelvis.monomial,
+            pelvis_rates.monomial,
+            self._swing_up[stance].monomial,
+        )
+
     def setpoint(self, stance: str, tau: float) -> Setpoint:
         """Desired values ``tau`` into a step on ``stance``; τ is clamped to [0, 1]."""
         duration = self.step_duration[stance]

@@ -1,0 +1,276 @@
+"""The walking controller through the compiled kernel (:mod:`exostab.control.kernel`).
+
+:class:`CompiledController` has the interface of
+:class:`~exostab.control.controller.AnkleCompensationController` (``reset``,
+``step(reading, dt) -> ControlCommand``) and gives the same torques (to ~1e-12 N·m; tested to
+1e-9 on recorded walks): it builds the reference controller, copies everything per gait and
+model into flat tables once, and runs each tick in the kernel on the reading's flat buffer.
+A reading that fails the fault check's fast path goes through the reference's slow path first
+(it is rare, and a fault is not a hot path). The H-LIP foot placement is not compiled:
+:func:`make_controller` returns the reference for a configuration that uses it.
+
+For a loop that must not allocate, :meth:`CompiledController.tick` writes the torques into
+:attr:`~CompiledController.torques` and the status into plain attributes instead of building a
+:class:`~exostab.control.sensors.ControlCommand`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from exostab.control import kernel
+from exostab.control.controller import USED_IMUS, AnkleCompensationController, ControllerConfig
+from exostab.control.sensors import ControlCommand, ControlStatus, SensorLayout, SensorReading
+from exostab.errors import ConfigError
+from exostab.gait.cop_envelope import CopEnvelope
+from exostab.gait.gait_file import Gait
+from exostab.model.description import ExoDescription
+
+SIDES = ("left", "right")
+
+
+class CompiledController:
+    """:class:`~exostab.control.controller.AnkleCompensationController` compiled (module
+    docstring); same arguments. Raises :class:`~exostab.errors.ConfigError` for a configuration
+    with foot placement (use :func:`make_controller`)."""
+
+    def __init__(
+        self,
+        gait: Gait,
+        description: ExoDescription,
+        config: ControllerConfig | None = None,
+        nominal_cop: CopEnvelope | None = None,
+    ) -> None:
+        reference = AnkleCompensationController(gait, description, config, nominal_cop)
+        if reference.config.foot_placement:
+            raise ConfigError("controller: foot_placement is not compiled; use the reference controller")
+        self.reference = reference
+        self.config = reference.config
+        self.description = description
+        config = reference.config
+        trajectory = reference.trajectory
+        n = len(description.joint_names)
+        geometry = [reference.geometry[side] for side in SIDES]
+        kinematics = [reference.kinematics[side] for side in SIDES]
+        cops = [reference.cop[side] for side in SIDES]
+        for side, cop, g in zip(SIDES, cops, geometry, strict=True):
+            if np.any(cop._axis_sagittal != g.axis_sagittal) or np.any(cop._axis_henke != g.axis_henke):
+                raise ConfigError(f"controller: the {side} COP filter's axes differ from the ankle's")
+        hips = reference.hips
+        polynomials = {
+            kernel.T_JOINTS: [trajectory.polynomials(side)[0] for side in SIDES],
+            kernel.T_JOINT_RATES: [trajectory.polynomials(side)[1] for side in SIDES],
+            kernel.T_PELVIS: [trajectory.polynomials(side)[2] for side in SIDES],
+            kernel.T_PELVIS_RATES: [trajectory.polynomials(side)[3] for side in SIDES],
+            kernel.T_SWING_UP: [trajectory.polynomials(side)[4] for side in SIDES],
+        }
+        tables: dict[int, np.ndarray] = {}
+        for table, (left, right) in polynomials.items():
+            if left.shape != right.shape:
+                # Padding would change the BLAS call, hence the rounding: not bit-equal then.
+                raise ConfigError("controller: the two stance legs' polynomials differ in degree")
+            tables[table] = np.array([left, right])
+        degree1 = max(t.shape[2] for t in tables.values())
+        impact = config.impact
+        params = np.zeros(kernel.N_PARAMS)
+        for index, value in (
+            (kernel.P_SWING_IK, config.swing_foot_ik),
+            (kernel.P_PELVIS_LOOP, config.pelvis_loop),
+            (kernel.P_COP_FILTER, config.cop_filter),
+            (kernel.P_BLEND_TIME, config.blend_time),
+            (kernel.P_IMPACT_THRESHOLD, impact.threshold),
+            (kernel.P_IMPACT_MIN_PHASE, impact.min_phase),
+            (kernel.P_IMPACT_MAX_PHASE, impact.max_phase),
+            (kernel.P_IK_TOLERANCE, config.ik_tolerance),
+            (kernel.P_IK_MAX_ITERATIONS, config.ik_max_iterations),
+            (kernel.P_PELVIS_KP, config.pelvis_kp_scale),
+            (kernel.P_PELVIS_KD, config.pelvis_kd_scale),
+            (kernel.P_HIP_ROLL, config.hip_roll),
+            (kernel.P_HIP_PITCH, config.hip_pitch),
+            (kernel.P_HIP_ROLL_GAIN, config.hip_roll_gain),
+            (kernel.P_HIP_PITCH_GAIN, config.hip_pitch_gain),
+        ):
+            params[index] = value
+        tables |= {
+            kernel.T_PARAMS: params,
+            kernel.T_DURATIONS: np.array([trajectory.step_duration[side] for side in SIDES]),
+            kernel.T_KP: reference.kp,
+            kernel.T_KD: reference.kd,
+            kernel.T_TORQUE_LIMIT: reference.torque_limit,
+            kernel.T_IMU_TO_SHANK: np.array([k._imu_to_shank for k in kinematics]),
+            kernel.T_MOUNT: np.array([g.rotation_mount for g in geometry]),
+            kernel.T_AXIS_SAGITTAL: np.array([g.axis_sagittal for g in geometry]),
+            kernel.T_AXIS_HENKE: np.array([g.axis_henke for g in geometry]),
+            kernel.T_SKEW_SAGITTAL: np.array([k._skew_sa for k in kinematics]),
+            kernel.T_SKEW_SAGITTAL2: np.array([k._skew_sa2 for k in kinematics]),
+            kernel.T_ANKLE_RANGES: np.array([[g.range_sagittal, g.range_henke] for g in geometry]),
+            kernel.T_COP: np.array([[*c.x_range, *c.y_range, c.z_sole, c.min_normal_force] for c in cops]),
+            kernel.T_COP_SKEW_HENKE: np.array([c._skew_h for c in cops]),
+            kernel.T_COP_SKEW_HENKE2: np.array([c._skew_h2 for c in cops]),
+            kernel.T_IMU_TO_PELVIS: reference.pelvis_imu._rotation_imu_to_pelvis,
+            kernel.T_HIP_RATE: np.array([hips._rate[side] for side in SIDES]),
+            kernel.T_HIP_RANGE: np.array([[hips._range[i] for i in hips._index[side]] for side in SIDES]),
+        }
+        self._floats, self._ints = _pack(tables)
+        self._ints[kernel.I_ANKLE_INDEX : kernel.I_ANKLE_INDEX + 4] = [
+            index for g in geometry for index in (g.index_sagittal, g.index_henke)
+        ]
+        self._ints[kernel.I_HIP_INDEX : kernel.I_HIP_INDEX + 4] = [
+            index for side in SIDES for index in hips._index[side]
+        ]
+        if 2 * n + 8 + 49 > kernel.WORK_POWERS:
+            raise ConfigError(
+                f"controller: the kernel's scratch holds at most {(kernel.WORK_POWERS - 57) // 2} joints"
+            )
+        self._work = np.zeros(kernel.WORK_POWERS + degree1)
+        self._matrices = np.zeros((4, 3, 3))
+        self.torques = np.zeros(n)
+        """Torques [N·m] of the last :meth:`tick` (rewritten in place)."""
+        self._status = np.zeros(kernel.N_STATUS)
+        self._state = np.zeros(kernel.N_STATE)
+        self._layout: SensorLayout | None = None
+        self._offsets = np.zeros(7, dtype=np.int64)
+        self._last: SensorReading | None = None
+        self._has_last = False
+        self.faults: tuple[str, ...] = ()
+        """Faults flagged at the last tick."""
+        self.reset()
+
+    def reset(self, time: float = 0.0) -> None:
+        """Start a walk at ``time`` [s] on the configured stance leg (the swing-foot IK keeps its
+        warm start, as the reference's does)."""
+        self._state[kernel.S_STANCE] = SIDES.index(self.config.start_stance)
+        self._state[kernel.S_STEP_START] = time
+        self._state[kernel.S_SWITCH_TIME] = -math.inf
+        self._state[kernel.S_STEPS] = 0
+        self._has_last = False
+        self.faults = ()
+
+    def _bind(self, layout: SensorLayout) -> None:
+        for name in ("pelvis_imu", *USED_IMUS):
+            if name not in layout.imu_names:
+                raise ConfigError(f"reading: no {name} (the controller reads {', '.join(USED_IMUS)})")
+        offsets = [layout.positions, layout.velocities, layout.imu("pelvis_imu")]
+        offsets += [layout.imu(f"{side}_tibia_imu") for side in SIDES]
+        offsets += [layout.cells(side) for side in SIDES]
+        self._offsets = np.array(offsets, dtype=np.int64)
+        self._layout = layout
+        self._last = SensorReading.on_buffer(layout)
+        self._has_last = False
+
+    def _run(self, buffer: np.ndarray, check: bool = True) -> int:
+        return kernel.controller_tick(
+            buffer,
+            self._offsets,
+            self._floats,
+            self._ints,
+            self._state,
+            self._work,
+            self._matrices,
+            self.torques,
+            self._status,
+            check,
+        )
+
+    def tick(self, reading: SensorReading) -> None:
+        """One control tick: :attr:`torques` and the status attributes are rewritten."""
+        if reading.layout is not self._layout and reading.layout != self._layout:
+            self._bind(reading.layout)
+        if self._run(reading.buffer) == kernel.TICK_OK:
+            self._last.buffer[:] = reading.buffer
+            self._has_last = True
+            if self.faults:
+                self.faults = ()
+            return
+        # The reference's slow path cleans the reading against the last valid one.
+        reference = self.reference
+        reference._last = self._last if self._has_last else None
+        clean, faults = reference._sanitize_slow(reading)
+        self._last.buffer[:] = clean.buffer
+        self._has_last = True
+        self.faults = tuple(faults)
+        # Dead cells are flagged, not replaced: the clean reading skips the fast check.
+        code = self._run(clean.buffer, check=False)
+        assert code == kernel.TICK_OK
+
+    # ------------------------------------------------------------------ status
+
+    @property
+    def stance(self) -> str:
+        """The current stance side."""
+        return SIDES[int(self._state[kernel.S_STANCE])]
+
+    @property
+    def swing(self) -> str:
+        """The current swing side."""
+        return SIDES[1 - int(self._state[kernel.S_STANCE])]
+
+    @property
+    def steps(self) -> int:
+        """Impacts detected since :meth:`reset`."""
+        return int(self._state[kernel.S_STEPS])
+
+    @property
+    def impact(self) -> bool:
+        """An impact was detected at the last tick."""
+        return bool(self._status[kernel.ST_IMPACT])
+
+    @property
+    def phase(self) -> float:
+        """τ of the current step at the last tick."""
+        return float(self._status[kernel.ST_PHASE])
+
+    @property
+    def desired_pelvis_rpy(self) -> np.ndarray:
+        """The gait's pelvis (roll, pitch, yaw) [rad] at the last tick (a view)."""
+        return self._status[kernel.ST_RPY : kernel.ST_RPY + 3]
+
+    def status(self) -> ControlStatus:
+        """The last tick's status as the reference reports it."""
+        values = self._status
+        return ControlStatus(
+            stance=self.stance,
+            phase=float(values[kernel.ST_PHASE]),
+            steps=self.steps,
+            impact=bool(values[kernel.ST_IMPACT]),
+            faults=self.faults,
+            ik_converged=bool(values[kernel.ST_CONVERGED]),
+            ik_iterations=int(values[kernel.ST_ITERATIONS]),
+            cop_saturated=bool(values[kernel.ST_SATURATED]),
+            desired_pelvis_rpy=values[kernel.ST_RPY : kernel.ST_RPY + 3].copy(),
+        )
+
+    def step(self, reading: SensorReading, dt: float = 0.001) -> ControlCommand:
+        """Torques for one control tick (the reference's interface; ``dt`` unused, as there)."""
+        self.tick(reading)
+        return ControlCommand(torques=self.torques.copy(), status=self.status())
+
+
+def _pack(tables: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """All tables in one float64 array, and the int array of their (offset, d0, d1, d2)
+    descriptors (shapes left-padded with 1 to three dimensions)."""
+    floats, ints, offset = [], np.zeros(kernel.N_INTS, dtype=np.int64), 0
+    for table in range(kernel.N_TABLES):
+        array = np.ascontiguousarray(tables[table], dtype=float)
+        shape = (1,) * (3 - array.ndim) + array.shape
+        ints[4 * table : 4 * table + 4] = (offset, *shape)
+        floats.append(array.ravel())
+        offset += array.size
+    return np.concatenate(floats), ints
+
+
+def make_controller(
+    gait: Gait,
+    description: ExoDescription,
+    config: ControllerConfig | None = None,
+    nominal_cop: CopEnvelope | None = None,
+    compiled: bool = True,
+) -> CompiledController | AnkleCompensationController:
+    """The compiled controller, or the reference when ``compiled`` is False or the
+    configuration uses what the kernel does not cover (foot placement)."""
+    config = config or ControllerConfig()
+    if compiled and not config.foot_placement:
+        return CompiledController(gait, description, config, nominal_cop)
+    return AnkleCompensationController(gait, description, config, nominal_cop)

@@ -1,0 +1,523 @@
+"""The controller tick over flat arrays, compiled with numba.
+
+:func:`controller_tick` is :meth:`exostab.control.controller.AnkleCompensationController.step`
+line for line, with the gait's polynomials, the ankle geometry, the COP windows and the hip
+regulator's rates as precomputed tables (:class:`exostab.control.compiled.KernelTables`) and
+the reading as the flat buffer of a :class:`~exostab.control.sensors.SensorLayout`. The
+readable controller stays the reference: tests replay recorded walks through both and require
+equal torques to 1e-9 N·m. What the kernel leaves to Python: a reading that fails the
+fault check's fast path (the reference's slow path cleans it, then the kernel runs on the
+clean copy), and the H-LIP foot placement (a controller with it runs the reference).
+
+numba compiles on first call and caches the machine code on disk (:mod:`exostab.jit`); without
+numba installed the same functions run as plain Python, correct but slow.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from exostab.jit import njit
+
+# Indices into the reading offsets (``offsets``).
+OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS_RIGHT = range(7)
+# The tables in the packed float array (see :func:`table_view`), in this order.
+(
+    T_PARAMS,
+    T_DURATIONS,
+    T_JOINTS,
+    T_JOINT_RATES,
+    T_PELVIS,
+    T_PELVIS_RATES,
+    T_SWING_UP,
+    T_KP,
+    T_KD,
+    T_TORQUE_LIMIT,
+    T_IMU_TO_SHANK,
+    T_MOUNT,
+    T_AXIS_SAGITTAL,
+    T_AXIS_HENKE,
+    T_SKEW_SAGITTAL,
+    T_SKEW_SAGITTAL2,
+    T_ANKLE_RANGES,
+    T_COP,
+    T_COP_SKEW_HENKE,
+    T_COP_SKEW_HENKE2,
+    T_IMU_TO_PELVIS,
+    T_HIP_RATE,
+    T_HIP_RANGE,
+) = range(23)
+N_TABLES = 23
+# Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
+# ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each.
+I_ANKLE_INDEX = 4 * N_TABLES
+I_HIP_INDEX = I_ANKLE_INDEX + 4
+N_INTS = I_HIP_INDEX + 4
+# Indices into ``params``.
+(
+    P_SWING_IK,
+    P_PELVIS_LOOP,
+    P_COP_FILTER,
+    P_BLEND_TIME,
+    P_IMPACT_THRESHOLD,
+    P_IMPACT_MIN_PHASE,
+    P_IMPACT_MAX_PHASE,
+    P_IK_TOLERANCE,
+    P_IK_MAX_ITERATIONS,
+    P_PELVIS_KP,
+    P_PELVIS_KD,
+    P_HIP_ROLL,
+    P_HIP_PITCH,
+    P_HIP_ROLL_GAIN,
+    P_HIP_PITCH_GAIN,
+) = range(15)
+N_PARAMS = 15
+# Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, then
+# the swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles.
+S_STANCE, S_STEP_START, S_SWITCH_TIME, S_STEPS, S_IK = 0, 1, 2, 3, 4
+N_STATE = 8
+# Indices into ``status``.
+(
+    ST_PHASE,
+    ST_IMPACT,
+    ST_CONVERGED,
+    ST_ITERATIONS,
+    ST_SATURATED,
+    ST_RPY,
+) = range(6)
+N_STATUS = 8
+TICK_OK, TICK_NEEDS_SLOW_PATH = 0, 1
+WORK_POWERS = 128
+"""Offset of τ's powers in the scratch ``work`` (which needs WORK_POWERS + degree + 1 floats)."""
+
+LOAD_CELL_SPIKE = 5000.0
+JOINT_SPEED_SPIKE = 50.0
+
+
+@njit
+def _quat_to_matrix(buffer, start, out):
+    w, x, y, z = buffer[start], buffer[start + 1], buffer[start + 2], buffer[start + 3]
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    out[0, 0] = 1 - 2 * (y * y + z * z)
+    out[0, 1] = 2 * (x * y - w * z)
+    out[0, 2] = 2 * (x * z + w * y)
+    out[1, 0] = 2 * (x * y + w * z)
+    out[1, 1] = 1 - 2 * (x * x + z * z)
+    out[1, 2] = 2 * (y * z - w * x)
+    out[2, 0] = 2 * (x * z - w * y)
+    out[2, 1] = 2 * (y * z + w * x)
+    out[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit
+def _axis_rotation(skew_a, skew_a2, angle, out):
+    s, c1 = math.sin(angle), 1.0 - math.cos(angle)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = (1.0 if i == j else 0.0) + s * skew_a[i, j] + c1 * skew_a2[i, j]
+
+
+@njit
+def _rpy(rotation, out, start):
+    out[start] = math.atan2(rotation[2, 1], rotation[2, 2])
+    out[start + 1] = math.atan2(-rotation[2, 0], math.hypot(rotation[0, 0], rotation[1, 0]))
+    out[start + 2] = math.atan2(rotation[1, 0], rotation[0, 0])
+
+
+@njit
+def _smoothstep(x):
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+@njit
+def _remainder_tau(x):
+    # math.remainder(x, 2π): exact (x itself) for |x| <= π, which is every walk that stands.
+    tau = 2.0 * math.pi
+    if abs(x) <= math.pi:
+        return x
+    return x - np.round(x / tau) * tau
+
+
+@njit
+def _fast_check(buffer, offsets, n_joints):
+    # The reference's fast path: every value the controller reads, scaled, within ±10, and no
+    # loaded foot with an all-zero cell.
+    q0, v0 = offsets[OFF_Q], offsets[OFF_V]
+    for k in range(n_joints):
+        if not abs(buffer[q0 + k]) <= 10.0:
+            return False
+        if not abs(buffer[v0 + k] / JOINT_SPEED_SPIKE * 10.0) <= 10.0:
+            return False
+    for which in (OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT):
+        start = offsets[which]
+        for k in range(4):
+            if not abs(buffer[start + k]) <= 10.0:
+                return False
+        for k in range(3):
+            if not abs(buffer[start + 4 + k] / 5.0) <= 10.0:
+                return False
+            if not abs(buffer[start + 7 + k] / 50.0) <= 10.0:
+                return False
+    for which in (OFF_CELLS_LEFT, OFF_CELLS_RIGHT):
+        start = offsets[which]
+        for k in range(12):
+            if not abs(buffer[start + k] / LOAD_CELL_SPIKE * 10.0) <= 10.0:
+                return False
+        total = buffer[start + 2]
+        for cell in range(1, 4):
+            total += buffer[start + 3 * cell + 2]
+        if total > 200.0:
+            for cell in range(4):
+                c = start + 3 * cell
+                if buffer[c] == 0.0 and buffer[c + 1] == 0.0 and buffer[c + 2] == 0.0:
+                    return False
+    return True
+
+
+@njit
+def _ik_residual(row, q_sagittal, q_henke, henke, out):
+    c, s_ = math.cos(q_sagittal), math.sin(q_sagittal)
+    w0 = row[0] * c - row[2] * s_
+    w1 = row[1]
+    w2 = row[0] * s_ + row[2] * c
+    d0, d1, d2 = -w2, 0.0, w0
+    ax, ay, az = henke[0], henke[1], henke[2]
+    ch, sh = math.cos(q_henke), math.sin(q_henke)
+    t = 1.0 - ch
+    m00, m10, m20 = ch + ax * ax * t, az * sh + ay * ax * t, -ay * sh + az * ax * t
+    m01, m11, m21 = -az * sh + ax * ay * t, ch + ay * ay * t, ax * sh + az * ay * t
+    m02, m12, m22 = ay * sh + ax * az * t, -ax * sh + ay * az * t, ch + az * az * t
+    v0 = w0 * m00 + w1 * m10 + w2 * m20
+    v1 = w0 * m01 + w1 * m11 + w2 * m21
+    v2 = w0 * m02 + w1 * m12 + w2 * m22
+    out[0] = v0
+    out[1] = v1
+    out[2] = d0 * m00 + d1 * m10 + d2 * m20
+    out[3] = v1 * az - v2 * ay
+    out[4] = d0 * m01 + d1 * m11 + d2 * m21
+    out[5] = v2 * ax - v0 * az
+
+
+@njit
+def _swing_ik(state, side, row, henke, ranges, t0, t1, tolerance, max_iterations, scratch, result):
+    """SwingFootIK.solve: result = (q_sa, q_ha, converged, iterations)."""
+    ik = S_IK + 2 * side
+    q_sa, q_h = state[ik], state[ik + 1]
+    iterations = 0
+    _ik_residual(row, q_sa, q_h, henke, scratch)
+    r0, r1 = scratch[0] - t0, scratch[1] - t1
+    residual_norm = max(abs(r0), abs(r1))
+    while residual_norm >= tolerance and iterations < max_iterations:
+        j00, j01, j10, j11 = scratch[2], scratch[3], scratch[4], scratch[5]
+        determinant = j00 * j11 - j01 * j10
+        if not abs(determinant) > 1e-9:
+            break
+        q_sa -= (j11 * r0 - j01 * r1) / determinant
+        q_h -= (-j10 * r0 + j00 * r1) / determinant
+        iterations += 1
+        _ik_residual(row, q_sa, q_h, henke, scratch)
+        r0, r1 = scratch[0] - t0, scratch[1] - t1
+        residual_norm = max(abs(r0), abs(r1))
+    finite = math.isfinite(q_sa) and math.isfinite(q_h)
+    inside = ranges[0, 0] <= q_sa <= ranges[0, 1] and ranges[1, 0] <= q_h <= ranges[1, 1]
+    converged = finite and residual_norm < tolerance and inside
+    if not finite:
+        q_sa, q_h = state[ik], state[ik + 1]
+    q_sa = min(max(q_sa, ranges[0, 0]), ranges[0, 1])
+    q_h = min(max(q_h, ranges[1, 0]), ranges[1, 1])
+    state[ik], state[ik + 1] = q_sa, q_h
+    result[0], result[1] = q_sa, q_h
+    result[2] = 1.0 if converged else 0.0
+    result[3] = iterations
+
+
+@njit
+def _cop_filter(t_sa, t_h, force, cop, axes, rows, clipped, moments, out):
+    """CopFilter.filter → out = (torque_sa, torque_h, saturated).
+
+    cop: (x0, x1, y0, y1, z_sole, min_normal_force); axes: (6,) the sagittal axis seen from the
+    foot and the Henke axis; rows (2, 2), clipped (2,), moments (2,): scratch."""
+    if not (force[2] >= cop[5] and math.isfinite(t_sa) and math.isfinite(t_h)):
+        out[0], out[1], out[2] = 0.0, 0.0, 1.0
+        return
+    fx, fy, fz = force[0], force[1], force[2]
+    z = cop[4]
+    # (p × F)·axis = x (sz Fy − sy Fz) + y (sx Fz − sz Fx) + z (sy Fx − sx Fy)
+    for k in range(2):
+        sx, sy, sz = axes[3 * k], axes[3 * k + 1], axes[3 * k + 2]
+        rows[k, 0] = sz * fy - sy * fz
+        rows[k, 1] = sx * fz - sz * fx
+        moments[k] = z * (sy * fx - sx * fy)  # the offsets, for now
+    offset_sa, offset_h = moments[0], moments[1]
+    a, b, c, d = rows[0, 0], rows[0, 1], rows[1, 0], rows[1, 1]
+    right0, right1 = -t_sa - offset_sa, -t_h - offset_h
+    determinant = a * d - b * c
+    x = (d * right0 - b * right1) / determinant
+    y = (a * right1 - c * right0) / determinant
+    if cop[0] - 1e-9 <= x <= cop[1] + 1e-9 and cop[2] - 1e-9 <= y <= cop[3] + 1e-9:
+        out[0], out[1], out[2] = t_sa, t_h, 0.0
+        return
+    clipped[0] = min(max(x, cop[0]), cop[1])
+    clipped[1] = min(max(y, cop[2]), cop[3])
+    np.dot(rows, clipped, moments)
+    out[0] = -(moments[0] + offset_sa)
+    out[1] = -(moments[1] + offset_h)
+    out[2] = 1.0
+
+
+@njit
+def table_view(floats, ints, table):
+    """Table number ``table`` of the packed arrays as a (d0, d1, d2) C-contiguous view."""
+    k = 4 * table
+    offset, d0, d1, d2 = ints[k], ints[k + 1], ints[k + 2], ints[k + 3]
+    return floats[offset : offset + d0 * d1 * d2].reshape((d0, d1, d2))
+
+
+@njit
+def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torques, status, check):
+    """One tick; returns :data:`TICK_OK`, or :data:`TICK_NEEDS_SLOW_PATH` (nothing changed)
+    when ``check`` is true and the reading fails the fault check's fast path.
+
+    buffer: the reading (:class:`~exostab.control.sensors.SensorLayout`), offsets: where its
+    fields start (``OFF_*``); floats, ints: the packed tables (``T_*``, ``I_*``; side and stance
+    index 0 left, 1 right); state (:data:`N_STATE`,) in/out; work (:data:`WORK_POWERS` + d + 1,)
+    and matrices (4, 3, 3): scratch; torques (n,) and status (:data:`N_STATUS`,): out.
+    Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
+    same rounding); elsewhere the scalar operations are the reference's, in its order.
+    """
+    params = table_view(floats, ints, T_PARAMS)[0, 0]
+    kp = table_view(floats, ints, T_KP)[0, 0]
+    kd = table_view(floats, ints, T_KD)[0, 0]
+    n = kp.size
+    if check and not _fast_check(buffer, offsets, n):
+        return TICK_NEEDS_SLOW_PATH
+    durations = table_view(floats, ints, T_DURATIONS)[0, 0]
+    ankle_index = ints[I_ANKLE_INDEX : I_ANKLE_INDEX + 4].reshape((2, 2))
+    hip_index = ints[I_HIP_INDEX : I_HIP_INDEX + 4].reshape((2, 2))
+    q0, v0 = offsets[OFF_Q], offsets[OFF_V]
+    q = buffer[q0 : q0 + n]
+    v = buffer[v0 : v0 + n]
+    time = buffer[0]
+    stance = int(state[S_STANCE])
+    phase = (time - state[S_STEP_START]) / durations[stance]
+    swing = 1 - stance
+    cells_swing = offsets[OFF_CELLS_LEFT + swing]
+    swing_force = buffer[cells_swing + 2]
+    for cell in range(1, 4):
+        swing_force += buffer[cells_swing + 3 * cell + 2]
+    if phase < params[P_IMPACT_MIN_PHASE]:
+        impact = False
+    elif phase >= params[P_IMPACT_MAX_PHASE]:
+        impact = True
+    else:
+        impact = swing_force > params[P_IMPACT_THRESHOLD]
+    if impact:
+        stance = swing
+        swing = 1 - stance
+        state[S_STANCE] = stance
+        state[S_STEP_START] = time
+        state[S_SWITCH_TIME] = time
+        state[S_STEPS] += 1
+        phase = 0.0
+        state[S_IK + 2 * swing] = q[ankle_index[swing, 0]]
+        state[S_IK + 2 * swing + 1] = q[ankle_index[swing, 1]]
+
+    # Setpoint (GaitTrajectory.setpoint) into work[0 : 2n + 8]: q_d, v_d, rpy_d, rpy rate_d,
+    # swing up; each polynomial as the reference evaluates it (monomials @ τ powers).
+    held = phase >= 1.0
+    tau = min(max(phase, 0.0), 1.0)
+    scale = 0.0 if held else 1.0 / durations[stance]
+    powers_all = work[WORK_POWERS:]
+    for j in range(powers_all.size):
+        powers_all[j] = tau ** float(j)
+    out0 = 0
+    for table, rows, scaled in (
+        (T_JOINTS, n, 0),
+        (T_JOINT_RATES, n, 1),
+        (T_PELVIS, 3, 0),
+        (T_PELVIS_RATES, 3, 1),
+        (T_SWING_UP, 2, 0),
+    ):
+        coefficients = table_view(floats, ints, table)[stance]
+        out = work[out0 : out0 + rows]
+        np.dot(coefficients, powers_all[: coefficients.shape[1]], out)
+        if scaled:
+            for r in range(rows):
+                out[r] = out[r] * scale
+        out0 += rows
+    qd = work[0:n]
+    vd = work[n : 2 * n]
+    rpy_d0, rate_d0, up0 = 2 * n, 2 * n + 3, 2 * n + 6
+    base = 2 * n + 8
+    rpy, omega = work[base : base + 3], work[base + 3 : base + 6]
+    result, residual = work[base + 6 : base + 10], work[base + 10 : base + 16]
+    row, force = work[base + 16 : base + 19], work[base + 19 : base + 22]
+    cop_axes, cop_out = work[base + 22 : base + 28], work[base + 28 : base + 31]
+    values = work[base + 31 : base + 35]  # (new sa, new h, old sa, old h)
+    rows2 = work[base + 35 : base + 39].reshape((2, 2))
+    clipped, moments = work[base + 39 : base + 41], work[base + 41 : base + 43]
+    axis_s, axis_a = work[base + 43 : base + 46], work[base + 46 : base + 49]
+    rot_imu, rot, shank, body = matrices[0], matrices[1], matrices[2], matrices[3]
+
+    # Pelvis state (PelvisImu.state), for the hips and the pelvis loop.
+    hip_roll, hip_pitch = params[P_HIP_ROLL] > 0.0, params[P_HIP_PITCH] > 0.0
+    pelvis_loop = params[P_PELVIS_LOOP] > 0.0
+    if pelvis_loop or hip_roll or hip_pitch:
+        pelvis = offsets[OFF_PELVIS]
+        _quat_to_matrix(buffer, pelvis, rot_imu)
+        np.dot(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
+        _rpy(rot, rpy, 0)
+        np.dot(rot_imu, buffer[pelvis + 4 : pelvis + 7], omega)
+
+    # Hip regulator (HipRegulator.correction + apply) on the joint targets.
+    if hip_roll or hip_pitch:
+        hip_rate = table_view(floats, ints, T_HIP_RATE)[0]
+        hip_range = table_view(floats, ints, T_HIP_RANGE)
+        error_roll = _remainder_tau(work[rpy_d0] - rpy[0])
+        error_pitch = _remainder_tau(work[rpy_d0 + 1] - rpy[1])
+        weight_stance = min(max(phase, 0.0), 1.0)
+        for side in range(2):
+            is_stance = side == stance
+            sign = -1.0 if is_stance else 1.0
+            weight = weight_stance if is_stance else 1.0 - weight_stance
+            for axis in range(2):
+                if params[P_HIP_ROLL + axis] > 0.0:
+                    error = error_roll if axis == 0 else error_pitch
+                    index = hip_index[side, axis]
+                    offset = sign * weight * params[P_HIP_ROLL_GAIN + axis] * error / hip_rate[side, axis]
+                    qd[index] = min(
+                        max(qd[index] + offset, hip_range[side, axis, 0]), hip_range[side, axis, 1]
+                    )
+
+    for k in range(n):
+        torques[k] = kp[k] * (qd[k] - q[k]) + kd[k] * (vd[k] - v[k])
+
+    converged, iterations, saturated = True, 0, False
+    swing_ik = params[P_SWING_IK] > 0.0
+    cop_filter = params[P_COP_FILTER] > 0.0
+    if swing_ik or pelvis_loop or cop_filter:
+        imu_to_shank = table_view(floats, ints, T_IMU_TO_SHANK)
+        mount = table_view(floats, ints, T_MOUNT)
+        axis_sagittal = table_view(floats, ints, T_AXIS_SAGITTAL)[0]
+        axis_henke = table_view(floats, ints, T_AXIS_HENKE)[0]
+        skew_sa = table_view(floats, ints, T_SKEW_SAGITTAL)
+        skew_sa2 = table_view(floats, ints, T_SKEW_SAGITTAL2)
+        ranges = table_view(floats, ints, T_ANKLE_RANGES)
+        cop = table_view(floats, ints, T_COP)[0]
+        cop_skew_h = table_view(floats, ints, T_COP_SKEW_HENKE)
+        cop_skew_h2 = table_view(floats, ints, T_COP_SKEW_HENKE2)
+        blend_time = params[P_BLEND_TIME]
+        blend = _smoothstep((time - state[S_SWITCH_TIME]) / blend_time) if blend_time > 0 else 1.0
+        for side in range(2):
+            i_sa, i_h = ankle_index[side, 0], ankle_index[side, 1]
+            q_sa, q_h = q[i_sa], q[i_h]
+            v_sa, v_h = v[i_sa], v[i_h]
+            is_stance = side == stance
+            shank_done = False
+            n_roles = 1 if blend >= 1.0 else 2
+            for role in range(n_roles):
+                role_stance = is_stance if role == 0 else not is_stance
+                needs_shank = (role_stance and pelvis_loop) or (not role_stance and swing_ik)
+                if needs_shank and not shank_done:
+                    # AnkleKinematics.rotation_shank_from_imu, once per side and tick.
+                    _quat_to_matrix(buffer, offsets[OFF_IMU_LEFT + side], rot_imu)
+                    np.dot(rot_imu, imu_to_shank[side], shank)
+                    shank_done = True
+                if role_stance:
+                    if pelvis_loop:
+                        # AnkleKinematics.axes_in_world
+                        np.dot(shank, mount[side], rot)
+                        _axis_rotation(skew_sa[side], skew_sa2[side], q_sa, rot_imu)
+                        np.dot(rot, rot_imu, body)
+                        np.dot(rot, axis_sagittal[side], axis_s)
+                        np.dot(body, axis_henke[side], axis_a)
+                        # pelvis_loop_correction
+                        yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
+                        e0 = work[rpy_d0] - rpy[0]
+                        e1 = work[rpy_d0 + 1] - rpy[1]
+                        r0, r1 = work[rate_d0], work[rate_d0 + 1]
+                        err0 = yaw_c * e0 - yaw_s * e1
+                        err1 = yaw_s * e0 + yaw_c * e1
+                        rate0 = (yaw_c * r0 - yaw_s * r1) - omega[0]
+                        rate1 = (yaw_s * r0 + yaw_c * r1) - omega[1]
+                        ja, jb, jc, jd = -axis_s[0], -axis_a[0], -axis_s[1], -axis_a[1]
+                        determinant = ja * jd - jb * jc
+                        c0 = (jd * err0 - jb * err1) / determinant
+                        c1 = (ja * err1 - jc * err0) / determinant
+                        cr0 = (jd * rate0 - jb * rate1) / determinant
+                        cr1 = (ja * rate1 - jc * rate0) / determinant
+                        t_sa = params[P_PELVIS_KP] * kp[i_sa] * c0 + params[P_PELVIS_KD] * kd[i_sa] * cr0
+                        t_h = params[P_PELVIS_KP] * kp[i_h] * c1 + params[P_PELVIS_KD] * kd[i_h] * cr1
+                    else:
+                        t_sa = kp[i_sa] * (qd[i_sa] - q_sa) + kd[i_sa] * (vd[i_sa] - v_sa)
+                        t_h = kp[i_h] * (qd[i_h] - q_h) + kd[i_h] * (vd[i_h] - v_h)
+                    saturated_here = False
+                    if cop_filter:
+                        cells = offsets[OFF_CELLS_LEFT + side]
+                        for axis in range(3):
+                            acc = buffer[cells + axis]
+                            for cell in range(1, 4):
+                                acc += buffer[cells + 3 * cell + axis]
+                            force[axis] = acc
+                        # The sagittal axis seen from the foot: R_h(q_h)ᵀ @ axis_sagittal.
+                        _axis_rotation(cop_skew_h[side], cop_skew_h2[side], q_h, rot_imu)
+                        np.dot(rot_imu.T, axis_sagittal[side], cop_axes[0:3])
+                        for i in range(3):
+                            cop_axes[3 + i] = axis_henke[side, i]
+                        _cop_filter(t_sa, t_h, force, cop[side], cop_axes, rows2, clipped, moments, cop_out)
+                        t_sa, t_h = cop_out[0], cop_out[1]
+                        saturated_here = cop_out[2] > 0.0
+                    saturated = saturated or (saturated_here and is_stance)
+                else:
+                    if not swing_ik:
+                        target_sa, target_h, rate_sa, rate_h = qd[i_sa], qd[i_h], vd[i_sa], vd[i_h]
+                        converged_here, iterations_here = True, 0
+                    else:
+                        # AnkleKinematics.flatness_row, then SwingFootIK.solve.
+                        np.dot(shank[2], mount[side], row)
+                        t0 = work[up0] if not is_stance else 0.0
+                        t1 = work[up0 + 1] if not is_stance else 0.0
+                        _swing_ik(
+                            state,
+                            side,
+                            row,
+                            axis_henke[side],
+                            ranges[side],
+                            t0,
+                            t1,
+                            params[P_IK_TOLERANCE],
+                            int(params[P_IK_MAX_ITERATIONS]),
+                            residual,
+                            result,
+                        )
+                        target_sa, target_h, rate_sa, rate_h = result[0], result[1], 0.0, 0.0
+                        converged_here, iterations_here = result[2] > 0.0, int(result[3])
+                    t_sa = kp[i_sa] * (target_sa - q_sa) + kd[i_sa] * (rate_sa - v_sa)
+                    t_h = kp[i_h] * (target_h - q_h) + kd[i_h] * (rate_h - v_h)
+                    if not is_stance:
+                        converged, iterations = converged_here, iterations_here
+                values[2 * role] = t_sa
+                values[2 * role + 1] = t_h
+            if n_roles == 1:
+                torques[i_sa], torques[i_h] = values[0], values[1]
+            else:
+                torques[i_sa] = blend * values[0] + (1.0 - blend) * values[2]
+                torques[i_h] = blend * values[1] + (1.0 - blend) * values[3]
+
+    torque_limit = table_view(floats, ints, T_TORQUE_LIMIT)[0, 0]
+    for k in range(n):
+        value = torques[k] if math.isfinite(torques[k]) else 0.0
+        torques[k] = min(max(value, -torque_limit[k]), torque_limit[k])
+    status[ST_PHASE] = phase
+    status[ST_IMPACT] = 1.0 if impact else 0.0
+    status[ST_CONVERGED] = 1.0 if converged else 0.0
+    status[ST_ITERATIONS] = iterations
+    status[ST_SATURATED] = 1.0 if saturated else 0.0
+    status[ST_RPY] = work[rpy_d0]
+    status[ST_RPY + 1] = work[rpy_d0 + 1]
+    status[ST_RPY + 2] = work[rpy_d0 + 2]
+    return TICK_OK
