@@ -13,6 +13,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.model.load_cells import LoadCellArray
 
@@ -29,6 +30,10 @@ class FootForceReader:
         self._model = model
         self._wrench_in_contact = np.zeros(6)
         self._captured = np.zeros((len(self.sides), 6))
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        self._geoms = np.array([self._geom[side] for side in self.sides], dtype=np.int64)
+        self._sites = np.array([self._site[side] for side in self.sides], dtype=np.int64)
+        self._scratch = np.zeros((3, 3))
 
     def capture(self, data: mujoco.MjData) -> None:
         """Keep the current sole wrenches for :attr:`captured`. Call it after a completed
@@ -37,7 +42,26 @@ class FootForceReader:
         the forces are not solved yet, which is why a loop that reads its sensors between
         ``mj_step1`` and ``mj_step2`` reads the wrenches captured at the end of the previous
         step (one physics step old, like MuJoCo's acceleration-stage sensors)."""
-        self._captured = self.sole_wrenches(data)
+        if self._elliptic:
+            # In place, compiled: this runs at every physics step of a walk.
+            ncon = data.ncon
+            contacts = data.contact
+            _elliptic_wrenches(
+                ncon,
+                contacts.geom,
+                contacts.efc_address,
+                contacts.frame,
+                contacts.pos,
+                data.efc_force,
+                data.site_xpos,
+                data.site_xmat,
+                self._geoms,
+                self._sites,
+                self._scratch,
+                self._captured,
+            )
+        else:
+            self._captured = self.sole_wrenches(data)
 
     @property
     def captured(self) -> np.ndarray:
@@ -86,3 +110,48 @@ class FootForceReader:
     def corner_forces(self, data: mujoco.MjData, side: str) -> np.ndarray:
         """(4, 3) load-cell forces in [N] in the sole frame, in the description's cell order."""
         return self.arrays[side].corner_forces(*self.sole_wrench(data, side))
+
+
+@njit
+def _elliptic_wrenches(
+    ncon, pairs, efc_address, frame, pos, efc_force, site_xpos, site_xmat, geoms, sites, scratch, out
+):
+    """FootForceReader.sole_wrenches for the elliptic cone, into ``out`` (n_feet, 6): the same
+    operations in the same order as the numpy version (so bit-equal)."""
+    out[:] = 0.0
+    force, torque, local = scratch[0], scratch[1], scratch[2]
+    for k in range(geoms.size):
+        geom, site = geoms[k], sites[k]
+        any_contact = False
+        force[:] = 0.0
+        torque[:] = 0.0
+        for n in range(ncon):
+            sign = (1.0 if pairs[n, 1] == geom else 0.0) - (1.0 if pairs[n, 0] == geom else 0.0)
+            if sign != 0.0:
+                any_contact = True
+            # Force on geom2 in the world: the contact frame's rows times (normal, t1, t2).
+            address = efc_address[n]
+            f0, f1, f2 = efc_force[address], efc_force[address + 1], efc_force[address + 2]
+            w0 = (frame[n, 0] * f0 + frame[n, 3] * f1 + frame[n, 6] * f2) * sign
+            w1 = (frame[n, 1] * f0 + frame[n, 4] * f1 + frame[n, 7] * f2) * sign
+            w2 = (frame[n, 2] * f0 + frame[n, 5] * f1 + frame[n, 8] * f2) * sign
+            l0 = pos[n, 0] - site_xpos[site, 0]
+            l1 = pos[n, 1] - site_xpos[site, 1]
+            l2 = pos[n, 2] - site_xpos[site, 2]
+            if n == 0:
+                force[0], force[1], force[2] = w0, w1, w2
+                torque[0], torque[1], torque[2] = l1 * w2 - l2 * w1, l2 * w0 - l0 * w2, l0 * w1 - l1 * w0
+            else:
+                force[0] += w0
+                force[1] += w1
+                force[2] += w2
+                torque[0] += l1 * w2 - l2 * w1
+                torque[1] += l2 * w0 - l0 * w2
+                torque[2] += l0 * w1 - l1 * w0
+        if not any_contact:
+            continue
+        rotation = site_xmat[site].reshape((3, 3))
+        np.dot(rotation.T, force, local)
+        out[k, 0], out[k, 1], out[k, 2] = local[0], local[1], local[2]
+        np.dot(rotation.T, torque, local)
+        out[k, 3], out[k, 4], out[k, 5] = local[0], local[1], local[2]

@@ -10,7 +10,10 @@ from collections.abc import Iterable
 import mujoco
 import numpy as np
 
+from exostab.jit import njit
 from exostab.model.description import ExoDescription
+
+_OTHER, _GROUND, _SOLE = 0, 1, 2
 
 
 class GroundContactCheck:
@@ -21,20 +24,29 @@ class GroundContactCheck:
         ground = {model.geom("floor").id} | {model.geom(name).id for name in extra_ground}
         ground |= {i for i in range(model.ngeom) if model.geom(i).name.startswith("tile_")}
         soles = {model.geom(f"{foot.side}_sole_box").id for foot in description.feet}
-        self._ground = np.array(sorted(ground))
-        self._soles = np.array(sorted(soles))
+        # One kind per geom, looked up per contact (no set membership test per tick).
+        self._kind = np.full(model.ngeom, _OTHER, dtype=np.int8)
+        self._kind[sorted(ground)] = _GROUND
+        self._kind[sorted(soles)] = _SOLE
 
     def touching_body(self, model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
         """Name of the first non-sole body touching the ground, or None."""
         if not data.ncon:
             return None
-        # Vectorised over the contacts: this runs at every control tick.
         pairs = data.contact.geom[: data.ncon]
-        on_ground = np.isin(pairs, self._ground)
-        with_sole = np.isin(pairs, self._soles).any(axis=1)
-        touching = np.flatnonzero(on_ground.any(axis=1) & ~with_sole & ~on_ground.all(axis=1))
-        if not touching.size:
+        first = _first_touching(pairs, self._kind)
+        if first < 0:
             return None
-        first = touching[0]
-        other = pairs[first, 1] if on_ground[first, 0] else pairs[first, 0]
+        other = pairs[first, 1] if self._kind[pairs[first, 0]] == _GROUND else pairs[first, 0]
         return model.body(model.geom_bodyid[other]).name
+
+
+@njit
+def _first_touching(pairs, kind):
+    """Index of the first contact between a ground geom and a geom that is neither ground nor a
+    sole (a contact with a sole in it does not count), or -1."""
+    for k in range(pairs.shape[0]):
+        a, b = kind[pairs[k, 0]], kind[pairs[k, 1]]
+        if (a == _GROUND) != (b == _GROUND) and a != _SOLE and b != _SOLE:
+            return k
+    return -1

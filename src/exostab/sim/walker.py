@@ -19,12 +19,14 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from exostab.control.controller import COMPONENTS, AnkleCompensationController, ControllerConfig
+from exostab.control.compiled import make_controller
+from exostab.control.controller import COMPONENTS, ControllerConfig
 from exostab.control.hip_regulator import HIP_COMPONENTS
 from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait
+from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
@@ -44,7 +46,11 @@ class WalkSettings:
     by this much so the contact starts near equilibrium (0.5 mm: the soles' static sink in double
     support on the reference-equivalent contact, measured with the standing pose; it was 2 mm on
     the old, 2x softer contact); log: keep per-tick arrays;
-    pushes: forces on the pelvis (:class:`~exostab.sim.push.Push`, times from the walk's start)."""
+    pushes: forces on the pelvis (:class:`~exostab.sim.push.Push`, times from the walk's start);
+    compiled: run the controller through its compiled kernel
+    (:class:`~exostab.control.compiled.CompiledController`, the same torques to the bit on
+    recorded walks; configurations with foot placement run the reference anyway), False: the
+    readable reference :class:`~exostab.control.controller.AnkleCompensationController`."""
 
     steps: int = 20
     max_time: float | None = None
@@ -54,6 +60,7 @@ class WalkSettings:
     initial_sink: float = 0.0005
     log: bool = False
     pushes: tuple[Push, ...] = ()
+    compiled: bool = True
 
 
 @dataclass(frozen=True)
@@ -157,7 +164,9 @@ def simulate_walk(
     # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
     # which is all the controller knows, and only when there is a filter to set.
     nominal_cop = nominal_cop_envelope(gait, description) if controller_config.cop_filter else None
-    controller = AnkleCompensationController(gait, description, controller_config, nominal_cop=nominal_cop)
+    controller = make_controller(
+        gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
+    )
 
     substeps = max(1, int(round(settings.control_period / model.opt.timestep)))
     delay = CommandDelay(sampled.control_delay_ticks)
@@ -182,70 +191,81 @@ def simulate_walk(
     )
 
     records: list[StepRecord] = []
-    step_errors: list[tuple[float, float]] = []
-    all_errors: list[tuple[float, float]] = []
+    # Pelvis (roll, pitch) errors per tick, in an array grown by doubling (no per-tick objects).
+    errors = np.zeros((4096, 2))
+    n_errors = step_first = 0
+    rpy = np.zeros(3)
     step_start_time = data.time
     faults = 0
     fall_reason = ""
     logs: dict[str, list] = collections.defaultdict(list) if settings.log else {}
     start = wallclock.perf_counter()
     next_progress = 0.0
-    status = None
+    reading = None
+    steps_walked = 0
+    cos_fall_tilt = math.cos(settings.fall_tilt)
     while True:
         # Positions and velocities (encoders, IMU orientation, gyros) are those of data.time;
         # acceleration-stage sensors (accelerometers) and the sole wrenches (→ load cells,
         # captured after the last step) are one physics step old.
         mujoco.mj_step1(model, data)
-        reading = sensor_model.read(model, data, simulated_description, foot_reader)
-        command = controller.step(reading, settings.control_period)
-        status = command.status
-        faults += len(status.faults)
-        rotation_pelvis = data.xmat[1].reshape(3, 3)
-        rpy = rpy_from_rotation(rotation_pelvis)
-        error = (rpy[0] - status.desired_pelvis_rpy[0], rpy[1] - status.desired_pelvis_rpy[1])
-        if status.impact:
-            swing_before = status.stance  # the foot that just struck is the new stance foot
+        # One reading rewritten in place every tick (what a driver hands over).
+        reading = sensor_model.read(model, data, simulated_description, foot_reader, out=reading)
+        controller.tick(reading)
+        if controller.faults:
+            faults += len(controller.faults)
+        xmat = data.xmat
+        _rpy_into(xmat[1], rpy)
+        desired_rpy = controller.desired_pelvis_rpy
+        steps_walked = controller.steps
+        if controller.impact:
+            swing_before = controller.stance  # the foot that just struck is the new stance foot
             swing_rpy = rpy_from_rotation(data.site_xmat[sole_sites[swing_before]].reshape(3, 3))
-            errors = np.array(step_errors) if step_errors else np.zeros((1, 2))
+            step = errors[step_first:n_errors] if n_errors > step_first else np.zeros((1, 2))
             records.append(
                 StepRecord(
                     index=len(records) + 1,
                     stance="left" if swing_before == "right" else "right",
                     duration=data.time - step_start_time,
-                    pelvis_roll_rms=float(np.sqrt(np.mean(errors[:, 0] ** 2))),
-                    pelvis_pitch_rms=float(np.sqrt(np.mean(errors[:, 1] ** 2))),
+                    pelvis_roll_rms=float(np.sqrt(np.mean(step[:, 0] ** 2))),
+                    pelvis_pitch_rms=float(np.sqrt(np.mean(step[:, 1] ** 2))),
                     impact_foot_roll=float(swing_rpy[0]),
                     impact_foot_pitch=float(swing_rpy[1]),
                 )
             )
-            step_errors = []
+            step_first = n_errors
             step_start_time = data.time
-        step_errors.append(error)
-        all_errors.append(error)
+        if n_errors == len(errors):
+            errors = np.concatenate([errors, np.zeros_like(errors)])
+        errors[n_errors, 0] = rpy[0] - desired_rpy[0]
+        errors[n_errors, 1] = rpy[1] - desired_rpy[1]
+        n_errors += 1
         if settings.log:
+            status = controller.status()
             swing_site = sole_sites["left" if status.stance == "right" else "right"]
             logs["time"].append(data.time)
             logs["qpos"].append(data.qpos.copy())
             logs["qvel"].append(data.qvel.copy())
-            logs["joint_positions"].append(reading.joint_positions)
-            logs["joint_velocities"].append(reading.joint_velocities)
+            # Copies: the reading's buffer and the torques are rewritten at the next tick.
+            logs["joint_positions"].append(reading.joint_positions.copy())
+            logs["joint_velocities"].append(reading.joint_velocities.copy())
             for name, imu in reading.imus.items():
-                logs[f"{name}_quat"].append(imu.quat)
-                logs[f"{name}_gyro"].append(imu.gyro)
-                logs[f"{name}_accel"].append(imu.accel)
+                logs[f"{name}_quat"].append(imu.quat.copy())
+                logs[f"{name}_gyro"].append(imu.gyro.copy())
+                logs[f"{name}_accel"].append(imu.accel.copy())
             for side, cells in reading.load_cells.items():
-                logs[f"load_cells_{side}"].append(cells)
-            logs["torques"].append(command.torques)
+                logs[f"load_cells_{side}"].append(cells.copy())
+            logs["torques"].append(controller.torques.copy())
             logs["stance"].append(0 if status.stance == "right" else 1)
             logs["phase"].append(status.phase)
             logs["impact"].append(status.impact)
             logs["ik_converged"].append(status.ik_converged)
             logs["cop_saturated"].append(status.cop_saturated)
             logs["desired_pelvis_rpy"].append(status.desired_pelvis_rpy)
-            logs["pelvis_rpy"].append(rpy)
+            logs["pelvis_rpy"].append(rpy.copy())
             logs["swing_sole_rpy"].append(rpy_from_rotation(data.site_xmat[swing_site].reshape(3, 3)))
 
-        data.ctrl[:] = delay.push(command.torques)
+        data.ctrl[:] = delay.push(controller.torques)
         if settings.pushes:
             apply_pushes(model, data, settings.pushes)
         # Second half of this step (step1 ran before the reading), then any further substeps.
@@ -258,12 +278,12 @@ def simulate_walk(
         if frame_callback is not None:
             frame_callback(model, data)
 
-        up = data.xmat[1].reshape(3, 3)[2, 2]
-        if not np.all(np.isfinite(data.qpos)):
+        up = xmat[1, 8]
+        if not _finite(data.qpos):
             fall_reason = "simulation diverged (non-finite state)"
         elif data.qpos[2] < settings.fall_height:
             fall_reason = f"pelvis below {settings.fall_height:.2f} m"
-        elif up < math.cos(settings.fall_tilt):
+        elif up < cos_fall_tilt:
             roll, pitch, _ = rpy_from_rotation(data.xmat[1].reshape(3, 3))
             plane = "frontal" if abs(roll) > abs(pitch) else "sagittal"
             fall_reason = (
@@ -272,15 +292,15 @@ def simulate_walk(
             )
         elif (body := ground_contact.touching_body(model, data)) is not None:
             fall_reason = f"{body} touched the ground"
-        if fall_reason or status.steps >= settings.steps or data.time >= max_time:
+        if fall_reason or steps_walked >= settings.steps or data.time >= max_time:
             break
         if progress is not None and data.time >= next_progress:
-            progress(data.time, status.steps)
+            progress(data.time, steps_walked)
             next_progress += 0.05
-    errors = np.array(all_errors) if all_errors else np.zeros((1, 2))
+    errors = errors[:n_errors] if n_errors else np.zeros((1, 2))
     log = {key: np.asarray(value) for key, value in logs.items()} if settings.log else None
     return WalkResult(
-        steps_walked=status.steps if status else 0,
+        steps_walked=steps_walked,
         fell=bool(fall_reason),
         fall_reason=fall_reason,
         time=float(data.time),
@@ -295,3 +315,19 @@ def simulate_walk(
         gap=sampled.summary(),
         log=log,
     )
+
+
+@njit
+def _rpy_into(rotation_flat, out):
+    """rpy_from_rotation of a row-major 3 × 3 rotation (9,) into ``out`` (bit-equal)."""
+    out[0] = math.atan2(rotation_flat[7], rotation_flat[8])
+    out[1] = math.atan2(-rotation_flat[6], math.hypot(rotation_flat[0], rotation_flat[3]))
+    out[2] = math.atan2(rotation_flat[3], rotation_flat[0])
+
+
+@njit
+def _finite(values):
+    for value in values:  # noqa: SIM110 - an explicit loop compiles to an early exit
+        if not math.isfinite(value):
+            return False
+    return True
