@@ -1,0 +1,226 @@
+"""Closed-loop speed against a minimal peer loop on the same model, in one run.
+
+Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--json]
+
+- peer: a plain Python joint-PD loop on the same MuJoCo model (same options, link collisions
+  on): it tracks the gait's joints (precomputed per tick), switches the stance leg every step
+  duration, and checks falls (pelvis height, tilt, a non-sole body on the ground) every tick.
+  Its sensing is ``data.qpos``/``data.qvel``; no reality gap, no ankle logic;
+- ours: ``simulate_walk`` (compensation on, ankle components + the hip regulator off), ideal
+  profile and hardware profile (flex joints, terrain, sensor noise, delay);
+  both run for the same simulated seconds (ours: the walk of N steps; peer: as long);
+- ratio: our simulated-seconds-per-wall-second over the peer's (targets: ideal >= 0.9,
+  hardware >= 0.5), best of R repeats each;
+- controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
+  and the reference on the readings of a recorded walk, p50 / p99 [µs], ankle components on,
+  with and without the hip regulator (target p99 <= 20 µs);
+- allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
+  check) over 1000 ticks under tracemalloc: net bytes per tick and the transient peak.
+Prints a table and, with --json, one JSON object as the last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+import tracemalloc
+
+import mujoco
+import numpy as np
+
+from exostab.control.compiled import CompiledController
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.trajectory import GaitTrajectory
+from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
+from exostab.gait.gait_file import load_gait
+from exostab.gait.library import default_gait_path
+from exostab.model.description import load_description
+from exostab.model.mjcf import actuated_addresses, build_mujoco_model
+from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.ground_contact import GroundContactCheck
+from exostab.sim.reality_gap import CommandDelay, load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, simulate_walk
+
+
+def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
+    """The minimal peer: (simulated seconds, wall seconds)."""
+    options = sample_gap(load_reality_gap("ideal"), 0).simulation_options(collision_links=True)
+    model = build_mujoco_model(description, options=options)
+    data = mujoco.MjData(model)
+    qpos_adr, dof_adr = actuated_addresses(model, description)
+    trajectory = GaitTrajectory(gait, description)
+    duration = trajectory.step_duration["right"]
+    ticks = int(round(duration / model.opt.timestep))
+    # Desired joints per tick of a step, for each stance leg: the peer does no polynomial work.
+    desired = {
+        stance: [trajectory.setpoint(stance, k / ticks) for k in range(ticks + 1)] for stance in ("left", "right")
+    }
+    q_table = {s: np.array([p.joint_positions for p in v]) for s, v in desired.items()}
+    v_table = {s: np.array([p.joint_velocities for p in v]) for s, v in desired.items()}
+    kp = np.array([j.kp for j in description.joints])
+    kd = np.array([j.kd for j in description.joints])
+    limit = np.array([j.torque_limit for j in description.joints])
+    qpos = qpos_from_coordinates(gait.initial_x)
+    qvel = qvel_from_coordinates(gait.initial_x, gait.initial_xd)
+    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
+    data.qvel[:6], data.qvel[dof_adr] = qvel[:6], qvel[6:]
+    mujoco.mj_forward(model, data)
+    ground = GroundContactCheck(model, description)
+    cos_tilt = math.cos(math.radians(35.0))
+    stance, k = "right", 0
+    n_ticks = int(round(sim_seconds / model.opt.timestep))
+    start = time.perf_counter()
+    for _ in range(n_ticks):
+        q, v = data.qpos[qpos_adr], data.qvel[dof_adr]
+        torques = kp * (q_table[stance][k] - q) + kd * (v_table[stance][k] - v)
+        np.clip(torques, -limit, limit, out=torques)
+        data.ctrl[:] = torques
+        mujoco.mj_step(model, data)
+        k += 1
+        if k > ticks:  # contact switching: the other leg's step
+            stance, k = ("left" if stance == "right" else "right"), 0
+        # Fall checks, as a loop must make them (the peer keeps going: same seconds as ours).
+        _fell = (
+            data.qpos[2] < 0.6
+            or data.xmat[1][8] < cos_tilt
+            or ground.touching_body(model, data) is not None
+            or not np.isfinite(data.qpos[2])
+        )
+    return n_ticks * model.opt.timestep, time.perf_counter() - start
+
+
+def recorded_readings(description, gait, steps: int):
+    """The readings of an ideal walk (copies, as a log keeps them)."""
+    from exostab.control.sensors import ImuReading, SensorReading
+
+    walk = simulate_walk(
+        description, gait, ControllerConfig(), load_reality_gap("ideal"), 0, WalkSettings(steps=steps, log=True)
+    )
+    log = walk.log
+    names = [imu.name for imu in description.imus]
+    return [
+        SensorReading(
+            float(log["time"][k]),
+            log["joint_positions"][k],
+            log["joint_velocities"][k],
+            {n: ImuReading(log[f"{n}_quat"][k], log[f"{n}_gyro"][k], log[f"{n}_accel"][k]) for n in names},
+            {"left": log["load_cells_left"][k], "right": log["load_cells_right"][k]},
+        )
+        for k in range(log["time"].size)
+    ]
+
+
+def tick_percentiles(controller, readings) -> tuple[float, float]:
+    # One buffer for all readings, as in the loop (the layout check is then an identity test).
+    live = readings[0].copy()
+    durations = np.empty(len(readings))
+    for k, reading in enumerate(readings):
+        live.buffer[:] = reading.buffer
+        start = time.perf_counter()
+        controller.tick(live)
+        durations[k] = time.perf_counter() - start
+    return float(np.percentile(durations, 50) * 1e6), float(np.percentile(durations, 99) * 1e6)
+
+
+def hot_path_allocations(description, gait, ticks: int = 1000) -> tuple[float, float]:
+    """(net bytes per tick, transient peak bytes) of read + tick + delay + contact check."""
+    sampled = sample_gap(load_reality_gap("hardware"), 0)
+    plant = sampled.description(description)
+    model = build_mujoco_model(plant, options=sampled.simulation_options(collision_links=True))
+    data = mujoco.MjData(model)
+    qpos_adr, dof_adr = actuated_addresses(model, plant)
+    qpos = qpos_from_coordinates(gait.initial_x)
+    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
+    mujoco.mj_forward(model, data)
+    reader = FootForceReader(model, plant)
+    reader.capture(data)
+    sensors = sampled.sensor_model()
+    controller = CompiledController(gait, description, ControllerConfig())
+    delay = CommandDelay(2)
+    ground = GroundContactCheck(model, description)
+
+    def tick(reading):
+        mujoco.mj_step1(model, data)
+        reading = sensors.read(model, data, plant, reader, out=reading)
+        controller.tick(reading)
+        data.ctrl[:] = delay.push(controller.torques)
+        mujoco.mj_step2(model, data)
+        reader.capture(data)
+        ground.touching_body(model, data)
+        return reading
+
+    reading = None
+    for _ in range(200):  # warm up: compile, bind, first noise batch
+        reading = tick(reading)
+    tracemalloc.start()
+    before, _ = tracemalloc.get_traced_memory()
+    tracemalloc.reset_peak()
+    for _ in range(ticks):
+        reading = tick(reading)
+    after, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return (after - before) / ticks, float(peak - before)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    description = load_description()
+    gait = load_gait(default_gait_path(), description.joint_names)
+    rows: dict[str, object] = {}
+
+    # Warm up numba's compiled kernels (cached on disk after the first run ever).
+    simulate_walk(description, gait, ControllerConfig(), load_reality_gap("ideal"), 0, WalkSettings(steps=1))
+    walks = {}
+    for profile in ("ideal", "hardware"):
+        best = None
+        for _ in range(args.repeats):
+            walk = simulate_walk(
+                description, gait, ControllerConfig(), load_reality_gap(profile), 0, WalkSettings(steps=args.steps)
+            )
+            if best is None or walk.wall_time < best.wall_time:
+                best = walk
+        walks[profile] = best
+    sim_seconds = walks["ideal"].time
+    peer = min((peer_loop(description, gait, sim_seconds) for _ in range(args.repeats)), key=lambda r: r[1])
+    peer_factor = peer[0] / peer[1]
+    print(f"{'closed loop':34s} sim [s]  wall [s]  RT factor  vs peer   (targets: ideal >= 0.9, hardware >= 0.5)")
+    print(f"{'peer: plain joint PD, rigid':34s} {peer[0]:7.2f}  {peer[1]:8.2f}  {peer_factor:8.1f}x")
+    rows["peer"] = {"sim_s": peer[0], "wall_s": peer[1], "rt_factor": peer_factor}
+    for profile, walk in walks.items():
+        factor = walk.time / walk.wall_time
+        ratio = factor / peer_factor
+        print(
+            f"{'ours: ' + profile + ', compensation on':34s} {walk.time:7.2f}  {walk.wall_time:8.2f}  "
+            f"{factor:8.1f}x  {ratio:6.2f}   ({walk.steps_walked} steps)"
+        )
+        rows[f"ours_{profile}"] = {
+            "sim_s": walk.time,
+            "wall_s": walk.wall_time,
+            "rt_factor": factor,
+            "ratio_to_peer": ratio,
+            "steps": walk.steps_walked,
+        }
+
+    readings = recorded_readings(description, gait, min(args.steps, 4))
+    print(f"{'controller tick':34s} p50 [µs]  p99 [µs]   (target p99 <= 20 µs, compiled)")
+    for label, hips in (("ankle on", "off"), ("ankle on + hip regulator", "on")):
+        config = ControllerConfig.from_components("on", hips)
+        for kind, cls in (("compiled", CompiledController), ("reference", AnkleCompensationController)):
+            p50, p99 = tick_percentiles(cls(gait, description, config), readings)
+            print(f"{kind + ', ' + label:34s} {p50:8.1f}  {p99:8.1f}")
+            rows[f"tick_{kind}_{label.replace(' ', '_').replace('+', 'plus')}"] = {"p50_us": p50, "p99_us": p99}
+    net, peak = hot_path_allocations(description, gait)
+    print(f"{'allocations (1000 ticks, hardware)':34s} net {net:.2f} B/tick, transient peak {peak:.0f} B")
+    rows["allocations"] = {"net_bytes_per_tick": net, "peak_bytes": peak}
+    if args.json:
+        print(json.dumps(rows))
+
+
+if __name__ == "__main__":
+    main()
