@@ -1,10 +1,25 @@
-"""Helpers shared by the command modules of the ``exostab`` command line."""
+"""Helpers shared by the command modules of the ``exostab`` command line.
+
+The ``--json`` flag and its printer, progress bars, the ``--model`` arguments and the model
+description they select, and the ``default``-or-file gait argument.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from exostab.gait.gait_file import Gait
+    from exostab.model.description import ExoDescription
+
+PATIENT_MODEL = "patient"
+"""``--model`` value of the empty exoskeleton worn by the de Leva manikin."""
+
+DEFAULT_GAIT = "default"
+"""Gait argument value of the shipped gait."""
 
 
 def add_json(parser: argparse.ArgumentParser) -> None:
@@ -30,3 +45,49 @@ def progress_bar(total: float, unit: str, description: str, initial: float = 0):
         dynamic_ncols=True,
         disable=None,
     )
+
+
+def add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--model``, ``--user-mass`` [kg] and ``--user-height`` [m]; read by :func:`model_description`."""
+    parser.add_argument(
+        "--model",
+        default="atalante_loaded",
+        help="atalante_loaded (default), atalante_empty, patient (empty exo + de Leva manikin), "
+        "or a model TOML file",
+    )
+    parser.add_argument(
+        "--user-mass",
+        type=float,
+        default=65.8,
+        help="user mass in kg for --model patient (default 65.8 = 145 lb)",
+    )
+    parser.add_argument(
+        "--user-height", type=float, default=1.75, help="user stature in m for --model patient (default 1.75)"
+    )
+
+
+def model_description(args: argparse.Namespace) -> ExoDescription:
+    """The model selected by the arguments of :func:`add_model_arguments`."""
+    from exostab.model.description import load_description
+
+    if args.model == PATIENT_MODEL:
+        from exostab.model.patient import Patient, patient_description
+
+        return patient_description(Patient(mass=args.user_mass, height=args.user_height))
+    return load_description(args.model)
+
+
+def gait_path(name: str) -> Path:
+    """``default`` → the shipped gait; anything else is a file path."""
+    if name == DEFAULT_GAIT:
+        from exostab.gait.library import default_gait_path
+
+        return default_gait_path()
+    return Path(name)
+
+
+def load_gait_argument(name: str, description: ExoDescription) -> Gait:
+    """The gait named by a gait argument (see :func:`gait_path`), for the joints of ``description``."""
+    from exostab.gait.gait_file import load_gait
+
+    return load_gait(gait_path(name), description.joint_names)

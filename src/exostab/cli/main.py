@@ -14,34 +14,23 @@ from pathlib import Path
 
 from exostab import __version__
 from exostab.atomic_io import write_text_atomic
-from exostab.cli.common import add_json, emit_json, progress_bar
+from exostab.cli.common import (
+    add_json,
+    add_model_arguments,
+    emit_json,
+    gait_path,
+    load_gait_argument,
+    model_description,
+    progress_bar,
+)
 from exostab.errors import ExostabError
 
-PATIENT_MODEL = "patient"
 PROFILE_CHOICES = "ideal, hardware, hardware_legacy, terrain, imperfections or a TOML file"
 """The names of exostab.sim.reality_gap.BUILTIN_GAPS (tests/test_reality_gap.py checks it), or a file."""
 
 
-def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--model",
-        default="atalante_loaded",
-        help="atalante_loaded (default), atalante_empty, patient (empty exo + de Leva manikin), "
-        "or a model TOML file",
-    )
-    parser.add_argument(
-        "--user-mass",
-        type=float,
-        default=65.8,
-        help="user mass in kg for --model patient (default 65.8 = 145 lb)",
-    )
-    parser.add_argument(
-        "--user-height", type=float, default=1.75, help="user stature in m for --model patient (default 1.75)"
-    )
-
-
 def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
-    _add_model_arguments(parser)
+    add_model_arguments(parser)
     parser.add_argument("--seed", type=int, default=0, help="seed of the random inputs (disturbances, gap)")
     parser.add_argument("--quick", action="store_true", help="short version (fewer seeds, shorter runs)")
     parser.add_argument(
@@ -56,22 +45,12 @@ def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _description(args: argparse.Namespace):
-    from exostab.model.description import load_description
-
-    if args.model == PATIENT_MODEL:
-        from exostab.model.patient import Patient, patient_description
-
-        return patient_description(Patient(mass=args.user_mass, height=args.user_height))
-    return load_description(args.model)
-
-
 def _cmd_model_info(args: argparse.Namespace) -> int:
     import mujoco
 
     from exostab.model.mjcf import build_mujoco_model
 
-    description = _description(args)
+    description = model_description(args)
     model = build_mujoco_model(description)
     print(f"model {description.name}: {description.title}")
     print(
@@ -125,7 +104,7 @@ def _cmd_model_export(args: argparse.Namespace) -> int:
     from exostab.model.mjcf import mjcf_string
     from exostab.model.urdf import urdf_string
 
-    description = _description(args)
+    description = model_description(args)
     text = mjcf_string(description) if args.format == "mjcf" else urdf_string(description)
     path = write_text_atomic(args.path, text)
     print(f"wrote {args.format.upper()} of {description.name} to {path}")
@@ -139,7 +118,7 @@ def _cmd_model_export(args: argparse.Namespace) -> int:
 def _cmd_model_crosscheck(args: argparse.Namespace) -> int:
     from exostab.model.crosscheck import crosscheck_backends
 
-    description = _description(args)
+    description = model_description(args)
     report = crosscheck_backends(description, seeds=args.seeds)
     print(f"cross-check of {description.name}: MuJoCo vs Pinocchio vs adam at {report.seeds} random states")
     print(f"  {'quantity':<36}{'max relative error':>20}")
@@ -166,7 +145,7 @@ def _cmd_model_crosscheck(args: argparse.Namespace) -> int:
 def _cmd_figure_impact_angle(args: argparse.Namespace) -> int:
     from exostab.experiments.impact_angle import write_impact_angle_figure
 
-    description = _description(args)
+    description = model_description(args)
     result = write_impact_angle_figure(description, Path(args.out), max_angle_deg=args.max_angle)
     geometry = result.geometry
     print(f"impact-angle analysis for {description.name}")
@@ -194,24 +173,6 @@ def _cmd_figure_impact_angle(args: argparse.Namespace) -> int:
     return 0
 
 
-DEFAULT_GAIT = "default"
-
-
-def _gait_path(name: str) -> Path:
-    """``default`` → the shipped gait; anything else is a file path."""
-    if name == DEFAULT_GAIT:
-        from exostab.gait.library import default_gait_path
-
-        return default_gait_path()
-    return Path(name)
-
-
-def _load_gait_argument(name: str, description):
-    from exostab.gait.gait_file import load_gait
-
-    return load_gait(_gait_path(name), description.joint_names)
-
-
 def _cmd_gait_optimize(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
@@ -219,13 +180,13 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
     from exostab.gait.gait_file import save_gait
     from exostab.gait.settings import load_gait_config
 
-    description = _description(args)
+    description = model_description(args)
     constraints, transcription = load_gait_config(args.config)
     if args.quiet:
         from dataclasses import replace
 
         transcription = replace(transcription, print_level=0)
-    warm_start = _load_gait_argument(args.warm_start, description) if args.warm_start else None
+    warm_start = load_gait_argument(args.warm_start, description) if args.warm_start else None
     provenance = {
         "command": "exostab " + " ".join(sys.argv[1:])
         if sys.argv and sys.argv[0].endswith("exostab")
@@ -265,10 +226,10 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
 def _cmd_gait_check(args: argparse.Namespace) -> int:
     from exostab.gait.check import check_gait, format_report, plot_gait_check
 
-    description = _description(args)
-    gait = _load_gait_argument(args.gait, description)
+    description = model_description(args)
+    gait = load_gait_argument(args.gait, description)
     report = check_gait(gait, description, samples=args.samples)
-    print(f"gait check of {_gait_path(args.gait)} on {description.name} ({args.samples} samples per step)")
+    print(f"gait check of {gait_path(args.gait)} on {description.name} ({args.samples} samples per step)")
     print(format_report(report))
     figures = plot_gait_check(report, Path(args.plot)) if args.plot else []
     for figure in figures:
@@ -276,7 +237,7 @@ def _cmd_gait_check(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(
             {
-                "gait": str(_gait_path(args.gait)),
+                "gait": str(gait_path(args.gait)),
                 "passed": report.passed,
                 "items": [
                     {
@@ -300,7 +261,7 @@ def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
     from exostab.gait.frost import load_frost_yaml
     from exostab.gait.gait_file import save_gait
 
-    description = _description(args)
+    description = model_description(args)
     gait = load_frost_yaml(args.yaml, description)
     path = save_gait(gait, args.out)
     print(
@@ -315,10 +276,10 @@ def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
 def _cmd_gait_export_frost(args: argparse.Namespace) -> int:
     from exostab.gait.frost import save_frost_yaml
 
-    description = _description(args)
-    gait = _load_gait_argument(args.gait, description)
+    description = model_description(args)
+    gait = load_gait_argument(args.gait, description)
     path = save_frost_yaml(gait, args.out, description)
-    print(f"exported {_gait_path(args.gait)} as FROST Bezier YAML → {path}")
+    print(f"exported {gait_path(args.gait)} as FROST Bezier YAML → {path}")
     if args.json:
         emit_json({"out": str(path)})
     return 0
@@ -333,8 +294,8 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     from exostab.sim.reality_gap import load_reality_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    description = _description(args)
-    gait = _load_gait_argument(args.gait, description)
+    description = model_description(args)
+    gait = load_gait_argument(args.gait, description)
     config = ControllerConfig.from_components(args.ankle, hips=args.hips)
     gap = load_reality_gap(args.profile)
     settings = WalkSettings(steps=args.steps, log=bool(args.log))
@@ -352,7 +313,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     bar.close()
     video = recorder.close() if recorder else None
     print(
-        f"walk: gait {_gait_path(args.gait).name}, ankle {args.ankle}, hips {args.hips}, profile {gap.name}, "
+        f"walk: gait {gait_path(args.gait).name}, ankle {args.ankle}, hips {args.hips}, profile {gap.name}, "
         f"seed {args.seed}"
     )
     outcome = f"fell ({result.fall_reason})" if result.fell else "did not fall"
@@ -392,8 +353,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
     from exostab.sim.reality_gap import load_reality_gap
 
-    description = _description(args)
-    gait = _load_gait_argument(args.gait, description)
+    description = model_description(args)
+    gait = load_gait_argument(args.gait, description)
     gap = load_reality_gap(args.profile)
     variants = dict(VARIANTS)
     if args.hips != "off":
@@ -408,7 +369,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     )
     bar.close()
     print(
-        f"compare: gait {_gait_path(args.gait).name}, profile {gap.name}, {args.seeds} seeds, "
+        f"compare: gait {gait_path(args.gait).name}, profile {gap.name}, {args.seeds} seeds, "
         f"up to {args.steps} steps"
     )
     print(format_table(result))
@@ -439,7 +400,7 @@ def _experiment_context(args: argparse.Namespace, out_dir: Path, progress=None):
     from exostab.experiments.catalog import ExperimentContext
 
     return ExperimentContext(
-        description=_description(args),
+        description=model_description(args),
         out_dir=out_dir,
         seed=args.seed,
         quick=args.quick,
@@ -557,11 +518,11 @@ def build_parser() -> argparse.ArgumentParser:
     model = commands.add_parser("model", help="inspect and export the exoskeleton model")
     model_commands = model.add_subparsers(dest="model_command", required=True)
     info = model_commands.add_parser("info", help="DOFs, masses per body, sensors")
-    _add_model_arguments(info)
+    add_model_arguments(info)
     add_json(info)
     info.set_defaults(handler=_cmd_model_info)
     export = model_commands.add_parser("export", help="write the model as MJCF or URDF")
-    _add_model_arguments(export)
+    add_model_arguments(export)
     export.add_argument("--format", choices=("mjcf", "urdf"), required=True)
     export.add_argument("path", help="output file")
     add_json(export)
@@ -569,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
     crosscheck = model_commands.add_parser(
         "crosscheck", help="MuJoCo vs Pinocchio vs adam agreement at random states (needs Pinocchio)"
     )
-    _add_model_arguments(crosscheck)
+    add_model_arguments(crosscheck)
     crosscheck.add_argument("--seeds", type=int, default=20, help="number of random states")
     crosscheck.add_argument("--tolerance", type=float, default=1e-9, help="pass threshold (relative)")
     add_json(crosscheck)
@@ -578,7 +539,7 @@ def build_parser() -> argparse.ArgumentParser:
     gait = commands.add_parser("gait", help="HZD gait optimisation, checking and FROST interop")
     gait_commands = gait.add_subparsers(dest="gait_command", required=True)
     optimize = gait_commands.add_parser("optimize", help="solve the full-order HZD collocation problem")
-    _add_model_arguments(optimize)
+    add_model_arguments(optimize)
     optimize.add_argument("--config", help="TOML file with [constraints] and [transcription] tables")
     optimize.add_argument("--out", required=True, help="gait file to write (JSON)")
     optimize.add_argument("--warm-start", help="gait file (or 'default') to start from")
@@ -587,27 +548,27 @@ def build_parser() -> argparse.ArgumentParser:
     add_json(optimize)
     optimize.set_defaults(handler=_cmd_gait_optimize)
     check = gait_commands.add_parser("check", help="verify a gait independently (MuJoCo inverse dynamics)")
-    _add_model_arguments(check)
+    add_model_arguments(check)
     check.add_argument("gait", help="gait file, or 'default' for the shipped gait")
     check.add_argument("--samples", type=int, default=200, help="samples per step")
     check.add_argument("--plot", help="directory for figures")
     add_json(check)
     check.set_defaults(handler=_cmd_gait_check)
     frost_in = gait_commands.add_parser("import-frost", help="FROST Bezier YAML (AMBER layout) → gait file")
-    _add_model_arguments(frost_in)
+    add_model_arguments(frost_in)
     frost_in.add_argument("yaml", help="FROST YAML file")
     frost_in.add_argument("--out", required=True, help="gait file to write")
     add_json(frost_in)
     frost_in.set_defaults(handler=_cmd_gait_import_frost)
     frost_out = gait_commands.add_parser("export-frost", help="gait file → FROST Bezier YAML (AMBER layout)")
-    _add_model_arguments(frost_out)
+    add_model_arguments(frost_out)
     frost_out.add_argument("gait", help="gait file, or 'default'")
     frost_out.add_argument("--out", required=True, help="YAML file to write")
     add_json(frost_out)
     frost_out.set_defaults(handler=_cmd_gait_export_frost)
 
     walk = commands.add_parser("walk", help="walk the gait in MuJoCo with the ankle controller")
-    _add_model_arguments(walk)
+    add_model_arguments(walk)
     walk.add_argument("--gait", default="default", help="gait file or 'default'")
     walk.add_argument(
         "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
@@ -627,7 +588,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_json(walk)
     walk.set_defaults(handler=_cmd_walk)
     compare = commands.add_parser("compare", help="walks with vs without ankle compensation over many seeds")
-    _add_model_arguments(compare)
+    add_model_arguments(compare)
     compare.add_argument("--gait", default="default", help="gait file or 'default'")
     compare.add_argument(
         "--profile",
@@ -675,7 +636,7 @@ def build_parser() -> argparse.ArgumentParser:
     figure = commands.add_parser("figure", help="figures of the paper's analyses")
     figure_commands = figure.add_subparsers(dest="figure_command", required=True)
     impact = figure_commands.add_parser("impact-angle", help="COM velocity vs impact angle (Fig. 5)")
-    _add_model_arguments(impact)
+    add_model_arguments(impact)
     impact.add_argument("--out", default="results/impact_angle", help="output directory")
     impact.add_argument("--max-angle", type=float, default=10.0, help="angle range ± in degrees")
     add_json(impact)
