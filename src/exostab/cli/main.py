@@ -13,20 +13,18 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from exostab import __version__
-from exostab.cli import gait, model
+from exostab.cli import gait, model, walk
 from exostab.cli.common import (
     add_json,
     add_model_arguments,
     emit_json,
-    gait_path,
-    load_gait_argument,
     model_description,
     progress_bar,
 )
+from exostab.cli.walk import PROFILE_CHOICES
 from exostab.errors import ExostabError
 
-PROFILE_CHOICES = "ideal, hardware, hardware_legacy, terrain, imperfections or a TOML file"
-"""The names of exostab.sim.reality_gap.BUILTIN_GAPS (tests/test_reality_gap.py checks it), or a file."""
+__all__ = ["PROFILE_CHOICES", "build_parser", "main"]  # PROFILE_CHOICES: tests import it from here
 
 
 def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
@@ -71,116 +69,6 @@ def _cmd_figure_impact_angle(args: argparse.Namespace) -> int:
                 "v_minus_5deg": result.velocity_at_minus_5deg,
                 "png": str(result.png),
                 "csv": str(result.csv),
-            }
-        )
-    return 0
-
-
-def _cmd_walk(args: argparse.Namespace) -> int:
-    import math
-
-    import numpy as np
-
-    from exostab.control.controller import ControllerConfig
-    from exostab.sim.reality_gap import load_reality_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
-
-    description = model_description(args)
-    gait = load_gait_argument(args.gait, description)
-    config = ControllerConfig.from_components(args.ankle, hips=args.hips)
-    gap = load_reality_gap(args.profile)
-    settings = WalkSettings(steps=args.steps, log=bool(args.log))
-    recorder = None
-    if args.video:
-        from exostab.sim.video import VideoRecorder
-
-        recorder = VideoRecorder(args.video)
-    bar = progress_bar(args.steps, "step", f"walk ({args.ankle}, {gap.name}, seed {args.seed})")
-
-    def progress(_time: float, steps: int) -> None:
-        bar.update(steps - bar.n)
-
-    result = simulate_walk(description, gait, config, gap, args.seed, settings, progress, recorder)
-    bar.close()
-    video = recorder.close() if recorder else None
-    print(
-        f"walk: gait {gait_path(args.gait).name}, ankle {args.ankle}, hips {args.hips}, profile {gap.name}, "
-        f"seed {args.seed}"
-    )
-    outcome = f"fell ({result.fall_reason})" if result.fell else "did not fall"
-    print(
-        f"  steps walked: {result.steps_walked} of {args.steps}, {outcome}, {result.time:.2f} s simulated "
-        f"in {result.wall_time:.1f} s ({result.time / max(result.wall_time, 1e-9):.1f}x real time)"
-    )
-    print(
-        f"  pelvis tracking RMS: roll {math.degrees(result.pelvis_roll_rms):.2f} deg, "
-        f"pitch {math.degrees(result.pelvis_pitch_rms):.2f} deg; sensor faults flagged: {result.faults}"
-    )
-    if result.steps:
-        print(f"  {'step':>5}{'stance':>8}{'duration [s]':>14}{'roll RMS [deg]':>16}{'pitch RMS [deg]':>17}")
-        for record in result.steps:
-            print(
-                f"  {record.index:>5}{record.stance:>8}{record.duration:>14.3f}"
-                f"{math.degrees(record.pelvis_roll_rms):>16.2f}{math.degrees(record.pelvis_pitch_rms):>17.2f}"
-            )
-    if args.log and result.log is not None:
-        import io
-
-        from exostab.atomic_io import write_bytes_atomic
-
-        buffer = io.BytesIO()
-        np.savez_compressed(buffer, **result.log)
-        write_bytes_atomic(args.log, buffer.getvalue())
-        print(f"  wrote log {args.log} ({len(result.log['time'])} ticks)")
-    if video:
-        print(f"  wrote video {video}")
-    if args.json:
-        emit_json({**result.summary(), "video": str(video) if video else None, "log": args.log})
-    return 0
-
-
-def _cmd_compare(args: argparse.Namespace) -> int:
-    from exostab.control.hip_regulator import canonical_hips
-    from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
-    from exostab.sim.reality_gap import load_reality_gap
-
-    description = model_description(args)
-    gait = load_gait_argument(args.gait, description)
-    gap = load_reality_gap(args.profile)
-    variants = dict(VARIANTS)
-    if args.hips != "off":
-        variants["with compensation + hips"] = ("on", canonical_hips(args.hips))
-    bar = progress_bar(len(variants) * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
-
-    def progress(done: int, _total: int) -> None:
-        bar.update(done - bar.n)
-
-    result = compare_walks(
-        description, gait, gap, args.seeds, args.steps, args.workers, variants=variants, progress=progress
-    )
-    bar.close()
-    print(
-        f"compare: gait {gait_path(args.gait).name}, profile {gap.name}, {args.seeds} seeds, "
-        f"up to {args.steps} steps"
-    )
-    print(format_table(result))
-    figures = write_compare_figures(result, Path(args.out))
-    for figure in figures:
-        print(f"  wrote {figure}")
-    if args.json:
-        emit_json(
-            {
-                "profile": gap.name,
-                "seeds": args.seeds,
-                "target_steps": args.steps,
-                "variants": [summary.__dict__ for summary in result.summaries],
-                "steps_walked": {
-                    name: [w.steps_walked for w in walks] for name, walks in result.walks.items()
-                },
-                "fall_reasons": {
-                    name: [w.fall_reason for w in walks] for name, walks in result.walks.items()
-                },
-                "figures": [str(f) for f in figures],
             }
         )
     return 0
@@ -310,47 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     gait.register(commands)
 
-    walk = commands.add_parser("walk", help="walk the gait in MuJoCo with the ankle controller")
-    add_model_arguments(walk)
-    walk.add_argument("--gait", default="default", help="gait file or 'default'")
-    walk.add_argument(
-        "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
-    )
-    walk.add_argument("--profile", default="hardware", help=f"reality gap: {PROFILE_CHOICES}")
-    walk.add_argument(
-        "--hips",
-        default="off",
-        help="stabilization beyond the ankles: off (default: the paper's controller), on (the hip "
-        "regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of hip_roll, hip_pitch, "
-        "foot_placement (H-LIP steps, by name only)",
-    )
-    walk.add_argument("--steps", type=int, default=20, help="stop after this many steps")
-    walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
-    walk.add_argument("--video", help="write an MP4 (headless rendering)")
-    walk.add_argument("--log", help="write every sensor and command at the control rate (.npz)")
-    add_json(walk)
-    walk.set_defaults(handler=_cmd_walk)
-    compare = commands.add_parser("compare", help="walks with vs without ankle compensation over many seeds")
-    add_model_arguments(compare)
-    compare.add_argument("--gait", default="default", help="gait file or 'default'")
-    compare.add_argument(
-        "--profile",
-        default="terrain",
-        help=f"reality gap: {PROFILE_CHOICES} (default terrain: the ideal simulator on mm-scale tiles, the "
-        "imperfection that makes joint PD fall; see exostab experiment imperfections)",
-    )
-    compare.add_argument(
-        "--hips",
-        default="off",
-        help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
-        "hip_roll, hip_pitch, foot_placement) as a third variant",
-    )
-    compare.add_argument("--seeds", type=int, default=20, help="seeds per variant")
-    compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")
-    compare.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
-    compare.add_argument("--out", default="results/compare", help="directory for figures")
-    add_json(compare)
-    compare.set_defaults(handler=_cmd_compare)
+    walk.register(commands)
 
     experiment = commands.add_parser("experiment", help="the paper's experiments, one at a time")
     experiment_commands = experiment.add_subparsers(dest="experiment_command", required=True)
