@@ -188,6 +188,7 @@ class CompiledController:
         reference = self.reference
         reference._last = self._last if self._has_last else None
         clean, faults = reference._sanitize_slow(reading)
+        reference._last = None  # this wrapper keeps the last valid reading itself
         self._last.buffer[:] = clean.buffer
         self._has_last = True
         self.faults = tuple(faults)

@@ -1,0 +1,243 @@
+"""The compiled controller (numba kernel) against the readable reference controller.
+
+The reference (:class:`AnkleCompensationController`) is the specification: the kernel must give
+the same torques (to 1e-9 N·m; in practice bit-equal) and the same status on recorded walks of
+both profiles (impacts and the swing/stance blends included) and on random readings, faults
+included; a closed-loop walk with either must be the same walk; and the loop's hot path must
+not allocate per tick.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import tracemalloc
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from exostab.control.compiled import CompiledController, make_controller
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.sensors import ImuReading, SensorLayout, SensorReading
+from exostab.gait.dynamics import qpos_from_coordinates
+from exostab.gait.gait_file import load_gait
+from exostab.gait.library import default_gait_path
+from exostab.model.description import load_description
+from exostab.model.mjcf import actuated_addresses, build_mujoco_model
+from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.ground_contact import GroundContactCheck
+from exostab.sim.reality_gap import CommandDelay, load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, simulate_walk
+
+CONFIGS = {
+    "ankle on": ("on", "off"),
+    "ankle off": ("off", "off"),
+    "pelvis loop only": ("pelvis_loop", "off"),
+    "swing IK + COP filter": ("swing_foot_ik,cop_filter", "off"),
+    "ankle on + hip regulator": ("on", "on"),
+}
+
+
+@functools.cache
+def _model():
+    description = load_description()
+    return description, load_gait(default_gait_path(), description.joint_names)
+
+
+@functools.cache
+def _recorded(profile: str) -> tuple[SensorReading, ...]:
+    """The readings of a 2-step walk (two impacts, two blends) on ``profile``, seed 1."""
+    description, gait = _model()
+    walk = simulate_walk(
+        description, gait, ControllerConfig(), load_reality_gap(profile), 1, WalkSettings(steps=2, log=True)
+    )
+    assert walk.steps_walked == 2
+    log = walk.log
+    names = [imu.name for imu in description.imus]
+    return tuple(
+        SensorReading(
+            float(log["time"][k]),
+            log["joint_positions"][k],
+            log["joint_velocities"][k],
+            {n: ImuReading(log[f"{n}_quat"][k], log[f"{n}_gyro"][k], log[f"{n}_accel"][k]) for n in names},
+            {"left": log["load_cells_left"][k], "right": log["load_cells_right"][k]},
+        )
+        for k in range(log["time"].size)
+    )
+
+
+def _compare(reference, compiled, readings) -> tuple[float, int]:
+    """(max |torque difference| [N·m], ticks whose status differs)."""
+    worst, mismatches = 0.0, 0
+    for reading in readings:
+        a, b = reference.step(reading), compiled.step(reading)
+        worst = max(worst, float(np.abs(a.torques - b.torques).max()))
+        sa, sb = a.status, b.status
+        fields = ("stance", "steps", "impact", "faults", "ik_converged", "ik_iterations", "cop_saturated")
+        same = all(getattr(sa, f) == getattr(sb, f) for f in fields)
+        same = same and (sa.phase == sb.phase or (math.isnan(sa.phase) and math.isnan(sb.phase)))
+        same = same and np.array_equal(sa.desired_pelvis_rpy, sb.desired_pelvis_rpy)
+        mismatches += not same
+    return worst, mismatches
+
+
+@pytest.mark.parametrize("profile", ["ideal", "hardware"])
+@pytest.mark.parametrize("label", list(CONFIGS))
+def test_recorded_walks_give_the_reference_torques(profile, label):
+    description, gait = _model()
+    readings = _recorded(profile)
+    config = ControllerConfig.from_components(*CONFIGS[label])
+    reference = AnkleCompensationController(gait, description, config)
+    compiled = CompiledController(gait, description, config)
+    worst, mismatches = _compare(reference, compiled, readings)
+    assert worst <= 1e-9, f"{profile}, {label}: torques differ by {worst:.3g} N·m"
+    assert mismatches == 0
+
+
+def test_recorded_walk_exercises_impacts_and_blends():
+    # The comparison above means something only if the replay crosses impacts and blends.
+    description, gait = _model()
+    compiled = CompiledController(gait, description, ControllerConfig())
+    impacts = 0
+    for reading in _recorded("hardware"):
+        impacts += compiled.step(reading).status.impact
+    assert impacts == 2
+
+
+@st.composite
+def _readings(draw):
+    """Ten consecutive readings around a recorded one, perturbed, some with faults."""
+    base = draw(st.sampled_from(_recorded("ideal")[::97]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    scale = draw(st.sampled_from([0.0, 0.01, 0.2]))
+    readings = []
+    time = base.time
+    for _ in range(10):
+        reading = base.copy()
+        buffer = reading.buffer
+        time += draw(st.sampled_from([0.001, 0.001, 0.3]))
+        buffer[0] = time
+        buffer[1:] += scale * rng.standard_normal(buffer.size - 1) * np.abs(buffer[1:]).clip(0.1)
+        fault = draw(st.sampled_from(["none", "none", "none", "nan", "spike", "dead_cell", "quat"]))
+        if fault == "nan":
+            buffer[draw(st.integers(1, buffer.size - 1))] = math.nan
+        elif fault == "spike":
+            buffer[draw(st.integers(1, buffer.size - 1))] = 1e4
+        elif fault == "dead_cell":
+            side = draw(st.sampled_from(["left", "right"]))
+            reading.load_cells[side][:, 2] += 300.0
+            reading.load_cells[side][draw(st.integers(0, 3))] = 0.0
+        elif fault == "quat":
+            reading.imus[draw(st.sampled_from(["pelvis_imu", "left_tibia_imu"]))].quat[:] = 0.1
+        readings.append(reading)
+    return readings
+
+
+@settings(max_examples=40, deadline=None)
+@given(readings=_readings(), label=st.sampled_from(list(CONFIGS)))
+def test_random_readings_give_the_reference_torques(readings, label):
+    description, gait = _model()
+    config = ControllerConfig.from_components(*CONFIGS[label])
+    reference = AnkleCompensationController(gait, description, config)
+    compiled = CompiledController(gait, description, config)
+    reference.reset(readings[0].time - 0.5)
+    compiled.reset(readings[0].time - 0.5)
+    worst, mismatches = _compare(reference, compiled, readings)
+    assert worst <= 1e-9
+    assert mismatches == 0
+
+
+@pytest.mark.parametrize("profile", ["ideal", "hardware"])
+def test_closed_loop_walk_is_the_reference_walk(profile):
+    description, gait = _model()
+    walks = [
+        simulate_walk(
+            description,
+            gait,
+            ControllerConfig(),
+            load_reality_gap(profile),
+            2,
+            WalkSettings(steps=2, log=True, compiled=compiled),
+        )
+        for compiled in (True, False)
+    ]
+    assert walks[0].steps_walked == walks[1].steps_walked == 2
+    for key in ("torques", "qpos", "joint_positions", "load_cells_left"):
+        assert np.array_equal(walks[0].log[key], walks[1].log[key]), key
+    assert walks[0].pelvis_roll_rms == walks[1].pelvis_roll_rms
+
+
+def test_foot_placement_runs_the_reference():
+    description, gait = _model()
+    config = ControllerConfig.from_components("on", "hip_roll,hip_pitch,foot_placement")
+    assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
+    assert isinstance(make_controller(gait, description, ControllerConfig()), CompiledController)
+    assert isinstance(
+        make_controller(gait, description, ControllerConfig(), compiled=False), AnkleCompensationController
+    )
+
+
+def test_reading_is_views_on_one_buffer():
+    layout = SensorLayout(12, ("pelvis_imu", "left_tibia_imu"))
+    reading = SensorReading.on_buffer(layout)
+    reading.buffer[:] = np.arange(layout.size)
+    assert reading.time == 0.0
+    assert reading.joint_positions[0] == 1.0 and reading.joint_velocities[0] == 13.0
+    assert reading.imus["left_tibia_imu"].quat[0] == layout.imu("left_tibia_imu")
+    assert reading.load_cells["right"][3, 2] == layout.size - 1
+    copy = reading.copy()
+    reading.buffer[:] = 0.0
+    assert copy.load_cells["right"][3, 2] == layout.size - 1
+    with pytest.raises(ValueError, match="buffer"):
+        SensorReading.on_buffer(layout, np.zeros(3))
+
+
+def test_hot_path_does_not_allocate_per_tick():
+    """Sensor read in place, compiled tick, command delay, contact check: no memory kept per
+    tick over 1000 ticks (hardware profile: noise, bias, quantisation, flex joints, delay)."""
+    description, gait = _model()
+    sampled = sample_gap(load_reality_gap("hardware"), 0)
+    plant = sampled.description(description)
+    model = build_mujoco_model(plant, options=sampled.simulation_options(collision_links=True))
+    data = mujoco.MjData(model)
+    qpos_adr, _ = actuated_addresses(model, plant)
+    qpos = qpos_from_coordinates(gait.initial_x)
+    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
+    mujoco.mj_forward(model, data)
+    reader = FootForceReader(model, plant)
+    reader.capture(data)
+    sensors = sampled.sensor_model()
+    controller = CompiledController(gait, description, ControllerConfig())
+    delay = CommandDelay(2)
+    ground = GroundContactCheck(model, description)
+    reading = None
+
+    def tick(reading):
+        mujoco.mj_step1(model, data)
+        reading = sensors.read(model, data, plant, reader, out=reading)
+        controller.tick(reading)
+        data.ctrl[:] = delay.push(controller.torques)
+        mujoco.mj_step2(model, data)
+        reader.capture(data)
+        ground.touching_body(model, data)
+        return reading
+
+    for _ in range(300):  # compile, bind, allocate the noise batch
+        reading = tick(reading)
+
+    tracemalloc.start()
+    try:
+        before, _ = tracemalloc.get_traced_memory()
+        for _ in range(1000):
+            reading = tick(reading)
+        after, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    # One array kept per tick would be >= 600 kB here, a float per tick 24 kB; a few one-off
+    # blocks (a fault's cleaned reading, interpreter caches) are allowed.
+    assert after - before < 8000, f"{after - before} bytes kept over 1000 ticks"
+    # And nothing accumulates transiently either (a per-tick list of arrays would).
+    assert peak - before < 400_000
