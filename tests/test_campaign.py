@@ -370,7 +370,7 @@ def test_cop_monitor_counts_single_support_only(description):
 
         wrenches = np.zeros((2, 6))
 
-        def sole_wrenches(self, data):
+        def sole_wrenches(self, data, out=None):
             return self.wrenches
 
     reader = Reader()

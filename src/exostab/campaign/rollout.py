@@ -19,6 +19,7 @@ import numpy as np
 from exostab.campaign.sampling import plan_rollout, realise_gap
 from exostab.campaign.spec import CampaignSpec
 from exostab.control.controller import ControllerConfig
+from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.walker import WalkSettings, simulate_walk
@@ -110,45 +111,73 @@ class CopMonitor:
         ]
         self._reader = reader
         self._period = control_period
-        self._histogram = [0] * int(round(1.5 / COP_BIN))
-        self.max_x = 0.0
-        self.max_y = 0.0
-        self.max_ratio = 0.0
-        self.edge_time = 0.0
+        self._half = np.array(self._half_extents, dtype=float)
+        self._wrenches = np.zeros((len(description.feet), 6))
+        # max |x|, max |y|, max ratio, edge time; and the ratio histogram.
+        self._state = np.zeros(4)
+        self._histogram = np.zeros(int(round(1.5 / COP_BIN)), dtype=np.int64)
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self._reader is None:
             self._reader = FootForceReader(model, self._description)
-        wrenches = self._reader.sole_wrenches(data)
-        loaded_feet = np.flatnonzero(wrenches[:, 2] >= LOADED_FOOT_FORCE)
-        if loaded_feet.size != 1:
-            return  # no support or double support
-        k = int(loaded_feet[0])
-        hx, hy = self._half_extents[k]
-        fz = wrenches[k, 2]
-        x = abs(wrenches[k, 4] / fz)
-        y = abs(wrenches[k, 3] / fz)
-        ratio = max(x / hx, y / hy)
-        self.max_x = max(self.max_x, x)
-        self.max_y = max(self.max_y, y)
-        self.max_ratio = max(self.max_ratio, ratio)
-        self._histogram[min(int(ratio / COP_BIN), len(self._histogram) - 1)] += 1
-        if ratio >= COP_EDGE:
-            self.edge_time += self._period
+        wrenches = self._reader.sole_wrenches(data, out=self._wrenches)
+        _cop_update(wrenches, self._half, self._state, self._histogram, self._period)
+
+    @property
+    def max_x(self) -> float:
+        """Max |COP x| [m] in single support."""
+        return float(self._state[0])
+
+    @property
+    def max_y(self) -> float:
+        """Max |COP y| [m] in single support."""
+        return float(self._state[1])
+
+    @property
+    def max_ratio(self) -> float:
+        """Max excursion ratio [-]."""
+        return float(self._state[2])
+
+    @property
+    def edge_time(self) -> float:
+        """Time [s] with the ratio ≥ :data:`COP_EDGE`."""
+        return float(self._state[3])
 
     @property
     def ratio_p95(self) -> float:
         """95th percentile of the excursion ratio over the single-support ticks [-] (upper edge
         of its histogram bin; NaN without single support)."""
-        total = sum(self._histogram)
+        total = int(self._histogram.sum())
         if total == 0:
             return math.nan
         running = 0
-        for k, count in enumerate(self._histogram):
+        for k, count in enumerate(self._histogram.tolist()):
             running += count
             if running >= 0.95 * total:
                 return (k + 1) * COP_BIN
         return math.nan
+
+
+@njit
+def _cop_update(wrenches, half, state, histogram, period):
+    """One tick of :class:`CopMonitor` (compiled: it runs at every control tick of a rollout)."""
+    loaded, k = 0, -1
+    for foot in range(wrenches.shape[0]):
+        if wrenches[foot, 2] >= LOADED_FOOT_FORCE:
+            loaded += 1
+            k = foot
+    if loaded != 1:
+        return  # no support or double support
+    fz = wrenches[k, 2]
+    x = abs(wrenches[k, 4] / fz)
+    y = abs(wrenches[k, 3] / fz)
+    ratio = max(x / half[k, 0], y / half[k, 1])
+    state[0] = max(state[0], x)
+    state[1] = max(state[1], y)
+    state[2] = max(state[2], ratio)
+    histogram[min(int(ratio / COP_BIN), histogram.size - 1)] += 1
+    if ratio >= COP_EDGE:
+        state[3] += period
 
 
 _CACHE: dict[tuple[str, str], tuple[Any, Any]] = {}

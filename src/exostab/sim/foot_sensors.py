@@ -42,35 +42,46 @@ class FootForceReader:
         the forces are not solved yet, which is why a loop that reads its sensors between
         ``mj_step1`` and ``mj_step2`` reads the wrenches captured at the end of the previous
         step (one physics step old, like MuJoCo's acceleration-stage sensors)."""
-        if self._elliptic:
-            # In place, compiled: this runs at every physics step of a walk.
-            ncon = data.ncon
-            contacts = data.contact
-            _elliptic_wrenches(
-                ncon,
-                contacts.geom,
-                contacts.efc_address,
-                contacts.frame,
-                contacts.pos,
-                data.efc_force,
-                data.site_xpos,
-                data.site_xmat,
-                self._geoms,
-                self._sites,
-                self._scratch,
-                self._captured,
-            )
-        else:
-            self._captured = self.sole_wrenches(data)
+        self._captured = self.sole_wrenches(data, out=self._captured)
 
     @property
     def captured(self) -> np.ndarray:
         """(n_feet, 6) wrenches of the last :meth:`capture` (zeros before the first)."""
         return self._captured
 
-    def sole_wrenches(self, data: mujoco.MjData) -> np.ndarray:
+    def sole_wrenches(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
         """(n_feet, 6) ground-on-sole force [N] and torque about the sole origin [N·m], each in
-        its sole frame, in :attr:`sides` order; one pass over the contacts for all feet."""
+        its sole frame, in :attr:`sides` order; one pass over the contacts for all feet. Written
+        into ``out`` when given (no allocation; compiled for the elliptic cone, bit-equal to
+        :meth:`sole_wrenches_numpy`)."""
+        if not self._elliptic:
+            wrenches = self.sole_wrenches_numpy(data)
+            if out is None:
+                return wrenches
+            out[:] = wrenches
+            return out
+        if out is None:
+            out = np.zeros((len(self.sides), 6))
+        contacts = data.contact
+        _elliptic_wrenches(
+            data.ncon,
+            contacts.geom,
+            contacts.efc_address,
+            contacts.frame,
+            contacts.pos,
+            data.efc_force,
+            data.site_xpos,
+            data.site_xmat,
+            self._geoms,
+            self._sites,
+            self._scratch,
+            out,
+        )
+        return out
+
+    def sole_wrenches_numpy(self, data: mujoco.MjData) -> np.ndarray:
+        """:meth:`sole_wrenches` in numpy, for any friction cone (the reference of the compiled
+        version)."""
         wrenches = np.zeros((len(self.sides), 6))
         ncon = data.ncon
         if not ncon:
