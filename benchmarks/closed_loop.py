@@ -55,7 +55,8 @@ def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
     ticks = int(round(duration / model.opt.timestep))
     # Desired joints per tick of a step, for each stance leg: the peer does no polynomial work.
     desired = {
-        stance: [trajectory.setpoint(stance, k / ticks) for k in range(ticks + 1)] for stance in ("left", "right")
+        stance: [trajectory.setpoint(stance, k / ticks) for k in range(ticks + 1)]
+        for stance in ("left", "right")
     }
     q_table = {s: np.array([p.joint_positions for p in v]) for s, v in desired.items()}
     v_table = {s: np.array([p.joint_velocities for p in v]) for s, v in desired.items()}
@@ -96,7 +97,12 @@ def recorded_readings(description, gait, steps: int):
     from exostab.control.sensors import ImuReading, SensorReading
 
     walk = simulate_walk(
-        description, gait, ControllerConfig(), load_reality_gap("ideal"), 0, WalkSettings(steps=steps, log=True)
+        description,
+        gait,
+        ControllerConfig(),
+        load_reality_gap("ideal"),
+        0,
+        WalkSettings(steps=steps, log=True),
     )
     log = walk.log
     names = [imu.name for imu in description.imus]
@@ -181,7 +187,12 @@ def main() -> None:
         best = None
         for _ in range(args.repeats):
             walk = simulate_walk(
-                description, gait, ControllerConfig(), load_reality_gap(profile), 0, WalkSettings(steps=args.steps)
+                description,
+                gait,
+                ControllerConfig(),
+                load_reality_gap(profile),
+                0,
+                WalkSettings(steps=args.steps),
             )
             if best is None or walk.wall_time < best.wall_time:
                 best = walk
@@ -189,7 +200,8 @@ def main() -> None:
     sim_seconds = walks["ideal"].time
     peer = min((peer_loop(description, gait, sim_seconds) for _ in range(args.repeats)), key=lambda r: r[1])
     peer_factor = peer[0] / peer[1]
-    print(f"{'closed loop':34s} sim [s]  wall [s]  RT factor  vs peer   (targets: ideal >= 0.9, hardware >= 0.5)")
+    targets = "(targets: ideal >= 0.9, hardware >= 0.5)"
+    print(f"{'closed loop':34s} sim [s]  wall [s]  RT factor  vs peer   {targets}")
     print(f"{'peer: plain joint PD, rigid':34s} {peer[0]:7.2f}  {peer[1]:8.2f}  {peer_factor:8.1f}x")
     rows["peer"] = {"sim_s": peer[0], "wall_s": peer[1], "rt_factor": peer_factor}
     for profile, walk in walks.items():
@@ -214,7 +226,10 @@ def main() -> None:
         for kind, cls in (("compiled", CompiledController), ("reference", AnkleCompensationController)):
             p50, p99 = tick_percentiles(cls(gait, description, config), readings)
             print(f"{kind + ', ' + label:34s} {p50:8.1f}  {p99:8.1f}")
-            rows[f"tick_{kind}_{label.replace(' ', '_').replace('+', 'plus')}"] = {"p50_us": p50, "p99_us": p99}
+            rows[f"tick_{kind}_{label.replace(' ', '_').replace('+', 'plus')}"] = {
+                "p50_us": p50,
+                "p99_us": p99,
+            }
     net, peak = hot_path_allocations(description, gait)
     print(f"{'allocations (1000 ticks, hardware)':34s} net {net:.2f} B/tick, transient peak {peak:.0f} B")
     rows["allocations"] = {"net_bytes_per_tick": net, "peak_bytes": peak}

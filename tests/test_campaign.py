@@ -245,6 +245,35 @@ def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference
     _compare(read_results(out), reference[1])
 
 
+def test_a_worker_that_dies_becomes_an_error_row_and_the_run_goes_on(spec, reference, tmp_path, monkeypatch):
+    import multiprocessing
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the injected crash reaches the pool's workers only when they are forked")
+    real = rollout_module.simulate_walk
+    dying_seed = plan_rollout(spec, 5).gap_seed  # rollouts 4 and 5 (both variants of a seed)
+
+    def crash(*args, **kwargs):
+        if args[4] == dying_seed:
+            os._exit(3)  # as a segfault or the OOM killer would: no exception, no row
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(rollout_module, "simulate_walk", crash)
+    summary = run_campaign(spec, tmp_path / "run", workers=2)
+    assert summary.complete and summary.errors == 2
+    rows = read_results(tmp_path / "run").sort_values("index")
+    failed = rows[rows["status"] == "error"]
+    assert list(failed["index"]) == [4, 5]
+    assert failed["error"].str.startswith("WorkerDied").all()
+    _compare(rows[rows["status"] == "ok"], reference[1][~reference[1]["index"].isin([4, 5])])
+
+
+def test_threads_backend_gives_the_same_rows(spec, reference, tmp_path):
+    summary = run_campaign(spec, tmp_path / "run", workers=2, backend="threads")
+    assert summary.complete and summary.errors == 0 and summary.backend == "threads"
+    _compare(read_results(tmp_path / "run").sort_values("index"), reference[1])
+
+
 # --------------------------------------------------------------------------- store and resume
 
 
@@ -301,6 +330,58 @@ def test_ray_backend_gives_the_same_rows(spec, reference, tmp_path):
     summary = run_campaign(spec, out, workers=2, backend="ray", flush_rows=3)
     assert summary.complete and summary.backend == "ray" and summary.errors == 0
     _compare(read_results(out), reference[1])
+
+
+@pytest.mark.slow
+def test_ray_cluster_ships_the_package_and_survives_a_killed_node(spec, reference, tmp_path):
+    """A local multi-node Ray cluster (head without CPUs + two 1-CPU worker nodes): the workers
+    import the exostab that the runtime_env shipped, and killing a node mid-run loses no row."""
+    ray = pytest.importorskip("ray")
+    import threading
+
+    from ray.cluster_utils import Cluster
+
+    from exostab.campaign.runner import package_runtime_env
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    nodes = [cluster.add_node(num_cpus=1) for _ in range(2)]
+    cluster.wait_for_nodes()
+    try:
+        # Where the workers import exostab from: the shipped copy, not the driver's.
+        ray.init(address=cluster.address, runtime_env=package_runtime_env())
+        where = ray.get(ray.remote(lambda: __import__("exostab").__file__).remote())
+        ray.shutdown()
+        import exostab
+
+        assert Path(where).resolve() != Path(exostab.__file__).resolve()
+        assert "runtime_resources" in where
+
+        first_row = threading.Event()
+        result: dict = {}
+
+        def run() -> None:
+            result["summary"] = run_campaign(
+                spec,
+                tmp_path / "run",
+                workers=2,
+                backend="ray",
+                address=cluster.address,
+                flush_rows=1,
+                progress=lambda done, total: done and first_row.set(),
+            )
+
+        thread = threading.Thread(target=run)
+        thread.start()
+        assert first_row.wait(timeout=300)
+        cluster.remove_node(nodes[0])  # its running rollout's worker dies with it
+        thread.join(timeout=600)
+        assert not thread.is_alive()
+    finally:
+        ray.shutdown()
+        cluster.shutdown()
+    summary = result["summary"]
+    assert summary.complete and summary.errors == 0
+    _compare(read_results(tmp_path / "run").sort_values("index"), reference[1])
 
 
 # --------------------------------------------------------------------------- report

@@ -7,9 +7,19 @@ outright loses at most the rows of its current batch, which a rerun recomputes.
 
 - ``local``: ``workers`` = 1 runs in this process (the serial baseline); more use a
   :class:`concurrent.futures.ProcessPoolExecutor` with at most 2 rollouts in flight per worker.
-- ``ray``: ``ray.init(address=...)`` joins a running cluster (exostab must be installed on its
-  nodes); without an address it starts a local Ray instance with ``workers`` CPUs. One task per
-  rollout (1 CPU each); a task whose worker dies is recorded as an error row.
+  A worker process that dies (a crash in native code, the OOM killer) breaks the whole pool: the
+  rollouts that were in flight are then rerun one by one, each in a fresh single-worker pool, so
+  the one that kills its worker becomes an error row and the others their normal rows; the run
+  goes on with a new pool.
+- ``threads``: a thread pool in this process. MuJoCo releases the GIL in ``mj_step`` and the
+  compiled kernels release it too, but the loop's Python holds it; on this project's 2-core
+  machine processes are faster (``python benchmarks/campaign.py --backends local threads``).
+- ``ray``: ``ray.init(address=...)`` joins a running cluster; without an address it starts a
+  local Ray instance with ``workers`` CPUs. The exostab package is shipped to the workers with
+  Ray's ``runtime_env`` (``py_modules``), so the nodes need its dependencies but not exostab
+  itself. One task per rollout (1 CPU each). A task whose worker or node dies is retried by Ray
+  (:data:`RAY_SYSTEM_RETRIES` times, on another node if its node is gone), then recorded as an
+  error row.
 """
 
 from __future__ import annotations
@@ -25,15 +35,14 @@ from typing import Any
 from exostab.campaign.rollout import STATUS_ERROR, error_row, run_rollout
 from exostab.campaign.spec import CampaignSpec
 from exostab.campaign.store import CampaignStore
-from exostab.errors import ConfigError, ExostabError
+from exostab.errors import ConfigError
 
 logger = logging.getLogger(__name__)
 
-BACKENDS = ("local", "ray")
-
-
-class CampaignRunError(ExostabError):
-    """The run could not go on (e.g. a worker process died); rerunning resumes it."""
+BACKENDS = ("local", "threads", "ray")
+RAY_SYSTEM_RETRIES = 3
+"""Times Ray reruns a rollout whose worker process or node died (not one that raised: a rollout
+that raises is already an error row)."""
 
 
 @dataclass(frozen=True)
@@ -67,28 +76,83 @@ def _local_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterato
         return
     pending = iter(indices)
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    in_flight: dict[concurrent.futures.Future, int] = {}
+
+    def submit() -> None:
+        following = next(pending, None)
+        if following is not None:
+            in_flight[pool.submit(run_rollout, spec, following)] = following
+
     try:
+        for _ in range(2 * workers):
+            submit()
+        while in_flight:
+            done, _ = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
+            broken = False
+            for future in done:
+                try:
+                    row = future.result()
+                except concurrent.futures.process.BrokenProcessPool:
+                    broken = True
+                    continue
+                in_flight.pop(future)
+                yield row
+                submit()
+            if broken:
+                # The pool is unusable and every rollout in it is lost: find the culprit.
+                suspects = sorted(in_flight.values())
+                in_flight.clear()
+                pool.shutdown(wait=False, cancel_futures=True)
+                logger.warning("a worker process died; rerunning rollouts %s one by one", suspects)
+                for index in suspects:
+                    yield _isolated_rollout(spec, index)
+                pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+                for _ in range(2 * workers):
+                    submit()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _isolated_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
+    """Rollout ``index`` in a fresh single-worker pool: its row, or an error row if its worker
+    process dies."""
+    with concurrent.futures.ProcessPoolExecutor(max_workers=1) as pool:
+        future = pool.submit(run_rollout, spec, index)
+        try:
+            return future.result()
+        except concurrent.futures.process.BrokenProcessPool:
+            logger.warning("rollout %d killed its worker process", index)
+            return error_row(spec, index, "WorkerDied: the worker process running this rollout died")
+
+
+def _thread_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterator[dict[str, Any]]:
+    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
+        pending = iter(indices)
         in_flight = {}
         for index in pending:
             in_flight[pool.submit(run_rollout, spec, index)] = index
             if len(in_flight) >= 2 * workers:
                 break
-        while in_flight:
-            done, _ = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
-            for future in done:
-                index = in_flight.pop(future)
-                try:
-                    yield future.result()
-                except concurrent.futures.process.BrokenProcessPool as error:
-                    raise CampaignRunError(
-                        f"a worker process died while running rollout {index} or a neighbour ({error}); "
-                        "the rows written so far are kept: rerun the same command to resume"
-                    ) from None
-                following = next(pending, None)
-                if following is not None:
-                    in_flight[pool.submit(run_rollout, spec, following)] = following
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
+        try:
+            while in_flight:
+                done, _ = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in done:
+                    in_flight.pop(future)
+                    yield future.result()  # run_rollout does not raise
+                    following = next(pending, None)
+                    if following is not None:
+                        in_flight[pool.submit(run_rollout, spec, following)] = following
+        finally:
+            for future in in_flight:
+                future.cancel()
+
+
+def package_runtime_env() -> dict[str, Any]:
+    """Ray ``runtime_env`` that ships this exostab package (its source directory) to every
+    worker, so a cluster whose nodes do not have exostab installed can run a campaign."""
+    import exostab
+
+    return {"py_modules": [str(Path(exostab.__file__).resolve().parent)]}
 
 
 def _ray_rows(
@@ -98,13 +162,18 @@ def _ray_rows(
         import ray
     except ImportError:
         raise ConfigError("--backend ray: needs the ray extra (pip install 'exostab[ray]')") from None
+    runtime_env = package_runtime_env()
     if address:
-        ray.init(address=address, logging_level=logging.WARNING)
+        ray.init(address=address, runtime_env=runtime_env, logging_level=logging.WARNING)
     else:
-        ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING)
+        ray.init(
+            num_cpus=workers, include_dashboard=False, runtime_env=runtime_env, logging_level=logging.WARNING
+        )
     try:
         cpus = max(1, int(ray.cluster_resources().get("CPU", workers)))
-        remote = ray.remote(num_cpus=1, max_retries=0)(run_rollout)
+        # Retried only for system failures (a dead worker or node); run_rollout itself returns
+        # an error row instead of raising.
+        remote = ray.remote(num_cpus=1, max_retries=RAY_SYSTEM_RETRIES)(run_rollout)
         spec_ref = ray.put(spec)
         pending = iter(indices)
         in_flight = {}
@@ -149,6 +218,8 @@ def iterate_rows(
         return iter(())
     if backend == "ray":
         return _ray_rows(spec, indices, workers, address)
+    if backend == "threads":
+        return _thread_rows(spec, indices, workers)
     return _local_rows(spec, indices, workers)
 
 

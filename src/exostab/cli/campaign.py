@@ -123,7 +123,12 @@ def _add_commands(commands) -> None:
     run.add_argument(
         "--workers", type=_positive_int, default=None, help="parallel rollouts (default: all CPUs)"
     )
-    run.add_argument("--backend", choices=("local", "ray"), default="local", help="local process pool or Ray")
+    run.add_argument(
+        "--backend",
+        choices=("local", "threads", "ray"),
+        default="local",
+        help="local process pool, a thread pool in this process, or Ray",
+    )
     run.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
     run.add_argument(
         "--flush-rows", type=_positive_int, default=20, help="rows per part file (also flushed every 30 s)"
