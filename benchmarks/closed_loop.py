@@ -100,8 +100,7 @@ def recorded_readings(description, gait, steps: int):
         description,
         gait,
         ControllerConfig(),
-        load_reality_gap("ideal"),
-        0,
+        sample_gap(load_reality_gap("ideal"), 0),
         WalkSettings(steps=steps, log=True),
     )
     log = walk.log
@@ -181,7 +180,9 @@ def main() -> None:
     rows: dict[str, object] = {}
 
     # Warm up numba's compiled kernels (cached on disk after the first run ever).
-    simulate_walk(description, gait, ControllerConfig(), load_reality_gap("ideal"), 0, WalkSettings(steps=1))
+    simulate_walk(
+        description, gait, ControllerConfig(), sample_gap(load_reality_gap("ideal"), 0), WalkSettings(steps=1)
+    )
     walks = {}
     for profile in ("ideal", "hardware"):
         best = None
@@ -190,8 +191,7 @@ def main() -> None:
                 description,
                 gait,
                 ControllerConfig(),
-                load_reality_gap(profile),
-                0,
+                sample_gap(load_reality_gap(profile), 0),
                 WalkSettings(steps=args.steps),
             )
             if best is None or walk.wall_time < best.wall_time:

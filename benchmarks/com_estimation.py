@@ -34,7 +34,7 @@ def walk_errors(profile: str, seed: int, steps: int) -> dict[str, np.ndarray]:
     gait = load_gait(default_gait_path(), description.joint_names)
     gap = load_reality_gap(profile)
     result = simulate_walk(
-        description, gait, ControllerConfig(), gap, seed, WalkSettings(steps=steps, log=True)
+        description, gait, ControllerConfig(), sample_gap(gap, seed), WalkSettings(steps=steps, log=True)
     )
     log = result.log
     sampled = sample_gap(gap, seed)

@@ -21,7 +21,7 @@ from exostab.control.controller import AnkleCompensationController, ControllerCo
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import load_description
-from exostab.sim.reality_gap import load_reality_gap
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
 
 
@@ -40,8 +40,7 @@ def main() -> None:
         description,
         gait,
         ControllerConfig(),
-        load_reality_gap("ideal"),
-        0,
+        sample_gap(load_reality_gap("ideal"), 0),
         WalkSettings(steps=args.steps, log=True),
     )
     log = walk.log
@@ -85,8 +84,7 @@ def main() -> None:
                 description,
                 gait,
                 ControllerConfig.from_components(components),
-                load_reality_gap(profile),
-                1,
+                sample_gap(load_reality_gap(profile), 1),
                 WalkSettings(steps=args.steps),
             )
             loops[f"{profile}, ankle {components}"] = (result.time, result.wall_time, result.steps_walked)

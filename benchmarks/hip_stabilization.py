@@ -31,7 +31,7 @@ from exostab.errors import ExostabError
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import load_description
-from exostab.sim.reality_gap import load_reality_gap
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
 
 DEFAULT_VARIANTS = (
@@ -73,7 +73,7 @@ def _walk(arguments: tuple) -> tuple[str, str, int, int, str, float]:
         gait = load_gait(path, description.joint_names)
         config = ControllerConfig.from_components(ankle, hips, **overrides)
         result = simulate_walk(
-            description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps)
+            description, gait, config, sample_gap(load_reality_gap(profile), seed), WalkSettings(steps=steps)
         )
     except (ExostabError, OSError) as error:
         # A gait that is missing, or that the controller refuses (e.g. its COP needs a window

@@ -33,7 +33,7 @@ def _walk(arguments: tuple) -> PushTrial:
     from exostab.gait.gait_file import load_gait
     from exostab.gait.library import default_gait_path
     from exostab.model.description import load_description
-    from exostab.sim.reality_gap import load_reality_gap
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     direction, push, variant, profile, steps = arguments
@@ -42,7 +42,11 @@ def _walk(arguments: tuple) -> PushTrial:
     gait = load_gait(default_gait_path(), description.joint_names)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
     result = simulate_walk(
-        description, gait, config, load_reality_gap(profile), 0, WalkSettings(steps=steps, pushes=(push,))
+        description,
+        gait,
+        config,
+        sample_gap(load_reality_gap(profile), 0),
+        WalkSettings(steps=steps, pushes=(push,)),
     )
     fell = result.fell or result.steps_walked < steps
     return PushTrial(direction, name, push.impulse, push.start, result.steps_walked, fell)

@@ -224,7 +224,7 @@ def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference
     failing_seed = plan_rollout(spec, 2).gap_seed
 
     def flaky(*args, **kwargs):
-        if args[4] == failing_seed:
+        if args[3].seed == failing_seed:
             raise RuntimeError("injected failure\nsecond line")
         return real(*args, **kwargs)
 
@@ -254,7 +254,7 @@ def test_a_worker_that_dies_becomes_an_error_row_and_the_run_goes_on(spec, refer
     dying_seed = plan_rollout(spec, 5).gap_seed  # rollouts 4 and 5 (both variants of a seed)
 
     def crash(*args, **kwargs):
-        if args[4] == dying_seed:
+        if args[3].seed == dying_seed:
             os._exit(3)  # as a segfault or the OOM killer would: no exception, no row
         return real(*args, **kwargs)
 

@@ -52,7 +52,11 @@ def _recorded(profile: str) -> tuple[SensorReading, ...]:
     """The readings of a 2-step walk (two impacts, two blends) on ``profile``, seed 1."""
     description, gait = _model()
     walk = simulate_walk(
-        description, gait, ControllerConfig(), load_reality_gap(profile), 1, WalkSettings(steps=2, log=True)
+        description,
+        gait,
+        ControllerConfig(),
+        sample_gap(load_reality_gap(profile), 1),
+        WalkSettings(steps=2, log=True),
     )
     assert walk.steps_walked == 2
     log = walk.log
@@ -158,8 +162,7 @@ def test_closed_loop_walk_is_the_reference_walk(profile):
             description,
             gait,
             ControllerConfig(),
-            load_reality_gap(profile),
-            2,
+            sample_gap(load_reality_gap(profile), 2),
             WalkSettings(steps=2, log=True, compiled=compiled),
         )
         for compiled in (True, False)

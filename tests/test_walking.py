@@ -9,14 +9,18 @@ import pytest
 
 from exostab.cli.main import main
 from exostab.control.controller import ControllerConfig
-from exostab.sim.reality_gap import load_reality_gap
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
 
 
 @pytest.fixture(scope="module")
 def ideal_walk(description, gait):
     return simulate_walk(
-        description, gait, ControllerConfig(), load_reality_gap("ideal"), 0, WalkSettings(steps=4, log=True)
+        description,
+        gait,
+        ControllerConfig(),
+        sample_gap(load_reality_gap("ideal"), 0),
+        WalkSettings(steps=4, log=True),
     )
 
 
@@ -44,8 +48,7 @@ def test_uncompensated_walk_is_deterministic(description, gait):
             description,
             gait,
             ControllerConfig.from_components("off"),
-            load_reality_gap("hardware"),
-            3,
+            sample_gap(load_reality_gap("hardware"), 3),
             WalkSettings(steps=3),
         )
         for _ in range(2)

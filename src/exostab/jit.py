@@ -20,7 +20,8 @@ HAVE_NUMBA = _numba_njit is not None
 
 
 def njit(function: Callable[..., Any]) -> Callable[..., Any]:
-    """``numba.njit(cache=True)`` when numba is available, else ``function`` itself."""
+    """``numba.njit(cache=True, nogil=True)`` when numba is available (nogil: threads can run
+    kernels in parallel), else ``function`` itself."""
     if _numba_njit is None:  # pragma: no cover
         return function
-    return _numba_njit(cache=True)(function)
+    return _numba_njit(cache=True, nogil=True)(function)

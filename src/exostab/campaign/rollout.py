@@ -225,11 +225,9 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
             description,
             gait,
             ControllerConfig.from_components(plan.variant.components, hips=plan.variant.hips),
-            spec.gap,
-            plan.gap_seed,
+            realise_gap(spec.gap, plan),
             settings,
             frame_callback=monitor,
-            realisation=realise_gap(spec.gap, plan),
         )
         row.update(
             status=STATUS_OK,

@@ -31,7 +31,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     import numpy as np
 
     from exostab.control.controller import ControllerConfig
-    from exostab.sim.reality_gap import load_reality_gap
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     description = model_description(args)
@@ -49,7 +49,9 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     def progress(_time: float, steps: int) -> None:
         bar.update(steps - bar.n)
 
-    result = simulate_walk(description, gait, config, gap, args.seed, settings, progress, recorder)
+    result = simulate_walk(
+        description, gait, config, sample_gap(gap, args.seed), settings, progress, recorder
+    )
     bar.close()
     video = recorder.close() if recorder else None
     print(

@@ -52,7 +52,7 @@ def _trial(arguments: tuple) -> PushTrial:
     from exostab.gait.gait_file import load_gait
     from exostab.gait.library import default_gait_path
     from exostab.model.description import load_description
-    from exostab.sim.reality_gap import load_reality_gap
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     direction, variant, push, profile, seed, steps, hips = arguments
@@ -60,7 +60,11 @@ def _trial(arguments: tuple) -> PushTrial:
     gait = load_gait(default_gait_path(), description.joint_names)
     config = ControllerConfig.from_components("on", hips=hips if variant == VARIANTS[1] else "off")
     result = simulate_walk(
-        description, gait, config, load_reality_gap(profile), seed, WalkSettings(steps=steps, pushes=(push,))
+        description,
+        gait,
+        config,
+        sample_gap(load_reality_gap(profile), seed),
+        WalkSettings(steps=steps, pushes=(push,)),
     )
     fell = result.fell or result.steps_walked < steps
     return PushTrial(direction, variant, push.impulse, push.start, result.steps_walked, fell)

@@ -37,7 +37,7 @@ from exostab.control.controller import ControllerConfig
 from exostab.control.impact_detector import ImpactDetectorConfig
 from exostab.errors import ConfigError
 from exostab.figures import pyplot, save_figure
-from exostab.sim.reality_gap import FIXED_ONE_TICK_DELAY, RealityGap, ideal_with, load_reality_gap
+from exostab.sim.reality_gap import FIXED_ONE_TICK_DELAY, RealityGap, ideal_with, load_reality_gap, sample_gap
 
 HELD_OUT_GAITS = ("two_domain", "long_step", "short_step", "slow", "fast", "narrow", "frost_like", "patient")
 """Gaits built by ``python benchmarks/build_gaits.py`` into ``results/gaits/<name>.json``."""
@@ -224,7 +224,9 @@ def _walk(arguments: tuple[Scenario, str, int, int, str]) -> tuple[int, bool, st
     description, plant, gait, gap = _load(scenario)
     overrides = {"impact": TIME_BASED_SWITCHING} if scenario.time_switching else {}
     config = ControllerConfig.from_components(components, hips=hips, **overrides)
-    result = simulate_walk(description, gait, config, gap, seed, WalkSettings(steps=steps), plant=plant)
+    result = simulate_walk(
+        description, gait, config, sample_gap(gap, seed), WalkSettings(steps=steps), plant=plant
+    )
     return (
         result.steps_walked,
         result.fell,

@@ -25,7 +25,7 @@ import numpy as np
 from exostab.control.controller import ControllerConfig
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
-from exostab.sim.reality_gap import RealityGap
+from exostab.sim.reality_gap import RealityGap, sample_gap
 from exostab.sim.walker import WalkResult, WalkSettings, simulate_walk
 
 VARIANTS = {"without compensation": "off", "with compensation": "on"}
@@ -66,7 +66,7 @@ def _config(components: str | tuple[str, str]) -> ControllerConfig:
 
 def _run(arguments: tuple) -> WalkResult:
     description, gait, components, gap, seed, settings = arguments
-    return simulate_walk(description, gait, _config(components), gap, seed, settings)
+    return simulate_walk(description, gait, _config(components), sample_gap(gap, seed), settings)
 
 
 def summarize(

@@ -33,7 +33,7 @@ from exostab.model.rotations import rpy_from_rotation
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.push import Push, apply_pushes
-from exostab.sim.reality_gap import CommandDelay, RealityGap, SampledGap, sample_gap
+from exostab.sim.reality_gap import CommandDelay, SampledGap
 
 logger = logging.getLogger(__name__)
 
@@ -128,30 +128,31 @@ def simulate_walk(
     description: ExoDescription,
     gait: Gait,
     controller_config: ControllerConfig,
-    gap: RealityGap,
-    seed: int = 0,
+    realisation: SampledGap,
     settings: WalkSettings | None = None,
     progress: Callable[[float, int], None] | None = None,
     frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
-    realisation: SampledGap | None = None,
     plant: ExoDescription | None = None,
 ) -> WalkResult:
-    """Walk ``gait`` with the controller in MuJoCo under reality gap ``gap`` sampled with ``seed``.
+    """Walk ``gait`` with the controller in MuJoCo under one realised reality gap
+    (``sample_gap(gap, seed)``, or a campaign's chosen values).
 
     The controller is built from the nominal ``description`` (it does not know the gap); the
     simulated model is the sampled one. ``progress(time, steps)`` is called about 20 times per
     simulated second; ``frame_callback(model, data)`` at every control tick (for video, or cheap
-    per-tick metrics). ``realisation``: a ready sampled gap to simulate instead of
-    ``sample_gap(gap, seed)`` (robustness campaigns set chosen parameter values this way).
-    ``plant``: the exoskeleton + user that is simulated, if it is not the one the gait and the
-    controller were made for (e.g. the gait of ``atalante_loaded`` walked by a ``patient`` user);
-    the reality gap perturbs it. The controller keeps ``description``.
+    per-tick metrics). ``plant``: the exoskeleton + user that is simulated, if it is not the one
+    the gait and the controller were made for (e.g. the gait of ``atalante_loaded`` walked by a
+    ``patient`` user); the reality gap perturbs it. The controller keeps ``description``.
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
     impact, ik_converged, cop_saturated, desired and actual pelvis rpy, swing-sole rpy.
     """
     settings = settings or WalkSettings()
-    sampled = realisation if realisation is not None else sample_gap(gap, seed)
+    if not isinstance(realisation, SampledGap):
+        raise ConfigError(
+            f"realisation: expected a SampledGap (sample_gap(gap, seed)), got {type(realisation).__name__}"
+        )
+    sampled = realisation
     if plant is not None and tuple(plant.joint_names) != tuple(description.joint_names):
         raise ConfigError("plant: its joints are not the controller model's (names or order differ)")
     simulated_description = sampled.description(plant if plant is not None else description)
@@ -309,8 +310,8 @@ def simulate_walk(
         pelvis_pitch_rms=float(np.sqrt(np.mean(errors[:, 1] ** 2))),
         steps=tuple(records),
         faults=faults,
-        seed=seed,
-        profile=gap.name,
+        seed=sampled.seed,
+        profile=sampled.gap.name,
         components=_components(controller_config),
         gap=sampled.summary(),
         log=log,
