@@ -22,8 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.model.description import ExoDescription, quat_to_matrix
-
-PREFIX = {"left": "Left", "right": "Right"}
+from exostab.model.side import Side
 
 
 def skew(vector: np.ndarray) -> np.ndarray:
@@ -59,7 +58,7 @@ class AnkleGeometry:
 
     @classmethod
     def from_description(cls, description: ExoDescription, side: str) -> AnkleGeometry:
-        prefix = PREFIX[side]
+        prefix = Side.parse(side).prefix
         imu = next(imu for imu in description.imus if imu.name == f"{side}_tibia_imu")
         if imu.body != f"{prefix}SagittalKneeLink":
             raise ValueError(f"{imu.name} must be on the shank ({prefix}SagittalKneeLink)")

@@ -27,8 +27,7 @@ from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
-
-SIDES = ("left", "right")
+from exostab.model.side import SIDES
 
 
 class CompiledController:

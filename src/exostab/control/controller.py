@@ -28,24 +28,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
+from exostab.control.ankle_kinematics import AnkleGeometry, SwingFootIK
 from exostab.control.com_estimator import ComEstimator
-from exostab.control.cop_filter import CopFilter
 from exostab.control.foot_placement import HlipPlacement
 from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.leg_kinematics import SwingLegIK
-from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
+from exostab.control.pelvis_loop import PelvisImu
 from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
+from exostab.control.stance_ankle import StanceAnkle
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.model.side import SIDES, Side
 
-SIDES = ("left", "right")
-OTHER = {"left": "right", "right": "left"}
 COMPONENTS = ("swing_foot_ik", "pelvis_loop", "cop_filter")
 
 USED_IMUS = ("pelvis_imu", "left_tibia_imu", "right_tibia_imu")
@@ -189,13 +188,28 @@ class AnkleCompensationController:
         self.kp = np.array([j.kp for j in joints]) * self.config.kp_scale
         self.kd = np.array([j.kd for j in joints]) * self.config.kd_scale
         self.torque_limit = np.array([j.torque_limit for j in joints])
-        self.geometry = {side: AnkleGeometry.from_description(description, side) for side in SIDES}
-        self.kinematics = {side: AnkleKinematics(self.geometry[side]) for side in SIDES}
+        self.stance_ankle = {}
+        for side in SIDES:
+            geometry = AnkleGeometry.from_description(description, side)
+            index = [geometry.index_sagittal, geometry.index_henke]
+            self.stance_ankle[side] = StanceAnkle(
+                description,
+                side,
+                self.kp[index],
+                self.kd[index],
+                self.config.pelvis_loop,
+                self.config.cop_filter,
+                self.cop_alpha,
+                self.config.pelvis_kp_scale,
+                self.config.pelvis_kd_scale,
+            )
+        self.geometry = {side: self.stance_ankle[side].geometry for side in SIDES}
+        self.kinematics = {side: self.stance_ankle[side].kinematics for side in SIDES}
         self.ik = {
             side: SwingFootIK(self.kinematics[side], self.config.ik_tolerance, self.config.ik_max_iterations)
             for side in SIDES
         }
-        self.cop = {side: CopFilter.from_description(description, side, self.cop_alpha) for side in SIDES}
+        self.cop = {side: self.stance_ankle[side].cop for side in SIDES}
         self.impact_detector = ImpactDetector(self.config.impact)
         self.pelvis_imu = PelvisImu(description)
         self.hips = HipRegulator(
@@ -227,7 +241,7 @@ class AnkleCompensationController:
 
     def reset(self, time: float = 0.0) -> None:
         """Start a walk at ``time`` [s] on the configured stance leg."""
-        self.stance = self.config.start_stance
+        self.stance = Side.parse(self.config.start_stance, "start_stance")
         self.step_start = time
         self.switch_time = -math.inf
         self.steps = 0
@@ -245,7 +259,7 @@ class AnkleCompensationController:
     @property
     def swing(self) -> str:
         """The current swing side."""
-        return OTHER[self.stance]
+        return self.stance.other
 
     # ------------------------------------------------------------------ faults
 
@@ -372,32 +386,23 @@ class AnkleCompensationController:
         setpoint_rpy: np.ndarray,
         setpoint_rate: np.ndarray,
     ) -> tuple[np.ndarray, bool]:
-        geometry = self.geometry[side]
-        index = [geometry.index_sagittal, geometry.index_henke]
-        q = reading.joint_positions[index]
-        v = reading.joint_velocities[index]
-        kp, kd = self.kp[index], self.kd[index]
-        if self.config.pelvis_loop:
-            rpy, omega_world = self._pelvis_state(reading)
-            axis_sagittal, axis_henke = self.kinematics[side].axes_in_world(
-                self._shank_rotation(reading, side), q[0]
-            )
-            correction, correction_rate = pelvis_loop_correction(
-                rpy, omega_world, setpoint_rpy, setpoint_rate, axis_sagittal, axis_henke
-            )
-            torques = (
-                self.config.pelvis_kp_scale * kp * correction
-                + self.config.pelvis_kd_scale * kd * correction_rate
-            )
-        else:
-            torques = kp * (q_desired[index] - q) + kd * (v_desired[index] - v)
-        saturated = False
-        if self.config.cop_filter:
-            force = reading.load_cells[side].sum(axis=0)
-            result = self.cop[side].filter(float(torques[0]), float(torques[1]), force, float(q[1]))
-            torques = np.array([result.torque_sagittal, result.torque_henke])
-            saturated = result.saturated
-        return torques, saturated
+        ankle = self.stance_ankle[side]
+        index = ankle.index
+
+        def joint_pd() -> np.ndarray:
+            q = reading.joint_positions[index]
+            v = reading.joint_velocities[index]
+            return self.kp[index] * (q_desired[index] - q) + self.kd[index] * (v_desired[index] - v)
+
+        torques, result = ankle.torques(
+            reading,
+            joint_pd,
+            lambda: self._shank_rotation(reading, side),
+            lambda: self._pelvis_state(reading),
+            setpoint_rpy,
+            setpoint_rate,
+        )
+        return torques, result is not None and result.saturated
 
     def _place_swing_foot(
         self, reading: SensorReading, phase: float, q_desired: np.ndarray

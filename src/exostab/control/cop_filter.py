@@ -28,6 +28,7 @@ import numpy as np
 
 from exostab.control.ankle_kinematics import axis_rotation, skew
 from exostab.model.description import ExoDescription, Foot
+from exostab.model.side import Side
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class CopFilter:
     def from_description(
         cls, description: ExoDescription, side: str, alpha: float = 0.8, min_normal_force: float = 30.0
     ) -> CopFilter:
-        prefix = {"left": "Left", "right": "Right"}[side]
+        prefix = Side.parse(side).prefix
         return cls(
             description.foot(side),
             np.asarray(description.body(f"{prefix}SagittalAnkleLink").joint.axis),

@@ -31,6 +31,7 @@ from exostab.control.ankle_kinematics import skew
 from exostab.gait.bezier import bernstein_basis
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.rotations import rpy_from_rotation
+from exostab.model.side import Side
 
 FIT_SAMPLES = 201
 """τ samples per step for the fit."""
@@ -97,7 +98,7 @@ def pelvis_roll_pitch_on_flat_stance(
 def swing_up_in_swing_foot(legs: LegRotations, stance: str, joint_positions: np.ndarray) -> np.ndarray:
     """(x, y) components of the world's up direction in the swing foot frame when the ``stance``
     sole is flat (both 0 when the swing foot is flat too); (2,) or (N, 2)."""
-    swing = "left" if stance == "right" else "right"
+    swing = Side(stance).other
     rotation_stance_in_pelvis = legs.rotation_foot_in_pelvis(stance, joint_positions)
     rotation_swing_in_pelvis = legs.rotation_foot_in_pelvis(swing, joint_positions)
     rotation_swing_in_stance = np.swapaxes(rotation_stance_in_pelvis, -1, -2) @ rotation_swing_in_pelvis

@@ -36,6 +36,7 @@ from exostab.control.selection import select_components
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
 from exostab.model.rotations import rpy_from_rotation
+from exostab.model.side import SIDES
 
 HIP_COMPONENTS = ("hip_roll", "hip_pitch", "foot_placement")
 """Switchable parts of the stabilization beyond the ankles (``--hips``): the hip regulator on
@@ -46,7 +47,6 @@ HIPS_ON = ("hip_roll", "hip_pitch")
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50
 held-out seeds (``python benchmarks/hip_stabilization.py --profile hardware --seeds 100:150
 --steps 100``, see docs/control.md)."""
-PREFIX = {"left": "Left", "right": "Right"}
 _DERIVATIVE_STEP = 1e-6
 """[rad] finite-difference step for ∂(leg angle)/∂q."""
 
@@ -101,9 +101,9 @@ class HipRegulator:
         self._index: dict[str, tuple[int, int]] = {}
         self._rate: dict[str, tuple[float, float]] = {}
         self._range: dict[int, tuple[float, float]] = {}
-        for side in PREFIX:
-            frontal = names.index(f"{PREFIX[side]}FrontalHipJoint")
-            sagittal = names.index(f"{PREFIX[side]}SagittalHipJoint")
+        for side in SIDES:
+            frontal = names.index(f"{side.prefix}FrontalHipJoint")
+            sagittal = names.index(f"{side.prefix}SagittalHipJoint")
             self._index[side] = (frontal, sagittal)
             rates = []
             for axis, index in ((0, frontal), (1, sagittal)):
@@ -134,7 +134,7 @@ class HipRegulator:
         (desired − measured, [rad])."""
         weight_stance = min(max(phase, 0.0), 1.0)
         indices, offsets = [], []
-        for side in PREFIX:
+        for side in SIDES:
             is_stance = side == stance
             # Stance: leg turns by −k e (the pelvis by +k e); swing: leg by +k e.
             sign = -1.0 if is_stance else 1.0

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exostab.control.ankle_kinematics import PREFIX, skew
+from exostab.control.ankle_kinematics import skew
 from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.model.side import Side
 
 IK_JOINTS = (
     "FrontalHipJoint",
@@ -126,7 +127,7 @@ class SwingLegIK:
     ) -> None:
         self.kinematics = LegKinematics(description, side)
         names = description.joint_names
-        self.indices = np.array([names.index(PREFIX[side] + joint) for joint in IK_JOINTS])
+        self.indices = np.array([names.index(Side.parse(side).prefix + joint) for joint in IK_JOINTS])
         chain = list(self.kinematics.joint_indices)
         self._columns = np.array([chain.index(index) for index in self.indices])
         joints = description.joints

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics
-from exostab.control.cop_filter import CopFilter
-from exostab.control.pelvis_loop import PelvisImu, pelvis_loop_correction
+from exostab.control.ankle_kinematics import AnkleGeometry
+from exostab.control.pelvis_loop import PelvisImu
 from exostab.control.sensors import SensorReading
+from exostab.control.stance_ankle import StanceAnkle
 from exostab.model.description import ExoDescription, quat_to_matrix
 
 
@@ -75,8 +75,19 @@ class PoseHoldController:
         self.torque_limit = np.array([j.torque_limit for j in joints])
         geometry = AnkleGeometry.from_description(description, self.config.stance)
         self.ankle = [geometry.index_sagittal, geometry.index_henke]
-        self.kinematics = AnkleKinematics(geometry)
-        self.cop = CopFilter.from_description(description, self.config.stance, self.config.cop_alpha)
+        self.stance_ankle = StanceAnkle(
+            description,
+            self.config.stance,
+            self.kp[self.ankle],
+            self.kd[self.ankle],
+            self.config.pelvis_loop,
+            self.config.cop_filter,
+            self.config.cop_alpha,
+            self.config.pelvis_kp_scale,
+            self.config.pelvis_kd_scale,
+        )
+        self.kinematics = self.stance_ankle.kinematics
+        self.cop = self.stance_ankle.cop
         self.pelvis_imu = PelvisImu(description)
 
     def step(self, reading: SensorReading, dt: float = 0.001) -> PoseHoldCommand:
@@ -84,28 +95,19 @@ class PoseHoldController:
         q, v = reading.joint_positions, reading.joint_velocities
         torques = self.kp * (self.joint_targets - q) - self.kd * v
         stance = self.config.stance
-        if self.config.pelvis_loop:
-            rpy, angular_velocity = self.pelvis_imu.state(reading.imus["pelvis_imu"])
-            shank = self.kinematics.rotation_shank_from_imu(
+        ankle_torques, result = self.stance_ankle.torques(
+            reading,
+            lambda: torques[self.ankle],
+            lambda: self.kinematics.rotation_shank_from_imu(
                 quat_to_matrix(reading.imus[f"{stance}_tibia_imu"].quat)
-            )
-            axis_sagittal, axis_henke = self.kinematics.axes_in_world(shank, q[self.ankle[0]])
-            correction, rate = pelvis_loop_correction(
-                rpy, angular_velocity, self.pelvis_rpy_target, np.zeros(3), axis_sagittal, axis_henke
-            )
-            kp, kd = self.kp[self.ankle], self.kd[self.ankle]
-            torques[self.ankle] = (
-                self.config.pelvis_kp_scale * kp * correction + self.config.pelvis_kd_scale * kd * rate
-            )
+            ),
+            lambda: self.pelvis_imu.state(reading.imus["pelvis_imu"]),
+            self.pelvis_rpy_target,
+            np.zeros(3),
+        )
+        torques[self.ankle] = ankle_torques
         saturated, commanded, applied = False, (np.nan, np.nan), (np.nan, np.nan)
-        if self.config.cop_filter:
-            result = self.cop.filter(
-                float(torques[self.ankle[0]]),
-                float(torques[self.ankle[1]]),
-                reading.load_cells[stance].sum(axis=0),
-                float(q[self.ankle[1]]),
-            )
-            torques[self.ankle] = (result.torque_sagittal, result.torque_henke)
+        if result is not None:
             saturated, commanded, applied = result.saturated, result.cop_commanded, result.cop_applied
         torques = np.clip(np.nan_to_num(torques), -self.torque_limit, self.torque_limit)
         return PoseHoldCommand(torques, saturated, commanded, applied)

@@ -23,6 +23,7 @@ from exostab.errors import ConfigError
 from exostab.gait.bezier import bezier_derivative_coefficients
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
+from exostab.model.side import Side
 from exostab.model.symmetry import joint_relabeling
 
 
@@ -89,7 +90,7 @@ class GaitTrajectory:
             self._add(domain.stance, domain.joint_coefficients, domain.base_coefficients)
         if gait.hybrid_form == "symmetric_one_domain":
             domain = gait.domains[0]
-            other = "left" if domain.stance == "right" else "right"
+            other = Side(domain.stance).other
             self.step_duration[other] = domain.step_duration
             self._add(
                 other,

@@ -26,6 +26,7 @@ from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, Swi
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.mjcf import build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
+from exostab.model.side import Side
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 
@@ -103,7 +104,7 @@ def run_hanging_leg(
     geometry = AnkleGeometry.from_description(description, side)
     kinematics = AnkleKinematics(geometry)
     ik = SwingFootIK(kinematics)
-    prefix = {"left": "Left", "right": "Right"}[side]
+    prefix = Side.parse(side).prefix
     names = description.joint_names
     driven = [names.index(f"{prefix}{j}Joint") for j in ("FrontalHip", "SagittalHip", "SagittalKnee")]
     ankle = [geometry.index_sagittal, geometry.index_henke]

@@ -55,6 +55,7 @@ from exostab.model.anthropometry import (
     total_mass_fraction,
 )
 from exostab.model.description import ExoDescription, Inertial, load_description
+from exostab.model.side import SIDES
 
 MASS_RANGE = (30.0, 150.0)
 """Accepted patient mass in [kg]."""
@@ -70,7 +71,6 @@ FOOT_COM_HEIGHT_FRACTION = 0.0195
 """Height of the foot COM above the plantar surface / stature [-]. An assumption: half the
 lateral-malleolus height of 0.039 × stature (Drillis-Contini segment-length ratios)."""
 
-SIDES = ("Left", "Right")
 
 _Y_AXIS = np.array([0.0, 1.0, 0.0])
 _Z_AXIS = np.array([0.0, 0.0, 1.0])
@@ -285,7 +285,7 @@ def manikin_parts_by_link(
 
     parts: dict[str, tuple[Inertial, ...]] = {}
     positions_hip_in_torso = []
-    for side in SIDES:
+    for side in (s.prefix for s in SIDES):
         thigh, shank, ankle, foot = (
             f"{side}SagittalHipLink",
             f"{side}SagittalKneeLink",

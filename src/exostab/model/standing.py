@@ -17,6 +17,7 @@ from scipy.optimize import least_squares
 from exostab.errors import ExostabError
 from exostab.model.description import ExoDescription
 from exostab.model.mjcf import build_mujoco_model
+from exostab.model.side import Side
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,8 @@ def standing_configuration(
     sides = [foot.side for foot in description.feet]
     sole_sites = [model.site(f"{side}_sole").id for side in sides]
     sole_boxes = [model.geom(f"{side}_sole_box").id for side in sides]
-    prefix = {"left": "Left", "right": "Right"}
     index = {
-        (side, part): _joint_index(description, f"{prefix[side]}{part}Joint")
+        (side, part): _joint_index(description, f"{Side(side).prefix}{part}Joint")
         for side in sides
         for part in ("SagittalHip", "SagittalKnee", "SagittalAnkle", "HenkeAnkle")
     }

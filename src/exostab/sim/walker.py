@@ -12,6 +12,7 @@ from __future__ import annotations
 import collections
 import logging
 import math
+import sys
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ import numpy as np
 from exostab.control.compiled import make_controller
 from exostab.control.controller import COMPONENTS, ControllerConfig
 from exostab.control.hip_regulator import HIP_COMPONENTS
+from exostab.control.sensors import SensorReading
 from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -30,9 +32,11 @@ from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
+from exostab.model.side import Side
+from exostab.sim.closed_loop import Rig, run_closed_loop
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.ground_contact import GroundContactCheck
-from exostab.sim.push import Push, apply_pushes
+from exostab.sim.push import Push
 from exostab.sim.reality_gap import CommandDelay, SampledGap
 
 logger = logging.getLogger(__name__)
@@ -169,8 +173,6 @@ def simulate_walk(
         gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
     )
 
-    substeps = max(1, int(round(settings.control_period / model.opt.timestep)))
-    delay = CommandDelay(sampled.control_delay_ticks)
     actuated_qpos, actuated_dof = actuated_addresses(model, simulated_description)
 
     qpos = qpos_from_coordinates(gait.initial_x)
@@ -200,22 +202,16 @@ def simulate_walk(
     faults = 0
     fall_reason = ""
     logs: dict[str, list] = collections.defaultdict(list) if settings.log else {}
-    start = wallclock.perf_counter()
     next_progress = 0.0
-    reading = None
     steps_walked = 0
     cos_fall_tilt = math.cos(settings.fall_tilt)
-    while True:
-        # Positions and velocities (encoders, IMU orientation, gyros) are those of data.time;
-        # acceleration-stage sensors (accelerometers) and the sole wrenches (→ load cells,
-        # captured after the last step) are one physics step old.
-        mujoco.mj_step1(model, data)
-        # One reading rewritten in place every tick (what a driver hands over).
-        reading = sensor_model.read(model, data, simulated_description, foot_reader, out=reading)
+    xmat = data.xmat
+
+    def control(reading: SensorReading) -> np.ndarray:
+        nonlocal faults, steps_walked, step_first, step_start_time, errors, n_errors
         controller.tick(reading)
         if controller.faults:
             faults += len(controller.faults)
-        xmat = data.xmat
         _rpy_into(xmat[1], rpy)
         desired_rpy = controller.desired_pelvis_rpy
         steps_walked = controller.steps
@@ -226,7 +222,7 @@ def simulate_walk(
             records.append(
                 StepRecord(
                     index=len(records) + 1,
-                    stance="left" if swing_before == "right" else "right",
+                    stance=Side(swing_before).other,
                     duration=data.time - step_start_time,
                     pelvis_roll_rms=float(np.sqrt(np.mean(step[:, 0] ** 2))),
                     pelvis_pitch_rms=float(np.sqrt(np.mean(step[:, 1] ** 2))),
@@ -242,43 +238,13 @@ def simulate_walk(
         errors[n_errors, 1] = rpy[1] - desired_rpy[1]
         n_errors += 1
         if settings.log:
-            status = controller.status()
-            swing_site = sole_sites["left" if status.stance == "right" else "right"]
-            logs["time"].append(data.time)
-            logs["qpos"].append(data.qpos.copy())
-            logs["qvel"].append(data.qvel.copy())
-            # Copies: the reading's buffer and the torques are rewritten at the next tick.
-            logs["joint_positions"].append(reading.joint_positions.copy())
-            logs["joint_velocities"].append(reading.joint_velocities.copy())
-            for name, imu in reading.imus.items():
-                logs[f"{name}_quat"].append(imu.quat.copy())
-                logs[f"{name}_gyro"].append(imu.gyro.copy())
-                logs[f"{name}_accel"].append(imu.accel.copy())
-            for side, cells in reading.load_cells.items():
-                logs[f"load_cells_{side}"].append(cells.copy())
-            logs["torques"].append(controller.torques.copy())
-            logs["stance"].append(0 if status.stance == "right" else 1)
-            logs["phase"].append(status.phase)
-            logs["impact"].append(status.impact)
-            logs["ik_converged"].append(status.ik_converged)
-            logs["cop_saturated"].append(status.cop_saturated)
-            logs["desired_pelvis_rpy"].append(status.desired_pelvis_rpy)
-            logs["pelvis_rpy"].append(rpy.copy())
-            logs["swing_sole_rpy"].append(rpy_from_rotation(data.site_xmat[swing_site].reshape(3, 3)))
+            _log_tick(logs, data, reading, controller, rpy, sole_sites)
+        return controller.torques
 
-        data.ctrl[:] = delay.push(controller.torques)
-        if settings.pushes:
-            apply_pushes(model, data, settings.pushes)
-        # Second half of this step (step1 ran before the reading), then any further substeps.
-        mujoco.mj_step2(model, data)
-        for _ in range(substeps - 1):
-            if settings.pushes:
-                apply_pushes(model, data, settings.pushes)
-            mujoco.mj_step(model, data)
-        foot_reader.capture(data)
+    def after_tick() -> bool:
+        nonlocal fall_reason, next_progress
         if frame_callback is not None:
             frame_callback(model, data)
-
         up = xmat[1, 8]
         if not _finite(data.qpos):
             fall_reason = "simulation diverged (non-finite state)"
@@ -293,11 +259,26 @@ def simulate_walk(
             )
         elif (body := ground_contact.touching_body(model, data)) is not None:
             fall_reason = f"{body} touched the ground"
-        if fall_reason or steps_walked >= settings.steps or data.time >= max_time:
-            break
-        if progress is not None and data.time >= next_progress:
-            progress(data.time, steps_walked)
+        now = data.time
+        if fall_reason or steps_walked >= settings.steps or now >= max_time:
+            return True
+        if progress is not None and now >= next_progress:
+            progress(now, steps_walked)
             next_progress += 0.05
+        return False
+
+    rig = Rig(
+        model,
+        data,
+        simulated_description,
+        sensor_model,
+        foot_reader,
+        settings.control_period,
+        CommandDelay(sampled.control_delay_ticks),
+        settings.pushes,
+    )
+    start = wallclock.perf_counter()
+    run_closed_loop(rig, control, after_tick, max_ticks=sys.maxsize)
     errors = errors[:n_errors] if n_errors else np.zeros((1, 2))
     log = {key: np.asarray(value) for key, value in logs.items()} if settings.log else None
     return WalkResult(
@@ -332,3 +313,30 @@ def _finite(values):
         if not math.isfinite(value):
             return False
     return True
+
+
+def _log_tick(logs: dict, data: mujoco.MjData, reading: SensorReading, controller, rpy, sole_sites) -> None:
+    """Append this tick's values to the walk's logs (copies: the reading's buffer and the
+    controller's torques are rewritten at the next tick)."""
+    status = controller.status()
+    swing_site = sole_sites[Side(status.stance).other]
+    logs["time"].append(data.time)
+    logs["qpos"].append(data.qpos.copy())
+    logs["qvel"].append(data.qvel.copy())
+    logs["joint_positions"].append(reading.joint_positions.copy())
+    logs["joint_velocities"].append(reading.joint_velocities.copy())
+    for name, imu in reading.imus.items():
+        logs[f"{name}_quat"].append(imu.quat.copy())
+        logs[f"{name}_gyro"].append(imu.gyro.copy())
+        logs[f"{name}_accel"].append(imu.accel.copy())
+    for side, cells in reading.load_cells.items():
+        logs[f"load_cells_{side}"].append(cells.copy())
+    logs["torques"].append(controller.torques.copy())
+    logs["stance"].append(0 if status.stance == "right" else 1)
+    logs["phase"].append(status.phase)
+    logs["impact"].append(status.impact)
+    logs["ik_converged"].append(status.ik_converged)
+    logs["cop_saturated"].append(status.cop_saturated)
+    logs["desired_pelvis_rpy"].append(status.desired_pelvis_rpy)
+    logs["pelvis_rpy"].append(rpy.copy())
+    logs["swing_sole_rpy"].append(rpy_from_rotation(data.site_xmat[swing_site].reshape(3, 3)))

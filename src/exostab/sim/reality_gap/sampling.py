@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from exostab.model.description import ExoDescription, Inertial
+from exostab.model.side import SIDES
 from exostab.model.sim_options import (
     ContactSettings,
     FlexJoint,
@@ -33,8 +34,6 @@ from exostab.sim.reality_gap.streams import (
     _STREAM_MASS,
     _STREAM_TERRAIN,
 )
-
-_SIDES = ("Left", "Right")
 
 
 def _rng(seed: int, stream: int) -> np.random.Generator:
@@ -118,7 +117,7 @@ class SampledGap:
 
 def _flex_joints(gap: FlexibilityGap, rng: np.random.Generator) -> tuple[FlexJoint, ...]:
     specs = []
-    for side in _SIDES:
+    for side in (s.prefix for s in SIDES):
         specs.append((f"{side}FrontalHipJoint", (1.0, 0.0, 0.0), "", "hip_frontal"))
         specs.append((f"{side}SagittalAnkleJoint", (0.0, 1.0, 0.0), "y", "ankle"))
         specs.append((f"{side}SagittalAnkleJoint", (1.0, 0.0, 0.0), "x", "ankle"))

@@ -1,0 +1,102 @@
+"""The one closed loop: controller at its rate, physics at ≤ 1 ms, sensors through the reality
+gap's sensor model, commands through the command delay. Every rig runs it: the walker
+(:mod:`exostab.sim.walker`), the single-support stand (:mod:`exostab.experiments.single_support`)
+and the hanging-leg rig (:mod:`exostab.experiments.hanging_leg`).
+
+Per control tick:
+
+1. ``before_tick(data)`` (e.g. drive a platform joint);
+2. ``mj_step1``; the sensors are read then (positions, velocities and orientations of
+   ``data.time``; accelerometers and the sole wrenches one physics step old), into one reading
+   rewritten in place;
+3. ``control(reading) -> torques`` (the rig's controller; see :class:`Controller`);
+4. the torques go through the command delay into ``data.ctrl``; pushes and ``external(data)``
+   (e.g. a hoist) set ``data.xfrc_applied``;
+5. ``mj_step2``, then the remaining physics substeps of the control period;
+6. the sole wrenches are captured for the next reading; ``after_tick()`` returns True to stop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import mujoco
+import numpy as np
+
+from exostab.control.sensors import SensorReading
+from exostab.model.description import ExoDescription
+from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.push import Push, apply_pushes
+from exostab.sim.reality_gap import CommandDelay
+from exostab.sim.reality_gap.sensor_model import SensorModel
+
+
+class Controller(Protocol):
+    """What a closed loop runs: a plain class that knows nothing of the simulator. ``step``
+    returns a command with ``torques`` (n,) [N·m] (and whatever status the controller reports)."""
+
+    def reset(self, time: float = 0.0) -> None: ...
+
+    def step(self, reading: SensorReading, dt: float = 0.001) -> Any: ...
+
+
+@dataclass
+class Rig:
+    """The simulated side of a closed loop: model and data, the plant's description (what the
+    sensors are read from), the sensor model, the foot-force reader, the command delay, pushes
+    and the control period [s]."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    plant: ExoDescription
+    sensors: SensorModel
+    foot_reader: FootForceReader
+    control_period: float
+    delay: CommandDelay | None = None
+    pushes: tuple[Push, ...] = ()
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return max(1, int(round(self.control_period / self.model.opt.timestep)))
+
+
+def run_closed_loop(
+    rig: Rig,
+    control: Callable[[SensorReading], np.ndarray],
+    after_tick: Callable[[], bool],
+    max_ticks: int,
+    before_tick: Callable[[mujoco.MjData], None] | None = None,
+    external: Callable[[mujoco.MjData], None] | None = None,
+) -> int:
+    """Run at most ``max_ticks`` control ticks (see the module docstring); returns the ticks run."""
+    model, data, plant = rig.model, rig.data, rig.plant
+    sensors, foot_reader, delay, pushes = rig.sensors, rig.foot_reader, rig.delay, rig.pushes
+    substeps = rig.substeps
+    reading = None
+    ticks = 0
+    while ticks < max_ticks:
+        if before_tick is not None:
+            before_tick(data)
+        mujoco.mj_step1(model, data)
+        reading = sensors.read(model, data, plant, foot_reader, out=reading)
+        torques = control(reading)
+        data.ctrl[:] = delay.push(torques) if delay is not None else torques
+        if pushes:
+            apply_pushes(model, data, pushes)
+        if external is not None:
+            external(data)
+        mujoco.mj_step2(model, data)
+        for _ in range(substeps - 1):
+            if pushes:
+                apply_pushes(model, data, pushes)
+            if external is not None:
+                external(data)
+            mujoco.mj_step(model, data)
+        foot_reader.capture(data)
+        ticks += 1
+        if after_tick():
+            break
+    return ticks
