@@ -22,11 +22,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
-from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.control.hanging_leg import MODES, HangingLegController
+from exostab.model.description import ExoDescription
 from exostab.model.mjcf import build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
 from exostab.model.side import Side
+from exostab.sim.closed_loop import Rig, run_closed_loop
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 
@@ -92,7 +93,7 @@ def run_hanging_leg(
     description: ExoDescription, mode: str, seed: int = 0, duration: float = 10.0, side: str = "left"
 ) -> HangingLegRun:
     """Simulate the hanging-leg test for ``duration`` [s] with the ankle in ``mode``."""
-    if mode not in ("ik", "joint"):
+    if mode not in MODES:
         raise ValueError(f"mode: expected 'ik' or 'joint', got {mode!r}")
     model = build_mujoco_model(description)
     data = mujoco.MjData(model)
@@ -101,41 +102,28 @@ def run_hanging_leg(
     sensors = sample_gap(load_reality_gap("ideal"), seed).sensor_model()
     reader = FootForceReader(model, description)
     reader.capture(data)
-    geometry = AnkleGeometry.from_description(description, side)
-    kinematics = AnkleKinematics(geometry)
-    ik = SwingFootIK(kinematics)
-    prefix = Side.parse(side).prefix
-    names = description.joint_names
-    driven = [names.index(f"{prefix}{j}Joint") for j in ("FrontalHip", "SagittalHip", "SagittalKnee")]
-    ankle = [geometry.index_sagittal, geometry.index_henke]
-    kp = np.array([j.kp for j in description.joints])
-    kd = np.array([j.kd for j in description.joints])
-    limits = np.array([j.torque_limit for j in description.joints])
     amplitudes, frequencies, phases = _disturbance(np.random.default_rng(seed), duration)
     offsets = np.array([0.0, -0.35, 0.35])  # hip flexed, knee bent, shank about vertical: mid-swing
+    controller = HangingLegController(description, mode, side, offsets, amplitudes, frequencies, phases)
     total_mass = float(model.body_subtreemass[1])
     k_linear, k_angular = HOIST_STIFFNESS
     d_linear = 2 * math.sqrt(k_linear * total_mass)
     d_angular = 2 * math.sqrt(k_angular * 10.0)
-    shank_body = model.body(f"{prefix}SagittalKneeLink").id
+    shank_body = model.body(f"{Side.parse(side).prefix}SagittalKneeLink").id
     foot_site = model.site(f"{side}_sole").id
     time, shank, foot = [], [], []
     failures = 0
-    for _ in range(int(round(duration / model.opt.timestep))):
-        mujoco.mj_step1(model, data)
-        reading = sensors.read(model, data, description, reader)
-        t = reading.time
-        target = np.zeros(model.nu)
-        phase = 2 * math.pi * frequencies * t + phases
-        target[driven] = offsets + (amplitudes * np.sin(phase)).sum(axis=1)
-        if mode == "ik":
-            rotation_imu = quat_to_matrix(reading.imus[f"{side}_tibia_imu"].quat)
-            result = ik.solve(kinematics.rotation_shank_from_imu(rotation_imu))
-            target[ankle] = (result.q_sagittal, result.q_henke)
-            failures += not result.converged
-        torques = kp * (target - reading.joint_positions) - kd * reading.joint_velocities
-        data.ctrl[:] = np.clip(torques, -limits, limits)
-        # The hoist: a spring-damper pulling the pelvis to its pose (position and orientation).
+    now = [0.0]
+
+    def control(reading) -> np.ndarray:
+        nonlocal failures
+        now[0] = reading.time
+        command = controller.step(reading, model.opt.timestep)
+        failures += not command.ik_converged
+        return command.torques
+
+    def hoist(data: mujoco.MjData) -> None:
+        # A spring-damper pulling the pelvis to its pose (position and orientation).
         rotation = data.xmat[1].reshape(3, 3)
         error_rotation = 0.5 * np.array(
             [
@@ -148,11 +136,15 @@ def run_hanging_leg(
             k_linear * (np.array([0.0, 0.0, HOIST_HEIGHT]) - data.xpos[1]) - d_linear * data.qvel[:3]
         )
         data.xfrc_applied[1, 3:] = -k_angular * error_rotation - d_angular * (rotation @ data.qvel[3:6])
-        mujoco.mj_step2(model, data)
-        reader.capture(data)
-        time.append(t)
+
+    def after_tick() -> bool:
+        time.append(now[0])
         shank.append(rpy_from_rotation(data.xmat[shank_body].reshape(3, 3))[:2])
         foot.append(rpy_from_rotation(data.site_xmat[foot_site].reshape(3, 3))[:2])
+        return False
+
+    rig = Rig(model, data, description, sensors, reader, model.opt.timestep)
+    run_closed_loop(rig, control, after_tick, int(round(duration / model.opt.timestep)), external=hoist)
     shank_array, foot_array = np.array(shank), np.array(foot)
     settled = np.asarray(time) >= 1.0  # skip the first second (the hoist settles, the IK locks on)
     return HangingLegRun(

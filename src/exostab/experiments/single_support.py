@@ -29,9 +29,10 @@ from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, mjcf_string
 from exostab.model.rotations import rpy_from_rotation
 from exostab.model.sim_options import ContactSettings, SimulationOptions
+from exostab.sim.closed_loop import Rig, run_closed_loop
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.ground_contact import GroundContactCheck
-from exostab.sim.push import Push, apply_pushes
+from exostab.sim.push import Push
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 
 CONTACT_TIMECONST = 0.02
@@ -131,19 +132,22 @@ def run_single_support(
     steps = int(round(duration / model.opt.timestep))
     logs: dict[str, list] = {key: [] for key in ("time", "cells", "cop", "foot", "pelvis", "platform", "sat")}
     fall_time = math.nan
-    for _ in range(steps):
-        if platform_joint is not None:
-            angle, rate = platform_pitch(data.time)
-            data.qpos[platform_joint.qposadr[0]] = angle
-            data.qvel[platform_joint.dofadr[0]] = rate
-        mujoco.mj_step1(model, data)
-        reading = sensors.read(model, data, description, reader)
-        command = controller.step(reading, model.opt.timestep)
-        data.ctrl[:] = command.torques
-        apply_pushes(model, data, pushes)
-        mujoco.mj_step2(model, data)
-        reader.capture(data)
-        cells = reading.load_cells[STANCE]
+    last: dict[str, object] = {}
+
+    def drive_platform(data: mujoco.MjData) -> None:
+        angle, rate = platform_pitch(data.time)
+        data.qpos[platform_joint.qposadr[0]] = angle
+        data.qvel[platform_joint.dofadr[0]] = rate
+
+    def control(reading) -> np.ndarray:
+        last["reading"] = reading
+        last["command"] = command = controller.step(reading, model.opt.timestep)
+        return command.torques
+
+    def after_tick() -> bool:
+        nonlocal fall_time
+        reading, command = last["reading"], last["command"]
+        cells = reading.load_cells[STANCE].copy()  # the reading is rewritten at the next tick
         logs["time"].append(reading.time)
         logs["cells"].append(cells)
         logs["cop"].append(cell_array.center_of_pressure(cells, min_normal_force=10.0))
@@ -158,7 +162,13 @@ def run_single_support(
             or ground_contact.touching_body(model, data) is not None
         ):
             fall_time = float(data.time)
-            break
+            return True
+        return False
+
+    rig = Rig(model, data, description, sensors, reader, model.opt.timestep, pushes=pushes)
+    run_closed_loop(
+        rig, control, after_tick, steps, before_tick=drive_platform if platform_joint is not None else None
+    )
     return SingleSupportRun(
         time=np.asarray(logs["time"]),
         corner_forces=np.asarray(logs["cells"]),
