@@ -13,7 +13,8 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--json]
   hardware >= 0.5), best of R repeats each;
 - controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
   and the reference on the readings of a recorded walk, p50 / p99 [µs], ankle components on,
-  with and without the hip regulator (target p99 <= 20 µs);
+  with and without the hip regulator (target p99 <= 20 µs), and the reference with the H-LIP foot
+  placement (not compiled);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
   check) over 1000 ticks under tracemalloc: net bytes per tick and the transient peak.
 Prints a table and, with --json, one JSON object as the last line.
@@ -221,9 +222,14 @@ def main() -> None:
 
     readings = recorded_readings(description, gait, min(args.steps, 4))
     print(f"{'controller tick':34s} p50 [µs]  p99 [µs]   (target p99 <= 20 µs, compiled)")
-    for label, hips in (("ankle on", "off"), ("ankle on + hip regulator", "on")):
+    for label, hips in (
+        ("ankle on", "off"),
+        ("ankle on + hip regulator", "on"),
+        ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
+    ):
         config = ControllerConfig.from_components("on", hips)
-        for kind, cls in (("compiled", CompiledController), ("reference", AnkleCompensationController)):
+        kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))
+        for kind, cls in kinds if "foot_placement" not in hips else kinds[1:]:  # placement: not compiled
             p50, p99 = tick_percentiles(cls(gait, description, config), readings)
             print(f"{kind + ', ' + label:34s} {p50:8.1f}  {p99:8.1f}")
             rows[f"tick_{kind}_{label.replace(' ', '_').replace('+', 'plus')}"] = {
