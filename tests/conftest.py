@@ -1,10 +1,11 @@
-"""Shared fixtures: the default description, its models and the shipped gait, built once per
-session."""
+"""Shared fixtures: the default description, its models, the shipped gait and the one-leg
+balance pose, built once per session."""
 
 from __future__ import annotations
 
 import pytest
 
+from exostab.experiments.balance_pose import BalancePose, solve_balance_pose
 from exostab.gait.gait_file import Gait, load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import ExoDescription, load_description
@@ -25,3 +26,10 @@ def mujoco_model(description):
 def gait(description) -> Gait:
     """The shipped default gait."""
     return load_gait(default_gait_path(), description.joint_names)
+
+
+@pytest.fixture(scope="session")
+def balance_pose(description) -> BalancePose:
+    """The static one-leg balance pose (paper Fig. 8) of the default description: an NLP solve,
+    shared by the balance-pose tests and the single-support rigs."""
+    return solve_balance_pose(description)

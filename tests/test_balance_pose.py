@@ -9,12 +9,7 @@ import numpy as np
 import pytest
 
 from exostab.cli.main import main
-from exostab.experiments.balance_pose import BalanceSettings, build_balance_problem, solve_balance_pose
-
-
-@pytest.fixture(scope="module")
-def pose(description):
-    return solve_balance_pose(description)
+from exostab.experiments.balance_pose import BalanceSettings, build_balance_problem
 
 
 def test_problem_builds_without_solving(description):
@@ -22,7 +17,8 @@ def test_problem_builds_without_solving(description):
     assert "static" in problem["blocks"] and problem["lbg"].size == problem["nlp"]["g"].shape[0]
 
 
-def test_pose_is_balanced_on_the_right_foot(description, mujoco_model, pose):
+def test_pose_is_balanced_on_the_right_foot(description, mujoco_model, balance_pose):
+    pose = balance_pose
     assert pose.success
     weight = description.total_mass * description.gravity
     assert abs(pose.wrench[2] - weight) < 1e-6 * weight
@@ -44,6 +40,7 @@ def test_pose_is_balanced_on_the_right_foot(description, mujoco_model, pose):
     assert np.all(np.abs(pose.torques) <= limits)
 
 
+@pytest.mark.slow  # solves the pose again (the fixture's solve is shared with the rigs)
 def test_cli_writes_pose_and_image(tmp_path, capsys):
     assert main(["experiment", "balance-pose", "--out", str(tmp_path), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

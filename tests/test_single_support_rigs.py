@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from exostab.control.pose_hold import PoseHoldConfig
-from exostab.experiments.balance_pose import solve_balance_pose
 from exostab.experiments.push_recovery import (
     PushTrial,
     detect_lift_off,
@@ -125,9 +124,8 @@ def test_platform_profile_starts_and_ends_at_rest_and_rate_is_the_derivative():
 
 
 @pytest.fixture(scope="module")
-def loaded():
-    description = load_description("atalante_loaded")
-    return description, solve_balance_pose(description)
+def loaded(description, balance_pose):
+    return description, balance_pose
 
 
 def test_stand_model_with_platform_compiles_and_steps_under_noise():
@@ -156,6 +154,7 @@ def test_pose_is_held_on_the_stand(loaded, cop_filter):
     )
 
 
+@pytest.mark.slow  # 4 pushed trials and 2 example runs on the stand
 def test_push_test_runs_and_filter_keeps_a_moderate_push_flat(loaded):
     description, pose = loaded
     result = run_push_test(description, pose, seed=0, count=1, example_peak_force=180.0)
@@ -171,6 +170,7 @@ def test_push_test_runs_and_filter_keeps_a_moderate_push_flat(loaded):
     assert not lifts["cop_filter"].lifted
 
 
+@pytest.mark.slow  # two runs through a full platform cycle
 def test_tilting_platform_pelvis_loop_keeps_the_pelvis_level(loaded):
     description, pose = loaded
     profile = PlatformProfile(amplitude=math.radians(3.0), period=1.5, cycles=1, start=0.5)
