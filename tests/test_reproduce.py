@@ -28,12 +28,20 @@ def test_catalogue_covers_the_paper_in_order():
     ]
 
 
-def test_reproduce_writes_a_self_contained_report(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "names",
+    [
+        pytest.param(["impact-angle"], id="impact-angle"),
+        # The tilting platform simulates a 4 s platform cycle per mode even in --quick.
+        pytest.param(["impact-angle", "tilting-platform"], id="two", marks=pytest.mark.slow),
+    ],
+)
+def test_reproduce_writes_a_self_contained_report(tmp_path, capsys, names):
     out = tmp_path / "report"
-    command = ["reproduce", "--quick", "--only", "impact-angle,tilting-platform", "--out", str(out), "--json"]
+    command = ["reproduce", "--quick", "--only", ",".join(names), "--out", str(out), "--json"]
     assert main(command) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(payload["verdicts"]) == {"impact-angle", "tilting-platform"}
+    assert set(payload["verdicts"]) == set(names)
     assert all(v in (MATCH, PARTIAL, NO_MATCH) for v in payload["verdicts"].values())
     markdown = (out / "report.md").read_text()
     # Every figure is referenced by a relative path that exists next to the report.
@@ -44,7 +52,7 @@ def test_reproduce_writes_a_self_contained_report(tmp_path, capsys):
             assert f"]({relative})" in markdown
             assert (out / relative).stat().st_size > 10_000
     saved = json.loads((out / "report.json").read_text())
-    assert [e["name"] for e in saved["experiments"]] == ["impact-angle", "tilting-platform"]
+    assert [e["name"] for e in saved["experiments"]] == names
 
 
 def test_unknown_experiment_is_a_one_line_error(tmp_path, capsys):
@@ -54,6 +62,7 @@ def test_unknown_experiment_is_a_one_line_error(tmp_path, capsys):
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow  # the push test on the stand, even --quick: ~1 min
 @pytest.mark.parametrize("name", ["push"])
 def test_experiment_command_prints_json_last(tmp_path, capsys, name):
     assert main(["experiment", name, "--quick", "--out", str(tmp_path), "--json"]) == 0

@@ -170,7 +170,7 @@ def test_push_test_runs_and_filter_keeps_a_moderate_push_flat(loaded):
     assert not lifts["cop_filter"].lifted
 
 
-@pytest.mark.slow  # two runs through a full platform cycle
+@pytest.mark.slow  # a platform cycle in each of two modes
 def test_tilting_platform_pelvis_loop_keeps_the_pelvis_level(loaded):
     description, pose = loaded
     profile = PlatformProfile(amplitude=math.radians(3.0), period=1.5, cycles=1, start=0.5)
