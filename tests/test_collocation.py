@@ -96,6 +96,7 @@ def test_config_file_errors_name_the_field(tmp_path):
         load_gait_config(bad)
 
 
+@pytest.mark.slow  # a second solve, after the coarse one
 def test_warm_re_solve_for_a_new_step_length_is_short(coarse_problem, coarse_result):
     from exostab.gait.collocation import GaitSolver
 

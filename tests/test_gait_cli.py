@@ -40,6 +40,7 @@ def test_shipped_gait_records_how_it_was_made(description):
     assert gait.solver["success"] and gait.solver["max_violation"] < 1e-6
 
 
+@pytest.mark.slow  # the full IPOPT solve of the shipped gait
 def test_shipped_gait_is_reproducible(description, tmp_path, capsys):
     """Re-running the recorded command gives the same gait. IPOPT is deterministic on one
     software stack; across stacks (CasADi/IPOPT/MUMPS/NumPy builds) the converged solutions

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from exostab.experiments.lateral_push import (
     DIRECTIONS,
     PushTrial,
@@ -35,6 +37,7 @@ def test_pushes_are_seeded_and_point_where_named():
     assert set(DIRECTIONS) == {"left", "right", "forward", "backward"}
 
 
+@pytest.mark.slow  # two pushed 3-step walks, the hip variant with foot placement
 def test_a_tiny_run_walks_both_variants_on_the_same_push():
     trials = run_push_trials(1, max_peak=10.0, steps=3, directions=("left",), workers=1)
     assert [t.variant for t in trials] == ["ankle only", "ankle + hips"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from exostab.experiments.scenarios import (
     HELD_OUT_GAITS,
     Scenario,
@@ -29,6 +31,7 @@ def test_scenario_sets_are_well_formed(tmp_path):
     assert any(s.plant == "patient" for s in imperfections)
 
 
+@pytest.mark.slow  # four 2-step walks
 def test_a_tiny_run_walks_both_variants_and_reports_a_missing_gait(tmp_path):
     scenarios = [
         Scenario("ideal"),
