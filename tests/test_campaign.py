@@ -1,6 +1,7 @@
 """Robustness campaigns: spec validation, determinism, crash rows, resume after a killed pool,
 the Ray backend, the report and the CLI, all on one tiny campaign (2 variants × 4 seeds × 2
-steps in the ideal profile with every parameter sampled)."""
+steps in the ideal profile with every parameter sampled). The tests that run the whole campaign
+(or compare against a full run of it) are marked slow; the fast ones use one rollout."""
 
 from __future__ import annotations
 
@@ -79,11 +80,21 @@ def spec(spec_path):
 
 @pytest.fixture(scope="module")
 def reference(spec, tmp_path_factory):
-    """An uninterrupted serial run of the tiny campaign: (results dir, rows)."""
+    """An uninterrupted serial run of the tiny campaign: (results dir, rows). Only slow tests
+    use it (8 rollouts)."""
     out = tmp_path_factory.mktemp("reference") / "run"
     summary = run_campaign(spec, out, workers=1)
     assert summary.complete and summary.ran == spec.rollouts == 8 and summary.errors == 0
     return out, read_results(out)
+
+
+@pytest.fixture(scope="module")
+def partial_run(spec, tmp_path_factory) -> Path:
+    """A results directory that holds rollout 0 only (one part)."""
+    out = tmp_path_factory.mktemp("partial") / "run"
+    with CampaignStore(out, spec) as store:
+        store.write_part([run_rollout(spec, 0)])
+    return out
 
 
 # --------------------------------------------------------------------------- spec and sampling
@@ -189,6 +200,7 @@ def test_invalid_toml_is_one_line(tmp_path):
 # --------------------------------------------------------------------------- rollouts
 
 
+@pytest.mark.slow
 def test_the_same_index_gives_bit_identical_rows(spec, reference):
     _, rows = reference
     for index in (1, 6):
@@ -203,6 +215,7 @@ def test_the_same_index_gives_bit_identical_rows(spec, reference):
                 assert value == recorded[key], key
 
 
+@pytest.mark.slow
 def test_rows_hold_parameters_outcome_and_metrics(spec, reference):
     _, rows = reference
     assert list(rows["index"]) == list(range(8))
@@ -219,6 +232,7 @@ def test_rows_hold_parameters_outcome_and_metrics(spec, reference):
     assert rows.loc[rows["variant"] == "ik+pelvis", "reached_horizon"].all()
 
 
+@pytest.mark.slow
 def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference, tmp_path, monkeypatch):
     real = rollout_module.simulate_walk
     failing_seed = plan_rollout(spec, 2).gap_seed
@@ -248,6 +262,7 @@ def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference
 # --------------------------------------------------------------------------- store and resume
 
 
+@pytest.mark.slow
 def test_resume_after_killing_the_pool_gives_the_uninterrupted_rows(spec_path, reference, tmp_path):
     out = tmp_path / "run"
     command = [sys.executable, "-m", "exostab.cli.main", "campaign", "run", str(spec_path), "--out", str(out)]
@@ -276,8 +291,8 @@ def test_resume_after_killing_the_pool_gives_the_uninterrupted_rows(spec_path, r
     assert sorted(indices) == list(range(8))
 
 
-def test_another_spec_into_the_same_directory_is_refused(reference, tmp_path, capsys):
-    out, _ = reference
+def test_another_spec_into_the_same_directory_is_refused(partial_run, tmp_path, capsys):
+    out = partial_run
     other = tmp_path / "other.toml"
     other.write_text(TINY.replace("seed = 11", "seed = 12"))
     before = sorted(p.name for p in (out / "parts").iterdir())
@@ -295,6 +310,7 @@ def test_a_second_concurrent_run_is_refused(spec, tmp_path):
 # --------------------------------------------------------------------------- Ray
 
 
+@pytest.mark.slow
 def test_ray_backend_gives_the_same_rows(spec, reference, tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "run"
@@ -312,6 +328,7 @@ def test_wilson_interval():
     assert wilson_interval(20, 20)[1] == 1.0 and wilson_interval(0, 0) == (0.0, 1.0)
 
 
+@pytest.mark.slow
 def test_report_summarises_per_variant_and_writes_plots(reference, tmp_path, capsys):
     out, rows = reference
     report = summarize_results(rows, read_manifest(out))
@@ -330,11 +347,8 @@ def test_report_summarises_per_variant_and_writes_plots(reference, tmp_path, cap
     assert json.loads((tmp_path / "report" / "summary.json").read_text())["rows"] == 8
 
 
-def test_report_of_a_partial_campaign_says_so(spec, tmp_path):
-    out = tmp_path / "run"
-    with CampaignStore(out, spec) as store:
-        store.write_part([run_rollout(spec, 0)])
-    report, _ = write_report(out)
+def test_report_of_a_partial_campaign_says_so(partial_run):
+    report, _ = write_report(partial_run)
     assert not report.complete and report.rows == 1 and report.variants[1].rollouts == 0
 
 
