@@ -141,14 +141,18 @@ def test_export_import_export_round_trip(tmp_path, description):
     assert np.max(np.abs(frost_angles - gait.domains[0].base_coefficients[3:])) > 0.01
 
 
-@pytest.mark.parametrize("seed", range(3))
+# Each export refits the base angles (~1 s): one seed in the default run, the others slow.
+@pytest.mark.parametrize(
+    "seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)]
+)
 def test_load_save_load_round_trip(tmp_path, description, seed):
     first = load_frost_yaml(write(tmp_path / "in.yaml", synthetic_document(seed)), description)
     saved = save_frost_yaml(first, tmp_path / "out" / "gait.yaml")
     second = load_frost_yaml(saved, description)
     assert_same_gait(first, second)
-    # Text may differ in the last digit of the quaternion (rpy ↔ quaternion round-off).
-    exported, again = yaml.safe_load(frost_yaml_string(first)), yaml.safe_load(frost_yaml_string(second))
+    # Text may differ in the last digit of the quaternion (rpy ↔ quaternion round-off). The saved
+    # file is frost_yaml_string(first) (save_frost_yaml writes exactly that text).
+    exported, again = yaml.safe_load(saved.read_text()), yaml.safe_load(frost_yaml_string(second))
     for key in KEYS:
         np.testing.assert_allclose(again[key], exported[key], rtol=0, atol=1e-12)
     assert sorted(p.name for p in saved.parent.iterdir()) == ["gait.yaml"]  # no leftover temp file

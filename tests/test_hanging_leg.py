@@ -6,6 +6,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 
 from exostab.cli.main import main
 from exostab.experiments.hanging_leg import angle_statistics, run_hanging_leg
@@ -31,6 +32,7 @@ def test_ik_keeps_the_foot_flat_while_the_shank_sweeps(description):
     assert without.foot.pitch_max > 5 * with_ik.foot.pitch_max
 
 
+@pytest.mark.slow  # the same two 4 s runs as the test above, through the catalogue and a figure
 def test_cli(tmp_path, capsys):
     assert main(["experiment", "hanging-leg", "--quick", "--out", str(tmp_path), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
