@@ -39,6 +39,8 @@ def test_log_holds_every_tick_and_impacts_once_per_step(ideal_walk):
 
 
 def test_uncompensated_walk_is_deterministic(description, gait):
+    """Two walks with the same seed in the hardware profile (every effect sampled) agree. Two
+    steps cross an impact and a stance switch; more adds time, not another kind of event."""
     runs = [
         simulate_walk(
             description,
@@ -46,7 +48,7 @@ def test_uncompensated_walk_is_deterministic(description, gait):
             ControllerConfig.from_components("off"),
             load_reality_gap("hardware"),
             3,
-            WalkSettings(steps=3),
+            WalkSettings(steps=2),
         )
         for _ in range(2)
     ]
