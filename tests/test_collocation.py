@@ -1,4 +1,5 @@
-"""The gait NLP: structure without solving, and a coarse solve that converges in CI time."""
+"""The gait NLP: structure without solving, and a coarse solve that converges (it takes ~10 s on
+2 shared cores, so the tests that read it are marked slow)."""
 
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ def test_trapezoidal_structure(description):
     assert block_size(problem, "collocation") == 2 * 6 * 4
 
 
+@pytest.mark.slow
 def test_coarse_solve_converges(coarse_result):
     assert coarse_result.success, coarse_result.status
     assert coarse_result.max_violation < 1e-6
@@ -55,6 +57,7 @@ def test_coarse_solve_converges(coarse_result):
     assert coarse_result.build_time > 0 and coarse_result.solve_time > 0
 
 
+@pytest.mark.slow
 def test_solution_is_periodic_through_the_reset(description, coarse_result):
     gait = coarse_result.gait
     x = gait.nodes["x"]
@@ -63,6 +66,7 @@ def test_solution_is_periodic_through_the_reset(description, coarse_result):
     np.testing.assert_allclose(x[0], mirrored, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_vertical_momentum_balances_over_a_step(description, coarse_problem, coarse_result):
     """Periodic vertical momentum: ∫ Fz dt + impact impulse = m g T (quadrature accuracy)."""
     gait = coarse_result.gait
@@ -76,6 +80,7 @@ def test_vertical_momentum_balances_over_a_step(description, coarse_problem, coa
     assert abs(vertical - weight) < 0.02 * weight
 
 
+@pytest.mark.slow
 def test_gait_constraints_are_met_at_the_nodes(coarse_result):
     gait, limits = coarse_result.gait, GaitConstraints()
     wrench = gait.nodes["wrench"]

@@ -241,9 +241,13 @@ def test_plastic_impact_stops_the_sole_and_dissipates(description, mujoco_model,
     np.testing.assert_allclose(mass @ (impact.qvel - qvel), jacobian.T @ impact.impulse_in_world, atol=1e-9)
 
 
-def test_report_table_and_plots(static_report, tmp_path):
+def test_report_table(static_report):
     text = format_report(static_report)
     assert "swing_clearance" in text and "FAIL" in text and "periodicity_qpos" in text
+
+
+@pytest.mark.slow  # five multi-panel figures: ~4 s of matplotlib
+def test_report_plots(static_report, tmp_path):
     paths = plot_gait_check(static_report, tmp_path / "plots")
     assert len(paths) == 5
     for path in paths:
