@@ -259,6 +259,33 @@ def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference
     _compare(read_results(out), reference[1])
 
 
+def test_a_one_rollout_campaign_runs_and_a_rerun_runs_nothing(tmp_path, capsys):
+    """The runner through the CLI on one rollout (one seed of the "off" variant), in the fast run;
+    the slow tests run the whole tiny campaign (bit-identical rows, crashes, resume, Ray)."""
+    one = TINY.replace("seeds = 4", "seeds = 1").replace(
+        '\n[[variants]]\nname = "ik+pelvis"\ncomponents = "pelvis_loop, swing_foot_ik"\n', ""
+    )
+    path = tmp_path / "one.toml"
+    path.write_text(one)
+    spec = load_campaign_spec(path)
+    assert spec.rollouts == 1 and [v.name for v in spec.variants] == ["off"]
+    out = tmp_path / "run"
+    command = ["campaign", "run", str(path), "--out", str(out), "--workers", "1", "--json"]
+    assert exostab_main(command) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert payload["already_done"] == 0 and payload["ran"] == 1 and payload["errors"] == 0
+    assert payload["complete"]
+    rows = read_results(out)
+    assert list(rows["index"]) == [0] and rows.loc[0, "status"] == "ok"
+    assert rows.loc[0, "spec_hash"] == spec.content_hash and rows.loc[0, "variant"] == "off"
+    assert rows.loc[0, "sim_time"] > 0
+    # A second run finds the row and runs nothing.
+    assert exostab_main(command) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (payload["already_done"], payload["ran"], payload["complete"]) == (1, 0, True)
+    _compare(read_results(out), rows)
+
+
 # --------------------------------------------------------------------------- store and resume
 
 
