@@ -114,6 +114,12 @@ def default_gait(description):
     return load_gait(default_gait_path(), description.joint_names)
 
 
+@pytest.fixture(scope="module")
+def default_exported(description, default_gait) -> str:
+    """The shipped gait as FROST YAML text (one export, ~0.5 s: the base-angle refit)."""
+    return frost_yaml_string(default_gait, description)
+
+
 def flat_stance_sole(kinematics: Kinematics, gait) -> np.ndarray:
     """The stance sole's pose at τ = 0 of ``gait``'s initial state, put flat at z = 0."""
     x = gait.initial_x
@@ -269,10 +275,10 @@ def test_imported_initial_velocity_is_the_files(frost_case):
     np.testing.assert_allclose(xd[:3], document["ffVel"][:3], rtol=0, atol=1e-15)
 
 
-def test_exported_file_is_in_the_lab_conventions(description, kinematics, default_gait):
+def test_exported_file_is_in_the_lab_conventions(kinematics, default_gait, default_exported):
     """The shipped gait exported: its rows read as X-Y-Z angles and lab heights put the stance
     sole-box centre on the lab's floor and reproduce the gait's base."""
-    document = yaml.safe_load(frost_yaml_string(default_gait, description))
+    document = yaml.safe_load(default_exported)
     coeff_b = np.reshape(document["coeff_b"], (6, -1), order="F")
     coeff_jt = np.reshape(document["coeff_jt"], (12, -1), order="F")
     tau = np.linspace(0.0, 1.0, SAMPLES)
@@ -298,12 +304,12 @@ def test_exported_file_is_in_the_lab_conventions(description, kinematics, defaul
 
 
 @pytest.mark.parametrize("case", ["first_principles", "default_exported"])
-def test_gait_check_passes_the_convention_items(frost_case, description, default_gait, tmp_path, case):
+def test_gait_check_passes_the_convention_items(frost_case, description, default_exported, tmp_path, case):
     if case == "first_principles":
         gait = frost_case[1]
     else:
         path = tmp_path / "default.yaml"
-        path.write_text(frost_yaml_string(default_gait, description))
+        path.write_text(default_exported)
         gait = load_frost_yaml(path, description)
     report = check_gait(gait, description)
     failed = [item.name for item in report.items if item.name in CONVENTION_ITEMS and not item.passed]
