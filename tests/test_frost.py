@@ -141,10 +141,10 @@ def test_export_import_export_round_trip(tmp_path, description):
     assert np.max(np.abs(frost_angles - gait.domains[0].base_coefficients[3:])) > 0.01
 
 
-# Each export refits the base angles (~1 s): one seed in the default run, the others slow.
-@pytest.mark.parametrize(
-    "seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)]
-)
+# Two exports per seed (each refits the base angles, ~0.5 s): slow. The default run keeps the
+# round trip of the shipped gait above.
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(3))
 def test_load_save_load_round_trip(tmp_path, description, seed):
     first = load_frost_yaml(write(tmp_path / "in.yaml", synthetic_document(seed)), description)
     saved = save_frost_yaml(first, tmp_path / "out" / "gait.yaml")
@@ -158,7 +158,7 @@ def test_load_save_load_round_trip(tmp_path, description, seed):
     assert sorted(p.name for p in saved.parent.iterdir()) == ["gait.yaml"]  # no leftover temp file
 
 
-@pytest.mark.parametrize("degree", [2, 5])
+@pytest.mark.parametrize("degree", [2, pytest.param(5, marks=pytest.mark.slow)])
 def test_other_bezier_degrees_are_accepted(tmp_path, description, degree):
     path = write(tmp_path / "g.yaml", synthetic_document(4, degree=degree))
     gait = load_frost_yaml(path, description)

@@ -23,6 +23,7 @@ def test_angle_statistics_on_synthetic_data():
     assert math.isclose(stats.roll_range, 0.2, rel_tol=1e-6) and stats.pitch_range == 0.0
 
 
+@pytest.mark.slow  # two 4 s runs; the IK itself is checked fast in test_controller.py
 def test_ik_keeps_the_foot_flat_while_the_shank_sweeps(description):
     with_ik = run_hanging_leg(description, "ik", seed=0, duration=4.0)
     without = run_hanging_leg(description, "joint", seed=0, duration=4.0)
@@ -32,7 +33,7 @@ def test_ik_keeps_the_foot_flat_while_the_shank_sweeps(description):
     assert without.foot.pitch_max > 5 * with_ik.foot.pitch_max
 
 
-@pytest.mark.slow  # the same two 4 s runs as the test above, through the catalogue and a figure
+@pytest.mark.slow  # the same two 4 s runs, through the catalogue and a figure
 def test_cli(tmp_path, capsys):
     assert main(["experiment", "hanging-leg", "--quick", "--out", str(tmp_path), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
