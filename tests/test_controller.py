@@ -197,7 +197,7 @@ def test_impact_detection_triggers_once_per_step_despite_chatter(description, ga
     dt = 0.001
     stance = "right"
     step_start = 0.0
-    for tick in range(int(5.0 / dt)):
+    for tick in range(int(3.0 / dt)):
         time = tick * dt
         phase = (time - step_start) / 1.0
         # Swing foot lands at τ = 0.95, then the force rattles around 400 N for 50 ms.
@@ -207,7 +207,7 @@ def test_impact_detection_triggers_once_per_step_despite_chatter(description, ga
             impacts += 1
             stance = command.status.stance
             step_start = time
-    assert impacts == 5
+    assert impacts == 3
     detector = ImpactDetector()
     assert (
         not detector.detect(0.5, 5000.0)

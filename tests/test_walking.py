@@ -56,10 +56,11 @@ def test_uncompensated_walk_is_deterministic(description, gait):
 
 
 def test_walk_cli_json(capsys):
-    assert main(["walk", "--profile", "ideal", "--steps", "2", "--json"]) == 0
+    """The command and its JSON; one step is enough (the walking itself is checked above)."""
+    assert main(["walk", "--profile", "ideal", "--steps", "1", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert payload["steps_walked"] == 2 and not payload["fell"]
-    assert len(payload["per_step"]) == 2
+    assert payload["steps_walked"] == 1 and not payload["fell"]
+    assert len(payload["per_step"]) == 1
 
 
 def test_walk_cli_rejects_an_unknown_component(capsys):
