@@ -39,8 +39,10 @@ def test_log_holds_every_tick_and_impacts_once_per_step(ideal_walk):
 
 
 def test_uncompensated_walk_is_deterministic(description, gait):
-    """Two walks with the same seed in the hardware profile (every effect sampled) agree. Two
-    steps cross an impact and a stance switch; more adds time, not another kind of event."""
+    """Two walks with the same seed in the hardware profile (every effect on: flexibility,
+    mass, contact, terrain, sensors, delay) agree. One step, up to its impact, draws from every
+    effect; more steps add time, not another kind of draw. The slow campaign tests compare whole
+    rollouts bit for bit."""
     runs = [
         simulate_walk(
             description,
@@ -48,7 +50,7 @@ def test_uncompensated_walk_is_deterministic(description, gait):
             ControllerConfig.from_components("off"),
             load_reality_gap("hardware"),
             3,
-            WalkSettings(steps=2),
+            WalkSettings(steps=1),
         )
         for _ in range(2)
     ]
