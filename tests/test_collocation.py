@@ -41,6 +41,7 @@ def test_problem_structure_without_solving(coarse_problem):
     assert np.all(coarse_problem.lbx <= coarse_problem.x0) and np.all(coarse_problem.x0 <= coarse_problem.ubx)
 
 
+@pytest.mark.slow  # a second NLP build (~1 s) for the other transcription
 def test_trapezoidal_structure(description):
     problem = build_gait_problem(
         description, GaitConstraints(), Transcription(intervals=4, collocation="trapezoidal", print_level=0)

@@ -320,6 +320,7 @@ def test_refit_keeps_the_rotations_and_rates(description, seed):
     assert max(old) > 10 * max(error)
 
 
+@pytest.mark.slow  # a refit of the shipped gait's base (~0.5 s); the round trip above stays fast
 def test_export_is_the_inverse_of_the_import(description):
     gait = default_gait(description)
     base = gait.domains[0].base_coefficients
@@ -331,6 +332,7 @@ def test_export_is_the_inverse_of_the_import(description):
     assert imported.angle_residual < 1e-3
 
 
+@pytest.mark.slow  # a refit (~0.5 s) for an edge case
 def test_angle_rows_across_the_pi_branch(description):
     """Yaw crossing ±π stays continuous, and the round trips still close."""
     base = np.zeros((6, 8))

@@ -68,6 +68,7 @@ def test_broken_gait_fails_the_check(description, tmp_path, capsys):
     assert failing
 
 
+@pytest.mark.slow  # the FROST round trip is checked fast in test_frost.py; this is its CLI
 def test_frost_export_import_round_trip(description, tmp_path, capsys):
     yaml_path = tmp_path / "gait.yaml"
     assert main(["gait", "export-frost", "default", "--out", str(yaml_path)]) == 0

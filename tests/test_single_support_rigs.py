@@ -140,7 +140,7 @@ def test_stand_model_with_platform_compiles_and_steps_under_noise():
     assert model.joint("platform_pitch").id >= 0
 
 
-@pytest.mark.parametrize("cop_filter", [False, True])
+@pytest.mark.parametrize("cop_filter", [pytest.param(False, marks=pytest.mark.slow), True])
 def test_pose_is_held_on_the_stand(loaded, cop_filter):
     description, pose = loaded
     run = run_single_support(description, pose, PoseHoldConfig(cop_filter=cop_filter), duration=1.0)
