@@ -1,6 +1,7 @@
 """Robustness campaigns: spec validation, determinism, crash rows, resume after a killed pool,
 the Ray backend, the report and the CLI, all on one tiny campaign (2 variants × 4 seeds × 2
-steps in the ideal profile with every parameter sampled)."""
+steps in the ideal profile with every parameter sampled). The tests that run the whole campaign
+(or compare against a full run of it) are marked slow; the fast ones use one rollout."""
 
 from __future__ import annotations
 
@@ -79,11 +80,21 @@ def spec(spec_path):
 
 @pytest.fixture(scope="module")
 def reference(spec, tmp_path_factory):
-    """An uninterrupted serial run of the tiny campaign: (results dir, rows)."""
+    """An uninterrupted serial run of the tiny campaign: (results dir, rows). Only slow tests
+    use it (8 rollouts)."""
     out = tmp_path_factory.mktemp("reference") / "run"
     summary = run_campaign(spec, out, workers=1)
     assert summary.complete and summary.ran == spec.rollouts == 8 and summary.errors == 0
     return out, read_results(out)
+
+
+@pytest.fixture(scope="module")
+def partial_run(spec, tmp_path_factory) -> Path:
+    """A results directory that holds rollout 0 only (one part)."""
+    out = tmp_path_factory.mktemp("partial") / "run"
+    with CampaignStore(out, spec) as store:
+        store.write_part([run_rollout(spec, 0)])
+    return out
 
 
 # --------------------------------------------------------------------------- spec and sampling
@@ -189,6 +200,7 @@ def test_invalid_toml_is_one_line(tmp_path):
 # --------------------------------------------------------------------------- rollouts
 
 
+@pytest.mark.slow
 def test_the_same_index_gives_bit_identical_rows(spec, reference):
     _, rows = reference
     for index in (1, 6):
@@ -203,6 +215,7 @@ def test_the_same_index_gives_bit_identical_rows(spec, reference):
                 assert value == recorded[key], key
 
 
+@pytest.mark.slow
 def test_rows_hold_parameters_outcome_and_metrics(spec, reference):
     _, rows = reference
     assert list(rows["index"]) == list(range(8))
@@ -219,6 +232,7 @@ def test_rows_hold_parameters_outcome_and_metrics(spec, reference):
     assert rows.loc[rows["variant"] == "ik+pelvis", "reached_horizon"].all()
 
 
+@pytest.mark.slow
 def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference, tmp_path, monkeypatch):
     real = rollout_module.simulate_walk
     failing_seed = plan_rollout(spec, 2).gap_seed
@@ -245,6 +259,7 @@ def test_a_crashing_rollout_is_recorded_and_the_campaign_goes_on(spec, reference
     _compare(read_results(out), reference[1])
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_becomes_an_error_row_and_the_run_goes_on(spec, reference, tmp_path, monkeypatch):
     import multiprocessing
 
@@ -268,15 +283,44 @@ def test_a_worker_that_dies_becomes_an_error_row_and_the_run_goes_on(spec, refer
     _compare(rows[rows["status"] == "ok"], reference[1][~reference[1]["index"].isin([4, 5])])
 
 
+@pytest.mark.slow
 def test_threads_backend_gives_the_same_rows(spec, reference, tmp_path):
     summary = run_campaign(spec, tmp_path / "run", workers=2, backend="threads")
     assert summary.complete and summary.errors == 0 and summary.backend == "threads"
     _compare(read_results(tmp_path / "run").sort_values("index"), reference[1])
 
 
+def test_a_one_rollout_campaign_runs_and_a_rerun_runs_nothing(tmp_path, capsys):
+    """The runner through the CLI on one rollout (one seed of the "off" variant), in the fast run;
+    the slow tests run the whole tiny campaign (bit-identical rows, crashes, resume, Ray)."""
+    one = TINY.replace("seeds = 4", "seeds = 1").replace(
+        '\n[[variants]]\nname = "ik+pelvis"\ncomponents = "pelvis_loop, swing_foot_ik"\n', ""
+    )
+    path = tmp_path / "one.toml"
+    path.write_text(one)
+    spec = load_campaign_spec(path)
+    assert spec.rollouts == 1 and [v.name for v in spec.variants] == ["off"]
+    out = tmp_path / "run"
+    command = ["campaign", "run", str(path), "--out", str(out), "--workers", "1", "--json"]
+    assert exostab_main(command) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert payload["already_done"] == 0 and payload["ran"] == 1 and payload["errors"] == 0
+    assert payload["complete"]
+    rows = read_results(out)
+    assert list(rows["index"]) == [0] and rows.loc[0, "status"] == "ok"
+    assert rows.loc[0, "spec_hash"] == spec.content_hash and rows.loc[0, "variant"] == "off"
+    assert rows.loc[0, "sim_time"] > 0
+    # A second run finds the row and runs nothing.
+    assert exostab_main(command) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (payload["already_done"], payload["ran"], payload["complete"]) == (1, 0, True)
+    _compare(read_results(out), rows)
+
+
 # --------------------------------------------------------------------------- store and resume
 
 
+@pytest.mark.slow
 def test_resume_after_killing_the_pool_gives_the_uninterrupted_rows(spec_path, reference, tmp_path):
     out = tmp_path / "run"
     command = [sys.executable, "-m", "exostab.cli.main", "campaign", "run", str(spec_path), "--out", str(out)]
@@ -305,8 +349,8 @@ def test_resume_after_killing_the_pool_gives_the_uninterrupted_rows(spec_path, r
     assert sorted(indices) == list(range(8))
 
 
-def test_another_spec_into_the_same_directory_is_refused(reference, tmp_path, capsys):
-    out, _ = reference
+def test_another_spec_into_the_same_directory_is_refused(partial_run, tmp_path, capsys):
+    out = partial_run
     other = tmp_path / "other.toml"
     other.write_text(TINY.replace("seed = 11", "seed = 12"))
     before = sorted(p.name for p in (out / "parts").iterdir())
@@ -324,6 +368,7 @@ def test_a_second_concurrent_run_is_refused(spec, tmp_path):
 # --------------------------------------------------------------------------- Ray
 
 
+@pytest.mark.slow
 def test_ray_backend_gives_the_same_rows(spec, reference, tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "run"
@@ -393,6 +438,7 @@ def test_wilson_interval():
     assert wilson_interval(20, 20)[1] == 1.0 and wilson_interval(0, 0) == (0.0, 1.0)
 
 
+@pytest.mark.slow
 def test_report_summarises_per_variant_and_writes_plots(reference, tmp_path, capsys):
     out, rows = reference
     report = summarize_results(rows, read_manifest(out))
@@ -411,11 +457,8 @@ def test_report_summarises_per_variant_and_writes_plots(reference, tmp_path, cap
     assert json.loads((tmp_path / "report" / "summary.json").read_text())["rows"] == 8
 
 
-def test_report_of_a_partial_campaign_says_so(spec, tmp_path):
-    out = tmp_path / "run"
-    with CampaignStore(out, spec) as store:
-        store.write_part([run_rollout(spec, 0)])
-    report, _ = write_report(out)
+def test_report_of_a_partial_campaign_says_so(partial_run):
+    report, _ = write_report(partial_run)
     assert not report.complete and report.rows == 1 and report.variants[1].rollouts == 0
 
 

@@ -141,20 +141,24 @@ def test_export_import_export_round_trip(tmp_path, description):
     assert np.max(np.abs(frost_angles - gait.domains[0].base_coefficients[3:])) > 0.01
 
 
+# Two exports per seed (each refits the base angles, ~0.5 s): slow. The default run keeps the
+# round trip of the shipped gait above.
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(3))
 def test_load_save_load_round_trip(tmp_path, description, seed):
     first = load_frost_yaml(write(tmp_path / "in.yaml", synthetic_document(seed)), description)
     saved = save_frost_yaml(first, tmp_path / "out" / "gait.yaml")
     second = load_frost_yaml(saved, description)
     assert_same_gait(first, second)
-    # Text may differ in the last digit of the quaternion (rpy ↔ quaternion round-off).
-    exported, again = yaml.safe_load(frost_yaml_string(first)), yaml.safe_load(frost_yaml_string(second))
+    # Text may differ in the last digit of the quaternion (rpy ↔ quaternion round-off). The saved
+    # file is frost_yaml_string(first) (save_frost_yaml writes exactly that text).
+    exported, again = yaml.safe_load(saved.read_text()), yaml.safe_load(frost_yaml_string(second))
     for key in KEYS:
         np.testing.assert_allclose(again[key], exported[key], rtol=0, atol=1e-12)
     assert sorted(p.name for p in saved.parent.iterdir()) == ["gait.yaml"]  # no leftover temp file
 
 
-@pytest.mark.parametrize("degree", [2, 5])
+@pytest.mark.parametrize("degree", [2, pytest.param(5, marks=pytest.mark.slow)])
 def test_other_bezier_degrees_are_accepted(tmp_path, description, degree):
     path = write(tmp_path / "g.yaml", synthetic_document(4, degree=degree))
     gait = load_frost_yaml(path, description)
@@ -316,6 +320,7 @@ def test_refit_keeps_the_rotations_and_rates(description, seed):
     assert max(old) > 10 * max(error)
 
 
+@pytest.mark.slow  # a refit of the shipped gait's base (~0.5 s); the round trip above stays fast
 def test_export_is_the_inverse_of_the_import(description):
     gait = default_gait(description)
     base = gait.domains[0].base_coefficients
@@ -327,6 +332,7 @@ def test_export_is_the_inverse_of_the_import(description):
     assert imported.angle_residual < 1e-3
 
 
+@pytest.mark.slow  # a refit (~0.5 s) for an edge case
 def test_angle_rows_across_the_pi_branch(description):
     """Yaw crossing ±π stays continuous, and the round trips still close."""
     base = np.zeros((6, 8))

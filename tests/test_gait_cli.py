@@ -40,6 +40,7 @@ def test_shipped_gait_records_how_it_was_made(description):
     assert gait.solver["success"] and gait.solver["max_violation"] < 1e-6
 
 
+@pytest.mark.slow  # the full IPOPT solve of the shipped gait
 def test_shipped_gait_is_reproducible(description, tmp_path, capsys):
     """Re-running the recorded command gives the same gait. IPOPT is deterministic on one
     software stack; across stacks (CasADi/IPOPT/MUMPS/NumPy builds) the converged solutions
@@ -67,6 +68,7 @@ def test_broken_gait_fails_the_check(description, tmp_path, capsys):
     assert failing
 
 
+@pytest.mark.slow  # the FROST round trip is checked fast in test_frost.py; this is its CLI
 def test_frost_export_import_round_trip(description, tmp_path, capsys):
     yaml_path = tmp_path / "gait.yaml"
     assert main(["gait", "export-frost", "default", "--out", str(yaml_path)]) == 0
