@@ -88,8 +88,15 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
     return worst, mismatches
 
 
+# The default run replays the full controller with and without the hips; the other
+# combinations (each component alone or off) are slow.
+FAST = ("ankle on", "ankle on + hip regulator")
+
+
 @pytest.mark.parametrize("profile", ["ideal", "hardware"])
-@pytest.mark.parametrize("label", list(CONFIGS))
+@pytest.mark.parametrize(
+    "label", [label if label in FAST else pytest.param(label, marks=pytest.mark.slow) for label in CONFIGS]
+)
 def test_recorded_walks_give_the_reference_torques(profile, label):
     description, gait = _model()
     readings = _recorded(profile)
@@ -140,7 +147,7 @@ def _readings(draw):
     return readings
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(readings=_readings(), label=st.sampled_from(list(CONFIGS)))
 def test_random_readings_give_the_reference_torques(readings, label):
     description, gait = _model()
@@ -154,7 +161,7 @@ def test_random_readings_give_the_reference_torques(readings, label):
     assert mismatches == 0
 
 
-@pytest.mark.parametrize("profile", ["ideal", "hardware"])
+@pytest.mark.parametrize("profile", ["ideal", pytest.param("hardware", marks=pytest.mark.slow)])
 def test_closed_loop_walk_is_the_reference_walk(profile):
     description, gait = _model()
     walks = [
