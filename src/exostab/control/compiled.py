@@ -159,9 +159,13 @@ class CompiledController:
         self._last = SensorReading.on_buffer(layout)
         self._has_last = False
 
-    def _run(self, buffer: np.ndarray, check: bool = True) -> int:
-        return kernel.controller_tick(
-            buffer,
+    def tick(self, reading: SensorReading) -> None:
+        """One control tick: :attr:`torques` and the status attributes are rewritten."""
+        if reading.layout is not self._layout and reading.layout != self._layout:
+            self._bind(reading.layout)
+        last = self._last.buffer
+        code = kernel.controller_tick(
+            reading.buffer,
             self._offsets,
             self._floats,
             self._ints,
@@ -170,15 +174,10 @@ class CompiledController:
             self._matrices,
             self.torques,
             self._status,
-            check,
+            True,
+            last,
         )
-
-    def tick(self, reading: SensorReading) -> None:
-        """One control tick: :attr:`torques` and the status attributes are rewritten."""
-        if reading.layout is not self._layout and reading.layout != self._layout:
-            self._bind(reading.layout)
-        if self._run(reading.buffer) == kernel.TICK_OK:
-            self._last.buffer[:] = reading.buffer
+        if code == kernel.TICK_OK:
             self._has_last = True
             if self.faults:
                 self.faults = ()
@@ -188,11 +187,23 @@ class CompiledController:
         reference._last = self._last if self._has_last else None
         clean, faults = reference._sanitize_slow(reading)
         reference._last = None  # this wrapper keeps the last valid reading itself
-        self._last.buffer[:] = clean.buffer
+        last[:] = clean.buffer
         self._has_last = True
         self.faults = tuple(faults)
         # Dead cells are flagged, not replaced: the clean reading skips the fast check.
-        code = self._run(clean.buffer, check=False)
+        code = kernel.controller_tick(
+            clean.buffer,
+            self._offsets,
+            self._floats,
+            self._ints,
+            self._state,
+            self._work,
+            self._matrices,
+            self.torques,
+            self._status,
+            False,
+            last,
+        )
         assert code == kernel.TICK_OK
 
     # ------------------------------------------------------------------ status

@@ -278,14 +278,15 @@ def table_view(floats, ints, table):
 
 
 @njit
-def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torques, status, check):
+def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torques, status, check, last):
     """One tick; returns :data:`TICK_OK`, or :data:`TICK_NEEDS_SLOW_PATH` (nothing changed)
     when ``check`` is true and the reading fails the fault check's fast path.
 
     buffer: the reading (:class:`~exostab.control.sensors.SensorLayout`), offsets: where its
     fields start (``OFF_*``); floats, ints: the packed tables (``T_*``, ``I_*``; side and stance
     index 0 left, 1 right); state (:data:`N_STATE`,) in/out; work (:data:`WORK_POWERS` + d + 1,)
-    and matrices (4, 3, 3): scratch; torques (n,) and status (:data:`N_STATUS`,): out.
+    and matrices (4, 3, 3): scratch; torques (n,) and status (:data:`N_STATUS`,): out; last:
+    receives a copy of ``buffer`` when it passes the check (the last valid reading).
     Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
     same rounding); elsewhere the scalar operations are the reference's, in its order.
     """
@@ -293,8 +294,10 @@ def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torque
     kp = table_view(floats, ints, T_KP)[0, 0]
     kd = table_view(floats, ints, T_KD)[0, 0]
     n = kp.size
-    if check and not _fast_check(buffer, offsets, n):
-        return TICK_NEEDS_SLOW_PATH
+    if check:
+        if not _fast_check(buffer, offsets, n):
+            return TICK_NEEDS_SLOW_PATH
+        last[:] = buffer
     durations = table_view(floats, ints, T_DURATIONS)[0, 0]
     ankle_index = ints[I_ANKLE_INDEX : I_ANKLE_INDEX + 4].reshape((2, 2))
     hip_index = ints[I_HIP_INDEX : I_HIP_INDEX + 4].reshape((2, 2))
