@@ -57,16 +57,14 @@ def apply_pushes(model: mujoco.MjModel, data: mujoco.MjData, pushes: tuple[Push,
     when none is. MuJoCo applies that wrench at the body's COM, so the moment of a force applied
     ``height`` above the body origin is added."""
     time = data.time
-    # Most ticks have no push in its window: then only clear the row (if it is not clear yet).
+    # Most ticks have no push in its window: then only clear the row.
     # The test is force_at's own (a force of zero at the window's edges changes nothing).
     for push in pushes:
         elapsed = time - push.start
         if not (elapsed < 0.0 or elapsed > push.duration):
             break
     else:
-        row = data.xfrc_applied[body]
-        if row.any():
-            row[:] = 0.0
+        data.xfrc_applied[body] = 0.0
         return
     force = np.zeros(3)
     torque = np.zeros(3)

@@ -168,7 +168,7 @@ def simulate_walk(
     foot_reader = FootForceReader(model, simulated_description)
     # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
     # which is all the controller knows, and only when there is a filter to set.
-    nominal_cop = nominal_cop_envelope(gait, description) if controller_config.cop_filter else None
+    nominal_cop = _nominal_cop(gait, description) if controller_config.cop_filter else None
     controller = make_controller(
         gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
     )
@@ -297,6 +297,22 @@ def simulate_walk(
         gap=sampled.summary(),
         log=log,
     )
+
+
+_NOMINAL_COP: dict[tuple[int, int], tuple[Gait, ExoDescription, object]] = {}
+
+
+def _nominal_cop(gait: Gait, description: ExoDescription):
+    """nominal_cop_envelope, once per (gait, description) object pair in a process (a campaign
+    worker walks the same gait hundreds of times; the envelope costs ~0.15 s of inverse
+    dynamics). Keyed by identity and holding the objects, so a key cannot be reused."""
+    key = (id(gait), id(description))
+    cached = _NOMINAL_COP.get(key)
+    if cached is None or cached[0] is not gait or cached[1] is not description:
+        if len(_NOMINAL_COP) >= 16:
+            _NOMINAL_COP.clear()
+        cached = _NOMINAL_COP[key] = (gait, description, nominal_cop_envelope(gait, description))
+    return cached[2]
 
 
 @njit
