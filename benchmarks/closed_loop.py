@@ -15,6 +15,7 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--json]
   and the reference on the readings of a recorded walk, p50 / p99 [µs], ankle components on,
   with and without the hip regulator (target p99 <= 20 µs), and the reference with the H-LIP foot
   placement (not compiled);
+- pieces: each piece of a tick timed alone (sensor read, controller, capture, contact, physics);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
   check) over 1000 ticks under tracemalloc: net bytes per tick and the transient peak.
 Prints a table and, with --json, one JSON object as the last line.
@@ -170,6 +171,48 @@ def hot_path_allocations(description, gait, ticks: int = 1000) -> tuple[float, f
     return (after - before) / ticks, float(peak - before)
 
 
+def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
+    """Each piece of a tick of ours timed alone [µs per call] on a robot standing in the gait's
+    initial pose (ideal profile): where the loop's time goes."""
+    from exostab.control import kernel
+
+    sampled = sample_gap(load_reality_gap("ideal"), 0)
+    plant = sampled.description(description)
+    model = build_mujoco_model(plant, options=sampled.simulation_options(collision_links=True))
+    data = mujoco.MjData(model)
+    qpos_adr, _ = actuated_addresses(model, plant)
+    qpos = qpos_from_coordinates(gait.initial_x)
+    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
+    mujoco.mj_forward(model, data)
+    reader = FootForceReader(model, plant)
+    reader.capture(data)
+    sensors = sampled.sensor_model()
+    controller = CompiledController(gait, description, ControllerConfig())
+    ground = GroundContactCheck(model, description)
+    reading = sensors.read(model, data, plant, reader)
+    controller.tick(reading)
+    c = controller
+    args = (reading.buffer, c._offsets, c._floats, c._ints, c._state, c._work, c._matrices)
+    args += (c.torques, c._status, True, c._last.buffer)
+    pieces = {
+        "sensor read (in place)": lambda: sensors.read(model, data, plant, reader, out=reading),
+        "controller tick (wrapper + kernel)": lambda: controller.tick(reading),
+        "controller kernel alone": lambda: kernel.controller_tick(*args),
+        "sole-wrench capture": lambda: reader.capture(data),
+        "contact check": lambda: ground.touching_body(model, data),
+        "mj_step1 + mj_step2": lambda: (mujoco.mj_step1(model, data), mujoco.mj_step2(model, data)),
+    }
+    times = {}
+    for name, piece in pieces.items():
+        n = calls if "mj_step" not in name else calls // 5
+        piece()
+        start = time.perf_counter()
+        for _ in range(n):
+            piece()
+        times[name] = (time.perf_counter() - start) / n * 1e6
+    return times
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10)
@@ -236,6 +279,11 @@ def main() -> None:
                 "p50_us": p50,
                 "p99_us": p99,
             }
+    print(f"{'pieces of a tick (each alone)':34s} µs per call")
+    pieces = tick_pieces(description, gait)
+    for name, value in pieces.items():
+        print(f"  {name:32s} {value:8.1f}")
+    rows["pieces_us"] = pieces
     net, peak = hot_path_allocations(description, gait)
     print(f"{'allocations (1000 ticks, hardware)':34s} net {net:.2f} B/tick, transient peak {peak:.0f} B")
     rows["allocations"] = {"net_bytes_per_tick": net, "peak_bytes": peak}
