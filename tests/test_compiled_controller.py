@@ -251,3 +251,15 @@ def test_hot_path_does_not_allocate_per_tick():
     assert after - before < 8000, f"{after - before} bytes kept over 1000 ticks"
     # And nothing accumulates transiently either (a per-tick list of arrays would).
     assert peak - before < 400_000
+
+
+def test_a_reading_of_another_layout_is_refused_in_one_line():
+    from exostab.errors import ConfigError
+
+    description, gait = _model()
+    compiled = CompiledController(gait, description, ControllerConfig())
+    imus = tuple(imu.name for imu in description.imus)
+    with pytest.raises(ConfigError, match="expected 12 joints"):
+        compiled.tick(SensorReading.on_buffer(SensorLayout(11, imus)))
+    with pytest.raises(ConfigError, match="no left_tibia_imu"):
+        compiled.tick(SensorReading.on_buffer(SensorLayout(12, ("pelvis_imu", "right_tibia_imu"))))

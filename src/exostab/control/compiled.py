@@ -148,6 +148,11 @@ class CompiledController:
         self.faults = ()
 
     def _bind(self, layout: SensorLayout) -> None:
+        if layout.joint_count != self.torques.size or set(layout.sides) != set(SIDES):
+            raise ConfigError(
+                f"reading: expected {self.torques.size} joints and feet {SIDES}, got "
+                f"{layout.joint_count} joints and feet {layout.sides}"
+            )
         for name in ("pelvis_imu", *USED_IMUS):
             if name not in layout.imu_names:
                 raise ConfigError(f"reading: no {name} (the controller reads {', '.join(USED_IMUS)})")
