@@ -110,6 +110,7 @@ class CopMonitor:
             tuple(float(h) for h in foot.sole_half_extent_in_foot[:2]) for foot in description.feet
         ]
         self._reader = reader
+        self._captured_by: FootForceReader | None = None
         self._period = control_period
         self._half = np.array(self._half_extents, dtype=float)
         self._wrenches = np.zeros((len(description.feet), 6))
@@ -117,10 +118,18 @@ class CopMonitor:
         self._state = np.zeros(4)
         self._histogram = np.zeros(int(round(1.5 / COP_BIN)), dtype=np.int64)
 
+    def bind_foot_reader(self, reader: FootForceReader) -> None:
+        """Use the walker's reader: its :attr:`~FootForceReader.captured` wrenches are those of
+        the step just simulated when the walker calls this monitor (no second computation)."""
+        self._captured_by = reader
+
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if self._reader is None:
-            self._reader = FootForceReader(model, self._description)
-        wrenches = self._reader.sole_wrenches(data, out=self._wrenches)
+        if self._captured_by is not None:
+            wrenches = self._captured_by.captured
+        else:
+            if self._reader is None:
+                self._reader = FootForceReader(model, self._description)
+            wrenches = self._reader.sole_wrenches(data, out=self._wrenches)
         _cop_update(wrenches, self._half, self._state, self._histogram, self._period)
 
     @property

@@ -144,8 +144,10 @@ def simulate_walk(
     The controller is built from the nominal ``description`` (it does not know the gap); the
     simulated model is the sampled one. ``progress(time, steps)`` is called about 20 times per
     simulated second; ``frame_callback(model, data)`` at every control tick (for video, or cheap
-    per-tick metrics). ``plant``: the exoskeleton + user that is simulated, if it is not the one
-    the gait and the controller were made for (e.g. the gait of ``atalante_loaded`` walked by a
+    per-tick metrics; a callback with a ``bind_foot_reader(reader)`` method is given the walk's
+    :class:`~exostab.sim.foot_sensors.FootForceReader`, whose ``captured`` wrenches are then
+    those of the tick just simulated). ``plant``: the exoskeleton + user that is simulated, if it
+    is not the one the gait and the controller were made for (e.g. the gait of ``atalante_loaded`` walked by a
     ``patient`` user); the reality gap perturbs it. The controller keeps ``description``.
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
@@ -185,6 +187,8 @@ def simulate_walk(
     mujoco.mj_forward(model, data)
     foot_reader.capture(data)
     controller.reset(data.time)
+    if frame_callback is not None and hasattr(frame_callback, "bind_foot_reader"):
+        frame_callback.bind_foot_reader(foot_reader)
 
     ground_contact = GroundContactCheck(model, description)
     sole_sites = {foot.side: model.site(foot.sole_frame_name).id for foot in description.feet}
