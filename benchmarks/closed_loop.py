@@ -40,10 +40,10 @@ from exostab.gait.gait_file import load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import load_description
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
-from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
-from exostab.sim.reality_gap import CommandDelay, load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, simulate_walk
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk, walk_rig
 
 
 def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
@@ -95,28 +95,12 @@ def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
 
 
 def recorded_readings(description, gait, steps: int):
-    """The readings of an ideal walk (copies, as a log keeps them)."""
-    from exostab.control.sensors import ImuReading, SensorReading
-
+    """The readings of an ideal walk."""
+    settings = WalkSettings(steps=steps, log=True)
     walk = simulate_walk(
-        description,
-        gait,
-        ControllerConfig(),
-        sample_gap(load_reality_gap("ideal"), 0),
-        WalkSettings(steps=steps, log=True),
+        description, gait, ControllerConfig(), sample_gap(load_reality_gap("ideal"), 0), settings
     )
-    log = walk.log
-    names = [imu.name for imu in description.imus]
-    return [
-        SensorReading(
-            float(log["time"][k]),
-            log["joint_positions"][k],
-            log["joint_velocities"][k],
-            {n: ImuReading(log[f"{n}_quat"][k], log[f"{n}_gyro"][k], log[f"{n}_accel"][k]) for n in names},
-            {"left": log["load_cells_left"][k], "right": log["load_cells_right"][k]},
-        )
-        for k in range(log["time"].size)
-    ]
+    return logged_readings(walk.log, description)
 
 
 def tick_percentiles(controller, readings) -> tuple[float, float]:
@@ -132,40 +116,26 @@ def tick_percentiles(controller, readings) -> tuple[float, float]:
 
 
 def hot_path_allocations(description, gait, ticks: int = 1000) -> tuple[float, float]:
-    """(net bytes per tick, transient peak bytes) of read + tick + delay + contact check."""
-    sampled = sample_gap(load_reality_gap("hardware"), 0)
-    plant = sampled.description(description)
-    model = build_mujoco_model(plant, options=sampled.simulation_options(collision_links=True))
-    data = mujoco.MjData(model)
-    qpos_adr, dof_adr = actuated_addresses(model, plant)
-    qpos = qpos_from_coordinates(gait.initial_x)
-    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
-    mujoco.mj_forward(model, data)
-    reader = FootForceReader(model, plant)
-    reader.capture(data)
-    sensors = sampled.sensor_model()
+    """(net bytes per tick, transient peak bytes) of the closed loop (sensor read, compiled tick,
+    command delay, physics, capture) with a contact check, on the hardware profile."""
+    rig = walk_rig(description, gait, sample_gap(load_reality_gap("hardware"), 0))
     controller = CompiledController(gait, description, ControllerConfig())
-    delay = CommandDelay(2)
-    ground = GroundContactCheck(model, description)
+    controller.reset(rig.data.time)
+    ground = GroundContactCheck(rig.model, description)
 
-    def tick(reading):
-        mujoco.mj_step1(model, data)
-        reading = sensors.read(model, data, plant, reader, out=reading)
+    def control(reading):
         controller.tick(reading)
-        data.ctrl[:] = delay.push(controller.torques)
-        mujoco.mj_step2(model, data)
-        reader.capture(data)
-        ground.touching_body(model, data)
-        return reading
+        return controller.torques
 
-    reading = None
-    for _ in range(200):  # warm up: compile, bind, first noise batch
-        reading = tick(reading)
+    def after_tick(_reading):
+        ground.touching_body(rig.model, rig.data)
+        return False
+
+    run_closed_loop(rig, control, after_tick, 200)  # warm up: compile, bind, first noise batch
     tracemalloc.start()
     before, _ = tracemalloc.get_traced_memory()
     tracemalloc.reset_peak()
-    for _ in range(ticks):
-        reading = tick(reading)
+    run_closed_loop(rig, control, after_tick, ticks)
     after, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return (after - before) / ticks, float(peak - before)
@@ -176,17 +146,8 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
     initial pose (ideal profile): where the loop's time goes."""
     from exostab.control import kernel
 
-    sampled = sample_gap(load_reality_gap("ideal"), 0)
-    plant = sampled.description(description)
-    model = build_mujoco_model(plant, options=sampled.simulation_options(collision_links=True))
-    data = mujoco.MjData(model)
-    qpos_adr, _ = actuated_addresses(model, plant)
-    qpos = qpos_from_coordinates(gait.initial_x)
-    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
-    mujoco.mj_forward(model, data)
-    reader = FootForceReader(model, plant)
-    reader.capture(data)
-    sensors = sampled.sensor_model()
+    rig = walk_rig(description, gait, sample_gap(load_reality_gap("ideal"), 0))
+    model, data, plant, reader, sensors = rig.model, rig.data, rig.plant, rig.foot_reader, rig.sensors
     controller = CompiledController(gait, description, ControllerConfig())
     ground = GroundContactCheck(model, description)
     reading = sensors.read(model, data, plant, reader)

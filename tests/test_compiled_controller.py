@@ -13,7 +13,6 @@ import functools
 import math
 import tracemalloc
 
-import mujoco
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -21,16 +20,14 @@ from hypothesis import strategies as st
 
 from exostab.control.compiled import CompiledController, make_controller
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
-from exostab.control.sensors import ImuReading, SensorLayout, SensorReading
-from exostab.gait.dynamics import qpos_from_coordinates
+from exostab.control.sensors import SensorLayout, SensorReading
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import load_description
-from exostab.model.mjcf import actuated_addresses, build_mujoco_model
-from exostab.sim.foot_sensors import FootForceReader
+from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
-from exostab.sim.reality_gap import CommandDelay, load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, simulate_walk
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk, walk_rig
 
 CONFIGS = {
     "ankle on": ("on", "off"),
@@ -59,18 +56,7 @@ def _recorded(profile: str) -> tuple[SensorReading, ...]:
         WalkSettings(steps=2, log=True),
     )
     assert walk.steps_walked == 2
-    log = walk.log
-    names = [imu.name for imu in description.imus]
-    return tuple(
-        SensorReading(
-            float(log["time"][k]),
-            log["joint_positions"][k],
-            log["joint_velocities"][k],
-            {n: ImuReading(log[f"{n}_quat"][k], log[f"{n}_gyro"][k], log[f"{n}_accel"][k]) for n in names},
-            {"left": log["load_cells_left"][k], "right": log["load_cells_right"][k]},
-        )
-        for k in range(log["time"].size)
-    )
+    return tuple(logged_readings(walk.log, description))
 
 
 def _compare(reference, compiled, readings) -> tuple[float, int]:
@@ -206,43 +192,28 @@ def test_reading_is_views_on_one_buffer():
 
 
 def test_hot_path_does_not_allocate_per_tick():
-    """Sensor read in place, compiled tick, command delay, contact check: no memory kept per
-    tick over 1000 ticks (hardware profile: noise, bias, quantisation, flex joints, delay)."""
+    """The closed loop (sensor read in place, compiled tick, command delay, physics, capture)
+    with a contact check: no memory kept per tick over 1000 ticks (hardware profile: noise,
+    bias, quantisation, flex joints, delay)."""
     description, gait = _model()
-    sampled = sample_gap(load_reality_gap("hardware"), 0)
-    plant = sampled.description(description)
-    model = build_mujoco_model(plant, options=sampled.simulation_options(collision_links=True))
-    data = mujoco.MjData(model)
-    qpos_adr, _ = actuated_addresses(model, plant)
-    qpos = qpos_from_coordinates(gait.initial_x)
-    data.qpos[:7], data.qpos[qpos_adr] = qpos[:7], qpos[7:]
-    mujoco.mj_forward(model, data)
-    reader = FootForceReader(model, plant)
-    reader.capture(data)
-    sensors = sampled.sensor_model()
+    rig = walk_rig(description, gait, sample_gap(load_reality_gap("hardware"), 0))
     controller = CompiledController(gait, description, ControllerConfig())
-    delay = CommandDelay(2)
-    ground = GroundContactCheck(model, description)
-    reading = None
+    controller.reset(rig.data.time)
+    ground = GroundContactCheck(rig.model, description)
 
-    def tick(reading):
-        mujoco.mj_step1(model, data)
-        reading = sensors.read(model, data, plant, reader, out=reading)
+    def control(reading):
         controller.tick(reading)
-        data.ctrl[:] = delay.push(controller.torques)
-        mujoco.mj_step2(model, data)
-        reader.capture(data)
-        ground.touching_body(model, data)
-        return reading
+        return controller.torques
 
-    for _ in range(300):  # compile, bind, allocate the noise batch
-        reading = tick(reading)
+    def after_tick(_reading):
+        ground.touching_body(rig.model, rig.data)
+        return False
 
+    run_closed_loop(rig, control, after_tick, 300)  # compile, bind, allocate the noise batch
     tracemalloc.start()
     try:
         before, _ = tracemalloc.get_traced_memory()
-        for _ in range(1000):
-            reading = tick(reading)
+        run_closed_loop(rig, control, after_tick, 1000)
         after, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

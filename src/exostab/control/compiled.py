@@ -2,8 +2,8 @@
 
 :class:`CompiledController` has the interface of
 :class:`~exostab.control.controller.AnkleCompensationController` (``reset``,
-``step(reading, dt) -> ControlCommand``) and gives the same torques (to ~1e-12 N·m; tested to
-1e-9 on recorded walks): it builds the reference controller, copies everything per gait and
+``step(reading, dt) -> ControlCommand``) and gives the same torques (bit-equal on recorded
+walks; the tests allow 1e-9 N·m): it builds the reference controller, copies everything per gait and
 model into flat tables once, and runs each tick in the kernel on the reading's flat buffer.
 A reading that fails the fault check's fast path goes through the reference's slow path first
 (it is rare, and a fault is not a hot path). The H-LIP foot placement is not compiled:
@@ -21,7 +21,13 @@ import math
 import numpy as np
 
 from exostab.control import kernel
-from exostab.control.controller import USED_IMUS, AnkleCompensationController, ControllerConfig
+from exostab.control.controller import (
+    JOINT_SPEED_SPIKE,
+    LOAD_CELL_SPIKE,
+    USED_IMUS,
+    AnkleCompensationController,
+    ControllerConfig,
+)
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorLayout, SensorReading
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
@@ -42,6 +48,9 @@ class CompiledController:
         config: ControllerConfig | None = None,
         nominal_cop: CopEnvelope | None = None,
     ) -> None:
+        if (kernel.LOAD_CELL_SPIKE, kernel.JOINT_SPEED_SPIKE) != (LOAD_CELL_SPIKE, JOINT_SPEED_SPIKE):
+            # The kernel's own copies (numba freezes a module's globals into its disk cache).
+            raise ConfigError("controller: the kernel's fault thresholds differ from the controller's")
         reference = AnkleCompensationController(gait, description, config, nominal_cop)
         if reference.config.foot_placement:
             raise ConfigError("controller: foot_placement is not compiled; use the reference controller")
@@ -58,15 +67,16 @@ class CompiledController:
             if np.any(cop._axis_sagittal != g.axis_sagittal) or np.any(cop._axis_henke != g.axis_henke):
                 raise ConfigError(f"controller: the {side} COP filter's axes differ from the ankle's")
         hips = reference.hips
-        polynomials = {
-            kernel.T_JOINTS: [trajectory.polynomials(side)[0] for side in SIDES],
-            kernel.T_JOINT_RATES: [trajectory.polynomials(side)[1] for side in SIDES],
-            kernel.T_PELVIS: [trajectory.polynomials(side)[2] for side in SIDES],
-            kernel.T_PELVIS_RATES: [trajectory.polynomials(side)[3] for side in SIDES],
-            kernel.T_SWING_UP: [trajectory.polynomials(side)[4] for side in SIDES],
-        }
+        left_polynomials, right_polynomials = (trajectory.polynomials(side) for side in SIDES)
+        polynomial_tables = (
+            kernel.T_JOINTS,
+            kernel.T_JOINT_RATES,
+            kernel.T_PELVIS,
+            kernel.T_PELVIS_RATES,
+            kernel.T_SWING_UP,
+        )
         tables: dict[int, np.ndarray] = {}
-        for table, (left, right) in polynomials.items():
+        for table, left, right in zip(polynomial_tables, left_polynomials, right_polynomials, strict=True):
             if left.shape != right.shape:
                 # Padding would change the BLAS call, hence the rounding: not bit-equal then.
                 raise ConfigError("controller: the two stance legs' polynomials differ in degree")
@@ -119,9 +129,10 @@ class CompiledController:
         self._ints[kernel.I_HIP_INDEX : kernel.I_HIP_INDEX + 4] = [
             index for side in SIDES for index in hips._index[side]
         ]
-        if 2 * n + 8 + 49 > kernel.WORK_POWERS:
+        if 2 * n + 8 + kernel.WORK_SCRATCH > kernel.WORK_POWERS:
             raise ConfigError(
-                f"controller: the kernel's scratch holds at most {(kernel.WORK_POWERS - 57) // 2} joints"
+                "controller: the kernel's scratch holds at most "
+                f"{(kernel.WORK_POWERS - 8 - kernel.WORK_SCRATCH) // 2} joints"
             )
         self._work = np.zeros(kernel.WORK_POWERS + degree1)
         self._matrices = np.zeros((4, 3, 3))
@@ -164,13 +175,9 @@ class CompiledController:
         self._last = SensorReading.on_buffer(layout)
         self._has_last = False
 
-    def tick(self, reading: SensorReading) -> None:
-        """One control tick: :attr:`torques` and the status attributes are rewritten."""
-        if reading.layout is not self._layout and reading.layout != self._layout:
-            self._bind(reading.layout)
-        last = self._last.buffer
-        code = kernel.controller_tick(
-            reading.buffer,
+    def _run(self, buffer: np.ndarray, check: bool) -> int:
+        return kernel.controller_tick(
+            buffer,
             self._offsets,
             self._floats,
             self._ints,
@@ -179,10 +186,15 @@ class CompiledController:
             self._matrices,
             self.torques,
             self._status,
-            True,
-            last,
+            check,
+            self._last.buffer,
         )
-        if code == kernel.TICK_OK:
+
+    def tick(self, reading: SensorReading) -> None:
+        """One control tick: :attr:`torques` and the status attributes are rewritten."""
+        if reading.layout is not self._layout and reading.layout != self._layout:
+            self._bind(reading.layout)
+        if self._run(reading.buffer, True) == kernel.TICK_OK:
             self._has_last = True
             if self.faults:
                 self.faults = ()
@@ -192,23 +204,11 @@ class CompiledController:
         reference._last = self._last if self._has_last else None
         clean, faults = reference._sanitize_slow(reading)
         reference._last = None  # this wrapper keeps the last valid reading itself
-        last[:] = clean.buffer
+        self._last.buffer[:] = clean.buffer
         self._has_last = True
         self.faults = tuple(faults)
         # Dead cells are flagged, not replaced: the clean reading skips the fast check.
-        code = kernel.controller_tick(
-            clean.buffer,
-            self._offsets,
-            self._floats,
-            self._ints,
-            self._state,
-            self._work,
-            self._matrices,
-            self.torques,
-            self._status,
-            False,
-            last,
-        )
+        code = self._run(clean.buffer, False)
         assert code == kernel.TICK_OK
 
     # ------------------------------------------------------------------ status

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from exostab.control.ankle_kinematics import AnkleGeometry, SwingFootIK
+from exostab.control.ankle_kinematics import SwingFootIK
 from exostab.control.com_estimator import ComEstimator
 from exostab.control.foot_placement import HlipPlacement
 from exostab.control.hip_regulator import HipRegulator, parse_hip_components
@@ -188,21 +188,20 @@ class AnkleCompensationController:
         self.kp = np.array([j.kp for j in joints]) * self.config.kp_scale
         self.kd = np.array([j.kd for j in joints]) * self.config.kd_scale
         self.torque_limit = np.array([j.torque_limit for j in joints])
-        self.stance_ankle = {}
-        for side in SIDES:
-            geometry = AnkleGeometry.from_description(description, side)
-            index = [geometry.index_sagittal, geometry.index_henke]
-            self.stance_ankle[side] = StanceAnkle(
+        self.stance_ankle = {
+            side: StanceAnkle(
                 description,
                 side,
-                self.kp[index],
-                self.kd[index],
+                self.kp,
+                self.kd,
                 self.config.pelvis_loop,
                 self.config.cop_filter,
                 self.cop_alpha,
                 self.config.pelvis_kp_scale,
                 self.config.pelvis_kd_scale,
             )
+            for side in SIDES
+        }
         self.geometry = {side: self.stance_ankle[side].geometry for side in SIDES}
         self.kinematics = {side: self.stance_ankle[side].kinematics for side in SIDES}
         self.ik = {
@@ -278,7 +277,7 @@ class AnkleCompensationController:
         if np.all(np.abs(values) <= 10.0) and not self._has_dead_cell(reading):
             # A copy: a sensor driver rewrites the reading's buffer in place every tick.
             last = self._last
-            if last is not None and last.layout == reading.layout:
+            if last is not None and (last.layout is reading.layout or last.layout == reading.layout):
                 last.buffer[:] = reading.buffer
             else:
                 self._last = reading.copy()

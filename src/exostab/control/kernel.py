@@ -91,7 +91,11 @@ N_STATUS = 8
 TICK_OK, TICK_NEEDS_SLOW_PATH = 0, 1
 WORK_POWERS = 128
 """Offset of τ's powers in the scratch ``work`` (which needs WORK_POWERS + degree + 1 floats)."""
+WORK_SCRATCH = 49
+"""Floats of ``work`` after the setpoint (2n + 8) that a tick uses for its intermediate values."""
 
+# The controller's fault thresholds, copied (numba freezes globals into its disk cache, so they
+# are not imported from controller.py); CompiledController checks that they agree.
 LOAD_CELL_SPIKE = 5000.0
 JOINT_SPEED_SPIKE = 50.0
 

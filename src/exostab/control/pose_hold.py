@@ -78,8 +78,8 @@ class PoseHoldController:
         self.stance_ankle = StanceAnkle(
             description,
             self.config.stance,
-            self.kp[self.ankle],
-            self.kd[self.ankle],
+            self.kp,
+            self.kd,
             self.config.pelvis_loop,
             self.config.cop_filter,
             self.config.cop_alpha,

@@ -28,7 +28,7 @@ from exostab.model.description import ExoDescription
 class StanceAnkle:
     """The stance-ankle law of one leg.
 
-    kp, kd: the (sagittal, Henke) joint gains; pelvis_kp_scale, pelvis_kd_scale: the pelvis
+    kp, kd: the joint gains of the whole model (n,); pelvis_kp_scale, pelvis_kd_scale: the pelvis
     loop's gains relative to them; cop_alpha: the COP filter's sole shrink factor.
     """
 
@@ -48,7 +48,8 @@ class StanceAnkle:
         self.geometry = AnkleGeometry.from_description(description, side)
         self.kinematics = AnkleKinematics(self.geometry)
         self.index = [self.geometry.index_sagittal, self.geometry.index_henke]
-        self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+        self.kp = np.asarray(kp, dtype=float)[self.index]
+        self.kd = np.asarray(kd, dtype=float)[self.index]
         self.pelvis_loop, self.cop_filter = pelvis_loop, cop_filter
         self.pelvis_kp_scale, self.pelvis_kd_scale = pelvis_kp_scale, pelvis_kd_scale
         self.cop = CopFilter.from_description(description, side, cop_alpha)

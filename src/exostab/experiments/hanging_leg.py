@@ -113,11 +113,9 @@ def run_hanging_leg(
     foot_site = model.site(f"{side}_sole").id
     time, shank, foot = [], [], []
     failures = 0
-    now = [0.0]
 
     def control(reading) -> np.ndarray:
         nonlocal failures
-        now[0] = reading.time
         command = controller.step(reading, model.opt.timestep)
         failures += not command.ik_converged
         return command.torques
@@ -137,8 +135,8 @@ def run_hanging_leg(
         )
         data.xfrc_applied[1, 3:] = -k_angular * error_rotation - d_angular * (rotation @ data.qvel[3:6])
 
-    def after_tick() -> bool:
-        time.append(now[0])
+    def after_tick(reading) -> bool:
+        time.append(reading.time)
         shank.append(rpy_from_rotation(data.xmat[shank_body].reshape(3, 3))[:2])
         foot.append(rpy_from_rotation(data.site_xmat[foot_site].reshape(3, 3))[:2])
         return False

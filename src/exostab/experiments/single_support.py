@@ -132,7 +132,7 @@ def run_single_support(
     steps = int(round(duration / model.opt.timestep))
     logs: dict[str, list] = {key: [] for key in ("time", "cells", "cop", "foot", "pelvis", "platform", "sat")}
     fall_time = math.nan
-    last: dict[str, object] = {}
+    command = None
 
     def drive_platform(data: mujoco.MjData) -> None:
         angle, rate = platform_pitch(data.time)
@@ -140,13 +140,12 @@ def run_single_support(
         data.qvel[platform_joint.dofadr[0]] = rate
 
     def control(reading) -> np.ndarray:
-        last["reading"] = reading
-        last["command"] = command = controller.step(reading, model.opt.timestep)
+        nonlocal command
+        command = controller.step(reading, model.opt.timestep)
         return command.torques
 
-    def after_tick() -> bool:
+    def after_tick(reading) -> bool:
         nonlocal fall_time
-        reading, command = last["reading"], last["command"]
         cells = reading.load_cells[STANCE].copy()  # the reading is rewritten at the next tick
         logs["time"].append(reading.time)
         logs["cells"].append(cells)

@@ -13,7 +13,8 @@ Per control tick:
 4. the torques go through the command delay into ``data.ctrl``; pushes and ``external(data)``
    (e.g. a hoist) set ``data.xfrc_applied``;
 5. ``mj_step2``, then the remaining physics substeps of the control period;
-6. the sole wrenches are captured for the next reading; ``after_tick()`` returns True to stop.
+6. the sole wrenches are captured for the next reading; ``after_tick(reading)`` returns True to
+   stop.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ class Rig:
 def run_closed_loop(
     rig: Rig,
     control: Callable[[SensorReading], np.ndarray],
-    after_tick: Callable[[], bool],
+    after_tick: Callable[[SensorReading], bool],
     max_ticks: int,
     before_tick: Callable[[mujoco.MjData], None] | None = None,
     external: Callable[[mujoco.MjData], None] | None = None,
@@ -97,6 +98,6 @@ def run_closed_loop(
             mujoco.mj_step(model, data)
         foot_reader.capture(data)
         ticks += 1
-        if after_tick():
+        if after_tick(reading):
             break
     return ticks

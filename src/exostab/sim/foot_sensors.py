@@ -42,7 +42,7 @@ class FootForceReader:
         the forces are not solved yet, which is why a loop that reads its sensors between
         ``mj_step1`` and ``mj_step2`` reads the wrenches captured at the end of the previous
         step (one physics step old, like MuJoCo's acceleration-stage sensors)."""
-        self._captured = self.sole_wrenches(data, out=self._captured)
+        self.sole_wrenches(data, out=self._captured)
 
     @property
     def captured(self) -> np.ndarray:
@@ -134,8 +134,6 @@ def _elliptic_wrenches(
     for k in range(geoms.size):
         geom, site = geoms[k], sites[k]
         any_contact = False
-        force[:] = 0.0
-        torque[:] = 0.0
         for n in range(ncon):
             sign = (1.0 if pairs[n, 1] == geom else 0.0) - (1.0 if pairs[n, 0] == geom else 0.0)
             if sign != 0.0:

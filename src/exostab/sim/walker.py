@@ -23,7 +23,7 @@ import numpy as np
 from exostab.control.compiled import make_controller
 from exostab.control.controller import COMPONENTS, ControllerConfig
 from exostab.control.hip_regulator import HIP_COMPONENTS
-from exostab.control.sensors import SensorReading
+from exostab.control.sensors import ImuReading, SensorReading
 from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -128,6 +128,51 @@ def _components(config: ControllerConfig) -> tuple[str, ...]:
     return tuple(name for name in COMPONENTS + HIP_COMPONENTS if getattr(config, name))
 
 
+def walk_rig(
+    description: ExoDescription,
+    gait: Gait,
+    realisation: SampledGap,
+    settings: WalkSettings | None = None,
+    plant: ExoDescription | None = None,
+) -> Rig:
+    """The simulated side of a walk (:func:`simulate_walk`): the realised model (``plant`` or
+    ``description``, perturbed by the gap) with link collisions, in the gait's start state lowered
+    by ``settings.initial_sink``, forwarded, its sole wrenches captured; the gap's sensor model,
+    command delay, and the settings' pushes and control period."""
+    settings = settings or WalkSettings()
+    if not isinstance(realisation, SampledGap):
+        raise ConfigError(
+            f"realisation: expected a SampledGap (sample_gap(gap, seed)), got {type(realisation).__name__}"
+        )
+    if plant is not None and tuple(plant.joint_names) != tuple(description.joint_names):
+        raise ConfigError("plant: its joints are not the controller model's (names or order differ)")
+    simulated = realisation.description(plant if plant is not None else description)
+    # Link collisions make "any non-sole body touching the ground" detectable.
+    model = build_mujoco_model(simulated, options=realisation.simulation_options(collision_links=True))
+    data = mujoco.MjData(model)
+    foot_reader = FootForceReader(model, simulated)
+    actuated_qpos, actuated_dof = actuated_addresses(model, simulated)
+    qpos = qpos_from_coordinates(gait.initial_x)
+    qvel = qvel_from_coordinates(gait.initial_x, gait.initial_xd)
+    data.qpos[:7] = qpos[:7]
+    data.qpos[actuated_qpos] = qpos[7:]
+    data.qvel[:6] = qvel[:6]
+    data.qvel[actuated_dof] = qvel[6:]
+    data.qpos[2] -= settings.initial_sink
+    mujoco.mj_forward(model, data)
+    foot_reader.capture(data)
+    return Rig(
+        model,
+        data,
+        simulated,
+        realisation.sensor_model(),
+        foot_reader,
+        settings.control_period,
+        CommandDelay(realisation.control_delay_ticks),
+        settings.pushes,
+    )
+
+
 def simulate_walk(
     description: ExoDescription,
     gait: Gait,
@@ -147,45 +192,22 @@ def simulate_walk(
     per-tick metrics; a callback with a ``bind_foot_reader(reader)`` method is given the walk's
     :class:`~exostab.sim.foot_sensors.FootForceReader`, whose ``captured`` wrenches are then
     those of the tick just simulated). ``plant``: the exoskeleton + user that is simulated, if it
-    is not the one the gait and the controller were made for (e.g. the gait of ``atalante_loaded`` walked by a
-    ``patient`` user); the reality gap perturbs it. The controller keeps ``description``.
+    is not the one the gait and the controller were made for (e.g. the gait of
+    ``atalante_loaded`` walked by a ``patient`` user); the reality gap perturbs it. The
+    controller keeps ``description``.
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
     impact, ik_converged, cop_saturated, desired and actual pelvis rpy, swing-sole rpy.
     """
     settings = settings or WalkSettings()
-    if not isinstance(realisation, SampledGap):
-        raise ConfigError(
-            f"realisation: expected a SampledGap (sample_gap(gap, seed)), got {type(realisation).__name__}"
-        )
-    sampled = realisation
-    if plant is not None and tuple(plant.joint_names) != tuple(description.joint_names):
-        raise ConfigError("plant: its joints are not the controller model's (names or order differ)")
-    simulated_description = sampled.description(plant if plant is not None else description)
-    # Link collisions make "any non-sole body touching the ground" detectable.
-    options = sampled.simulation_options(collision_links=True)
-    model = build_mujoco_model(simulated_description, options=options)
-    data = mujoco.MjData(model)
-    sensor_model = sampled.sensor_model()
-    foot_reader = FootForceReader(model, simulated_description)
+    rig = walk_rig(description, gait, realisation, settings, plant)
+    model, data, sampled, foot_reader = rig.model, rig.data, realisation, rig.foot_reader
     # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
     # which is all the controller knows, and only when there is a filter to set.
     nominal_cop = _nominal_cop(gait, description) if controller_config.cop_filter else None
     controller = make_controller(
         gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
     )
-
-    actuated_qpos, actuated_dof = actuated_addresses(model, simulated_description)
-
-    qpos = qpos_from_coordinates(gait.initial_x)
-    qvel = qvel_from_coordinates(gait.initial_x, gait.initial_xd)
-    data.qpos[:7] = qpos[:7]
-    data.qpos[actuated_qpos] = qpos[7:]
-    data.qvel[:6] = qvel[:6]
-    data.qvel[actuated_dof] = qvel[6:]
-    data.qpos[2] -= settings.initial_sink
-    mujoco.mj_forward(model, data)
-    foot_reader.capture(data)
     controller.reset(data.time)
     if frame_callback is not None and hasattr(frame_callback, "bind_foot_reader"):
         frame_callback.bind_foot_reader(foot_reader)
@@ -245,7 +267,7 @@ def simulate_walk(
             _log_tick(logs, data, reading, controller, rpy, sole_sites)
         return controller.torques
 
-    def after_tick() -> bool:
+    def after_tick(_reading: SensorReading) -> bool:
         nonlocal fall_reason, next_progress
         if frame_callback is not None:
             frame_callback(model, data)
@@ -271,16 +293,6 @@ def simulate_walk(
             next_progress += 0.05
         return False
 
-    rig = Rig(
-        model,
-        data,
-        simulated_description,
-        sensor_model,
-        foot_reader,
-        settings.control_period,
-        CommandDelay(sampled.control_delay_ticks),
-        settings.pushes,
-    )
     start = wallclock.perf_counter()
     run_closed_loop(rig, control, after_tick, max_ticks=sys.maxsize)
     errors = errors[:n_errors] if n_errors else np.zeros((1, 2))
@@ -301,6 +313,23 @@ def simulate_walk(
         gap=sampled.summary(),
         log=log,
     )
+
+
+def logged_readings(log: dict[str, np.ndarray], description: ExoDescription) -> list[SensorReading]:
+    """The readings a walk's controller saw, from its log (``WalkSettings(log=True)``), one
+    :class:`~exostab.control.sensors.SensorReading` per tick (to replay them through a
+    controller)."""
+    names = [imu.name for imu in description.imus]
+    return [
+        SensorReading(
+            float(log["time"][k]),
+            log["joint_positions"][k],
+            log["joint_velocities"][k],
+            {n: ImuReading(log[f"{n}_quat"][k], log[f"{n}_gyro"][k], log[f"{n}_accel"][k]) for n in names},
+            {side: log[f"load_cells_{side}"][k] for side in ("left", "right")},
+        )
+        for k in range(log["time"].size)
+    ]
 
 
 _NOMINAL_COP: dict[tuple[int, int], tuple[Gait, ExoDescription, object]] = {}

@@ -81,10 +81,7 @@ class _Layout:
                     unit[:3], unit[3:]
                 ).ravel()
         nj, ni = len(joints), len(imus)
-        self.positions = slice(0, nj)
-        self.velocities = slice(nj, 2 * nj)
         self.gyro = slice(2 * nj, 2 * nj + 3 * ni)
-        self.accel = slice(2 * nj + 3 * ni, 2 * nj + 6 * ni)
         step = settings.encoder_quantization
         self.inverse_step = 1.0 / step if step > 0 else 0.0
         # Noise vector layout: [linear entries, cell forces, IMU rotation vectors].
@@ -111,7 +108,6 @@ class _Layout:
         bias[self.n_linear + self.n_cells :] = orientation_bias
         self.sigma, self.bias = sigma, bias
         # The flat reading's layout and the read's scratch (so a read allocates nothing).
-        self.n_joints = nj
         self.reading_layout = SensorLayout(nj, self.imu_names, tuple(self.sides))
         self.scratch_linear = np.zeros(len(linear))
         self.scratch_cells = np.zeros(12 * nf)
@@ -208,12 +204,6 @@ class SensorModel:
             }
         return self._layout.biases
 
-    def layout(self) -> SensorLayout:
-        """The layout of the readings of the bound model (bind first)."""
-        if self._layout is None:
-            raise RuntimeError("sensor model: not bound to a model yet")
-        return self._layout.reading_layout
-
     def read(
         self,
         model: mujoco.MjModel,
@@ -223,7 +213,7 @@ class SensorModel:
         out: SensorReading | None = None,
     ) -> SensorReading:
         """The reading of ``data.sensordata``, stamped ``data.time`` [s]: written in place into
-        ``out`` (a reading of :meth:`layout`, as a driver fills its packet; no allocation) and
+        ``out`` (a reading of this model's layout, as a driver fills its packet; no allocation) and
         returned, or into a new reading when ``out`` is None.
 
         MuJoCo computes sensordata in the forward pass: after ``mj_forward`` it is the current
@@ -237,7 +227,7 @@ class SensorModel:
             layout = self._layout
         if out is None:
             out = SensorReading.on_buffer(layout.reading_layout)
-        elif out.layout != layout.reading_layout:
+        elif out.layout is not layout.reading_layout and out.layout != layout.reading_layout:
             raise ValueError(f"out: expected a reading of layout {layout.reading_layout}, got {out.layout}")
         enabled = self.settings.enabled
         if enabled:
@@ -259,7 +249,7 @@ class SensorModel:
             enabled,
             layout.inverse_step,
             self.settings.encoder_quantization,
-            layout.n_joints,
+            layout.reading_layout.joint_count,
             layout.scratch_linear,
             layout.scratch_cells,
             layout.scratch_products,
