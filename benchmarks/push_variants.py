@@ -25,31 +25,16 @@ import sys
 
 from hip_stabilization import DEFAULT_VARIANTS, parse_variant
 
-from exostab.experiments.lateral_push import DIRECTIONS, PushTrial, half_fall_impulse, plan_pushes
+from exostab.experiments.lateral_push import DIRECTIONS, PushTrial, half_fall_impulse, plan_pushes, push_trial
 
 
 def _walk(arguments: tuple) -> PushTrial:
     from exostab.control.controller import ControllerConfig
-    from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import default_gait_path
-    from exostab.model.description import load_description
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
 
     direction, push, variant, profile, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
-    description = load_description("atalante_loaded")
-    gait = load_gait(default_gait_path(), description.joint_names)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = simulate_walk(
-        description,
-        gait,
-        config,
-        sample_gap(load_reality_gap(profile), 0),
-        WalkSettings(steps=steps, pushes=(push,)),
-    )
-    fell = result.fell or result.steps_walked < steps
-    return PushTrial(direction, name, push.impulse, push.start, result.steps_walked, fell)
+    return push_trial(direction, name, config, push, profile, 0, steps)
 
 
 def main(argv: list[str] | None = None) -> int:

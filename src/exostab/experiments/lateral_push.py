@@ -48,17 +48,19 @@ class PushTrial:
     fell: bool
 
 
-def _trial(arguments: tuple) -> PushTrial:
+def push_trial(
+    direction: str, variant: str, config: ControllerConfig, push, profile: str, seed: int, steps: int
+) -> PushTrial:
+    """Walk ``steps`` steps of the shipped gait with ``config`` under ``push`` (profile, seed);
+    a walk that stops short of ``steps`` counts as a fall."""
     from exostab.gait.gait_file import load_gait
     from exostab.gait.library import default_gait_path
     from exostab.model.description import load_description
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    direction, variant, push, profile, seed, steps, hips = arguments
     description = load_description("atalante_loaded")
     gait = load_gait(default_gait_path(), description.joint_names)
-    config = ControllerConfig.from_components("on", hips=hips if variant == VARIANTS[1] else "off")
     result = simulate_walk(
         description,
         gait,
@@ -68,6 +70,12 @@ def _trial(arguments: tuple) -> PushTrial:
     )
     fell = result.fell or result.steps_walked < steps
     return PushTrial(direction, variant, push.impulse, push.start, result.steps_walked, fell)
+
+
+def _trial(arguments: tuple) -> PushTrial:
+    direction, variant, push, profile, seed, steps, hips = arguments
+    config = ControllerConfig.from_components("on", hips=hips if variant == VARIANTS[1] else "off")
+    return push_trial(direction, variant, config, push, profile, seed, steps)
 
 
 def plan_pushes(direction: str, count: int, max_peak: float, seed: int) -> list[Push]:
