@@ -74,8 +74,23 @@ def _local_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterato
         for index in indices:
             yield run_rollout(spec, index)
         return
+    yield from _pool_rows(spec, indices, workers, concurrent.futures.ProcessPoolExecutor)
+
+
+def _thread_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterator[dict[str, Any]]:
+    yield from _pool_rows(spec, indices, workers, concurrent.futures.ThreadPoolExecutor)
+
+
+def _pool_rows(
+    spec: CampaignSpec,
+    indices: list[int],
+    workers: int,
+    make_pool: Callable[..., concurrent.futures.Executor],
+) -> Iterator[dict[str, Any]]:
+    """Rows from a pool of ``workers`` (processes or threads), at most 2 rollouts in flight per
+    worker; a broken process pool is handled as the module docstring says."""
     pending = iter(indices)
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    pool = make_pool(max_workers=workers)
     in_flight: dict[concurrent.futures.Future, int] = {}
 
     def submit() -> None:
@@ -106,7 +121,7 @@ def _local_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterato
                 logger.warning("a worker process died; rerunning rollouts %s one by one", suspects)
                 for index in suspects:
                     yield _isolated_rollout(spec, index)
-                pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+                pool = make_pool(max_workers=workers)
                 for _ in range(2 * workers):
                     submit()
     finally:
@@ -123,28 +138,6 @@ def _isolated_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
         except concurrent.futures.process.BrokenProcessPool:
             logger.warning("rollout %d killed its worker process", index)
             return error_row(spec, index, "WorkerDied: the worker process running this rollout died")
-
-
-def _thread_rows(spec: CampaignSpec, indices: list[int], workers: int) -> Iterator[dict[str, Any]]:
-    with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-        pending = iter(indices)
-        in_flight = {}
-        for index in pending:
-            in_flight[pool.submit(run_rollout, spec, index)] = index
-            if len(in_flight) >= 2 * workers:
-                break
-        try:
-            while in_flight:
-                done, _ = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
-                for future in done:
-                    in_flight.pop(future)
-                    yield future.result()  # run_rollout does not raise
-                    following = next(pending, None)
-                    if following is not None:
-                        in_flight[pool.submit(run_rollout, spec, following)] = following
-        finally:
-            for future in in_flight:
-                future.cancel()
 
 
 def package_runtime_env() -> dict[str, Any]:
