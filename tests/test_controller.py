@@ -12,10 +12,11 @@ from hypothesis import strategies as st
 from exostab.control.ankle_kinematics import AnkleGeometry, AnkleKinematics, SwingFootIK
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.cop_filter import CopFilter
+from exostab.control.fault_monitor import ImuEncoderCheck
 from exostab.control.impact_detector import ImpactDetector
 from exostab.control.sensors import ImuReading, SensorReading
 from exostab.errors import ConfigError
-from exostab.model.rotations import rotation_from_rpy, rpy_from_rotation
+from exostab.model.rotations import quat_wxyz_from_rotation, rotation_from_rpy, rpy_from_rotation
 
 
 def kinematics(description, side="left"):
@@ -170,17 +171,38 @@ def test_unloaded_foot_gets_no_ankle_torque(description):
 _MID_STEP_JOINTS: dict[tuple[int, int, str], np.ndarray] = {}
 
 
+_CHAINS: dict[int, ImuEncoderCheck] = {}
+
+
+def _imu_chains(description) -> ImuEncoderCheck:
+    if id(description) not in _CHAINS:
+        _CHAINS[id(description)] = ImuEncoderCheck(description)
+    return _CHAINS[id(description)]
+
+
 def reading_at(description, gait, time, swing_fz, stance_fz=1200.0, stance="right"):
     from exostab.control.trajectory import GaitTrajectory
 
-    key = (id(description), id(gait), stance)
+    # The joints stay those of mid-step on the right leg whatever ``stance`` says (which sets the
+    # loaded foot): a joint vector that jumps to its mirror image at a leg swap is an encoder
+    # fault to the fault monitor.
+    key = (id(description), id(gait))
     if key not in _MID_STEP_JOINTS:  # a trajectory per reading would dominate the test's time
-        _MID_STEP_JOINTS[key] = GaitTrajectory(gait, description).setpoint(stance, 0.5).joint_positions
+        _MID_STEP_JOINTS[key] = GaitTrajectory(gait, description).setpoint("right", 0.5).joint_positions
     joints = _MID_STEP_JOINTS[key]
+    # Pelvis IMU level, tibia IMUs where the encoders put them (the fault monitor checks that),
+    # and an accelerometer that, like any real sensor, never repeats a value exactly.
     imus = {
         imu.name: ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, 9.81]))
         for imu in description.imus
     }
+    chains = _imu_chains(description)
+    for side in ("left", "right"):
+        imus[f"{side}_tibia_imu"] = ImuReading(
+            quat_wxyz_from_rotation(chains.predicted(side, joints)), np.zeros(3), np.zeros(3)
+        )
+    for imu in imus.values():
+        imu.accel[2] = 9.81 + 1e-6 * math.sin(1e3 * time + 1.0)
     cells = {
         side: np.tile([0.0, 0.0, (stance_fz if side == stance else swing_fz) / 4], (4, 1))
         for side in ("left", "right")

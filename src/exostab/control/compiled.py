@@ -5,8 +5,11 @@
 ``step(reading, dt) -> ControlCommand``) and gives the same torques (bit-equal on recorded
 walks; the tests allow 1e-9 N·m): it builds the reference controller, copies everything per gait and
 model into flat tables once, and runs each tick in the kernel on the reading's flat buffer.
-A reading that fails the fault check's fast path goes through the reference's slow path first
-(it is rare, and a fault is not a hot path). The H-LIP foot placement is not compiled:
+The kernel's fast check passes only readings that certainly pass every rule of the fault
+monitor (:mod:`exostab.control.fault_monitor`); any other reading, and every tick outside the
+normal mode, goes through the monitor in Python first (it is rare, and a fault is not a hot
+path), then the kernel runs on the clean copy and the safe state's hold is blended in here, in
+the reference's order of operations. The H-LIP foot placement is not compiled:
 :func:`make_controller` returns the reference for a configuration that uses it.
 
 For a loop that must not allocate, :meth:`CompiledController.tick` writes the torques into
@@ -20,14 +23,9 @@ import math
 
 import numpy as np
 
-from exostab.control import kernel
-from exostab.control.controller import (
-    JOINT_SPEED_SPIKE,
-    LOAD_CELL_SPIKE,
-    USED_IMUS,
-    AnkleCompensationController,
-    ControllerConfig,
-)
+from exostab.control import cop_filter, kernel, pelvis_loop
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.fault_monitor import USED_IMUS, Mode
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorLayout, SensorReading
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
@@ -48,9 +46,9 @@ class CompiledController:
         config: ControllerConfig | None = None,
         nominal_cop: CopEnvelope | None = None,
     ) -> None:
-        if (kernel.LOAD_CELL_SPIKE, kernel.JOINT_SPEED_SPIKE) != (LOAD_CELL_SPIKE, JOINT_SPEED_SPIKE):
+        if (kernel.COP_SINGULAR, kernel.PELVIS_SINGULAR) != (cop_filter.SINGULAR, pelvis_loop.SINGULAR):
             # The kernel's own copies (numba freezes a module's globals into its disk cache).
-            raise ConfigError("controller: the kernel's fault thresholds differ from the controller's")
+            raise ConfigError("controller: the kernel's singularity thresholds differ from the controller's")
         reference = AnkleCompensationController(gait, description, config, nominal_cop)
         if reference.config.foot_placement:
             raise ConfigError("controller: foot_placement is not compiled; use the reference controller")
@@ -83,6 +81,7 @@ class CompiledController:
             tables[table] = np.array([left, right])
         degree1 = max(t.shape[2] for t in tables.values())
         impact = config.impact
+        faults = config.faults
         params = np.zeros(kernel.N_PARAMS)
         for index, value in (
             (kernel.P_SWING_IK, config.swing_foot_ik),
@@ -100,6 +99,20 @@ class CompiledController:
             (kernel.P_HIP_PITCH, config.hip_pitch),
             (kernel.P_HIP_ROLL_GAIN, config.hip_roll_gain),
             (kernel.P_HIP_PITCH_GAIN, config.hip_pitch_gain),
+            (kernel.P_TIME_GAP, faults.max_time_gap_periods),
+            (kernel.P_Q_LIMIT, faults.joint_position_limit),
+            (kernel.P_SPEED_LIMIT, faults.joint_speed_limit),
+            (kernel.P_GYRO_LIMIT, faults.gyro_limit),
+            (kernel.P_ACCEL_LIMIT, faults.accel_limit),
+            (kernel.P_JUMP_MARGIN, faults.joint_jump_margin),
+            (kernel.P_QUAT_LOW, faults.quat_norm_range[0]),
+            (kernel.P_QUAT_HIGH, faults.quat_norm_range[1]),
+            (kernel.P_CELL_FULL_SCALE, faults.cell_full_scale),
+            (kernel.P_CELL_NEGATIVE, faults.cell_negative),
+            (kernel.P_CELL_TENSION, faults.cell_tension),
+            (kernel.P_FOOT_LIMIT, faults.foot_load_limit),
+            (kernel.P_DEAD_LOAD, faults.dead_cell_load),
+            (kernel.P_COS_IMU_ENCODER, math.cos(0.9 * faults.imu_encoder_angle)),
         ):
             params[index] = value
         tables |= {
@@ -122,6 +135,20 @@ class CompiledController:
             kernel.T_HIP_RATE: np.array([hips._rate[side] for side in SIDES]),
             kernel.T_HIP_RANGE: np.array([[hips._range[i] for i in hips._index[side]] for side in SIDES]),
         }
+        chains = reference.monitor.imu_encoder
+        lengths = {len(chains.chains[side]) for side in SIDES}
+        if len(lengths) != 1 or max(lengths) > kernel.MAX_CHAIN:
+            raise ConfigError(
+                f"controller: the pelvis → tibia chains must have the same length <= {kernel.MAX_CHAIN}, "
+                f"got {sorted(len(chains.chains[side]) for side in SIDES)}"
+            )
+        tables |= {
+            kernel.T_CHAIN_FIXED: np.array([link[0] for side in SIDES for link in chains.chains[side]]),
+            kernel.T_CHAIN_AXIS: np.array([[link[1] for link in chains.chains[side]] for side in SIDES]),
+            kernel.T_IMU_MOUNTS: np.array(
+                [chains._pelvis_mount_t, *(chains._tibia_mount[side] for side in SIDES)]
+            ),
+        }
         self._floats, self._ints = _pack(tables)
         self._ints[kernel.I_ANKLE_INDEX : kernel.I_ANKLE_INDEX + 4] = [
             index for g in geometry for index in (g.index_sagittal, g.index_henke)
@@ -129,6 +156,11 @@ class CompiledController:
         self._ints[kernel.I_HIP_INDEX : kernel.I_HIP_INDEX + 4] = [
             index for side in SIDES for index in hips._index[side]
         ]
+        self._ints[kernel.I_CHAIN_LENGTH] = lengths.pop()
+        for k, side in enumerate(SIDES):
+            indices = chains.joint_indices[side]
+            start = kernel.I_CHAIN_INDEX + k * kernel.MAX_CHAIN
+            self._ints[start : start + len(indices)] = indices
         if 2 * n + 8 + kernel.WORK_SCRATCH > kernel.WORK_POWERS:
             raise ConfigError(
                 "controller: the kernel's scratch holds at most "
@@ -138,12 +170,18 @@ class CompiledController:
         self._matrices = np.zeros((4, 3, 3))
         self.torques = np.zeros(n)
         """Torques [N·m] of the last :meth:`tick` (rewritten in place)."""
+        self.requested = np.zeros(n)
+        """The last tick's command before the final guard and clip [N·m] (rewritten in place)."""
+        self.monitor = reference.monitor
+        self._period = faults.period
+        self._dt_range = faults.dt_range
+        self._hold_positions = np.zeros(n)
+        self._frozen_phase = 0.0
         self._status = np.zeros(kernel.N_STATUS)
         self._state = np.zeros(kernel.N_STATE)
         self._layout: SensorLayout | None = None
         self._offsets = np.zeros(7, dtype=np.int64)
         self._last: SensorReading | None = None
-        self._has_last = False
         self.faults: tuple[str, ...] = ()
         """Faults flagged at the last tick."""
         self.reset()
@@ -155,7 +193,8 @@ class CompiledController:
         self._state[kernel.S_STEP_START] = time
         self._state[kernel.S_SWITCH_TIME] = -math.inf
         self._state[kernel.S_STEPS] = 0
-        self._has_last = False
+        self._state[kernel.S_IMPACT_OFF :] = 0.0
+        self.monitor.reset(time)
         self.faults = ()
 
     def _bind(self, layout: SensorLayout) -> None:
@@ -173,9 +212,11 @@ class CompiledController:
         self._offsets = np.array(offsets, dtype=np.int64)
         self._layout = layout
         self._last = SensorReading.on_buffer(layout)
-        self._has_last = False
+        if self.monitor.last is not None:
+            # A reading of another layout: its values cannot be compared with the last one's.
+            self.monitor.reset(self.monitor.last.time)
 
-    def _run(self, buffer: np.ndarray, check: bool) -> int:
+    def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
         return kernel.controller_tick(
             buffer,
             self._offsets,
@@ -185,31 +226,63 @@ class CompiledController:
             self._work,
             self._matrices,
             self.torques,
+            self.requested,
             self._status,
             check,
+            self.monitor.last is not None,
+            dt,
             self._last.buffer,
         )
 
-    def tick(self, reading: SensorReading) -> None:
-        """One control tick: :attr:`torques` and the status attributes are rewritten."""
+    def tick(self, reading: SensorReading, dt: float | None = None) -> None:
+        """One control tick (``dt`` [s]: the control period, None: the fault model's nominal
+        period): :attr:`torques` and the status attributes are rewritten."""
         if reading.layout is not self._layout and reading.layout != self._layout:
             self._bind(reading.layout)
-        if self._run(reading.buffer, True) == kernel.TICK_OK:
-            self._has_last = True
+        monitor = self.monitor
+        if dt is None:
+            dt = self._period
+        if (
+            monitor.mode is Mode.NORMAL
+            and monitor.clock_offset == 0.0  # the kernel reads the time stamp as it is
+            and self._dt_range[0] <= dt <= self._dt_range[1]
+            and self._run(reading.buffer, True, dt) == kernel.TICK_OK
+        ):
+            # The kernel checked the reading and copied it into the monitor's last reading.
+            monitor.accept(self._last)
             if self.faults:
                 self.faults = ()
             return
-        # The reference's slow path cleans the reading against the last valid one.
-        reference = self.reference
-        reference._last = self._last if self._has_last else None
-        clean, faults = reference._sanitize_slow(reading)
-        reference._last = None  # this wrapper keeps the last valid reading itself
+        check = monitor.check(reading, dt)
+        clean = check.reading
         self._last.buffer[:] = clean.buffer
-        self._has_last = True
-        self.faults = tuple(faults)
-        # Dead cells are flagged, not replaced: the clean reading skips the fast check.
-        code = self._run(clean.buffer, False)
+        monitor.last = self._last
+        self.faults = check.faults
+        state = self._state
+        time = clean.time
+        stance = int(state[kernel.S_STANCE])
+        duration = self.reference.trajectory.step_duration[SIDES[stance]]
+        if check.entered_safe:
+            self._hold_positions[:] = clean.joint_positions
+            self._frozen_phase = (time - state[kernel.S_STEP_START]) / duration
+        safe = check.mode is Mode.SAFE
+        if safe:
+            state[kernel.S_STEP_START] = time - self._frozen_phase * duration
+        state[kernel.S_IMPACT_OFF] = 1.0 if safe else 0.0
+        for k, side in enumerate(SIDES):
+            state[kernel.S_EXCLUDED + 4 * k : kernel.S_EXCLUDED + 4 * k + 4] = check.excluded_cells[side]
+        code = self._run(clean.buffer, False, dt)
         assert code == kernel.TICK_OK
+        weight = monitor.resume_weight(time)
+        if weight < 1.0:
+            # The reference's order: blend the unclipped command, then guard and clip.
+            hold = self.reference.kp * (self._hold_positions - clean.joint_positions) - (
+                self.reference.kd * clean.joint_velocities
+            )
+            requested = weight * self.requested + (1.0 - weight) * hold
+            self.requested[:] = requested
+            limit = self.reference.torque_limit
+            self.torques[:] = np.clip(np.where(np.isfinite(requested), requested, 0.0), -limit, limit)
 
     # ------------------------------------------------------------------ status
 
@@ -256,12 +329,20 @@ class CompiledController:
             ik_iterations=int(values[kernel.ST_ITERATIONS]),
             cop_saturated=bool(values[kernel.ST_SATURATED]),
             desired_pelvis_rpy=values[kernel.ST_RPY : kernel.ST_RPY + 3].copy(),
+            mode=str(self.monitor.mode),
         )
 
-    def step(self, reading: SensorReading, dt: float = 0.001) -> ControlCommand:
-        """Torques for one control tick (the reference's interface; ``dt`` unused, as there)."""
-        self.tick(reading)
-        return ControlCommand(torques=self.torques.copy(), status=self.status())
+    @property
+    def mode(self) -> str:
+        """The fault mode after the last tick ('normal', 'safe', 'resuming')."""
+        return str(self.monitor.mode)
+
+    def step(self, reading: SensorReading, dt: float | None = None) -> ControlCommand:
+        """Torques for one control tick (the reference's interface)."""
+        self.tick(reading, dt)
+        return ControlCommand(
+            torques=self.torques.copy(), status=self.status(), requested=self.requested.copy()
+        )
 
 
 def _pack(tables: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,9 @@
 
 Per tick (:meth:`AnkleCompensationController.step`):
 
-1. sensor faults (NaN, spikes, dead load cells) are flagged and the last valid value is used;
+1. the fault monitor (:mod:`exostab.control.fault_monitor`) checks the reading: every fault is
+   flagged on its tick and replaced by the last valid value; a fault that lasts enters a safe
+   state (phase frozen, joint PD holding the pose), left when readings are valid again;
 2. the step phase τ advances with time; an impact (summed swing-foot Fz above a threshold late
    in the step) swaps the legs and resets τ;
 3. joint PD tracks the gait's joint trajectory, relabeled for the current stance leg;
@@ -15,7 +17,10 @@ Per tick (:meth:`AnkleCompensationController.step`):
    - stance ankle (``cop_filter``): the torques are saturated so the COP implied by the measured
      corner forces stays inside the sole shrunk by α;
    - after a leg swap each ankle blends from its old to its new role over ``blend_time``;
-5. torques are clipped to the actuator limits; non-finite values become 0.
+5. in safe state the torques are those of joint PD holding the pose, blended back over
+   ``resume_time`` afterwards; finally they are clipped to the actuator limits (non-finite
+   values would become 0; the fault monitor makes that a last resort, and
+   :attr:`ControlCommand.requested` keeps the command before it).
 
 The controller knows nothing of MuJoCo: it reads a :class:`SensorReading` and returns a
 :class:`ControlCommand`.
@@ -30,13 +35,14 @@ import numpy as np
 
 from exostab.control.ankle_kinematics import SwingFootIK
 from exostab.control.com_estimator import ComEstimator
+from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.foot_placement import HlipPlacement
 from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.leg_kinematics import SwingLegIK
 from exostab.control.pelvis_loop import PelvisImu
 from exostab.control.selection import select_components
-from exostab.control.sensors import ControlCommand, ControlStatus, ImuReading, SensorReading
+from exostab.control.sensors import ControlCommand, ControlStatus, SensorReading
 from exostab.control.stance_ankle import StanceAnkle
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
@@ -47,12 +53,6 @@ from exostab.model.side import SIDES, Side
 
 COMPONENTS = ("swing_foot_ik", "pelvis_loop", "cop_filter")
 
-USED_IMUS = ("pelvis_imu", "left_tibia_imu", "right_tibia_imu")
-"""The IMUs the controller reads (the others are passed through unchecked)."""
-LOAD_CELL_SPIKE = 5000.0
-"""|force| in [N] above which a load-cell reading is treated as a fault."""
-JOINT_SPEED_SPIKE = 50.0
-"""|velocity| in [rad/s] above which an encoder velocity is treated as a fault."""
 COP_ALPHA_DEFAULT = 0.8
 """The COP filter's sole shrink factor α when the gait allows it. The paper determined its α
 experimentally and does not give it; 0.8 is chosen (not tuned): a fifth of the sole kept as a
@@ -91,6 +91,7 @@ class ControllerConfig:
     the ``hardware`` profile seeds 0–7 (20 steps) among {0.25, 0.5, 1}: at 1 the step-to-step
     offsets grow on the nominal ideal walk (the stance leg's stiff PD already corrects what the
     LIP law assumes only a step can); 0.5 walked fewer hardware steps (median 3 vs 9.5).
+    faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
     swing_foot_ik: bool = True
@@ -114,6 +115,7 @@ class ControllerConfig:
     placement_gain: float = 0.25
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
     placement_ramp: float = 0.5
+    faults: FaultConfig = field(default_factory=FaultConfig)
 
     @classmethod
     def from_components(cls, components: str, hips: str = "off", **overrides) -> ControllerConfig:
@@ -210,6 +212,7 @@ class AnkleCompensationController:
         }
         self.cop = {side: self.stance_ankle[side].cop for side in SIDES}
         self.impact_detector = ImpactDetector(self.config.impact)
+        self.monitor = FaultMonitor(description, self.config.faults)
         self.pelvis_imu = PelvisImu(description)
         self.hips = HipRegulator(
             description,
@@ -244,7 +247,9 @@ class AnkleCompensationController:
         self.step_start = time
         self.switch_time = -math.inf
         self.steps = 0
-        self._last: SensorReading | None = None
+        self.monitor.reset(time)
+        self._hold_positions = np.zeros(len(self.kp))
+        self._frozen_phase = 0.0
         self._tick_cache: dict[str, object] = {}
         # Foot placement: the swing leg's IK offset from the gait (five joints) and the landing
         # offset the stance leg fades out; the last Δu [m] (along, across).
@@ -259,81 +264,6 @@ class AnkleCompensationController:
     def swing(self) -> str:
         """The current swing side."""
         return self.stance.other
-
-    # ------------------------------------------------------------------ faults
-
-    def _sanitize(self, reading: SensorReading) -> tuple[SensorReading, list[str]]:
-        # Fast path (every tick): one vectorised test of everything the controller reads.
-        values = np.concatenate(
-            [reading.joint_positions, reading.joint_velocities / JOINT_SPEED_SPIKE * 10.0]
-            + [
-                np.concatenate(
-                    (reading.imus[name].quat, reading.imus[name].gyro / 5.0, reading.imus[name].accel / 50.0)
-                )
-                for name in USED_IMUS
-            ]
-            + [cells.ravel() / LOAD_CELL_SPIKE * 10.0 for cells in reading.load_cells.values()]
-        )
-        if np.all(np.abs(values) <= 10.0) and not self._has_dead_cell(reading):
-            # A copy: a sensor driver rewrites the reading's buffer in place every tick.
-            last = self._last
-            if last is not None and (last.layout is reading.layout or last.layout == reading.layout):
-                last.buffer[:] = reading.buffer
-            else:
-                self._last = reading.copy()
-            return reading, []
-        return self._sanitize_slow(reading)
-
-    @staticmethod
-    def _has_dead_cell(reading: SensorReading) -> bool:
-        for forces in reading.load_cells.values():
-            if forces[:, 2].sum() > 200.0 and not np.all(np.any(forces != 0.0, axis=1)):
-                return True
-        return False
-
-    def _sanitize_slow(self, reading: SensorReading) -> tuple[SensorReading, list[str]]:
-        faults: list[str] = []
-        last = self._last
-
-        def check(name: str, value: np.ndarray, previous: np.ndarray | None, limit: float) -> np.ndarray:
-            bad = ~np.isfinite(value) | (np.abs(value) > limit)
-            if not bad.any():
-                return value
-            kind = "nan" if (~np.isfinite(value)).any() else "spike"
-            faults.append(f"{kind}:{name}")
-            fallback = previous if previous is not None else np.zeros_like(value)
-            return np.where(bad, fallback, value)
-
-        positions = check("joint_positions", reading.joint_positions, last and last.joint_positions, 10.0)
-        velocities = check(
-            "joint_velocities", reading.joint_velocities, last and last.joint_velocities, JOINT_SPEED_SPIKE
-        )
-        imus = dict(reading.imus)
-        for name in USED_IMUS:
-            imu = reading.imus[name]
-            previous = last.imus.get(name) if last else None
-            quat = check(f"imus.{name}.quat", imu.quat, previous.quat if previous else None, 1.5)
-            if not 0.5 < float(np.dot(quat, quat)) < 1.5:
-                faults.append(f"spike:imus.{name}.quat")
-                quat = previous.quat if previous else np.array([1.0, 0.0, 0.0, 0.0])
-            imus[name] = ImuReading(
-                quat=quat,
-                gyro=check(f"imus.{name}.gyro", imu.gyro, previous.gyro if previous else None, 50.0),
-                accel=check(f"imus.{name}.accel", imu.accel, previous.accel if previous else None, 500.0),
-            )
-        cells = {}
-        for side, forces in reading.load_cells.items():
-            previous = last.load_cells.get(side) if last else None
-            forces = check(f"load_cells.{side}", forces, previous, LOAD_CELL_SPIKE)
-            total = forces[:, 2].sum()
-            if total > 200.0:
-                for index in range(forces.shape[0]):
-                    if not forces[index].any():
-                        faults.append(f"dead_cell:{side}[{index}]")
-            cells[side] = forces
-        clean = SensorReading(reading.time, positions, velocities, imus, cells)
-        self._last = clean
-        return clean, faults
 
     # ------------------------------------------------------------------ ankle roles
 
@@ -450,11 +380,11 @@ class AnkleCompensationController:
 
     # ------------------------------------------------------------------ tick
 
-    def tick(self, reading: SensorReading) -> None:
+    def tick(self, reading: SensorReading, dt: float | None = None) -> None:
         """:meth:`step` for a loop that reads the result from attributes (the interface of
         :class:`~exostab.control.compiled.CompiledController`): :attr:`torques`, :attr:`impact`,
         :attr:`faults`, :attr:`desired_pelvis_rpy`, :meth:`status`."""
-        self._command = self.step(reading)
+        self._command = self.step(reading, dt)
 
     @property
     def torques(self) -> np.ndarray:
@@ -480,15 +410,25 @@ class AnkleCompensationController:
         """The last :meth:`tick`'s status."""
         return self._command.status
 
-    def step(self, reading: SensorReading, dt: float = 0.001) -> ControlCommand:
-        """Torques for one control tick. ``dt`` [s] is the nominal control period (unused by the
-        computation, which reads ``reading.time``, kept for the controller interface)."""
-        reading, faults = self._sanitize(reading)
+    def step(self, reading: SensorReading, dt: float | None = None) -> ControlCommand:
+        """Torques for one control tick. ``dt`` [s]: the control period (None: the fault
+        model's nominal ``period``), which the fault monitor checks the time stamps against; the
+        computation reads ``reading.time``."""
+        check = self.monitor.check(reading, self.config.faults.period if dt is None else dt)
+        reading, faults, mode = check.reading, check.faults, check.mode
         self._tick_cache: dict[str, object] = {}
         time = reading.time
-        phase = (time - self.step_start) / self.trajectory.step_duration[self.stance]
-        swing_force = float(reading.load_cells[self.swing][:, 2].sum())
-        impact = self.impact_detector.detect(phase, swing_force)
+        duration = self.trajectory.step_duration[self.stance]
+        if check.entered_safe:
+            self._hold_positions = reading.joint_positions.copy()
+            self._frozen_phase = (time - self.step_start) / duration
+        if mode is Mode.SAFE:
+            self.step_start = time - self._frozen_phase * duration
+        phase = (time - self.step_start) / duration
+        cells = reading.load_cells[self.swing]
+        excluded = check.excluded_cells[self.swing]
+        swing_force = float(cells[:, 2].sum()) if not excluded.any() else float(cells[~excluded, 2].sum())
+        impact = mode is not Mode.SAFE and self.impact_detector.detect(phase, swing_force)
         if impact:
             previous_swing = self.swing
             self.stance = previous_swing
@@ -558,6 +498,14 @@ class AnkleCompensationController:
                         old = value
                 torques[index] = new if old is None else blend * new + (1.0 - blend) * old
 
+        weight = self.monitor.resume_weight(time)
+        if weight < 1.0:
+            hold = (
+                self.kp * (self._hold_positions - reading.joint_positions)
+                - self.kd * reading.joint_velocities
+            )
+            torques = weight * torques + (1.0 - weight) * hold
+        requested = torques
         torques = np.where(np.isfinite(torques), torques, 0.0)
         torques = np.clip(torques, -self.torque_limit, self.torque_limit)
         status = ControlStatus(
@@ -570,5 +518,6 @@ class AnkleCompensationController:
             ik_iterations=iterations,
             cop_saturated=saturated,
             desired_pelvis_rpy=setpoint.pelvis_rpy,
+            mode=str(mode),
         )
-        return ControlCommand(torques=torques, status=status)
+        return ControlCommand(torques=torques, status=status, requested=requested)

@@ -30,6 +30,9 @@ from exostab.control.ankle_kinematics import axis_rotation, skew
 from exostab.model.description import ExoDescription, Foot
 from exostab.model.side import Side
 
+SINGULAR = 1e-12
+"""|det| of the COP map below this times |F|² [N²] is singular (the COP is undetermined)."""
+
 
 @dataclass(frozen=True)
 class CopFilterResult:
@@ -124,6 +127,12 @@ class CopFilter:
         offset_sagittal, offset_henke = offsets.tolist()
         right = (-torque_sagittal - offset_sagittal, -torque_henke - offset_henke)
         determinant = a * d - b * c
+        fx, fy, fz = (float(v) for v in force)
+        if not abs(determinant) > SINGULAR * (fx * fx + fy * fy + fz * fz):
+            # The force leaves the COP undetermined (e.g. along the Henke axis): the ankle
+            # torques that keep the foot flat are unknown, so none is applied.
+            nan = (math.nan, math.nan)
+            return CopFilterResult(0.0, 0.0, True, nan, nan)
         cop = ((d * right[0] - b * right[1]) / determinant, (a * right[1] - c * right[0]) / determinant)
         commanded = (float(cop[0]), float(cop[1]))
         # A tolerance of 1 nm: COPs on the border (round-off of the 2 × 2 solve) count as inside.

@@ -48,13 +48,20 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_IMU_TO_PELVIS,
     T_HIP_RATE,
     T_HIP_RANGE,
-) = range(23)
-N_TABLES = 23
+    T_CHAIN_FIXED,
+    T_CHAIN_AXIS,
+    T_IMU_MOUNTS,
+) = range(26)
+N_TABLES = 26
 # Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
-# ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each.
+# ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each; the length L
+# of the pelvis → tibia chains, then their joint indices (left, then right, MAX_CHAIN each).
 I_ANKLE_INDEX = 4 * N_TABLES
 I_HIP_INDEX = I_ANKLE_INDEX + 4
-N_INTS = I_HIP_INDEX + 4
+I_CHAIN_LENGTH = I_HIP_INDEX + 4
+I_CHAIN_INDEX = I_CHAIN_LENGTH + 1
+MAX_CHAIN = 8
+N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
 # Indices into ``params``.
 (
     P_SWING_IK,
@@ -72,12 +79,31 @@ N_INTS = I_HIP_INDEX + 4
     P_HIP_PITCH,
     P_HIP_ROLL_GAIN,
     P_HIP_PITCH_GAIN,
-) = range(15)
-N_PARAMS = 15
-# Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, then
-# the swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles.
+    # The fault monitor's thresholds (FaultConfig), for the fast check.
+    P_TIME_GAP,
+    P_Q_LIMIT,
+    P_SPEED_LIMIT,
+    P_GYRO_LIMIT,
+    P_ACCEL_LIMIT,
+    P_JUMP_MARGIN,
+    P_QUAT_LOW,
+    P_QUAT_HIGH,
+    P_CELL_FULL_SCALE,
+    P_CELL_NEGATIVE,
+    P_CELL_TENSION,
+    P_FOOT_LIMIT,
+    P_DEAD_LOAD,
+    P_COS_IMU_ENCODER,
+) = range(29)
+N_PARAMS = 29
+# Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
+# swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
+# without the fast check (set by the caller from the fault monitor): impact detection off (safe
+# state), and the load cells the impact sum ignores (left 0-3, right 0-3; 1.0 = ignored).
 S_STANCE, S_STEP_START, S_SWITCH_TIME, S_STEPS, S_IK = 0, 1, 2, 3, 4
-N_STATE = 8
+S_IMPACT_OFF = 8
+S_EXCLUDED = 9
+N_STATE = 17
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -93,11 +119,15 @@ WORK_POWERS = 128
 """Offset of τ's powers in the scratch ``work`` (which needs WORK_POWERS + degree + 1 floats)."""
 WORK_SCRATCH = 49
 """Floats of ``work`` after the setpoint (2n + 8) that a tick uses for its intermediate values."""
-
-# The controller's fault thresholds, copied (numba freezes globals into its disk cache, so they
-# are not imported from controller.py); CompiledController checks that they agree.
-LOAD_CELL_SPIKE = 5000.0
-JOINT_SPEED_SPIKE = 50.0
+COP_SINGULAR = 1e-12
+"""exostab.control.cop_filter.SINGULAR (a copy: numba freezes globals into its disk cache;
+CompiledController checks that they agree)."""
+PELVIS_SINGULAR = 1e-9
+"""exostab.control.pelvis_loop.SINGULAR (a copy, checked likewise)."""
+QUAT_NORM_SLACK = 1e-9
+"""The fast check's quaternion-norm window is this much narrower than the monitor's, and its
+IMU/encoder angle 10 % tighter: a reading near a threshold goes to the monitor, which decides
+(the two computations may round differently)."""
 
 
 @njit
@@ -147,39 +177,106 @@ def _remainder_tau(x):
 
 
 @njit
-def _fast_check(buffer, offsets, n_joints):
-    # The reference's fast path: every value the controller reads, scaled, within ±10, and no
-    # loaded foot with an all-zero cell.
+def _fast_check(buffer, offsets, n_joints, params, floats, ints, has_last, last, dt, matrices):
+    # True when the reading certainly passes every rule of the fault monitor
+    # (exostab.control.fault_monitor.FaultMonitor.check); False sends it to the monitor.
+    time = buffer[0]
+    if not math.isfinite(time):
+        return False
+    elapsed = 0.0
+    if has_last:
+        elapsed = time - last[0]
+        if not (elapsed > 0.0 and elapsed <= params[P_TIME_GAP] * dt):
+            return False
+        stale = True
+        for k in range(1, buffer.size):
+            if buffer[k] != last[k]:
+                stale = False
+                break
+        if stale:
+            return False
     q0, v0 = offsets[OFF_Q], offsets[OFF_V]
+    q_limit, speed_limit = params[P_Q_LIMIT], params[P_SPEED_LIMIT]
+    jump = speed_limit * elapsed + params[P_JUMP_MARGIN]
     for k in range(n_joints):
-        if not abs(buffer[q0 + k]) <= 10.0:
+        if not abs(buffer[q0 + k]) <= q_limit:
             return False
-        if not abs(buffer[v0 + k] / JOINT_SPEED_SPIKE * 10.0) <= 10.0:
+        if not abs(buffer[v0 + k]) <= speed_limit:
             return False
+        if has_last and not abs(buffer[q0 + k] - last[q0 + k]) <= jump:
+            return False
+    low, high = params[P_QUAT_LOW] + QUAT_NORM_SLACK, params[P_QUAT_HIGH] - QUAT_NORM_SLACK
     for which in (OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT):
         start = offsets[which]
         for k in range(4):
             if not abs(buffer[start + k]) <= 10.0:
                 return False
+        w, x, y, z = buffer[start], buffer[start + 1], buffer[start + 2], buffer[start + 3]
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        if not low <= norm <= high:
+            return False
         for k in range(3):
-            if not abs(buffer[start + 4 + k] / 5.0) <= 10.0:
+            if not abs(buffer[start + 4 + k]) <= params[P_GYRO_LIMIT]:
                 return False
-            if not abs(buffer[start + 7 + k] / 50.0) <= 10.0:
+            if not abs(buffer[start + 7 + k]) <= params[P_ACCEL_LIMIT]:
                 return False
+    full_scale, negative = params[P_CELL_FULL_SCALE], params[P_CELL_NEGATIVE]
     for which in (OFF_CELLS_LEFT, OFF_CELLS_RIGHT):
         start = offsets[which]
         for k in range(12):
-            if not abs(buffer[start + k] / LOAD_CELL_SPIKE * 10.0) <= 10.0:
+            if not abs(buffer[start + k]) < full_scale:
                 return False
         total = buffer[start + 2]
         for cell in range(1, 4):
             total += buffer[start + 3 * cell + 2]
-        if total > 200.0:
+        if not (total >= -negative and total <= params[P_FOOT_LIMIT]):
+            return False
+        floor = -negative - params[P_CELL_TENSION] * abs(total) + 1e-6
+        for cell in range(4):
+            if not buffer[start + 3 * cell + 2] >= floor:
+                return False
+        if total > params[P_DEAD_LOAD]:
             for cell in range(4):
                 c = start + 3 * cell
                 if buffer[c] == 0.0 and buffer[c + 1] == 0.0 and buffer[c + 2] == 0.0:
                     return False
+    for side in range(2):
+        if _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices) < params[P_COS_IMU_ENCODER]:
+            return False
     return True
+
+
+@njit
+def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
+    """cos of the angle between the tibia IMU's measured orientation relative to the pelvis IMU
+    and the one the hip and knee encoders predict (ImuEncoderCheck.angle)."""
+    length = ints[I_CHAIN_LENGTH]
+    fixed = table_view(floats, ints, T_CHAIN_FIXED)
+    axes = table_view(floats, ints, T_CHAIN_AXIS)[side]
+    mounts = table_view(floats, ints, T_IMU_MOUNTS)
+    a, b, c, d = matrices[0], matrices[1], matrices[2], matrices[3]
+    a[:, :] = mounts[0]
+    q0 = offsets[OFF_Q]
+    for k in range(length):
+        np.dot(a, fixed[side * length + k], b)
+        axis = axes[k]
+        angle = buffer[q0 + ints[I_CHAIN_INDEX + side * MAX_CHAIN + k]]
+        x, y, z = axis[0], axis[1], axis[2]
+        co, si = math.cos(angle), math.sin(angle)
+        t = 1.0 - co
+        c[0, 0], c[0, 1], c[0, 2] = co + x * x * t, x * y * t - z * si, x * z * t + y * si
+        c[1, 0], c[1, 1], c[1, 2] = y * x * t + z * si, co + y * y * t, y * z * t - x * si
+        c[2, 0], c[2, 1], c[2, 2] = z * x * t - y * si, z * y * t + x * si, co + z * z * t
+        np.dot(b, c, a)
+    np.dot(a, mounts[1 + side], b)  # predicted tibia IMU → pelvis IMU
+    _quat_to_matrix(buffer, offsets[OFF_PELVIS], c)
+    _quat_to_matrix(buffer, offsets[OFF_IMU_LEFT + side], d)
+    np.dot(c.T, d, a)  # measured
+    trace = 0.0
+    for i in range(3):
+        for j in range(3):
+            trace += a[i, j] * b[i, j]
+    return (trace - 1.0) / 2.0
 
 
 @njit
@@ -260,6 +357,9 @@ def _cop_filter(t_sa, t_h, force, cop, axes, rows, clipped, moments, out):
     a, b, c, d = rows[0, 0], rows[0, 1], rows[1, 0], rows[1, 1]
     right0, right1 = -t_sa - offset_sa, -t_h - offset_h
     determinant = a * d - b * c
+    if not abs(determinant) > COP_SINGULAR * (fx * fx + fy * fy + fz * fz):
+        out[0], out[1], out[2] = 0.0, 0.0, 1.0
+        return
     x = (d * right0 - b * right1) / determinant
     y = (a * right1 - c * right0) / determinant
     if cop[0] - 1e-9 <= x <= cop[1] + 1e-9 and cop[2] - 1e-9 <= y <= cop[3] + 1e-9:
@@ -282,14 +382,31 @@ def table_view(floats, ints, table):
 
 
 @njit
-def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torques, status, check, last):
+def controller_tick(
+    buffer,
+    offsets,
+    floats,
+    ints,
+    state,
+    work,
+    matrices,
+    torques,
+    requested,
+    status,
+    check,
+    has_last,
+    dt,
+    last,
+):
     """One tick; returns :data:`TICK_OK`, or :data:`TICK_NEEDS_SLOW_PATH` (nothing changed)
-    when ``check`` is true and the reading fails the fault check's fast path.
+    when ``check`` is true and the reading fails the fault check's fast path (``has_last``:
+    ``last`` holds the last valid reading; ``dt`` [s]: the control period).
 
     buffer: the reading (:class:`~exostab.control.sensors.SensorLayout`), offsets: where its
     fields start (``OFF_*``); floats, ints: the packed tables (``T_*``, ``I_*``; side and stance
     index 0 left, 1 right); state (:data:`N_STATE`,) in/out; work (:data:`WORK_POWERS` + d + 1,)
-    and matrices (4, 3, 3): scratch; torques (n,) and status (:data:`N_STATUS`,): out; last:
+    and matrices (4, 3, 3): scratch; torques (n,), requested (n,: before the final guard and
+    clip) and status (:data:`N_STATUS`,): out; last:
     receives a copy of ``buffer`` when it passes the check (the last valid reading).
     Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
     same rounding); elsewhere the scalar operations are the reference's, in its order.
@@ -299,7 +416,7 @@ def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torque
     kd = table_view(floats, ints, T_KD)[0, 0]
     n = kp.size
     if check:
-        if not _fast_check(buffer, offsets, n):
+        if not _fast_check(buffer, offsets, n, params, floats, ints, has_last, last, dt, matrices):
             return TICK_NEEDS_SLOW_PATH
         last[:] = buffer
     durations = table_view(floats, ints, T_DURATIONS)[0, 0]
@@ -313,10 +430,18 @@ def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torque
     phase = (time - state[S_STEP_START]) / durations[stance]
     swing = 1 - stance
     cells_swing = offsets[OFF_CELLS_LEFT + swing]
-    swing_force = buffer[cells_swing + 2]
-    for cell in range(1, 4):
-        swing_force += buffer[cells_swing + 3 * cell + 2]
-    if phase < params[P_IMPACT_MIN_PHASE]:
+    excluded = state[S_EXCLUDED + 4 * swing : S_EXCLUDED + 4 * swing + 4]
+    if check or (excluded[0] == 0.0 and excluded[1] == 0.0 and excluded[2] == 0.0 and excluded[3] == 0.0):
+        swing_force = buffer[cells_swing + 2]
+        for cell in range(1, 4):
+            swing_force += buffer[cells_swing + 3 * cell + 2]
+    else:
+        # The fault monitor's excluded cells do not count (the reference sums the others).
+        swing_force = 0.0
+        for cell in range(4):
+            if excluded[cell] == 0.0:
+                swing_force += buffer[cells_swing + 3 * cell + 2]
+    if (not check and state[S_IMPACT_OFF] > 0.0) or phase < params[P_IMPACT_MIN_PHASE]:
         impact = False
     elif phase >= params[P_IMPACT_MAX_PHASE]:
         impact = True
@@ -453,6 +578,9 @@ def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torque
                         rate1 = (yaw_s * r0 + yaw_c * r1) - omega[1]
                         ja, jb, jc, jd = -axis_s[0], -axis_a[0], -axis_s[1], -axis_a[1]
                         determinant = ja * jd - jb * jc
+                        if not abs(determinant) > PELVIS_SINGULAR:
+                            # solve2's guard: no correction through a singular ankle map.
+                            determinant, err0, err1, rate0, rate1 = 1.0, 0.0, 0.0, 0.0, 0.0
                         c0 = (jd * err0 - jb * err1) / determinant
                         c1 = (ja * err1 - jc * err0) / determinant
                         cr0 = (jd * rate0 - jb * rate1) / determinant
@@ -517,6 +645,7 @@ def controller_tick(buffer, offsets, floats, ints, state, work, matrices, torque
 
     torque_limit = table_view(floats, ints, T_TORQUE_LIMIT)[0, 0]
     for k in range(n):
+        requested[k] = torques[k]
         value = torques[k] if math.isfinite(torques[k]) else 0.0
         torques[k] = min(max(value, -torque_limit[k]), torque_limit[k])
     status[ST_PHASE] = phase

@@ -37,11 +37,18 @@ class PelvisImu:
         )
 
 
+SINGULAR = 1e-9
+"""|det| [-] of the 2 × 2 ankle-axis map below which :func:`solve2` returns no correction."""
+
+
 def solve2(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """2 × 2 linear solve by Cramer's rule (numpy's general solver costs ~15 µs per call)."""
     (a, b), (c, d) = matrix.tolist()
     v0, v1 = vector.tolist()
     determinant = a * d - b * c
+    if not abs(determinant) > SINGULAR:
+        # The ankle axes are (nearly) vertical, or NaN: no pelvis correction through them.
+        return np.zeros(2)
     return np.array([(d * v0 - b * v1) / determinant, (a * v1 - c * v0) / determinant])
 
 

@@ -155,7 +155,8 @@ class ControlStatus:
     far; impact: an impact was detected at this tick; faults: sensor faults flagged at this
     tick (e.g. 'nan:joint_positions', 'spike:load_cells.left', 'dead_cell:right[2]');
     ik_converged, ik_iterations: the swing-ankle Newton–Raphson; cop_saturated: the COP filter
-    changed the stance-ankle torques; desired_pelvis_rpy: (3,) [rad].
+    changed the stance-ankle torques; desired_pelvis_rpy: (3,) [rad]; mode: the fault mode
+    ('normal', 'safe', 'resuming'; :mod:`exostab.control.fault_monitor`).
     """
 
     stance: str
@@ -167,11 +168,15 @@ class ControlStatus:
     ik_iterations: int = 0
     cop_saturated: bool = False
     desired_pelvis_rpy: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    mode: str = "normal"
 
 
 @dataclass(frozen=True)
 class ControlCommand:
-    """torques: (12,) joint torques in [N·m], already within the actuator limits."""
+    """torques: (12,) joint torques in [N·m], within the actuator limits; requested: the
+    command before the final guard (non-finite → 0) and clip to the limits (None when the
+    controller does not report it)."""
 
     torques: np.ndarray
     status: ControlStatus
+    requested: np.ndarray | None = None

@@ -182,6 +182,7 @@ def simulate_walk(
     progress: Callable[[float, int], None] | None = None,
     frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     plant: ExoDescription | None = None,
+    inject: Callable[[int, SensorReading], None] | None = None,
 ) -> WalkResult:
     """Walk ``gait`` with the controller in MuJoCo under one realised reality gap
     (``sample_gap(gap, seed)``, or a campaign's chosen values).
@@ -194,10 +195,13 @@ def simulate_walk(
     those of the tick just simulated). ``plant``: the exoskeleton + user that is simulated, if it
     is not the one the gait and the controller were made for (e.g. the gait of
     ``atalante_loaded`` walked by a ``patient`` user); the reality gap perturbs it. The
-    controller keeps ``description``.
+    controller keeps ``description``. ``inject(tick, reading)``: sensor-fault injection, called at
+    every control tick (from 0) with the reading before the controller sees it, to corrupt it in
+    place (the sensor model rewrites every value at the next tick).
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
-    impact, ik_converged, cop_saturated, desired and actual pelvis rpy, swing-sole rpy.
+    impact, ik_converged, cop_saturated, fault_mode (0 normal, 1 safe, 2 resuming), desired and
+    actual pelvis rpy, swing-sole rpy.
     """
     settings = settings or WalkSettings()
     rig = walk_rig(description, gait, realisation, settings, plant)
@@ -232,10 +236,15 @@ def simulate_walk(
     steps_walked = 0
     cos_fall_tilt = math.cos(settings.fall_tilt)
     xmat = data.xmat
+    period = rig.control_period
+    tick = 0
 
     def control(reading: SensorReading) -> np.ndarray:
-        nonlocal faults, steps_walked, step_first, step_start_time, errors, n_errors
-        controller.tick(reading)
+        nonlocal faults, steps_walked, step_first, step_start_time, errors, n_errors, tick
+        if inject is not None:
+            inject(tick, reading)
+        tick += 1
+        controller.tick(reading, period)
         if controller.faults:
             faults += len(controller.faults)
         _rpy_into(xmat[1], rpy)
@@ -332,6 +341,9 @@ def logged_readings(log: dict[str, np.ndarray], description: ExoDescription) -> 
     ]
 
 
+FAULT_MODES = ("normal", "safe", "resuming")
+"""The log's ``fault_mode`` codes (:class:`exostab.control.fault_monitor.Mode`)."""
+
 _NOMINAL_COP: dict[tuple[int, int], tuple[Gait, ExoDescription, object]] = {}
 
 
@@ -386,6 +398,7 @@ def _log_tick(logs: dict, data: mujoco.MjData, reading: SensorReading, controlle
     logs["impact"].append(status.impact)
     logs["ik_converged"].append(status.ik_converged)
     logs["cop_saturated"].append(status.cop_saturated)
+    logs["fault_mode"].append(FAULT_MODES.index(status.mode))
     logs["desired_pelvis_rpy"].append(status.desired_pelvis_rpy)
     logs["pelvis_rpy"].append(rpy.copy())
     logs["swing_sole_rpy"].append(rpy_from_rotation(data.site_xmat[swing_site].reshape(3, 3)))

@@ -1,0 +1,233 @@
+"""The controller's fault model (issue 13): every fault kind is flagged on the tick it arrives,
+the command before the final clip stays finite, a lasting fault reaches the safe state and the
+controller recovers, and a walk with one corrupted reading of any kind still walks.
+
+These tests assert on the command *before* the final guard and clip (``requested``) and on the
+flags: the clip alone would make any fault test pass.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+from exostab.control.compiled import CompiledController
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.cop_filter import CopFilter
+from exostab.control.fault_injection import FAULTS, fuzz
+from exostab.control.fault_monitor import FaultConfig, FaultMonitor
+from exostab.control.sensors import SensorReading
+from exostab.errors import ConfigError
+from exostab.gait.gait_file import load_gait
+from exostab.gait.library import default_gait_path
+from exostab.model.description import load_description
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk
+
+
+@functools.cache
+def _model():
+    description = load_description()
+    return description, load_gait(default_gait_path(), description.joint_names)
+
+
+@functools.cache
+def _recorded(profile: str) -> tuple[SensorReading, ...]:
+    """The readings of a 2-step walk on ``profile``, seed 3."""
+    description, gait = _model()
+    walk = simulate_walk(
+        description,
+        gait,
+        ControllerConfig(),
+        sample_gap(load_reality_gap(profile), 3),
+        WalkSettings(steps=2, log=True),
+    )
+    assert walk.steps_walked == 2 and walk.faults == 0
+    return tuple(logged_readings(walk.log, description))
+
+
+def _controllers(config: ControllerConfig | None = None):
+    description, gait = _model()
+    return (
+        AnkleCompensationController(gait, description, config),
+        CompiledController(gait, description, config),
+    )
+
+
+@pytest.mark.parametrize("kind", [name for name, kind in FAULTS.items() if kind.flags])
+def test_each_fault_is_flagged_on_its_tick_and_the_command_stays_finite(kind):
+    readings = _recorded("hardware")
+    fault = FAULTS[kind]
+    limits = np.array([j.torque_limit for j in _model()[0].joints])
+    for controller in _controllers():
+        controller.reset(readings[0].time)
+        for tick, reading in enumerate(readings[:900]):
+            faulty = tick == 850  # late in the first step, where a false impact would swap legs
+            if faulty:
+                reading = reading.copy()
+                fault.corrupt(reading, readings[tick - 1], np.random.default_rng(tick))
+            command = controller.step(reading, 0.001)
+            assert np.all(np.isfinite(command.requested)), (kind, tick)
+            assert np.all(np.abs(command.torques) <= limits)
+            if faulty:
+                flags = command.status.faults
+                assert any(f.startswith(fault.flags) for f in flags), (type(controller).__name__, flags)
+                assert not command.status.impact
+            elif tick < 850:
+                assert command.status.faults == ()
+
+
+def test_dt_out_of_range_is_flagged_and_the_nominal_period_used():
+    readings = _recorded("ideal")
+    for controller in _controllers():
+        controller.reset(readings[0].time)
+        for tick, reading in enumerate(readings[:20]):
+            dt = (math.nan, 0.0, -1.0, 1.0)[tick % 4] if tick >= 10 else 0.001
+            command = controller.step(reading, dt)
+            assert ("dt" in command.status.faults) == (tick >= 10)
+            # The nominal period then checks the time stamps: no time fault follows.
+            assert not any(f.startswith("time:") for f in command.status.faults)
+
+
+def test_a_lasting_fault_reaches_the_safe_state_and_the_controller_recovers():
+    """NaN encoders for 120 ms mid-step: flagged every tick, safe state after hold_time (phase
+    frozen, joint PD holding the pose, no impact), then back to normal through resuming."""
+    description, gait = _model()
+    faults = FaultConfig()
+    readings = _recorded("ideal")
+    start, end = 300, 420
+    for controller in _controllers():
+        controller.reset(readings[0].time)
+        modes, phases = [], []
+        for tick, reading in enumerate(readings[:1000]):
+            if start <= tick < end:
+                reading = reading.copy()
+                reading.joint_positions[:] = math.nan
+            command = controller.step(reading, 0.001)
+            status = command.status
+            modes.append(status.mode)
+            phases.append(status.phase)
+            assert np.all(np.isfinite(command.requested))
+            if start <= tick < end:
+                assert "nan:joint_positions" in status.faults
+            if status.mode == "safe":
+                assert not status.impact
+                # Joint PD to the pose held on entry (the last valid encoders), nothing else.
+                kp = np.array([j.kp for j in description.joints])
+                kd = np.array([j.kd for j in description.joints])
+                hold = readings[start - 1].joint_positions
+                expected = kp * (hold - hold) - kd * reading.joint_velocities
+                if start <= tick < end:
+                    assert np.allclose(command.requested, expected, rtol=0, atol=1e-9)
+        # Each timer to within a tick (the time stamps are sums of floats).
+        entered = modes.index("safe")
+        assert abs(entered - (start + round(faults.hold_time / 0.001))) <= 1
+        left = modes.index("resuming", entered)
+        assert abs(left - (end + round(faults.recover_time / 0.001))) <= 1
+        assert abs(modes.index("normal", left) - (left + round(faults.resume_time / 0.001))) <= 1
+        # The phase is frozen in safe state and runs on from there.
+        assert len(set(phases[entered:left])) == 1
+        assert phases[left + 1] > phases[left - 1]
+
+
+def test_compiled_and_reference_agree_through_faults_and_the_safe_state():
+    readings = _recorded("hardware")
+    reference, compiled = _controllers()
+    for controller in (reference, compiled):
+        controller.reset(readings[0].time)
+    rng = np.random.default_rng(5)
+    kinds = list(FAULTS.values())
+    for tick, reading in enumerate(readings):
+        if 200 <= tick < 1400 and rng.random() < 0.3:
+            reading = reading.copy()
+            kinds[rng.integers(len(kinds))].corrupt(reading, readings[tick - 1], rng)
+        a, b = reference.step(reading, 0.001), compiled.step(reading, 0.001)
+        assert np.array_equal(a.torques, b.torques), tick
+        assert np.array_equal(a.requested, b.requested), tick
+        assert a.status.faults == b.status.faults and a.status.mode == b.status.mode, tick
+        assert a.status.steps == b.status.steps and a.status.phase == b.status.phase, tick
+
+
+def test_seeded_fuzz_never_crashes_and_flags_every_injected_fault():
+    """10⁴ ticks over recorded walks of both profiles, a random fault of a random kind on 30 %
+    of them (``benchmarks/fault_fuzz.py`` runs 10⁶)."""
+    description, _ = _model()
+    limits = np.array([j.torque_limit for j in description.joints])
+    _, compiled = _controllers()
+    report = fuzz(compiled, limits, [_recorded("ideal"), _recorded("hardware")], ticks=10_000, seed=0)
+    assert report.exceptions == 0
+    assert report.non_finite_requested == 0 and report.out_of_limits == 0
+    assert report.injected > 2500
+    assert report.missed == 0, report.missed_examples[:5]
+
+
+@pytest.mark.parametrize(
+    "kind",
+    [
+        k
+        if k in ("cells_4999", "time_far", "zero_quat", "encoder_sign_flip")
+        else pytest.param(k, marks=pytest.mark.slow)
+        for k in FAULTS
+    ],
+)
+def test_a_walk_with_one_corrupted_reading_still_walks(kind):
+    description, gait = _model()
+    fault = FAULTS[kind]
+    previous = {}
+    tick_at = 850  # late in the first step
+
+    def inject(tick: int, reading: SensorReading) -> None:
+        if tick == tick_at:
+            fault.corrupt(reading, previous["reading"], np.random.default_rng(0))
+        previous["reading"] = reading.copy()
+
+    realisation = sample_gap(load_reality_gap("ideal"), 0)
+    clean = simulate_walk(description, gait, ControllerConfig(), realisation, WalkSettings(steps=3))
+    walk = simulate_walk(
+        description, gait, ControllerConfig(), realisation, WalkSettings(steps=3), inject=inject
+    )
+    assert not clean.fell and clean.steps_walked == 3
+    assert not walk.fell and walk.steps_walked == 3, walk.fall_reason
+    assert walk.faults >= 1
+
+
+def test_singular_cop_map_gives_no_torque_instead_of_a_crash():
+    """A stance force along the Henke axis with the Henke encoder at 0: the COP is undetermined."""
+    description, _ = _model()
+    cop = CopFilter.from_description(description, "right")
+    force = 500.0 * cop._axis_henke / np.linalg.norm(cop._axis_henke)
+    force = force if force[2] > 0 else -force
+    result = cop.filter(10.0, 5.0, force, 0.0)
+    assert (result.torque_sagittal, result.torque_henke, result.saturated) == (0.0, 0.0, True)
+
+
+def test_fault_config_is_validated():
+    with pytest.raises(ConfigError, match="faults.hold_time"):
+        FaultConfig(hold_time=-1.0)
+    with pytest.raises(ConfigError, match="faults.quat_norm_range"):
+        FaultConfig(quat_norm_range=(1.0, 1.1))
+    description, _ = _model()
+    monitor = FaultMonitor(description)
+    assert monitor.mode == "normal"
+
+
+def test_a_sensor_clock_that_jumps_for_good_is_re_anchored():
+    """The time stamps jump by +10 s and stay there: two flagged ticks, then the controller's
+    clock runs on continuously (no safe state, the phase does not jump)."""
+    readings = _recorded("ideal")
+    for controller in _controllers():
+        controller.reset(readings[0].time)
+        phases = []
+        for tick, reading in enumerate(readings[:600]):
+            if tick >= 300:
+                reading = reading.copy()
+                reading.buffer[0] += 10.0
+            command = controller.step(reading, 0.001)
+            phases.append(command.status.phase)
+            assert command.status.mode == "normal"
+            assert bool(command.status.faults) == (tick in (300, 301)), (tick, command.status.faults)
+        steps = np.diff(phases)
+        assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
