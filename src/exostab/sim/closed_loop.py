@@ -64,6 +64,58 @@ class Rig:
         return max(1, int(round(self.control_period / self.model.opt.timestep)))
 
 
+class ClosedLoop:
+    """The loop of :func:`run_closed_loop` one control tick at a time, for a caller that owns the
+    iteration (the Gymnasium environment, :mod:`exostab.envs`): :meth:`sense` is steps 1–2 of a
+    tick, :meth:`actuate` steps 4–6 without ``after_tick``; the caller computes the torques (step
+    3) in between. ``sense`` then ``actuate``, alternately: each ``sense`` draws the sensor
+    model's noise once."""
+
+    def __init__(
+        self,
+        rig: Rig,
+        before_tick: Callable[[mujoco.MjData], None] | None = None,
+        external: Callable[[mujoco.MjData], None] | None = None,
+    ) -> None:
+        self.rig = rig
+        self.before_tick = before_tick
+        self.external = external
+        self.reading: SensorReading | None = None
+        """The last :meth:`sense`'s reading (one buffer, rewritten in place every tick)."""
+        self.ticks = 0
+        """Ticks actuated."""
+        self._substeps = rig.substeps
+
+    def sense(self) -> SensorReading:
+        """``before_tick``, ``mj_step1`` and the sensor read of the next tick."""
+        rig = self.rig
+        if self.before_tick is not None:
+            self.before_tick(rig.data)
+        mujoco.mj_step1(rig.model, rig.data)
+        self.reading = rig.sensors.read(rig.model, rig.data, rig.plant, rig.foot_reader, out=self.reading)
+        return self.reading
+
+    def actuate(self, torques: np.ndarray) -> None:
+        """The tick's torques [N·m] through the delay, pushes and ``external``, ``mj_step2``, the
+        remaining substeps, the sole wrenches captured."""
+        rig = self.rig
+        model, data, delay, pushes, external = rig.model, rig.data, rig.delay, rig.pushes, self.external
+        data.ctrl[:] = delay.push(torques) if delay is not None else torques
+        if pushes:
+            apply_pushes(model, data, pushes)
+        if external is not None:
+            external(data)
+        mujoco.mj_step2(model, data)
+        for _ in range(self._substeps - 1):
+            if pushes:
+                apply_pushes(model, data, pushes)
+            if external is not None:
+                external(data)
+            mujoco.mj_step(model, data)
+        rig.foot_reader.capture(data)
+        self.ticks += 1
+
+
 def run_closed_loop(
     rig: Rig,
     control: Callable[[SensorReading], np.ndarray],
@@ -73,31 +125,11 @@ def run_closed_loop(
     external: Callable[[mujoco.MjData], None] | None = None,
 ) -> int:
     """Run at most ``max_ticks`` control ticks (see the module docstring); returns the ticks run."""
-    model, data, plant = rig.model, rig.data, rig.plant
-    sensors, foot_reader, delay, pushes = rig.sensors, rig.foot_reader, rig.delay, rig.pushes
-    substeps = rig.substeps
-    reading = None
-    ticks = 0
-    while ticks < max_ticks:
-        if before_tick is not None:
-            before_tick(data)
-        mujoco.mj_step1(model, data)
-        reading = sensors.read(model, data, plant, foot_reader, out=reading)
-        torques = control(reading)
-        data.ctrl[:] = delay.push(torques) if delay is not None else torques
-        if pushes:
-            apply_pushes(model, data, pushes)
-        if external is not None:
-            external(data)
-        mujoco.mj_step2(model, data)
-        for _ in range(substeps - 1):
-            if pushes:
-                apply_pushes(model, data, pushes)
-            if external is not None:
-                external(data)
-            mujoco.mj_step(model, data)
-        foot_reader.capture(data)
-        ticks += 1
+    loop = ClosedLoop(rig, before_tick, external)
+    sense, actuate = loop.sense, loop.actuate
+    while loop.ticks < max_ticks:
+        reading = sense()
+        actuate(control(reading))
         if after_tick(reading):
             break
-    return ticks
+    return loop.ticks

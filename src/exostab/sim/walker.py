@@ -202,22 +202,14 @@ def simulate_walk(
     settings = settings or WalkSettings()
     rig = walk_rig(description, gait, realisation, settings, plant)
     model, data, sampled, foot_reader = rig.model, rig.data, realisation, rig.foot_reader
-    # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
-    # which is all the controller knows, and only when there is a filter to set.
-    nominal_cop = _nominal_cop(gait, description) if controller_config.cop_filter else None
-    controller = make_controller(
-        gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
-    )
+    controller = walk_controller(description, gait, controller_config, settings)
     controller.reset(data.time)
     if frame_callback is not None and hasattr(frame_callback, "bind_foot_reader"):
         frame_callback.bind_foot_reader(foot_reader)
 
-    ground_contact = GroundContactCheck(model, description)
+    fall_rule = FallRule(model, description, settings)
     sole_sites = {foot.side: model.site(foot.sole_frame_name).id for foot in description.feet}
-    step_duration = gait.domains[0].step_duration
-    max_time = (
-        settings.max_time if settings.max_time is not None else settings.steps * 1.5 * step_duration + 2.0
-    )
+    max_time = walk_time_limit(gait, settings)
 
     records: list[StepRecord] = []
     # Pelvis (roll, pitch) errors per tick, in an array grown by doubling (no per-tick objects).
@@ -230,7 +222,6 @@ def simulate_walk(
     logs: dict[str, list] = collections.defaultdict(list) if settings.log else {}
     next_progress = 0.0
     steps_walked = 0
-    cos_fall_tilt = math.cos(settings.fall_tilt)
     xmat = data.xmat
 
     def control(reading: SensorReading) -> np.ndarray:
@@ -271,20 +262,7 @@ def simulate_walk(
         nonlocal fall_reason, next_progress
         if frame_callback is not None:
             frame_callback(model, data)
-        up = xmat[1, 8]
-        if not _finite(data.qpos):
-            fall_reason = "simulation diverged (non-finite state)"
-        elif data.qpos[2] < settings.fall_height:
-            fall_reason = f"pelvis below {settings.fall_height:.2f} m"
-        elif up < cos_fall_tilt:
-            roll, pitch, _ = rpy_from_rotation(data.xmat[1].reshape(3, 3))
-            plane = "frontal" if abs(roll) > abs(pitch) else "sagittal"
-            fall_reason = (
-                f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg, {plane} plane "
-                f"(roll {math.degrees(roll):+.0f}, pitch {math.degrees(pitch):+.0f} deg)"
-            )
-        elif (body := ground_contact.touching_body(model, data)) is not None:
-            fall_reason = f"{body} touched the ground"
+        fall_reason = fall_rule.reason(data)
         now = data.time
         if fall_reason or steps_walked >= settings.steps or now >= max_time:
             return True
@@ -313,6 +291,57 @@ def simulate_walk(
         gap=sampled.summary(),
         log=log,
     )
+
+
+def walk_controller(
+    description: ExoDescription, gait: Gait, controller_config: ControllerConfig, settings: WalkSettings
+):
+    """The walk's controller (:func:`~exostab.control.compiled.make_controller`, compiled unless
+    ``settings.compiled`` is False), built from the nominal ``description``; not yet reset."""
+    # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
+    # which is all the controller knows, and only when there is a filter to set.
+    nominal_cop = _nominal_cop(gait, description) if controller_config.cop_filter else None
+    return make_controller(
+        gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
+    )
+
+
+def walk_time_limit(gait: Gait, settings: WalkSettings) -> float:
+    """A walk's simulated time limit [s]: ``settings.max_time``, or 1.5 step durations per step
+    + 2 s."""
+    if settings.max_time is not None:
+        return settings.max_time
+    return settings.steps * 1.5 * gait.domains[0].step_duration + 2.0
+
+
+class FallRule:
+    """The walk's fall rule, judged on the true state after each control tick: a non-finite
+    state, the pelvis below ``settings.fall_height`` [m] or tilted (its z axis from the world's)
+    over ``settings.fall_tilt`` [rad], or a non-sole body touching the ground."""
+
+    def __init__(self, model: mujoco.MjModel, description: ExoDescription, settings: WalkSettings) -> None:
+        self.model = model
+        self.settings = settings
+        self._ground_contact = GroundContactCheck(model, description)
+        self._cos_fall_tilt = math.cos(settings.fall_tilt)
+
+    def reason(self, data: mujoco.MjData) -> str:
+        """Why the robot fell, or '' if it has not."""
+        settings = self.settings
+        if not _finite(data.qpos):
+            return "simulation diverged (non-finite state)"
+        if data.qpos[2] < settings.fall_height:
+            return f"pelvis below {settings.fall_height:.2f} m"
+        if data.xmat[1, 8] < self._cos_fall_tilt:
+            roll, pitch, _ = rpy_from_rotation(data.xmat[1].reshape(3, 3))
+            plane = "frontal" if abs(roll) > abs(pitch) else "sagittal"
+            return (
+                f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg, {plane} plane "
+                f"(roll {math.degrees(roll):+.0f}, pitch {math.degrees(pitch):+.0f} deg)"
+            )
+        if (body := self._ground_contact.touching_body(self.model, data)) is not None:
+            return f"{body} touched the ground"
+        return ""
 
 
 def logged_readings(log: dict[str, np.ndarray], description: ExoDescription) -> list[SensorReading]:
