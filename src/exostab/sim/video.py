@@ -11,6 +11,18 @@ import numpy as np
 from exostab.errors import ExostabError
 
 
+def tracking_camera() -> mujoco.MjvCamera:
+    """The camera of every exostab video: tracking the pelvis (body 1) from 3 m, from the front
+    left (azimuth 135°), 15° above."""
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = 1
+    camera.distance = 3.0
+    camera.azimuth = 135.0
+    camera.elevation = -15.0
+    return camera
+
+
 class VideoRecorder:
     """Renders frames at ``fps`` of simulated time with a camera tracking the pelvis and writes
     an MP4 (imageio-ffmpeg) when closed. width, height in pixels."""
@@ -29,12 +41,7 @@ class VideoRecorder:
         self._imageio = imageio
         self._writer = None
         self._renderer: mujoco.Renderer | None = None
-        self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self._camera.trackbodyid = 1
-        self._camera.distance = 3.0
-        self._camera.azimuth = 135.0
-        self._camera.elevation = -15.0
+        self._camera = tracking_camera()
         self._next_time = 0.0
         self.frames = 0
 
