@@ -7,6 +7,7 @@ import numpy as np
 
 from exostab.envs.config import ActionConfig
 from exostab.errors import ConfigError
+from exostab.jit import njit
 
 _GROUP_MARK = {"hips": "Hip", "knees": "Knee", "ankles": "Ankle"}
 
@@ -43,6 +44,9 @@ class ActionMap:
         self.torque_limit = np.asarray(torque_limit, dtype=float)
         self._term = np.zeros(self.joints.size)
         self._torques = np.zeros(self.torque_limit.size)
+        self._replace = config.mode == "torques"
+        self.effort = 0.0
+        """mean_j (τ_j / τ_max,j)² of the last :meth:`torques`."""
 
     @property
     def size(self) -> int:
@@ -56,12 +60,29 @@ class ActionMap:
     def torques(self, controller_torques: np.ndarray) -> np.ndarray:
         """This tick's torques [N·m] (a buffer rewritten at the next call): the controller's,
         with the held action added (residual modes) or substituted (``torques``) on the driven
-        joints, clipped to the limits."""
-        out = self._torques
-        out[:] = controller_torques
-        if self.config.mode == "torques":
-            out[self.joints] = self._term
-        else:
-            out[self.joints] += self._term
-        np.clip(out, -self.torque_limit, self.torque_limit, out=out)
-        return out
+        joints, clipped to the limits. :attr:`effort` is then mean_j (τ_j / τ_max,j)²."""
+        self.effort = _combine(
+            controller_torques, self.joints, self._term, self._replace, self.torque_limit, self._torques
+        )
+        return self._torques
+
+
+@njit
+def _combine(controller_torques, joints, term, replace, limit, out):
+    """out = clip(controller torques with ``term`` added on (or, if ``replace``, written to) the
+    ``joints``, ±limit); returns mean((out / limit)²)."""
+    n = out.size
+    for i in range(n):
+        out[i] = controller_torques[i]
+    for k in range(joints.size):
+        j = joints[k]
+        out[j] = term[k] if replace else out[j] + term[k]
+    effort = 0.0
+    for i in range(n):
+        if out[i] > limit[i]:
+            out[i] = limit[i]
+        elif out[i] < -limit[i]:
+            out[i] = -limit[i]
+        ratio = out[i] / limit[i]
+        effort += ratio * ratio
+    return effort / n

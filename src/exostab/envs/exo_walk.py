@@ -201,9 +201,8 @@ class ExoWalkEnv(gym.Env):
         for tick in range(self.config.ticks_per_step):
             if tick:
                 self._sense_and_tick()
-            torques = action_map.torques(controller.torques)
-            torque_cost += float(np.mean((torques / self._torque_limit) ** 2))
-            loop.actuate(torques)
+            loop.actuate(action_map.torques(controller.torques))
+            torque_cost += action_map.effort
             ticks += 1
             fall_reason = self._fall_rule.reason(data)
             if fall_reason:
