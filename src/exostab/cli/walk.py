@@ -80,7 +80,16 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         from exostab.atomic_io import write_bytes_atomic
 
         buffer = io.BytesIO()
-        np.savez_compressed(buffer, **result.log)
+        # What `exostab replay` needs to rebuild the walked model (exostab.sim.replay.META_KEYS).
+        meta = {
+            "model": args.model,
+            "user_mass": args.user_mass,
+            "user_height": args.user_height,
+            "profile": args.profile,
+            "seed": args.seed,
+            "gait": args.gait,
+        }
+        np.savez_compressed(buffer, **result.log, **{f"meta_{k}": np.array(v) for k, v in meta.items()})
         write_bytes_atomic(args.log, buffer.getvalue())
         print(f"  wrote log {args.log} ({len(result.log['time'])} ticks)")
     if video:
