@@ -47,6 +47,7 @@ from exostab.model.sim_options import (
     FlexJoint,
     SimulationOptions,
 )
+from exostab.model.visuals import COLLISION_GROUP, add_visual_geometry, add_visual_tiles
 
 SOLE_FRICTION = 1.0
 """Sliding friction coefficient of the sole on the floor (the reference model's value)."""
@@ -137,8 +138,11 @@ def _fmt(values: object) -> str:
     return " ".join(f"{float(v):.12g}" for v in np.ravel(values))
 
 
-def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray], contype: str = "0") -> None:
-    """Capsules from the body origin to each child origin: a readable stick-figure exo."""
+def _add_link_visuals(
+    element: ET.Element, child_positions: list[np.ndarray], contype: str = "0", group: str = "1"
+) -> None:
+    """Capsules from the body origin to each child origin: a readable stick-figure exo, and the
+    links' collision geometry when ``contype`` is set."""
     ET.SubElement(
         element,
         "geom",
@@ -147,7 +151,7 @@ def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray], co
         rgba=_LINK_RGBA,
         contype=contype,
         conaffinity="0",
-        group="1",
+        group=group,
         mass="0",
     )
     for position in child_positions:
@@ -162,7 +166,7 @@ def _add_link_visuals(element: ET.Element, child_positions: list[np.ndarray], co
             rgba=_LINK_RGBA,
             contype=contype,
             conaffinity="0",
-            group="1",
+            group=group,
             mass="0",
         )
 
@@ -215,6 +219,9 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
     contact = options.contact
     ground_conaffinity = _GROUND_CONAFFINITY_WITH_LINKS if options.collision_links else "1"
     link_contype = _LINK_CONTYPE if options.collision_links else "0"
+    # With the visual model the simulated geometry is hidden (group 3), otherwise it is the drawing.
+    link_group = COLLISION_GROUP if options.visuals else "1"
+    hidden = {"group": COLLISION_GROUP} if options.visuals else {}
     flex_by_joint = _flex_joints_by_joint(description, options.flex_joints)
 
     root = ET.Element("mujoco", model=description.name)
@@ -292,7 +299,10 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
                 contype="0",
                 conaffinity=ground_conaffinity,
                 **_contact_attributes(contact),
+                **hidden,
             )
+        if options.visuals:
+            add_visual_tiles(world, options.terrain.tiles, TILE_THICKNESS)
 
     children: dict[str, list[np.ndarray]] = {body.name: [] for body in description.bodies}
     for body in description.bodies:
@@ -333,7 +343,7 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
                 rgba=_LINK_RGBA,
                 contype=link_contype,
                 conaffinity="0",
-                group="1",
+                group=link_group,
                 mass="0",
             )
             ET.SubElement(
@@ -345,7 +355,7 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
                 rgba="0.85 0.7 0.6 0.6",
                 contype=link_contype,
                 conaffinity="0",
-                group="1",
+                group=link_group,
                 mass="0",
             )
         elif body.joint is not None:
@@ -370,7 +380,9 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
                 axis=_fmt(joint.axis),
                 range=_fmt(joint.range),
             )
-        _add_link_visuals(element, children[body.name], "0" if body.name in foot_bodies else link_contype)
+        _add_link_visuals(
+            element, children[body.name], "0" if body.name in foot_bodies else link_contype, link_group
+        )
 
     for imu in description.imus:
         ET.SubElement(
@@ -419,7 +431,10 @@ def mjcf_string(description: ExoDescription, *, options: SimulationOptions | Non
             mass="0",
             margin=f"{CONTACT_MARGIN:.12g}",
             **_contact_attributes(contact),
+            **hidden,
         )
+    if options.visuals:
+        add_visual_geometry(elements, description)
 
     actuators = ET.SubElement(root, "actuator")
     for joint in description.joints:

@@ -117,7 +117,9 @@ class ContactSettings:
 class SimulationOptions:
     """Everything the simulator adds to the description (see the module docstring).
 
-    timestep: physics step in [s].
+    timestep: physics step in [s]; visuals: draw the exoskeleton, the user and the terrain with
+    visual-only geometry (:mod:`exostab.model.visuals`; the simulated geometry is the same either
+    way, only hidden in group 3).
     """
 
     flex_joints: tuple[FlexJoint, ...] = ()
@@ -125,6 +127,7 @@ class SimulationOptions:
     contact: ContactSettings = field(default_factory=ContactSettings)
     collision_links: bool = False
     timestep: float = 0.001
+    visuals: bool = True
 
 
 def random_tiles(
