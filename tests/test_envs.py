@@ -168,6 +168,18 @@ def test_random_actions_smoke_with_resets():
         fresh.step(_zeros(fresh))
 
 
+def test_reference_controller_runs_the_same_walk():
+    """compiled=False: the readable reference controller (bit-equal to the compiled one) gives the
+    same observations over 30 env steps of the hardware profile."""
+    runs = []
+    for compiled in (True, False):
+        env = ExoWalkEnv(profile="hardware", compiled=compiled)
+        trace = [env.reset(seed=FALLING_SEED)[0]]
+        trace += [env.step(_zeros(env))[0] for _ in range(30)]
+        runs.append(np.array(trace))
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)
+
+
 def test_observation_layout_names_the_reading():
     env = ExoWalkEnv(profile="ideal")
     observation, _ = env.reset(seed=0)

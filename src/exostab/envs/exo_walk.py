@@ -32,18 +32,19 @@ import numpy as np
 from gymnasium import spaces
 
 from exostab.control.controller import ControllerConfig
-from exostab.control.sensors import SensorReading
+from exostab.control.sensors import ControlStatus, SensorReading
 from exostab.envs.action import ActionMap
 from exostab.envs.config import PHYSICS_RATE, EnvConfig, load_env_config
 from exostab.envs.observation import ObservationLayout
 from exostab.errors import ConfigError
 from exostab.gait.gait_file import Gait, load_gait
 from exostab.model.description import ExoDescription, load_description
+from exostab.model.rotations import rpy_from_rotation
 from exostab.model.side import SIDES, Side
 from exostab.sim.closed_loop import ClosedLoop
 from exostab.sim.push import Push
 from exostab.sim.reality_gap import RealityGap, SampledGap, load_reality_gap, sample_gap
-from exostab.sim.walker import FallRule, WalkSettings, _rpy_into, walk_controller, walk_rig, walk_time_limit
+from exostab.sim.walker import FallRule, WalkSettings, walk_controller, walk_rig, walk_time_limit
 
 logger = logging.getLogger(__name__)
 
@@ -128,7 +129,6 @@ class ExoWalkEnv(gym.Env):
         self._loop: ClosedLoop | None = None
         self._renderer: mujoco.Renderer | None = None
         self._camera = None
-        self._rpy = np.zeros(3)
         self._needs_reset = True
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -179,7 +179,8 @@ class ExoWalkEnv(gym.Env):
         if reading.layout != self.observation_layout.sensors:
             raise ConfigError(f"env: the sensors' layout {reading.layout} is not the observation's")
         self._needs_reset = False
-        return self._observation(), self._info({})
+        status = self.controller.status()
+        return self._observation(status), self._info(status, {})
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold ``action`` for ``1000 / policy_rate`` control ticks (fewer if the walk ends)."""
@@ -225,7 +226,14 @@ class ExoWalkEnv(gym.Env):
         if terminated:
             reward -= weights.fall
         self._needs_reset = terminated or truncated
-        return self._observation(), float(reward), terminated, truncated, self._info(reward_terms)
+        status = self.controller.status()
+        return (
+            self._observation(status),
+            float(reward),
+            terminated,
+            truncated,
+            self._info(status, reward_terms),
+        )
 
     def render(self) -> np.ndarray | None:
         """An (height, width, 3) uint8 frame of the current state (``rgb_array``), or None."""
@@ -281,30 +289,31 @@ class ExoWalkEnv(gym.Env):
             self._faults += len(controller.faults)
         return reading
 
-    def _observation(self) -> np.ndarray:
+    def _observation(self, status: ControlStatus) -> np.ndarray:
+        """The last reading without its time, then the controller's phase and stance."""
         buffer = self._loop.reading.buffer
         observation = np.empty(self.observation_layout.size)
         observation[: buffer.size - 1] = buffer[1:]
-        observation[self.observation_layout.phase] = self.controller.phase
-        observation[self.observation_layout.stance] = 1.0 if self.controller.stance == Side.LEFT else 0.0
+        observation[self.observation_layout.phase] = status.phase
+        observation[self.observation_layout.stance] = 1.0 if status.stance == Side.LEFT else 0.0
         return observation
 
     def _reward_terms(self, forward_velocity: float, torque_cost: float) -> dict[str, float]:
         """Unweighted terms: progress v_x [m/s], tracking kernel in (0, 1], torque cost."""
-        _rpy_into(self.data.xmat[PELVIS_BODY], self._rpy)
+        rpy = rpy_from_rotation(self.data.xmat[PELVIS_BODY].reshape(3, 3))
         desired = self.controller.desired_pelvis_rpy
-        error2 = (self._rpy[0] - desired[0]) ** 2 + (self._rpy[1] - desired[1]) ** 2
+        error2 = (rpy[0] - desired[0]) ** 2 + (rpy[1] - desired[1]) ** 2
         scale = self.config.reward.tracking_scale
         tracking = math.exp(-error2 / scale**2) if math.isfinite(error2) else 0.0
         return {"progress": forward_velocity, "tracking": tracking, "torque": torque_cost}
 
-    def _info(self, reward_terms: dict[str, float]) -> dict[str, Any]:
+    def _info(self, status: ControlStatus, reward_terms: dict[str, float]) -> dict[str, Any]:
         data = self.data
         return {
             "time": float(data.time),
-            "steps_walked": int(self.controller.steps),
-            "stance": Side(self.controller.stance).value,
-            "phase": float(self.controller.phase),
+            "steps_walked": int(status.steps),
+            "stance": Side(status.stance).value,
+            "phase": float(status.phase),
             "fall_reason": self._fall_reason,
             "faults": self._faults,
             "gap_seed": self.realisation.seed,

@@ -42,6 +42,7 @@ from exostab.model.patient import (
     SHOULDER_HALF_WIDTH_FRACTION,
     Patient,
     _point_on_joint_axis_in_torso,
+    _to_link,
 )
 from exostab.model.side import SIDES
 
@@ -99,12 +100,6 @@ def _geom(parent: ET.Element, name: str, rgba: str, **attributes: str) -> ET.Ele
         rgba=rgba,
         **attributes,
     )
-
-
-def _to_link(description: ExoDescription, link: str, position_in_torso: np.ndarray) -> np.ndarray:
-    """A point of the pelvis frame (all joints at zero) in ``link``'s frame."""
-    transform_link_to_torso = description.transform_body_to_root_at_zero(link)
-    return transform_link_to_torso[:3, :3].T @ (position_in_torso - transform_link_to_torso[:3, 3])
 
 
 def _capsule_radius(mass: float, length: float) -> float:
