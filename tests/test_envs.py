@@ -69,7 +69,7 @@ def test_zero_action_is_the_walk(description, gait, policy_rate):
             break
     assert terminated and not truncated
     assert info["steps_walked"] == walk.steps_walked
-    assert info["fall_reason"] == walk.fall_reason
+    assert info["fall_reason"] == walk.fall_reason and not info["is_success"]
     assert info["time"] == walk.time
     logged = walk.log["qpos"]  # qpos at the start of every tick
     env_qpos = np.array(qpos[:-1])  # the last step may end early (the fall)
@@ -237,3 +237,14 @@ def test_explicit_pushes_and_profile_in_reset_options():
     assert env.settings.pushes == (push,) and env.realisation.gap.name == "terrain"
     env.reset(seed=1)
     assert env.settings.pushes == () and env.realisation.gap.name == "ideal"
+
+
+def test_reaching_max_steps_truncates_with_success():
+    env = ExoWalkEnv(profile="ideal", max_steps=1)
+    env.reset(seed=0)
+    while True:
+        _, _, terminated, truncated, info = env.step(_zeros(env))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated
+    assert info["steps_walked"] == 1 and info["is_success"]

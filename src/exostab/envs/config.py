@@ -199,6 +199,7 @@ def _lists(table: dict[str, Any]) -> dict[str, Any]:
 def parse_env_config(data: dict[str, Any]) -> EnvConfig:
     """An :class:`EnvConfig` from a parsed TOML table (layout in the module docstring)."""
     config = EnvConfig()
+    data = dict(data)
     nested = {name: data.pop(name) for name in ("action", "reward", "pushes") if name in data}
     top = override_dataclass(config, data, "env")
     return top.replace(**nested) if nested else top

@@ -315,6 +315,8 @@ class ExoWalkEnv(gym.Env):
             "stance": Side(status.stance).value,
             "phase": float(status.phase),
             "fall_reason": self._fall_reason,
+            # SB3's Monitor/EvalCallback convention: the walk reached max_steps without a fall.
+            "is_success": bool(status.steps >= self.config.max_steps and not self._fall_reason),
             "faults": self._faults,
             "gap_seed": self.realisation.seed,
             "profile": self.realisation.gap.name,
