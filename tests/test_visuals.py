@@ -58,7 +58,8 @@ def models(description):
 
 def test_collision_geometry_masses_and_inertias_are_unchanged(models):
     drawn, plain = models
-    assert drawn.ngeom > plain.ngeom + 30  # the visuals are there
+    assert drawn.ngeom > plain.ngeom + 30  # the visuals are there, the user's figure too
+    assert drawn.geom("visual_user_head").id >= 0
     assert (drawn.nbody, drawn.nq, drawn.nv, drawn.nu) == (plain.nbody, plain.nq, plain.nv, plain.nu)
     ours, theirs = _colliding(drawn), _colliding(plain)
     assert len(ours) == len(theirs) > 20
@@ -122,7 +123,11 @@ def test_the_user_has_the_users_size():
     assert _vertex_z(model, data) - sole_bottom == pytest.approx(1.75, rel=0.05)
     upper_body = {}
     for mass, height in ((65.8, 1.75), (50.0, 1.60)):
-        model, data = _standing(patient_description(Patient(mass=mass, height=height)))
+        # Through a reality gap's realisation (its name carries a suffix), as walks build it.
+        plant = sample_gap(load_reality_gap("hardware"), 0).description(
+            patient_description(Patient(mass=mass, height=height))
+        )
+        model, data = _standing(plant)
         hip = data.xpos[model.body("LeftSagittalHipLink").id][2]
         upper_body[height] = _vertex_z(model, data) - hip
         thigh = model.geom("visual_left_thigh").id

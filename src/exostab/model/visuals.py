@@ -75,10 +75,12 @@ _PATIENT_NAME = re.compile(r"^atalante_patient_(?P<mass>[0-9.]+)kg_(?P<height>[0
 
 def user_of(description: ExoDescription) -> Patient | None:
     """The user whose figure is drawn: the reference manikin (145 lb, 1.75 m) for
-    ``atalante_loaded``, the patient of a ``patient_description`` (from its name), else None."""
-    if description.name == _LOADED_MODEL:
+    ``atalante_loaded``, the patient of a ``patient_description`` (from its name), else None.
+    A reality gap's realisation keeps the name with a suffix (``atalante_loaded-hardware-seed2``)."""
+    base_name = description.name.split("-", 1)[0]
+    if base_name == _LOADED_MODEL:
         return Patient()
-    match = _PATIENT_NAME.match(description.name)
+    match = _PATIENT_NAME.match(base_name)
     if match:
         return Patient(mass=float(match["mass"]), height=float(match["height"]))
     return None
