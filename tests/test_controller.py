@@ -265,8 +265,10 @@ def test_faulty_sensors_never_produce_bad_torques(description, gait, fault):
                 for cells in reading.load_cells.values():
                     cells[:] = math.nan
         command = controller.step(reading)
-        assert np.all(np.isfinite(command.torques))
+        # Before the final guard and clip: the fault monitor, not the clip, kept it finite.
+        assert np.all(np.isfinite(command.requested))
         assert np.all(np.abs(command.torques) <= limits)
+        assert bool(command.status.faults) == (tick >= 100), (tick, command.status.faults)
         flagged.update(command.status.faults)
     assert flagged, "the fault was not flagged"
 
