@@ -231,3 +231,22 @@ def test_a_sensor_clock_that_jumps_for_good_is_re_anchored():
             assert bool(command.status.faults) == (tick in (300, 301)), (tick, command.status.faults)
         steps = np.diff(phases)
         assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, 1e9])
+def test_a_bad_time_stamp_just_after_an_impact_swaps_no_leg(value):
+    """Found by the fuzz on 5c372e5: time NaN right after an impact gave two phantom leg swaps,
+    and one stamp at +inf or +1e9 s froze the phase for good."""
+    readings = _recorded("ideal")
+    for controller in _controllers():
+        controller.reset(readings[0].time)
+        clean = [controller.step(reading, 0.001).status.steps for reading in readings]
+        first = clean.index(1)
+        controller.reset(readings[0].time)
+        steps = []
+        for tick, reading in enumerate(readings):
+            if tick == first + 1:
+                reading = reading.copy()
+                reading.buffer[0] = value
+            steps.append(controller.step(reading, 0.001).status.steps)
+        assert steps == clean
