@@ -50,8 +50,10 @@ def main() -> None:
     limits = np.array([j.torque_limit for j in description.joints])
     kind = AnkleCompensationController if args.reference else CompiledController
     rows = []
-    print(f"{'seed':>4s} {'ticks':>9s} {'injected':>9s} {'missed':>7s} {'exceptions':>10s} "
-          f"{'non-finite':>10s} {'out of limits':>13s} {'safe ticks':>10s} {'wall [s]':>9s}")
+    print(
+        f"{'seed':>4s} {'ticks':>9s} {'injected':>9s} {'missed':>7s} {'exceptions':>10s} "
+        f"{'non-finite':>10s} {'out of limits':>13s} {'safe ticks':>10s} {'wall [s]':>9s}"
+    )
     for seed in range(args.seeds):
         controller = kind(gait, description, ControllerConfig())
         start = time.perf_counter()

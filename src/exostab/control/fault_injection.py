@@ -29,12 +29,17 @@ class FaultKind:
     of the tick before, as the driver sent it); flags: the monitor must raise a flag starting
     with one of these on that tick (empty: no expectation, e.g. random garbage that may be
     harmless); needs_clean_previous: the kind copies ``previous`` (a stale or repeated packet),
-    which must then have been a clean one for the expectation to hold."""
+    which must then have been a clean one for the expectation to hold; clock: the kind corrupts
+    the time stamp, and right after a tick with a time flag two consistent stamps are a clock
+    reset that the monitor re-anchors to (:attr:`FaultMonitor.clock_offset
+    <exostab.control.fault_monitor.FaultMonitor.clock_offset>`), so the expectation holds only
+    after a tick without one."""
 
     name: str
     corrupt: Callable[[SensorReading, SensorReading, np.random.Generator], None]
     flags: tuple[str, ...]
     needs_clean_previous: bool = False
+    clock: bool = False
 
 
 def _loaded(reading: SensorReading) -> str:
@@ -98,10 +103,15 @@ FAULT_KINDS: tuple[FaultKind, ...] = (
     ),
     FaultKind("nan_gyro", _set(lambda r: r.imus["pelvis_imu"].gyro, math.nan), ("nan:imus.pelvis_imu.gyro",)),
     FaultKind("imu_encoder", _tilt_tibia, ("disagree:",)),
-    FaultKind("time_inf", lambda r, p, g: r.buffer.__setitem__(0, math.inf), ("time:nonfinite",)),
-    FaultKind("time_nan", lambda r, p, g: r.buffer.__setitem__(0, math.nan), ("time:nonfinite",)),
-    FaultKind("time_far", lambda r, p, g: r.buffer.__setitem__(0, r.time + 1e9), ("time:jump",)),
-    FaultKind("time_backwards", lambda r, p, g: r.buffer.__setitem__(0, r.time - 0.01), ("time:backwards",)),
+    FaultKind("time_inf", lambda r, p, g: r.buffer.__setitem__(0, math.inf), ("time:nonfinite",), clock=True),
+    FaultKind("time_nan", lambda r, p, g: r.buffer.__setitem__(0, math.nan), ("time:nonfinite",), clock=True),
+    FaultKind("time_far", lambda r, p, g: r.buffer.__setitem__(0, r.time + 1e9), ("time:jump",), clock=True),
+    FaultKind(
+        "time_backwards",
+        lambda r, p, g: r.buffer.__setitem__(0, r.time - 0.01),
+        ("time:backwards",),
+        clock=True,
+    ),
     FaultKind(
         "repeated",
         lambda r, p, g: r.buffer.__setitem__(slice(None), p.buffer),
@@ -180,13 +190,13 @@ def fuzz(
     report = FuzzReport()
     sequence_index = 0
     position = 0
-    previous_clean = False
+    previous_clean = previous_time_fault = False
     previous: SensorReading | None = None
     while report.ticks < ticks:
         sequence = sequences[sequence_index % len(sequences)]
         if position == 0:
             controller.reset(sequence[0].time)
-            previous, previous_clean = None, False
+            previous, previous_clean, previous_time_fault = None, False, False
         reading = sequence[position]
         kind = None
         if position > 0 and rng.random() < probability:  # a first reading has nothing to compare with
@@ -217,12 +227,14 @@ def fuzz(
             if (
                 kind is not None
                 and kind.flags
+                and not (kind.clock and previous_time_fault)
                 and not any(flag.startswith(kind.flags + REJECTED) for flag in status.faults)
             ):
                 report.missed += 1
                 if len(report.missed_examples) < 20:
                     report.missed_examples.append(f"tick {report.ticks}: {kind.name} gave {status.faults}")
             previous_clean = not status.faults
+            previous_time_fault = any(flag.startswith("time:") for flag in status.faults)
         previous = sent
         report.ticks += 1
         position += 1
