@@ -247,6 +247,15 @@ def _fast_check(buffer, offsets, n_joints, params, floats, ints, has_last, last,
 
 
 @njit
+def _matmul3(a, b, out):
+    # A plain 3 × 3 product: a check with a 10 % margin needs no BLAS rounding, and a BLAS call
+    # per product would cost more than the product.
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+
+
+@njit
 def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
     """cos of the angle between the tibia IMU's measured orientation relative to the pelvis IMU
     and the one the hip and knee encoders predict (ImuEncoderCheck.angle)."""
@@ -258,7 +267,7 @@ def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
     a[:, :] = mounts[0]
     q0 = offsets[OFF_Q]
     for k in range(length):
-        np.dot(a, fixed[side * length + k], b)
+        _matmul3(a, fixed[side * length + k], b)
         axis = axes[k]
         angle = buffer[q0 + ints[I_CHAIN_INDEX + side * MAX_CHAIN + k]]
         x, y, z = axis[0], axis[1], axis[2]
@@ -267,11 +276,11 @@ def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
         c[0, 0], c[0, 1], c[0, 2] = co + x * x * t, x * y * t - z * si, x * z * t + y * si
         c[1, 0], c[1, 1], c[1, 2] = y * x * t + z * si, co + y * y * t, y * z * t - x * si
         c[2, 0], c[2, 1], c[2, 2] = z * x * t - y * si, z * y * t + x * si, co + z * z * t
-        np.dot(b, c, a)
-    np.dot(a, mounts[1 + side], b)  # predicted tibia IMU → pelvis IMU
+        _matmul3(b, c, a)
+    _matmul3(a, mounts[1 + side], b)  # predicted tibia IMU → pelvis IMU
     _quat_to_matrix(buffer, offsets[OFF_PELVIS], c)
     _quat_to_matrix(buffer, offsets[OFF_IMU_LEFT + side], d)
-    np.dot(c.T, d, a)  # measured
+    _matmul3(c.T, d, a)  # measured
     trace = 0.0
     for i in range(3):
         for j in range(3):
