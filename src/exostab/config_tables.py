@@ -3,13 +3,16 @@
 One mechanism for every settings file of the package (gait constraints and transcription,
 reality-gap profiles): each field's default value gives its expected type, unknown keys and
 wrong types raise a one-line :class:`~exostab.errors.ConfigError` naming ``section.key``.
+Each loader also gives the physical bounds of its fields (``bounds``: inclusive ``(low, high)``
+per field, checked on every number of the field), so that no value a file can hold exhausts
+memory or time further down (a delay of 10¹² ticks, a kilometre of mm tiles).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from typing import Any
 
 from exostab.errors import ConfigError
@@ -19,25 +22,45 @@ def _number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def parse_field(value: Any, default: Any, where: str, *, signed: bool = False, positive: bool = False) -> Any:
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _check_bounds(numbers: tuple[float, ...], where: str, bounds: tuple[float, float] | None) -> None:
+    if bounds is not None and not all(bounds[0] <= number <= bounds[1] for number in numbers):
+        shown = numbers[0] if len(numbers) == 1 else list(numbers)
+        raise ConfigError(f"{where}: expected values in [{bounds[0]:g}, {bounds[1]:g}], got {_shown(shown)}")
+
+
+def parse_field(
+    value: Any,
+    default: Any,
+    where: str,
+    *,
+    signed: bool = False,
+    positive: bool = False,
+    bounds: tuple[float, float] | None = None,
+) -> Any:
     """``value`` checked against the type of ``default``: bool, str, int (≥ 0), float (finite,
     ≥ 0 unless ``signed``, > 0 if ``positive``) or a tuple of floats of the same length (a
-    ``[min, max]`` pair must be ordered)."""
+    ``[min, max]`` pair must be ordered); numbers also within ``bounds`` (inclusive) if given."""
     if isinstance(default, bool):
         if not isinstance(value, bool):
             raise ConfigError(f"{where}: expected true or false, got {value!r}")
         return value
     if isinstance(default, str):
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
+            raise ConfigError(f"{where}: expected a string, got {_shown(value)}")
         return value
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"{where}: expected a non-negative integer, got {value!r}")
+            raise ConfigError(f"{where}: expected a non-negative integer, got {_shown(value)}")
+        _check_bounds((value,), where, bounds)
         return value
     if isinstance(default, tuple):
         if not isinstance(value, list) or len(value) != len(default) or not all(_number(v) for v in value):
-            raise ConfigError(f"{where}: expected a list of {len(default)} numbers, got {value!r}")
+            raise ConfigError(f"{where}: expected a list of {len(default)} numbers, got {_shown(value)}")
         numbers = tuple(float(v) for v in value)
         if not signed and min(numbers) < 0:
             raise ConfigError(f"{where}: expected non-negative numbers, got {value!r}")
@@ -45,31 +68,46 @@ def parse_field(value: Any, default: Any, where: str, *, signed: bool = False, p
             raise ConfigError(f"{where}: expected positive numbers, got {value!r}")
         if len(numbers) == 2 and numbers[0] > numbers[1]:
             raise ConfigError(f"{where}: expected [min, max] with min <= max, got {value!r}")
+        _check_bounds(numbers, where, bounds)
         return numbers
     if not _number(value):
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        raise ConfigError(f"{where}: expected a finite number, got {_shown(value)}")
     if not signed and value < 0:
         raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")
     if positive and value <= 0:
         raise ConfigError(f"{where}: expected a positive number, got {value!r}")
+    _check_bounds((float(value),), where, bounds)
     return float(value)
 
 
 def override_dataclass(
-    instance: Any, table: Any, section: str, *, signed: Collection[str] = (), positive: Collection[str] = ()
+    instance: Any,
+    table: Any,
+    section: str,
+    *,
+    signed: Collection[str] = (),
+    positive: Collection[str] = (),
+    bounds: Mapping[str, tuple[float, float]] | None = None,
 ) -> Any:
     """A copy of the frozen dataclass ``instance`` with the fields given in ``table`` replaced.
 
-    signed: fields that may be negative; positive: fields that must be > 0.
+    signed: fields that may be negative; positive: fields that must be > 0; bounds: inclusive
+    ``(low, high)`` of a field's numbers.
     """
+    bounds = bounds or {}
     if not isinstance(table, dict):
-        raise ConfigError(f"{section}: expected a table, got {table!r}")
+        raise ConfigError(f"{section}: expected a table, got {_shown(table)}")
     names = [field.name for field in dataclasses.fields(instance)]
     changes = {}
     for key, value in table.items():
         if key not in names:
             raise ConfigError(f"{section}.{key}: unknown setting (expected one of {', '.join(names)})")
         changes[key] = parse_field(
-            value, getattr(instance, key), f"{section}.{key}", signed=key in signed, positive=key in positive
+            value,
+            getattr(instance, key),
+            f"{section}.{key}",
+            signed=key in signed,
+            positive=key in positive,
+            bounds=bounds.get(key),
         )
     return dataclasses.replace(instance, **changes)

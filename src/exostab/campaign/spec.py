@@ -29,7 +29,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +37,7 @@ from exostab.control.controller import COMPONENTS
 from exostab.control.hip_regulator import HIP_COMPONENTS, canonical_hips
 from exostab.errors import ConfigError
 from exostab.sim.reality_gap import BUILTIN_GAPS, RealityGap, load_reality_gap
+from exostab.user_files import load_toml
 
 DEFAULT_GAIT = "default"
 """The ``gait`` value that selects the shipped gait."""
@@ -52,7 +52,8 @@ ones."""
 class Parameter:
     """A parameter a campaign can sample: unit (for tables and plots), label, stream (the
     index of its own random stream, fixed forever so that adding a parameter does not change
-    the others' draws), bounds (``signed``: may be negative; ``positive``: must be > 0)."""
+    the others' draws), bounds (``signed``: may be negative; ``positive``: must be > 0; ``limit``:
+    |value| ≤ limit, in ``unit``)."""
 
     name: str
     unit: str
@@ -60,23 +61,33 @@ class Parameter:
     stream: int
     signed: bool = False
     positive: bool = False
+    limit: float = math.inf
 
 
 PARAMETERS: dict[str, Parameter] = {
     p.name: p
     for p in (
-        Parameter("push_peak_force", "N", "push peak force", 0),
-        Parameter("push_direction_deg", "deg", "push direction (0 = forward, 90 = left)", 1, signed=True),
-        Parameter("push_start", "s", "push start time", 2),
-        Parameter("push_duration", "s", "push duration", 3, positive=True),
-        Parameter("push_height", "m", "push height above the pelvis origin", 4, signed=True),
-        Parameter("ground_height_std", "m", "ground roughness (tile height std)", 5),
-        Parameter("ground_tilt_max_deg", "deg", "ground tilt (max tile tilt)", 6),
-        Parameter("torso_mass_scale", "-", "user torso mass scale", 7, positive=True),
-        Parameter("torso_com_offset_x", "m", "user COM offset x (forward)", 8, signed=True),
-        Parameter("torso_com_offset_y", "m", "user COM offset y (left)", 9, signed=True),
-        Parameter("flex_stiffness_scale", "-", "joint flexibility stiffness scale", 10, positive=True),
-        Parameter("sensor_noise_scale", "-", "sensor noise and bias scale", 11),
+        Parameter("push_peak_force", "N", "push peak force", 0, limit=1.0e4),
+        Parameter(
+            "push_direction_deg",
+            "deg",
+            "push direction (0 = forward, 90 = left)",
+            1,
+            signed=True,
+            limit=360.0,
+        ),
+        Parameter("push_start", "s", "push start time", 2, limit=1.0e4),
+        Parameter("push_duration", "s", "push duration", 3, positive=True, limit=100.0),
+        Parameter("push_height", "m", "push height above the pelvis origin", 4, signed=True, limit=2.0),
+        Parameter("ground_height_std", "m", "ground roughness (tile height std)", 5, limit=0.1),
+        Parameter("ground_tilt_max_deg", "deg", "ground tilt (max tile tilt)", 6, limit=45.0),
+        Parameter("torso_mass_scale", "-", "user torso mass scale", 7, positive=True, limit=3.0),
+        Parameter("torso_com_offset_x", "m", "user COM offset x (forward)", 8, signed=True, limit=0.5),
+        Parameter("torso_com_offset_y", "m", "user COM offset y (left)", 9, signed=True, limit=0.5),
+        Parameter(
+            "flex_stiffness_scale", "-", "joint flexibility stiffness scale", 10, positive=True, limit=100.0
+        ),
+        Parameter("sensor_noise_scale", "-", "sensor noise and bias scale", 11, limit=100.0),
     )
 }
 """Every parameter a ``[sample]`` table may set, in a fixed order (see docs/campaigns.md for
@@ -187,9 +198,25 @@ _TOP_LEVEL = (
 )
 
 
-def _integer(value: Any, where: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(f"{where}: expected an integer ≥ {minimum}, got {value!r}")
+MAX_SEEDS = 10_000_000
+"""Most seeds per variant, and most rollouts in all (a row per rollout; 10⁷ rollouts of a few
+seconds each is already years of CPU time)."""
+MAX_HORIZON_STEPS = 100_000
+"""Longest horizon [steps] (≈ a day of walking at 1 s per step)."""
+MAX_TIME = 1.0e5
+"""Longest simulated time per rollout [s]."""
+MAX_SEED = 2**63 - 1
+"""Largest campaign seed (stored in int64 columns)."""
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _integer(value: Any, where: str, minimum: int, maximum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
+        raise ConfigError(f"{where}: expected an integer in {minimum}..{maximum}, got {_shown(value)}")
     return value
 
 
@@ -276,6 +303,10 @@ def _sample(value: Any) -> tuple[ParameterRange, ...]:
             raise ConfigError(f"{where}: expected positive numbers in [{parameter.unit}], got {raw!r}")
         if not parameter.signed and low < 0:
             raise ConfigError(f"{where}: expected non-negative numbers in [{parameter.unit}], got {raw!r}")
+        if max(abs(low), abs(high)) > parameter.limit:
+            raise ConfigError(
+                f"{where}: expected values within ±{parameter.limit:g} {parameter.unit}, got {_shown(raw)}"
+            )
         ranges[key] = ParameterRange(name=key, low=low, high=high)
     if any(name in ranges for name in PUSH_PARAMETERS) and "push_peak_force" not in ranges:
         raise ConfigError("sample.push_peak_force: missing (required when any other push_* parameter is set)")
@@ -315,13 +346,19 @@ def parse_campaign_spec(data: dict[str, Any], base_dir: Path | str = ".") -> Cam
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"description: expected a string, got {description!r}")
-    seed = _integer(data.get("seed", 0), "seed", 0)
-    seeds = _integer(data["seeds"], "seeds", 1)
-    horizon = _integer(data["horizon_steps"], "horizon_steps", 1)
+    seed = _integer(data.get("seed", 0), "seed", 0, MAX_SEED)
+    seeds = _integer(data["seeds"], "seeds", 1, MAX_SEEDS)
+    horizon = _integer(data["horizon_steps"], "horizon_steps", 1, MAX_HORIZON_STEPS)
     max_time = data.get("max_time")
-    if max_time is not None and not (_number(max_time) and max_time > 0):
-        raise ConfigError(f"max_time: expected a positive number in [s], got {max_time!r}")
+    if max_time is not None and not (_number(max_time) and 0 < max_time <= MAX_TIME):
+        raise ConfigError(
+            f"max_time: expected a positive number of at most {MAX_TIME:g} s, got {_shown(max_time)}"
+        )
     variants = _variants(data["variants"])
+    if seeds * len(variants) > MAX_SEEDS:
+        raise ConfigError(
+            f"seeds: expected seeds × variants ≤ {MAX_SEEDS} rollouts, got {seeds} × {len(variants)}"
+        )
     sample = _sample(data.get("sample", {}))
 
     model = _string(data.get("model", "atalante_loaded"), "model")
@@ -369,13 +406,9 @@ def parse_campaign_spec(data: dict[str, Any], base_dir: Path | str = ".") -> Cam
 def load_campaign_spec(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign TOML file (see the module docstring)."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError(f"spec: expected a campaign TOML file, got {str(path)!r} (no such file)")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
-    return parse_campaign_spec(data, base_dir=path.parent)
+    return parse_campaign_spec(load_toml(path, "spec"), base_dir=path.parent)
 
 
 def spec_hash(spec: CampaignSpec, description_hash: str) -> str:

@@ -74,6 +74,7 @@ from exostab.model.rotations import (
     rpy_from_quat_wxyz,
     rpy_from_rotation,
 )
+from exostab.user_files import parse_yaml, read_text
 
 FORMAT_NAME = "FROST Bezier YAML (AMBER lab)"
 KEYS = ("coeff_jt", "coeff_b", "step_dur", "ffPos", "ffVel", "startingPos", "startingVel")
@@ -418,14 +419,8 @@ def _coefficients(document: dict[str, Any], key: str, rows: int, width: int | No
 
 
 def _parse_document(text: str, source: str) -> dict[str, Any]:
-    try:
-        # safe_load only: a gait file must never be able to construct Python objects.
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{source}: not a valid FROST YAML file ({problem}{where})") from None
+    # safe_load only (parse_yaml): a gait file must never be able to construct Python objects.
+    document = parse_yaml(text, source)
     if not isinstance(document, dict):
         raise ConfigError(
             f"{source}: expected a YAML mapping with keys {', '.join(KEYS)}, got {type(document).__name__}"
@@ -525,14 +520,7 @@ def parse_frost_yaml(text: str, description: ExoDescription, source: str = "<fro
 def load_frost_yaml(path: str | Path, description: ExoDescription) -> Gait:
     """Read a FROST Bezier YAML gait (right stance, see the module docstring) for
     ``description``; step length and width [m] are estimated from the kinematics at τ = 1."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"FROST gait: no such file {str(path)!r}")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as error:
-        raise ConfigError(f"{path}: not a UTF-8 text file ({error.reason})") from None
-    return parse_frost_yaml(text, description, str(path))
+    return parse_frost_yaml(read_text(path, "FROST gait"), description, str(path))
 
 
 # --------------------------------------------------------------------------- export

@@ -34,6 +34,7 @@ frontal hip, transverse hip, Henke, base y, roll, yaw sign-flipped; see
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,8 @@ import numpy as np
 
 from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError
+from exostab.gait.settings import constraints_from_dict
+from exostab.user_files import load_json
 
 FORMAT = "exostab-gait"
 FORMAT_VERSION = 1
@@ -150,105 +153,206 @@ def _get(table: Any, key: str, where: str) -> Any:
     return table[key]
 
 
-def _float(value: Any, where: str, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ConfigError(f"{where}: expected a positive number, got {value!r}")
-    return float(value)
+def _shown(value: Any) -> str:
+    """A short one-line rendering of a bad value for error messages."""
+    text = repr(value) if not isinstance(value, list | dict) else str(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _vector(value: Any, where: str, size: int | None = None) -> np.ndarray:
+def _float(value: Any, where: str, *, positive: bool = False, bound: float | None = None) -> float:
+    """``value`` as a finite float (> 0 if ``positive``, |value| ≤ ``bound`` if given)."""
+    number = None
+    if not isinstance(value, bool) and isinstance(value, int | float):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond the float range
+            number = None
+    if number is None or not math.isfinite(number):
+        raise ConfigError(f"{where}: expected a finite number, got {_shown(value)}")
+    if positive and number <= 0:
+        raise ConfigError(f"{where}: expected a positive number, got {_shown(value)}")
+    if bound is not None and abs(number) > bound:
+        raise ConfigError(f"{where}: expected a number within ±{bound:g}, got {_shown(value)}")
+    return number
+
+
+def _vector(value: Any, where: str, size: int | None = None, bound: float | None = None) -> np.ndarray:
     if not isinstance(value, list) or (size is not None and len(value) != size):
         expected = f"a list of {size} numbers" if size is not None else "a list of numbers"
-        raise ConfigError(f"{where}: expected {expected}, got {str(value)[:60]}")
-    return np.array([_float(v, f"{where}[{i}]") for i, v in enumerate(value)])
+        raise ConfigError(f"{where}: expected {expected}, got {_shown(value)}")
+    return np.array([_float(v, f"{where}[{i}]", bound=bound) for i, v in enumerate(value)], dtype=float)
 
 
-def _rows(table: Any, names: tuple[str, ...], where: str, width: int) -> np.ndarray:
+def _matrix(value: Any, where: str, rows: int, width: int | None) -> np.ndarray:
+    """A list of ``rows`` numbers (``width`` None) or of ``rows`` lists of ``width`` numbers."""
+    if not isinstance(value, list) or len(value) != rows:
+        raise ConfigError(f"{where}: expected a list of {rows} rows, got {_shown(value)}")
+    if width is None:
+        return _vector(value, where, rows)
+    return np.array([_vector(row, f"{where}[{i}]", width) for i, row in enumerate(value)]).reshape(
+        rows, width
+    )
+
+
+def _rows(table: Any, names: tuple[str, ...], where: str, width: int, bound: float) -> np.ndarray:
     if not isinstance(table, dict):
         raise ConfigError(f"{where}: expected an object keyed by {names[0]}, ..., got {type(table).__name__}")
     unknown = sorted(set(table) - set(names))
     if unknown:
         raise ConfigError(f"{where}: unknown row {unknown[0]!r} (expected {', '.join(names)})")
-    return np.array([_vector(_get(table, name, where), f"{where}.{name}", width) for name in names])
+    return np.array([_vector(_get(table, name, where), f"{where}.{name}", width, bound) for name in names])
+
+
+# Physical bounds of a gait file's numbers (a gait beyond them is a corrupt or foreign file).
+MAX_STEP_DURATION = 10.0
+"""Longest step [s]: human walking takes ≈ 0.5–1.5 s per step, the slowest exoskeleton gaits
+≈ 2–4 s."""
+MAX_ANGLE = 2 * math.pi
+"""Largest |Bezier coefficient| or initial value of an angle [rad] (joints, base orientation):
+a full turn; the joints' ranges are within ±2 rad."""
+MAX_POSITION = 10.0
+"""Largest |base position| [m] in the Bezier rows, the initial state and the step targets."""
+MAX_SPEED = 100.0
+"""Largest |initial velocity| [m/s, rad/s]."""
+MAX_STEP = 2.0
+"""Largest |step_length| and step_width [m]."""
+
+# Node arrays: (rows, width); rows "nodes" = one per collocation node (the length of ``tau``),
+# "domains" = one per domain; widths "state" = 6 + joints, "joints" = joints, ints = fixed.
+NODE_SHAPES: dict[str, tuple[str, str | int | None]] = {
+    "tau": ("nodes", None),
+    "domain": ("nodes", None),
+    "x": ("nodes", "state"),
+    "xd": ("nodes", "state"),
+    "xdd": ("nodes", "state"),
+    "torque": ("nodes", "joints"),
+    "wrench": ("nodes", 6),
+    "impact_impulse": ("domains", 6),
+    "xd_post_impact": ("domains", "state"),
+}
+
+
+def _nodes(raw: Any, joints: int, domains: int, source: str) -> dict[str, np.ndarray]:
+    """The ``nodes`` table: known arrays of the shapes of :data:`NODE_SHAPES`, finite numbers."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}.nodes: expected an object, got {type(raw).__name__}")
+    unknown = sorted(set(raw) - set(NODE_SHAPES))
+    if unknown:
+        raise ConfigError(f"nodes.{unknown[0]}: unknown node array (expected {', '.join(NODE_SHAPES)})")
+    count = len(raw["tau"]) if isinstance(raw.get("tau"), list) else None
+    if raw and count is None:
+        raise ConfigError("nodes.tau: expected a list of numbers (required with any node array)")
+    widths = {"state": 6 + joints, "joints": joints}
+    nodes = {}
+    for key, value in raw.items():
+        rows_kind, width = NODE_SHAPES[key]
+        rows = count if rows_kind == "nodes" else domains
+        nodes[key] = _matrix(value, f"nodes.{key}", rows, widths.get(width, width))
+    if "tau" in nodes and (np.any(nodes["tau"] < 0) or np.any(nodes["tau"] > 1)):
+        raise ConfigError("nodes.tau: expected phases in [0, 1]")
+    if "domain" in nodes and not np.all(np.isin(nodes["domain"], np.arange(domains))):
+        raise ConfigError(f"nodes.domain: expected domain indices 0..{domains - 1}")
+    return nodes
+
+
+def _table(document: dict[str, Any], key: str, source: str) -> dict[str, Any]:
+    """An optional free-form object of the document (``constraints``, ``solver``, ...)."""
+    value = document.get(key)
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ConfigError(f"{source}.{key}: expected an object, got {type(value).__name__}")
+    return dict(value)
 
 
 def parse_gait(document: Any, joint_names: tuple[str, ...], source: str = "gait") -> Gait:
     """Validate a parsed gait document; raises :class:`ConfigError` naming the bad field."""
     if _get(document, "format", source) != FORMAT:
-        raise ConfigError(f"{source}.format: expected {FORMAT!r}, got {document.get('format')!r}")
+        raise ConfigError(f"{source}.format: expected {FORMAT!r}, got {_shown(document.get('format'))}")
     version = _get(document, "format_version", source)
     if version != FORMAT_VERSION:
-        raise ConfigError(f"{source}.format_version: expected {FORMAT_VERSION}, got {version!r}")
+        raise ConfigError(f"{source}.format_version: expected {FORMAT_VERSION}, got {_shown(version)}")
     model = _get(document, "model", source)
     hybrid = _get(document, "hybrid", source)
     form = _get(hybrid, "form", "hybrid")
     if form not in HYBRID_FORMS:
-        raise ConfigError(f"hybrid.form: expected one of {', '.join(HYBRID_FORMS)}, got {form!r}")
+        raise ConfigError(f"hybrid.form: expected one of {', '.join(HYBRID_FORMS)}, got {_shown(form)}")
     raw_domains = _get(document, "domains", source)
     expected_domains = 1 if form == "symmetric_one_domain" else 2
     if not isinstance(raw_domains, list) or len(raw_domains) != expected_domains:
         raise ConfigError(
             f"domains: expected {expected_domains} domain(s) for form {form}, got "
-            f"{len(raw_domains) if isinstance(raw_domains, list) else raw_domains!r}"
+            f"{len(raw_domains) if isinstance(raw_domains, list) else _shown(raw_domains)}"
         )
     domains = []
     for index, raw in enumerate(raw_domains):
         where = f"domains[{index}]"
         degree = _get(raw, "bezier_degree", where)
         if not isinstance(degree, int) or isinstance(degree, bool) or not 1 <= degree <= 20:
-            raise ConfigError(f"{where}.bezier_degree: expected an integer in 1..20, got {degree!r}")
+            raise ConfigError(f"{where}.bezier_degree: expected an integer in 1..20, got {_shown(degree)}")
         stance = _get(raw, "stance", where)
         if stance not in ("left", "right"):
-            raise ConfigError(f"{where}.stance: expected 'left' or 'right', got {stance!r}")
+            raise ConfigError(f"{where}.stance: expected 'left' or 'right', got {_shown(stance)}")
+        name = _get(raw, "name", where)
+        if not isinstance(name, str):
+            raise ConfigError(f"{where}.name: expected a string, got {_shown(name)}")
+        step_duration = _float(_get(raw, "step_duration", where), f"{where}.step_duration", positive=True)
+        if step_duration > MAX_STEP_DURATION:
+            raise ConfigError(
+                f"{where}.step_duration: expected at most {MAX_STEP_DURATION:g} s, got {step_duration!r}"
+            )
+        base = _rows(_get(raw, "base", where), BASE_ROWS, f"{where}.base", degree + 1, MAX_POSITION)
+        if np.any(np.abs(base[3:]) > MAX_ANGLE):
+            raise ConfigError(f"{where}.base: expected roll, pitch, yaw within ±{MAX_ANGLE:.4g} rad")
         domains.append(
             GaitDomain(
-                name=str(_get(raw, "name", where)),
+                name=name,
                 stance=stance,
-                step_duration=_float(
-                    _get(raw, "step_duration", where), f"{where}.step_duration", positive=True
-                ),
+                step_duration=step_duration,
                 joint_coefficients=_rows(
-                    _get(raw, "joints", where), joint_names, f"{where}.joints", degree + 1
+                    _get(raw, "joints", where), joint_names, f"{where}.joints", degree + 1, MAX_ANGLE
                 ),
-                base_coefficients=_rows(_get(raw, "base", where), BASE_ROWS, f"{where}.base", degree + 1),
+                base_coefficients=base,
             )
         )
     state = _get(document, "initial_state", source)
-    nodes_raw = document.get("nodes", {}) or {}
-    if not isinstance(nodes_raw, dict):
-        raise ConfigError(f"{source}.nodes: expected an object, got {type(nodes_raw).__name__}")
-    nodes = {}
-    for key, value in nodes_raw.items():
-        array = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(array)):
-            raise ConfigError(f"nodes.{key}: expected finite numbers")
-        nodes[key] = array
+    size = 6 + len(joint_names)
+    initial_x = _vector(_get(state, "x", "initial_state"), "initial_state.x", size, MAX_POSITION)
+    if np.any(np.abs(initial_x[3:]) > MAX_ANGLE):
+        raise ConfigError(f"initial_state.x: expected angles (x[3:]) within ±{MAX_ANGLE:.4g} rad")
+    model_name, model_hash = _get(model, "name", "model"), _get(model, "content_hash", "model")
+    for key, value in (("name", model_name), ("content_hash", model_hash)):
+        if not isinstance(value, str):
+            raise ConfigError(f"model.{key}: expected a string, got {_shown(value)}")
     return Gait(
-        model_name=str(_get(model, "name", "model")),
-        model_hash=str(_get(model, "content_hash", "model")),
+        model_name=model_name,
+        model_hash=model_hash,
         joint_names=tuple(joint_names),
         hybrid_form=form,
         domains=tuple(domains),
-        initial_x=_vector(_get(state, "x", "initial_state"), "initial_state.x", 6 + len(joint_names)),
-        initial_xd=_vector(_get(state, "xd", "initial_state"), "initial_state.xd", 6 + len(joint_names)),
-        step_length=_float(_get(document, "step_length", source), "step_length"),
-        step_width=_float(_get(document, "step_width", source), "step_width", positive=True),
-        constraints=dict(document.get("constraints", {}) or {}),
-        solver=dict(document.get("solver", {}) or {}),
-        provenance=dict(document.get("provenance", {}) or {}),
-        nodes=nodes,
+        initial_x=initial_x,
+        initial_xd=_vector(_get(state, "xd", "initial_state"), "initial_state.xd", size, MAX_SPEED),
+        step_length=_float(_get(document, "step_length", source), "step_length", bound=MAX_STEP),
+        step_width=_float(_get(document, "step_width", source), "step_width", positive=True, bound=MAX_STEP),
+        constraints=_constraints(document, source),
+        solver=_table(document, "solver", source),
+        provenance=_table(document, "provenance", source),
+        nodes=_nodes(document.get("nodes"), len(joint_names), len(domains), source),
     )
+
+
+def _constraints(document: dict[str, Any], source: str) -> dict[str, Any]:
+    """The ``constraints`` object, checked as :class:`~exostab.gait.settings.GaitConstraints`
+    (``exostab gait check`` verifies the gait against them)."""
+    table = _table(document, "constraints", source)
+    if table:
+        constraints_from_dict(table)
+    return table
 
 
 def load_gait(path: str | Path, joint_names: tuple[str, ...]) -> Gait:
     """Read and validate a gait file; ``joint_names`` of the model, in model order."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"gait: no such file {str(path)!r}")
-    try:
-        document = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ConfigError(f"{path}: not valid JSON ({error.msg} at line {error.lineno})") from None
+    document = load_json(path, "gait")
     return parse_gait(document, tuple(joint_names), str(path))

@@ -8,13 +8,14 @@ The same :class:`GaitConstraints` are what ``exostab gait check`` verifies a gai
 from __future__ import annotations
 
 import dataclasses
-import tomllib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from exostab.config_tables import override_dataclass
 from exostab.errors import ConfigError
+from exostab.user_files import load_toml
 
 
 @dataclass(frozen=True)
@@ -111,10 +112,49 @@ class Transcription:
 
 
 _SIGNED = {"step_length", "impact_vertical_speed", "liftoff_vertical_speed"}
+_POSITIVE = {"step_duration", "step_width", "friction_coefficient", "cop_length", "cop_width", "tolerance"}
+
+_HALF_TURN = math.pi / 2
+BOUNDS: dict[str, tuple[float, float]] = {
+    # GaitConstraints: a walking step of a person-sized exoskeleton. Human steps last 0.5–1.5 s,
+    # are < 1 m long and wide; the sole is ≈ 0.28 × 0.12 m; friction coefficients of real floors
+    # are < 2; a 100 kg robot weighs ≈ 1000 N.
+    "step_duration": (0.0, 10.0),
+    "step_length": (-1.0, 1.0),
+    "step_width": (0.0, 1.0),
+    "friction_coefficient": (0.0, 5.0),
+    "min_normal_force": (0.0, 1.0e4),
+    "cop_length": (0.0, 0.5),
+    "cop_width": (0.0, 0.5),
+    "yaw_moment_ratio": (0.0, 1.0),
+    "clearance_min": (0.0, 0.5),
+    "clearance_max": (0.0, 1.0),
+    "impact_vertical_speed": (-10.0, 10.0),
+    "impact_horizontal_speed_max": (0.0, 10.0),
+    "liftoff_vertical_speed": (-10.0, 10.0),
+    "liftoff_horizontal_speed_max": (0.0, 10.0),
+    "pelvis_roll_max": (0.0, _HALF_TURN),
+    "pelvis_pitch_max": (0.0, _HALF_TURN),
+    "pelvis_yaw_max": (0.0, _HALF_TURN),
+    "joint_range_margin": (0.0, 0.5),
+    # Transcription (intervals, bezier_degree and constraint_backoff are checked by the class).
+    "max_iterations": (1, 100_000),
+    "tolerance": (0.0, 1.0),
+    "print_level": (0, 12),
+    "base_orientation_weight": (0.0, 1.0e12),
+}
+"""Inclusive bounds of the settings a TOML file may give (``step_duration`` must also be > 0:
+a zero-length step reached CasADi as a division by zero)."""
 
 
 def _coerce(cls: type, table: dict[str, Any], section: str) -> Any:
-    return override_dataclass(cls(), table, section, signed=_SIGNED)
+    settings = override_dataclass(cls(), table, section, signed=_SIGNED, positive=_POSITIVE, bounds=BOUNDS)
+    if isinstance(settings, GaitConstraints) and settings.clearance_min > settings.clearance_max:
+        raise ConfigError(
+            f"{section}.clearance_min: expected at most clearance_max ({settings.clearance_max!r} m), "
+            f"got {settings.clearance_min!r}"
+        )
+    return settings
 
 
 def backed_off(constraints: GaitConstraints, fraction: float) -> GaitConstraints:
@@ -154,12 +194,7 @@ def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcri
     if path is None:
         return GaitConstraints(), Transcription()
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config: no such file {str(path)!r}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    data = load_toml(path, "config")
     unknown = sorted(set(data) - {"constraints", "transcription"})
     if unknown:
         raise ConfigError(f"{path}: unknown table [{unknown[0]}] (expected [constraints], [transcription])")

@@ -15,7 +15,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from exostab.errors import ConfigError, ModelError
+from exostab.user_files import load_toml, parse_toml
 
 BUILTIN_MODELS = ("atalante_loaded", "atalante_empty")
 """Names accepted by :func:`load_description` besides file paths."""
@@ -289,6 +289,47 @@ def _rounded(value: Any) -> Any:
 
 # --------------------------------------------------------------------------- TOML loading
 
+MAX_BODY_MASS = 1000.0
+"""Heaviest body a model file may give [kg] (ATALANTE + user is ≈ 130 kg in all)."""
+MAX_INERTIA = 1000.0
+"""Largest principal moment of inertia [kg·m²] (the loaded torso's is ≈ 8)."""
+MAX_LENGTH = 10.0
+"""Largest |coordinate| of a position (body frames, COMs, IMUs, soles, load cells) [m]."""
+MAX_SOLE_HALF_SIZE = 1.0
+"""Largest sole half extent [m] (ATALANTE's sole box is ≈ 0.14 × 0.06 × 0.005)."""
+MAX_TORQUE = 1.0e4
+"""Largest torque limit [N·m] (ATALANTE's largest is 350)."""
+MAX_KP = 1.0e7
+"""Largest PD stiffness [N·m/rad] (ATALANTE's largest is 41 000)."""
+MAX_KD = 1.0e5
+"""Largest PD damping [N·m·s/rad] (ATALANTE's largest is 500)."""
+MAX_JOINT_SPEED = 100.0
+"""Largest joint velocity limit [rad/s]."""
+MAX_GRAVITY = 100.0
+"""Largest gravity [m/s²] (Earth's is 9.81)."""
+INERTIA_TRIANGLE_TOLERANCE = 1e-9
+"""Relative slack of the triangle inequality on principal moments (a thin rod or a flat plate
+meets it with equality; MuJoCo allows the same round-off)."""
+
+LEG_JOINTS = (
+    "FrontalHipJoint",
+    "TransverseHipJoint",
+    "SagittalHipJoint",
+    "SagittalKneeJoint",
+    "SagittalAnkleJoint",
+    "HenkeAnkleJoint",
+)
+"""The actuated joints of each leg, after the ``Left``/``Right`` prefix: the controller, the
+gait files and the leg mirroring address joints by these names."""
+
+REQUIRED_IMUS = {
+    "pelvis_imu": None,
+    "left_tibia_imu": "LeftSagittalKneeLink",
+    "right_tibia_imu": "RightSagittalKneeLink",
+}
+"""IMUs the ankle controller reads, with the body each must be on (None: the floating root).
+The controller's ``USED_IMUS`` must be among these (tests/test_bad_inputs.py checks it)."""
+
 
 def _field(table: dict[str, Any], key: str, where: str) -> Any:
     if key not in table:
@@ -296,16 +337,39 @@ def _field(table: dict[str, Any], key: str, where: str) -> Any:
     return table[key]
 
 
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _finite(value: Any) -> bool:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer beyond the float range
+        return False
+
+
 def _number(
-    table: dict[str, Any], key: str, where: str, *, positive: bool = False, default: float | None = None
+    table: dict[str, Any],
+    key: str,
+    where: str,
+    *,
+    positive: bool = False,
+    default: float | None = None,
+    bound: float | None = None,
+    unit: str = "",
 ) -> float:
     if key not in table and default is not None:
         return default
     value = _field(table, key, where)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise ConfigError(f"{where}.{key}: expected a finite number, got {value!r}")
+    if not _finite(value):
+        raise ConfigError(f"{where}.{key}: expected a finite number, got {_shown(value)}")
     if positive and value <= 0:
-        raise ConfigError(f"{where}.{key}: expected a positive number, got {value!r}")
+        raise ConfigError(f"{where}.{key}: expected a positive number{unit}, got {_shown(value)}")
+    if bound is not None and abs(value) > bound:
+        raise ConfigError(f"{where}.{key}: expected at most {bound:g}{unit}, got {_shown(value)}")
     return float(value)
 
 
@@ -316,21 +380,49 @@ def _vector(
     size: int,
     default: tuple[float, ...] | None = None,
     *,
-    nonneg: bool = False,
+    positive: bool = False,
+    bound: float | None = MAX_LENGTH,
 ) -> tuple[float, ...]:
     if key not in table and default is not None:
         return default
     value = _field(table, key, where)
-    if (
-        not isinstance(value, list)
-        or len(value) != size
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        or not np.all(np.isfinite(value))
-    ):
-        raise ConfigError(f"{where}.{key}: expected a list of {size} finite numbers, got {value!r}")
-    if nonneg and min(value) < 0:
-        raise ConfigError(f"{where}.{key}: expected non-negative numbers, got {value!r}")
+    if not isinstance(value, list) or len(value) != size or not all(_finite(v) for v in value):
+        raise ConfigError(f"{where}.{key}: expected a list of {size} finite numbers, got {_shown(value)}")
+    if positive and min(value) <= 0:
+        raise ConfigError(f"{where}.{key}: expected positive numbers, got {_shown(value)}")
+    if bound is not None and max(abs(v) for v in value) > bound:
+        raise ConfigError(f"{where}.{key}: expected numbers within ±{bound:g}, got {_shown(value)}")
     return tuple(float(v) for v in value)
+
+
+def _table(value: Any, where: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a table, got {_shown(value)}")
+    return value
+
+
+def _tables(data: dict[str, Any], key: str, where: str, required: bool = True) -> list[dict[str, Any]]:
+    """``data[key]``: an array of tables (``[[key]]``)."""
+    if key not in data and not required:
+        return []
+    value = _field(data, key, where)
+    if not isinstance(value, list):
+        raise ConfigError(f"{key}: expected an array of [[{key}]] tables, got {_shown(value)}")
+    return [_table(item, f"{key}[{index}]") for index, item in enumerate(value)]
+
+
+def _inertia(table: dict[str, Any], where: str) -> tuple[float, float, float]:
+    """Principal moments [kg·m²]: positive, bounded, and a triangle (each at most the sum of
+    the other two, as for every real mass distribution)."""
+    moments = _vector(table, "inertia_diag", where, 3, positive=True, bound=MAX_INERTIA)
+    for index in range(3):
+        others = sum(moments) - moments[index]
+        if moments[index] > others * (1 + INERTIA_TRIANGLE_TOLERANCE):
+            raise ConfigError(
+                f"{where}.inertia_diag: expected each moment at most the sum of the other two "
+                f"(triangle inequality), got {list(moments)}"
+            )
+    return moments
 
 
 def _unit(vector: tuple[float, ...], where: str) -> tuple[float, ...]:
@@ -349,31 +441,35 @@ def _string(table: dict[str, Any], key: str, where: str) -> str:
 
 def _parse_body(table: dict[str, Any], where: str) -> Body:
     inertial = Inertial(
-        mass=_number(table, "mass", where, positive=True),
+        mass=_number(table, "mass", where, positive=True, bound=MAX_BODY_MASS, unit=" kg"),
         com=_vector(table, "com", where, 3),
-        inertia_diag=_vector(table, "inertia_diag", where, 3, nonneg=True),
+        inertia_diag=_inertia(table, where),
         inertia_quat=_unit(
             _vector(table, "inertia_quat", where, 4, (1.0, 0.0, 0.0, 0.0)), f"{where}.inertia_quat"
         ),
     )
     joint = None
     if "joint" in table:
-        jt = table["joint"]
         jwhere = f"{where}.joint"
-        if not isinstance(jt, dict):
-            raise ConfigError(f"{jwhere}: expected a table, got {jt!r}")
-        lower, upper = _vector(jt, "range", jwhere, 2)
+        jt = _table(table["joint"], jwhere)
+        lower, upper = _vector(jt, "range", jwhere, 2, bound=2 * math.pi)
         if not lower < upper:
             raise ConfigError(f"{jwhere}.range: expected lower < upper, got {[lower, upper]}")
         joint = Joint(
             name=_string(jt, "name", jwhere),
             axis=_unit(_vector(jt, "axis", jwhere, 3), f"{jwhere}.axis"),
             range=(lower, upper),
-            torque_limit=_number(jt, "torque_limit", jwhere, positive=True),
-            kp=_number(jt, "kp", jwhere, positive=True),
-            kd=_number(jt, "kd", jwhere, positive=True),
+            torque_limit=_number(jt, "torque_limit", jwhere, positive=True, bound=MAX_TORQUE, unit=" N·m"),
+            kp=_number(jt, "kp", jwhere, positive=True, bound=MAX_KP, unit=" N·m/rad"),
+            kd=_number(jt, "kd", jwhere, positive=True, bound=MAX_KD, unit=" N·m·s/rad"),
             velocity_limit=_number(
-                jt, "velocity_limit", jwhere, positive=True, default=DEFAULT_VELOCITY_LIMIT
+                jt,
+                "velocity_limit",
+                jwhere,
+                positive=True,
+                default=DEFAULT_VELOCITY_LIMIT,
+                bound=MAX_JOINT_SPEED,
+                unit=" rad/s",
             ),
         )
     floating = table.get("floating", False)
@@ -393,8 +489,10 @@ def _parse_body(table: dict[str, Any], where: str) -> Body:
 def parse_description(data: dict[str, Any], source: str = "<description>") -> ExoDescription:
     """Build an :class:`ExoDescription` from parsed TOML; raises :class:`ConfigError` naming
     the offending field."""
-    header = _field(data, "model", source)
-    bodies = tuple(_parse_body(t, f"body[{i}]") for i, t in enumerate(_field(data, "body", source)))
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a TOML document of tables, got {_shown(data)}")
+    header = _table(_field(data, "model", source), "model")
+    bodies = tuple(_parse_body(t, f"body[{i}]") for i, t in enumerate(_tables(data, "body", source)))
     imus = tuple(
         Imu(
             name=_string(t, "name", f"imu[{i}]"),
@@ -402,10 +500,10 @@ def parse_description(data: dict[str, Any], source: str = "<description>") -> Ex
             pos=_vector(t, "pos", f"imu[{i}]", 3),
             quat=_unit(_vector(t, "quat", f"imu[{i}]", 4, (1.0, 0.0, 0.0, 0.0)), f"imu[{i}].quat"),
         )
-        for i, t in enumerate(data.get("imu", []))
+        for i, t in enumerate(_tables(data, "imu", source, required=False))
     )
     feet = []
-    for i, t in enumerate(_field(data, "foot", source)):
+    for i, t in enumerate(_tables(data, "foot", source)):
         where = f"foot[{i}]"
         side = _string(t, "side", where)
         if side not in ("left", "right"):
@@ -419,10 +517,12 @@ def parse_description(data: dict[str, Any], source: str = "<description>") -> Ex
                 body=_string(t, "body", where),
                 sole_pos=_vector(t, "sole_pos", where, 3),
                 sole_quat=_unit(_vector(t, "sole_quat", where, 4), f"{where}.sole_quat"),
-                sole_half_size=_vector(t, "sole_half_size", where, 3, nonneg=True),
+                sole_half_size=_vector(
+                    t, "sole_half_size", where, 3, positive=True, bound=MAX_SOLE_HALF_SIZE
+                ),
                 load_cells=tuple(
                     LoadCell(
-                        _string(c, "name", f"{where}.load_cells[{k}]"),
+                        _string(_table(c, f"{where}.load_cells[{k}]"), "name", f"{where}.load_cells[{k}]"),
                         _vector(c, "pos", f"{where}.load_cells[{k}]", 3),
                     )
                     for k, c in enumerate(cells)
@@ -431,33 +531,58 @@ def parse_description(data: dict[str, Any], source: str = "<description>") -> Ex
         )
     if sorted(f.side for f in feet) != ["left", "right"]:
         raise ConfigError(f"{source}: foot: expected one left and one right foot")
+    title = header.get("title", "")
+    if not isinstance(title, str):
+        raise ConfigError(f"model.title: expected a string, got {_shown(title)}")
     try:
-        return ExoDescription(
+        description = ExoDescription(
             name=_string(header, "name", "model"),
-            title=str(header.get("title", "")),
-            gravity=_number(header, "gravity", "model", positive=True, default=9.81),
+            title=title,
+            gravity=_number(header, "gravity", "model", positive=True, default=9.81, bound=MAX_GRAVITY),
             bodies=bodies,
             imus=imus,
             feet=tuple(feet),
         )
     except ModelError as error:
         raise ConfigError(f"{source}: {error}") from None
+    check_exoskeleton_layout(description)
+    return description
+
+
+def check_exoskeleton_layout(description: ExoDescription) -> None:
+    """What the controller and the gait files need of a model: the :data:`LEG_JOINTS` of both
+    legs, each once, and the :data:`REQUIRED_IMUS` on their bodies; a one-line
+    :class:`ConfigError` naming the first thing missing."""
+    names = list(description.joint_names)
+    expected = [f"{prefix}{joint}" for prefix in ("Left", "Right") for joint in LEG_JOINTS]
+    for name in names:
+        if names.count(name) > 1:
+            raise ConfigError(f"body.joint.name: duplicate joint {name!r}")
+    for name in expected:
+        if name not in names:
+            raise ConfigError(
+                f"body.joint.name: missing joint {name!r} (expected the 12 joints {', '.join(expected)})"
+            )
+    extra = [name for name in names if name not in expected]
+    if extra:
+        raise ConfigError(f"body.joint.name: unknown joint {extra[0]!r} (expected {', '.join(expected)})")
+    imus = {imu.name: imu for imu in description.imus}
+    for name, body in REQUIRED_IMUS.items():
+        body = body or description.root.name
+        if name not in imus:
+            raise ConfigError(f"imu: missing {name!r} (the controller reads it; expected on body {body!r})")
+        if imus[name].body != body:
+            raise ConfigError(f"imu {name!r}: expected on body {body!r}, got {imus[name].body!r}")
 
 
 def load_description(source: str | Path = "atalante_loaded") -> ExoDescription:
     """Load a description by built-in name (see :data:`BUILTIN_MODELS`) or from a TOML file."""
     if isinstance(source, str) and source in BUILTIN_MODELS:
         text = resources.files("exostab.model").joinpath("data", f"{source}.toml").read_text()
-        label = source
-    else:
-        path = Path(source)
-        if not path.is_file():
-            raise ConfigError(
-                f"model: expected one of {', '.join(BUILTIN_MODELS)} or a TOML file, got {str(source)!r}"
-            )
-        text, label = path.read_text(), str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{label}: not valid TOML ({error})") from None
-    return parse_description(data, label)
+        return parse_description(parse_toml(text, source), source)
+    path = Path(source)
+    if not path.exists():
+        raise ConfigError(
+            f"model: expected one of {', '.join(BUILTIN_MODELS)} or a TOML file, got {str(source)!r}"
+        )
+    return parse_description(load_toml(path, "model"), str(path))

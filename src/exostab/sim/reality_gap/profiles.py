@@ -57,13 +57,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from exostab.config_tables import override_dataclass
 from exostab.errors import ConfigError
+from exostab.user_files import load_toml
 
 BUILTIN_GAPS = ("ideal", "hardware", "hardware_legacy", "terrain", "imperfections")
 """Names accepted by :func:`load_reality_gap` besides TOML file paths."""
@@ -391,9 +391,53 @@ _POSITIVE = {
 # [min, max] ranges of whole numbers (override_dataclass reads any pair as floats).
 _INTEGER_RANGES = {"control_delay_ticks_range"}
 
+TERRAIN_WIDTH = 1.2
+"""Width [m] of the tiled strip (:func:`~exostab.model.sim_options.random_tiles`' default)."""
+
+MAX_TILES = 100_000
+"""Most terrain tiles a profile may ask for (each is a MuJoCo geom): 1 km of the default
+0.25 m tiles is 20 000."""
+
+BOUNDS: dict[str, tuple[float, float]] = {
+    # flexibility: the default stiffnesses are 1.5e4–1e5 N·m/rad; 1e8 is rigid at 1 kHz.
+    "stiffness_hip_frontal": (0.0, 1.0e8),
+    "stiffness_ankle": (0.0, 1.0e8),
+    "damping_hip_frontal": (0.0, 1.0e5),
+    "damping_ankle": (0.0, 1.0e5),
+    "armature_hip_frontal": (0.0, 100.0),
+    "armature_ankle": (0.0, 100.0),
+    # mass: the user's torso at most 3× the model's, its COM within half a metre.
+    "torso_mass_scale_range": (0.0, 3.0),
+    "com_offset_max": (0.0, 0.5),
+    # contact: time constants beyond 1 s are no floor; friction coefficients of floors are < 2.
+    "solref_timeconst_range": (0.0, 1.0),
+    "friction_range": (0.0, 10.0),
+    # terrain: steps and tilts of a walkable floor; at most 1 km of strip.
+    "height_std": (0.0, 0.1),
+    "height_max": (0.0, 0.2),
+    "tilt_max_deg": (0.0, 45.0),
+    "tile_size": (0.01, 10.0),
+    "length": (0.0, 1000.0),
+    "flat_start": (0.0, 1000.0),
+    # sensors: noises and biases far beyond any real sensor still run.
+    "encoder_noise": (0.0, 0.1),
+    "encoder_velocity_noise": (0.0, 10.0),
+    "encoder_quantization": (0.0, 0.1),
+    "imu_orientation_noise": (0.0, 0.5),
+    "imu_orientation_bias_max": (0.0, 0.5),
+    "gyro_noise": (0.0, 10.0),
+    "gyro_bias_max": (0.0, 10.0),
+    "accel_noise": (0.0, 100.0),
+    "load_cell_noise": (0.0, 1.0e4),
+    "load_cell_bias_max": (0.0, 1.0e4),
+    # delay: at most 1 s of 1 ms control ticks (the delay FIFO holds one command per tick).
+    "control_delay_ticks_range": (0, 1000),
+}
+"""Inclusive bounds of every number a profile TOML may set (units as on the dataclasses)."""
+
 
 def _override(effect: Any, table: Any, section: str) -> Any:
-    changed = override_dataclass(effect, table, section, positive=_POSITIVE)
+    changed = override_dataclass(effect, table, section, positive=_POSITIVE, bounds=BOUNDS)
     if getattr(changed, "stiffness_scatter", 0.0) >= 1:
         raise ConfigError(
             f"{section}.stiffness_scatter: expected a number in [0, 1), got {changed.stiffness_scatter!r}"
@@ -403,6 +447,15 @@ def _override(effect: Any, table: Any, section: str) -> Any:
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
             raise ConfigError(f"{section}.{key}: expected [min, max] as whole numbers, got {value!r}")
         changed = dataclasses.replace(changed, **{key: (int(value[0]), int(value[1]))})
+    if isinstance(changed, TerrainGap):
+        tiles = math.ceil(max(changed.length - changed.flat_start, 0.0) / changed.tile_size) * math.ceil(
+            TERRAIN_WIDTH / changed.tile_size
+        )
+        if tiles > MAX_TILES:
+            raise ConfigError(
+                f"{section}.tile_size: expected at most {MAX_TILES} tiles over length {changed.length:g} m, "
+                f"got {tiles} tiles of {changed.tile_size:g} m"
+            )
     return changed
 
 
@@ -441,12 +494,8 @@ def load_reality_gap(source: str | Path = "ideal") -> RealityGap:
     if isinstance(source, str) and source in _BUILTIN:
         return _BUILTIN[source]
     path = Path(source)
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError(
             f"reality_gap: expected one of {', '.join(BUILTIN_GAPS)} or a TOML file, got {str(source)!r}"
         )
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
-    return parse_reality_gap(data, default_name=path.stem)
+    return parse_reality_gap(load_toml(path, "reality_gap"), default_name=path.stem)
