@@ -15,3 +15,8 @@ class ConfigError(ExostabError, ValueError):
 
 class ModelError(ExostabError):
     """A model description is inconsistent (unknown parent, duplicate name, ...)."""
+
+
+class OutputError(ExostabError):
+    """A result cannot be written where it was asked to go (an unwritable or missing folder, a
+    file where a folder is expected, a full disk). The message names the path, on one line."""

@@ -1,9 +1,11 @@
-"""Figure helpers shared by every result writer: headless pyplot and one way to save."""
+"""Figure helpers shared by every result writer: headless pyplot and one way to save (atomic)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
+
+from exostab.atomic_io import save_figure_atomic
 
 
 def pyplot() -> Any:
@@ -17,11 +19,12 @@ def pyplot() -> Any:
 
 
 def save_figure(figure: Any, path: str | Path, dpi: int = 130) -> Path:
-    """Lay out ``figure``, write it to ``path`` as PNG at ``dpi`` and close it; returns the path."""
+    """Lay out ``figure``, write it to ``path`` as PNG at ``dpi`` (atomically) and close it;
+    returns the path."""
     import matplotlib.pyplot as plt
 
-    path = Path(path)
-    figure.tight_layout()
-    figure.savefig(path, dpi=dpi)
-    plt.close(figure)
-    return path
+    try:
+        figure.tight_layout()
+        return save_figure_atomic(figure, path, dpi=dpi)
+    finally:
+        plt.close(figure)

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from exostab.atomic_io import write_text_atomic
 from exostab.model.description import ExoDescription
 
 MATCH, PARTIAL, NO_MATCH = "matches", "partly matches", "does not match"
@@ -542,7 +543,7 @@ def _scenario_outcome(context: ExperimentContext, scenarios, seeds: int, steps: 
     )
     figure = write_scenario_figure(results, steps, context.out_dir / f"{stem}.png", title)
     report = ScenarioReport(results, steps, seeds, [figure])
-    (context.out_dir / f"{stem}.json").write_text(json.dumps(report.summary(), indent=1) + "\n")
+    write_text_atomic(context.out_dir / f"{stem}.json", json.dumps(report.summary(), indent=1) + "\n")
     return report
 
 

@@ -22,11 +22,13 @@ under the ankle); the COP area's front and rear edges give a band.
 from __future__ import annotations
 
 import csv
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from exostab.atomic_io import write_text_atomic
 from exostab.model.description import ExoDescription
 from exostab.model.standing import standing_configuration
 
@@ -96,7 +98,6 @@ def write_impact_angle_figure(
 
     plt = pyplot()
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     geometry = impact_geometry(description)
     theta_deg = np.linspace(-max_angle_deg, max_angle_deg, samples)
     theta = np.deg2rad(theta_deg)
@@ -104,31 +105,32 @@ def write_impact_angle_figure(
     velocity = impact_velocity(theta, geometry.com_x, geometry.com_z, geometry.gravity)
     band = [impact_velocity(theta, x, geometry.com_z, geometry.gravity) for x in geometry.com_x_band]
 
-    csv_path = out_dir / "impact_angle.csv"
-    with csv_path.open("w", newline="") as handle:
-        writer = csv.writer(handle)
+    handle = io.StringIO(newline="")
+    writer = csv.writer(handle)
+    writer.writerow(
+        [
+            "theta_deg",
+            "delta_x_plus_delta_z_m",
+            "v_signed_m_per_s",
+            "v_paper_m_per_s",
+            "v_cop_front_m_per_s",
+            "v_cop_rear_m_per_s",
+        ]
+    )
+    for row in zip(theta_deg, s, velocity, band[0], band[1], strict=True):
+        paper = np.sqrt(2.0 * geometry.gravity * row[1]) if row[1] >= 0 else float("nan")
         writer.writerow(
             [
-                "theta_deg",
-                "delta_x_plus_delta_z_m",
-                "v_signed_m_per_s",
-                "v_paper_m_per_s",
-                "v_cop_front_m_per_s",
-                "v_cop_rear_m_per_s",
+                f"{row[0]:.4f}",
+                f"{row[1]:.6e}",
+                f"{row[2]:.6f}",
+                f"{paper:.6f}",
+                f"{row[3]:.6f}",
+                f"{row[4]:.6f}",
             ]
         )
-        for row in zip(theta_deg, s, velocity, band[0], band[1], strict=True):
-            paper = np.sqrt(2.0 * geometry.gravity * row[1]) if row[1] >= 0 else float("nan")
-            writer.writerow(
-                [
-                    f"{row[0]:.4f}",
-                    f"{row[1]:.6e}",
-                    f"{row[2]:.6f}",
-                    f"{paper:.6f}",
-                    f"{row[3]:.6f}",
-                    f"{row[4]:.6f}",
-                ]
-            )
+
+    csv_path = write_text_atomic(out_dir / "impact_angle.csv", handle.getvalue())
 
     figure, axis = plt.subplots(figsize=(6.4, 4.0))
     axis.fill_between(

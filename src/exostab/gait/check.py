@@ -945,16 +945,15 @@ def plot_gait_check(report: GaitCheckReport, out_dir: str | Path) -> list[Path]:
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
+    from exostab.atomic_io import save_figure_atomic
+
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     tau = report.tau
     names = report.joint_names
     paths: list[Path] = []
 
     def save(figure: Figure, filename: str) -> None:
-        path = out_dir / filename
-        figure.savefig(path, dpi=110)
-        paths.append(path)
+        paths.append(save_figure_atomic(figure, out_dir / filename, dpi=110))
 
     figure = Figure(figsize=(11, 12), layout="constrained")
     # One column per leg (model order: left leg first), hip to ankle downwards.

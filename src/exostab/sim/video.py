@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import os
+import contextlib
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from exostab.atomic_io import AtomicPath
 from exostab.errors import ExostabError
 
 
@@ -23,7 +24,7 @@ class VideoRecorder:
                 "video needs imageio and imageio-ffmpeg: pip install 'exostab[video]'"
             ) from error
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._target: AtomicPath | None = None
         self.fps = fps
         self.width, self.height = width, height
         self._imageio = imageio
@@ -45,10 +46,9 @@ class VideoRecorder:
         self._next_time += 1.0 / self.fps
         if self._renderer is None:
             self._renderer = mujoco.Renderer(model, self.height, self.width)
-            temporary = self.path.with_name(f".{self.path.name}.part.mp4")
-            self._temporary = temporary
+            self._target = AtomicPath(self.path)
             self._writer = self._imageio.get_writer(
-                temporary, fps=self.fps, codec="libx264", quality=7, macro_block_size=8
+                self._target.temporary, fps=self.fps, codec="libx264", quality=7, macro_block_size=8
             )
         self._renderer.update_scene(data, self._camera)
         frame = self._renderer.render()
@@ -58,9 +58,25 @@ class VideoRecorder:
     def close(self) -> Path | None:
         """Finish the file (atomically renamed into place); returns its path, or None if no
         frame was rendered."""
-        if self._writer is None:
+        if self._writer is None or self._target is None:
             return None
-        self._writer.close()
+        try:
+            self._writer.close()
+        except BaseException:
+            self.discard()
+            raise
         self._renderer.close()
-        os.replace(self._temporary, self.path)
-        return self.path
+        return self._target.commit()
+
+    def discard(self) -> None:
+        """Stop without writing the video (after a failed simulation): the partial file is
+        removed, nothing appears at :attr:`path`."""
+        if self._writer is not None:
+            with contextlib.suppress(Exception):  # the encoder of a file being thrown away
+                self._writer.close()
+            self._writer = None
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._target is not None:
+            self._target.discard()
