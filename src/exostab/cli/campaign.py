@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 from exostab.cli.common import add_json, emit_json, progress_bar
+from exostab.output_paths import check_output_dir
 
 INTERRUPTED = 130
 """Exit code after Ctrl-C (the finished rows are kept)."""
@@ -35,7 +36,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from exostab.campaign.spec import load_campaign_spec
     from exostab.campaign.store import read_manifest, read_results
 
-    # The spec is validated before anything is written.
+    # The spec and the output folder are checked before anything is written.
+    check_output_dir(args.out)
     spec = load_campaign_spec(args.spec)
     bar = None
 
@@ -97,6 +99,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     _require_campaign_extra()
     from exostab.campaign.report import format_report, write_report
 
+    if args.out:
+        check_output_dir(args.out)
     report, paths = write_report(args.dir, args.out)
     print(format_report(report))
     for path in paths:

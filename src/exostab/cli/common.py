@@ -22,6 +22,29 @@ DEFAULT_GAIT = "default"
 """Gait argument value of the shipped gait."""
 
 
+def bounded_int(low: int, high: int):
+    """An argparse ``type``: an integer in ``low..high`` (else argparse's one-line usage error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer in {low}..{high}, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected an integer in {low}..{high}, got {text!r}")
+        return value
+
+    return parse
+
+
+MAX_STEPS = 100_000
+"""Most steps of one walk (≈ a day of walking)."""
+MAX_SEED = 2**63 - 1
+"""Largest seed."""
+MAX_WORKERS = 1024
+"""Most worker processes."""
+
+
 def add_json(parser: argparse.ArgumentParser) -> None:
     """The ``--json`` flag: print one JSON object as the last line of output."""
     parser.add_argument("--json", action="store_true", help="print a JSON object as the last line")

@@ -11,15 +11,33 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from exostab.cli.common import add_json, add_model_arguments, emit_json, model_description, progress_bar
+from exostab.cli.common import (
+    MAX_SEED,
+    MAX_WORKERS,
+    add_json,
+    add_model_arguments,
+    bounded_int,
+    emit_json,
+    model_description,
+    progress_bar,
+)
+from exostab.output_paths import check_output_dir
 
 
 def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
     add_model_arguments(parser)
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random inputs (disturbances, gap)")
+    parser.add_argument(
+        "--seed",
+        type=bounded_int(0, MAX_SEED),
+        default=0,
+        help="seed of the random inputs (disturbances, gap)",
+    )
     parser.add_argument("--quick", action="store_true", help="short version (fewer seeds, shorter runs)")
     parser.add_argument(
-        "--workers", type=int, default=None, help="processes for the walks (default: all CPUs)"
+        "--workers",
+        type=bounded_int(1, MAX_WORKERS),
+        default=None,
+        help="processes for the walks (default: all CPUs)",
     )
     parser.add_argument(
         "--hips",
@@ -60,7 +78,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from exostab.experiments.catalog import EXPERIMENTS, run_experiment
 
     name = args.experiment_command
-    out_dir = Path(args.out or f"results/{name.replace('-', '_')}")
+    out_dir = check_output_dir(args.out or f"results/{name.replace('-', '_')}")
     bar = progress_bar(100, "%", f"{name}{' (quick)' if args.quick else ''}")
 
     def progress(fraction: float) -> None:
@@ -89,7 +107,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"--only: unknown experiment {unknown[0]!r} (expected {', '.join(EXPERIMENTS)})"
             )
-    out_dir = Path(args.out)
+    out_dir = check_output_dir(args.out)
     costs = {name: EXPERIMENTS[name].quick_cost if args.quick else EXPERIMENTS[name].cost for name in names}
     total = sum(costs.values())
     bar = progress_bar(total, "s", "reproduce")

@@ -8,16 +8,21 @@ the paper) and writes the PNG and CSV.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+import math
 
 from exostab.cli.common import add_json, add_model_arguments, emit_json, model_description
+from exostab.errors import ConfigError
+from exostab.output_paths import check_output_dir
 
 
 def _cmd_figure_impact_angle(args: argparse.Namespace) -> int:
     from exostab.experiments.impact_angle import write_impact_angle_figure
 
+    out_dir = check_output_dir(args.out)
+    if not (math.isfinite(args.max_angle) and 0 < args.max_angle <= 80):
+        raise ConfigError(f"--max-angle: expected a number of degrees in (0, 80], got {args.max_angle!r}")
     description = model_description(args)
-    result = write_impact_angle_figure(description, Path(args.out), max_angle_deg=args.max_angle)
+    result = write_impact_angle_figure(description, out_dir, max_angle_deg=args.max_angle)
     geometry = result.geometry
     print(f"impact-angle analysis for {description.name}")
     print(

@@ -16,11 +16,13 @@ from exostab import __version__
 from exostab.cli.common import (
     add_json,
     add_model_arguments,
+    bounded_int,
     emit_json,
     gait_path,
     load_gait_argument,
     model_description,
 )
+from exostab.output_paths import check_output_dir, check_output_file
 
 
 def _cmd_gait_optimize(args: argparse.Namespace) -> int:
@@ -30,6 +32,7 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
     from exostab.gait.gait_file import save_gait
     from exostab.gait.settings import load_gait_config
 
+    check_output_file(args.out)
     description = model_description(args)
     constraints, transcription = load_gait_config(args.config)
     if args.quiet:
@@ -76,6 +79,8 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
 def _cmd_gait_check(args: argparse.Namespace) -> int:
     from exostab.gait.check import check_gait, format_report, plot_gait_check
 
+    if args.plot:
+        check_output_dir(args.plot, "--plot")
     description = model_description(args)
     gait = load_gait_argument(args.gait, description)
     report = check_gait(gait, description, samples=args.samples)
@@ -111,6 +116,7 @@ def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
     from exostab.gait.frost import load_frost_yaml
     from exostab.gait.gait_file import save_gait
 
+    check_output_file(args.out)
     description = model_description(args)
     gait = load_frost_yaml(args.yaml, description)
     path = save_gait(gait, args.out)
@@ -126,6 +132,7 @@ def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
 def _cmd_gait_export_frost(args: argparse.Namespace) -> int:
     from exostab.gait.frost import save_frost_yaml
 
+    check_output_file(args.out)
     description = model_description(args)
     gait = load_gait_argument(args.gait, description)
     path = save_frost_yaml(gait, args.out, description)
@@ -151,7 +158,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     check = gait_commands.add_parser("check", help="verify a gait independently (MuJoCo inverse dynamics)")
     add_model_arguments(check)
     check.add_argument("gait", help="gait file, or 'default' for the shipped gait")
-    check.add_argument("--samples", type=int, default=200, help="samples per step")
+    check.add_argument("--samples", type=bounded_int(2, 100_000), default=200, help="samples per step")
     check.add_argument("--plot", help="directory for figures")
     add_json(check)
     check.set_defaults(handler=_cmd_gait_check)

@@ -50,11 +50,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.handler(args)
     except ExostabError as error:
-        print(f"exostab: error: {error}", file=sys.stderr)
+        print(f"exostab: error: {one_line(str(error))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
         sys.stderr.close()
         return 0
+
+
+MAX_MESSAGE = 400
+"""Longest error message printed [characters] (a message quoting a huge value is cut)."""
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line (line breaks from quoted user text escaped), at most
+    :data:`MAX_MESSAGE` characters."""
+    text = message.replace("\r", "\\r").replace("\n", "\\n")
+    return text if len(text) <= MAX_MESSAGE else text[: MAX_MESSAGE - 3] + "..."
 
 
 if __name__ == "__main__":

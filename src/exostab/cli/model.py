@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 
 from exostab.atomic_io import write_text_atomic
-from exostab.cli.common import add_json, add_model_arguments, emit_json, model_description
+from exostab.cli.common import add_json, add_model_arguments, bounded_int, emit_json, model_description
+from exostab.output_paths import check_output_file
 
 
 def _cmd_model_info(args: argparse.Namespace) -> int:
@@ -58,6 +59,18 @@ def _cmd_model_info(args: argparse.Namespace) -> int:
                 "nv": model.nv,
                 "nu": model.nu,
                 "joints": list(description.joint_names),
+                # Per joint, in model order: range [rad], torque limit [N·m], PD gains kp
+                # [N·m/rad] and kd [N·m·s/rad], velocity limit [rad/s].
+                "joint_limits": {
+                    joint.name: {
+                        "range": list(joint.range),
+                        "torque_limit": joint.torque_limit,
+                        "kp": joint.kp,
+                        "kd": joint.kd,
+                        "velocity_limit": joint.velocity_limit,
+                    }
+                    for joint in description.joints
+                },
                 "masses": {body.name: body.inertial.mass for body in description.bodies},
                 "total_mass": description.total_mass,
                 "sensors": sensors,
@@ -72,6 +85,7 @@ def _cmd_model_export(args: argparse.Namespace) -> int:
     from exostab.model.mjcf import mjcf_string
     from exostab.model.urdf import urdf_string
 
+    check_output_file(args.path, "path")
     description = model_description(args)
     text = mjcf_string(description) if args.format == "mjcf" else urdf_string(description)
     path = write_text_atomic(args.path, text)
@@ -128,7 +142,9 @@ def register(commands: argparse._SubParsersAction) -> None:
         "crosscheck", help="MuJoCo vs Pinocchio vs adam agreement at random states (needs Pinocchio)"
     )
     add_model_arguments(crosscheck)
-    crosscheck.add_argument("--seeds", type=int, default=20, help="number of random states")
+    crosscheck.add_argument(
+        "--seeds", type=bounded_int(1, 100_000), default=20, help="number of random states"
+    )
     crosscheck.add_argument("--tolerance", type=float, default=1e-9, help="pass threshold (relative)")
     add_json(crosscheck)
     crosscheck.set_defaults(handler=_cmd_model_crosscheck)

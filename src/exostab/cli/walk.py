@@ -9,17 +9,21 @@ video and a log of every sensor and command; ``compare`` walks with and without 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from exostab.cli.common import (
+    MAX_SEED,
+    MAX_STEPS,
+    MAX_WORKERS,
     add_json,
     add_model_arguments,
+    bounded_int,
     emit_json,
     gait_path,
     load_gait_argument,
     model_description,
     progress_bar,
 )
+from exostab.output_paths import check_output_dir, check_output_file
 
 PROFILE_CHOICES = "ideal, hardware, hardware_legacy, terrain, imperfections or a TOML file"
 """The names of exostab.sim.reality_gap.BUILTIN_GAPS (tests/test_reality_gap.py checks it), or a file."""
@@ -34,6 +38,9 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
+    for path, flag in ((args.video, "--video"), (args.log, "--log")):
+        if path:
+            check_output_file(path, flag)
     description = model_description(args)
     gait = load_gait_argument(args.gait, description)
     config = ControllerConfig.from_components(args.ankle, hips=args.hips)
@@ -49,9 +56,14 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     def progress(_time: float, steps: int) -> None:
         bar.update(steps - bar.n)
 
-    result = simulate_walk(
-        description, gait, config, sample_gap(gap, args.seed), settings, progress, recorder
-    )
+    try:
+        result = simulate_walk(
+            description, gait, config, sample_gap(gap, args.seed), settings, progress, recorder
+        )
+    except BaseException:
+        if recorder is not None:
+            recorder.discard()
+        raise
     bar.close()
     video = recorder.close() if recorder else None
     print(
@@ -95,6 +107,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
     from exostab.sim.reality_gap import load_reality_gap
 
+    out_dir = check_output_dir(args.out)
     description = model_description(args)
     gait = load_gait_argument(args.gait, description)
     gap = load_reality_gap(args.profile)
@@ -115,7 +128,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         f"up to {args.steps} steps"
     )
     print(format_table(result))
-    figures = write_compare_figures(result, Path(args.out))
+    figures = write_compare_figures(result, out_dir)
     for figure in figures:
         print(f"  wrote {figure}")
     if args.json:
@@ -153,8 +166,10 @@ def register(commands: argparse._SubParsersAction) -> None:
         "regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of hip_roll, hip_pitch, "
         "foot_placement (H-LIP steps, by name only)",
     )
-    walk.add_argument("--steps", type=int, default=20, help="stop after this many steps")
-    walk.add_argument("--seed", type=int, default=0, help="seed of the reality gap")
+    walk.add_argument(
+        "--steps", type=bounded_int(1, MAX_STEPS), default=20, help="stop after this many steps"
+    )
+    walk.add_argument("--seed", type=bounded_int(0, MAX_SEED), default=0, help="seed of the reality gap")
     walk.add_argument("--video", help="write an MP4 (headless rendering)")
     walk.add_argument("--log", help="write every sensor and command at the control rate (.npz)")
     add_json(walk)
@@ -174,9 +189,13 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
         "hip_roll, hip_pitch, foot_placement) as a third variant",
     )
-    compare.add_argument("--seeds", type=int, default=20, help="seeds per variant")
-    compare.add_argument("--steps", type=int, default=30, help="steps per walk (success = all of them)")
-    compare.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
+    compare.add_argument("--seeds", type=bounded_int(1, 100_000), default=20, help="seeds per variant")
+    compare.add_argument(
+        "--steps", type=bounded_int(1, MAX_STEPS), default=30, help="steps per walk (success = all of them)"
+    )
+    compare.add_argument(
+        "--workers", type=bounded_int(1, MAX_WORKERS), default=None, help="processes (default: all CPUs)"
+    )
     compare.add_argument("--out", default="results/compare", help="directory for figures")
     add_json(compare)
     compare.set_defaults(handler=_cmd_compare)
