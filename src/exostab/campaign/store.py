@@ -31,6 +31,7 @@ from exostab.atomic_io import write_bytes_atomic, write_text_atomic
 from exostab.campaign.rollout import STATUS_OK, row_columns
 from exostab.campaign.spec import CampaignSpec
 from exostab.errors import ConfigError, ExostabError
+from exostab.user_files import load_json
 
 logger = logging.getLogger(__name__)
 
@@ -43,11 +44,26 @@ class CampaignBusyError(ExostabError):
     """Another run holds the results directory."""
 
 
+_ARROW_TYPES = ("string", "int64", "float64", "bool")
+
+
 def _arrow_schema(columns: dict[str, str]):
     import pyarrow as pa
 
     types = {"string": pa.string(), "int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_()}
     return pa.schema([(name, types[kind]) for name, kind in columns.items()])
+
+
+def _read_part(path: Path, **options: Any):
+    """A part file as a pyarrow Table; a corrupt or foreign file is a one-line ConfigError."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        return pq.read_table(path, **options)
+    except (pa.ArrowException, OSError, ValueError) as error:
+        problem = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ConfigError(f"{path}: not a readable campaign part file ({problem[:120]})") from None
 
 
 def part_paths(out_dir: Path) -> list[Path]:
@@ -64,10 +80,16 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
     path = Path(out_dir) / MANIFEST
     if not path.is_file():
         raise ConfigError(f"{out_dir}: not a campaign results directory (no {MANIFEST})")
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ConfigError(f"{path}: not valid JSON ({error.msg} at line {error.lineno})") from None
+    manifest = load_json(path, "manifest")
+    if not isinstance(manifest, dict):
+        raise ConfigError(f"{path}: expected a JSON object, got {type(manifest).__name__}")
+    columns = manifest.get("columns")
+    if not isinstance(columns, dict) or not all(kind in _ARROW_TYPES for kind in columns.values()):
+        raise ConfigError(
+            f"{path}: columns: expected an object of column types ({', '.join(_ARROW_TYPES)}), "
+            f"got {str(columns)[:60]}"
+        )
+    return manifest
 
 
 class CampaignStore:
@@ -82,13 +104,33 @@ class CampaignStore:
         self.columns = row_columns(spec)
         self._schema = _arrow_schema(self.columns)
         self._lock_handle = None
+        self._created: list[Path] = []
 
     def __enter__(self) -> CampaignStore:
         self.open()
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         self.close()
+        if exc_type is not None:
+            self._remove_if_empty()
+
+    def _remove_if_empty(self) -> None:
+        """After a failed run into a new directory that wrote no part: remove what this store
+        created (manifest, lock, ``parts``, the directory itself), so a failure leaves nothing
+        behind."""
+        if not self._created or part_paths(self.out_dir):
+            return
+        self._created, created = [], self._created
+        for name in (MANIFEST, ".lock"):
+            (self.out_dir / name).unlink(missing_ok=True)
+        for leftover in (self.out_dir / PARTS).glob(".*.part"):
+            leftover.unlink(missing_ok=True)
+        for folder in reversed(created):
+            try:
+                folder.rmdir()
+            except OSError:  # not empty (someone else wrote there) or already gone: keep it
+                logger.info("kept %s", folder)
 
     def open(self) -> None:
         """Check or create the manifest, take the lock, remove leftover temporary files."""
@@ -103,7 +145,20 @@ class CampaignStore:
                 )
         elif self.out_dir.exists() and any(self.out_dir.iterdir()):
             raise ConfigError(f"--out {self.out_dir}: exists and is not a campaign results directory")
-        (self.out_dir / PARTS).mkdir(parents=True, exist_ok=True)
+        if not manifest_path.is_file():
+            # A new campaign: the folders this run creates, outermost first, are removed again
+            # (with the manifest and the lock) if it fails before writing a part.
+            folders = (*reversed(self.out_dir.parents), self.out_dir, self.out_dir / PARTS)
+            self._created = [folder for folder in folders if not folder.exists()]
+        try:
+            (self.out_dir / PARTS).mkdir(parents=True, exist_ok=True)
+            self._lock_and_write_manifest(manifest_path)
+        except BaseException:
+            self.close()
+            self._remove_if_empty()
+            raise
+
+    def _lock_and_write_manifest(self, manifest_path: Path) -> None:
         self._lock()
         if not manifest_path.is_file():
             manifest = {
@@ -147,11 +202,9 @@ class CampaignStore:
     def done_indices(self, include_errors: bool = True) -> set[int]:
         """Indices with a row in some part (``include_errors`` False: only successful ones;
         an index counts as done when its latest row is)."""
-        import pyarrow.parquet as pq
-
         latest: dict[int, str] = {}
         for path in part_paths(self.out_dir):
-            table = pq.read_table(path, columns=["index", "status"])
+            table = _read_part(path, columns=["index", "status"])
             for index, status in zip(
                 table.column("index").to_pylist(), table.column("status").to_pylist(), strict=True
             ):
@@ -180,14 +233,13 @@ def read_results(out_dir: Path | str):
     part's row wins), sorted by index."""
     import pandas as pd
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     manifest = read_manifest(out_dir)
     schema = _arrow_schema(manifest["columns"])
     parts = part_paths(Path(out_dir))
     if not parts:
         return schema.empty_table().to_pandas()
-    table = pa.concat_tables([pq.read_table(path, schema=schema) for path in parts])
+    table = pa.concat_tables([_read_part(path, schema=schema) for path in parts])
     frame: pd.DataFrame = table.to_pandas()
     frame = frame.drop_duplicates(subset="index", keep="last").sort_values("index")
     return frame.reset_index(drop=True)
