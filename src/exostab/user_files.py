@@ -13,8 +13,9 @@ campaign spec, FROST YAML, campaign manifest) goes through :func:`read_text` and
   line;
 - bound the parsed document (:func:`check_document`): at most :data:`MAX_DEPTH` levels of
   nesting and :data:`MAX_NODES` values, counted as a reader walking the document sees them (a
-  YAML alias repeated a million times counts a million times), so no later traversal, error
-  message or NumPy conversion can recurse or loop without bound.
+  YAML alias repeated a million times counts a million times), and no self-containing YAML
+  alias, so no later traversal, error message or NumPy conversion can recurse or loop without
+  bound.
 
 Nothing here evaluates the content: JSON and TOML have no executable constructs, and YAML is
 read with ``yaml.safe_load`` (plain data only; a ``!!python/...`` tag is an error).
@@ -23,7 +24,6 @@ read with ``yaml.safe_load`` (plain data only; a ``!!python/...`` tag is an erro
 from __future__ import annotations
 
 import json
-import os
 import stat
 import tomllib
 from pathlib import Path
@@ -89,26 +89,46 @@ def decode_text(content: bytes, source: str) -> str:
     return text
 
 
+def _children(value: Any) -> list[Any]:
+    items = value.values() if isinstance(value, dict) else value
+    return [item for item in items if isinstance(item, dict | list | tuple)]
+
+
 def check_document(document: Any, source: str) -> Any:
     """``document`` unchanged if it nests at most :data:`MAX_DEPTH` levels and holds at most
-    :data:`MAX_NODES` values; else a one-line :class:`ConfigError`. Iterative (no recursion),
-    and it stops at the first level or value beyond the limit."""
-    stack: list[tuple[Any, int]] = [(document, 0)]
-    visited = 0
+    :data:`MAX_NODES` values with shared (YAML alias) parts counted each time they appear, and
+    no part contains itself; else a one-line :class:`ConfigError`.
+
+    Iterative, and linear in the number of distinct containers: the expanded size and depth of
+    each container is computed once (post-order, memoised by identity), so an alias bomb of
+    10⁹ expanded values is measured in microseconds."""
+    measured: dict[int, tuple[int, int]] = {}  # id → (values, depth) of a finished container
+    in_progress: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(document, False)]
     while stack:
-        value, depth = stack.pop()
-        visited += 1
-        if visited > MAX_NODES:
-            raise ConfigError(f"{source}: expected at most {MAX_NODES} values, got more")
-        if isinstance(value, dict):
-            children = value.values()
-        elif isinstance(value, list | tuple):
-            children = value
-        else:
+        value, children_done = stack.pop()
+        if not isinstance(value, dict | list | tuple) or (not children_done and id(value) in measured):
             continue
-        if depth >= MAX_DEPTH:
+        children = _children(value)
+        if not children_done:
+            in_progress.add(id(value))
+            stack.append((value, True))
+            for child in children:
+                if id(child) in in_progress:
+                    raise ConfigError(f"{source}: a part of the document contains itself (recursive alias)")
+                stack.append((child, False))
+            continue
+        in_progress.discard(id(value))
+        scalars = len(value) - len(children)
+        values = 1 + scalars + sum(measured[id(child)][0] for child in children)
+        depth = 1 + max((measured[id(child)][1] for child in children), default=0)
+        if depth > MAX_DEPTH:
             raise ConfigError(f"{source}: nested deeper than {MAX_DEPTH} levels")
-        stack.extend((child, depth + 1) for child in children)
+        if values > MAX_NODES:
+            raise ConfigError(
+                f"{source}: expected at most {MAX_NODES} values, got more (YAML aliases included)"
+            )
+        measured[id(value)] = (values, depth)
     return document
 
 
@@ -139,13 +159,33 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
     return check_document(document, source)
 
 
+def _bounded_safe_loader(source: str) -> type:
+    """PyYAML's SafeLoader (plain data only) whose composer stops at :data:`MAX_DEPTH` levels
+    instead of recursing until Python's recursion limit (slow: ≈ 1.5 s per file)."""
+    import yaml
+
+    class BoundedSafeLoader(yaml.SafeLoader):
+        depth = 0
+
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            self.depth += 1
+            try:
+                if self.depth > MAX_DEPTH + 1:  # + 1: the document node itself
+                    raise ConfigError(f"{source}: nested deeper than {MAX_DEPTH} levels")
+                return super().compose_node(parent, index)
+            finally:
+                self.depth -= 1
+
+    return BoundedSafeLoader
+
+
 def parse_yaml(text: str, source: str) -> Any:
-    """Parsed YAML text, plain data only (``yaml.safe_load``); errors as for :func:`parse_json`."""
+    """Parsed YAML text, plain data only (``yaml.SafeLoader``); errors as for :func:`parse_json`."""
     import yaml
 
     try:
-        # safe_load only: a user file must never be able to construct Python objects.
-        document = yaml.safe_load(text)
+        # SafeLoader only: a user file must never be able to construct Python objects.
+        document = yaml.load(text, Loader=_bounded_safe_loader(source))
     except yaml.YAMLError as error:
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         mark = getattr(error, "problem_mark", None)
@@ -164,11 +204,3 @@ def load_json(path: str | Path, what: str) -> Any:
 def load_toml(path: str | Path, what: str) -> dict[str, Any]:
     """The parsed TOML file ``path`` (see :func:`read_text` and :func:`parse_toml`)."""
     return parse_toml(read_text(path, what), str(path))
-
-
-def is_file(path: str | Path) -> bool:
-    """Whether ``path`` names an existing regular file (no error for odd paths)."""
-    try:
-        return stat.S_ISREG(os.stat(path).st_mode)
-    except (OSError, ValueError):
-        return False

@@ -395,9 +395,35 @@ def _vector(
     return tuple(float(v) for v in value)
 
 
-def _table(value: Any, where: str) -> dict[str, Any]:
+_KEYS = {
+    "document": ("model", "body", "imu", "foot"),
+    "model": ("name", "title", "gravity"),
+    "body": (
+        "name",
+        "parent",
+        "pos",
+        "quat",
+        "mass",
+        "com",
+        "inertia_diag",
+        "inertia_quat",
+        "joint",
+        "floating",
+    ),
+    "joint": ("name", "axis", "range", "torque_limit", "kp", "kd", "velocity_limit"),
+    "imu": ("name", "body", "pos", "quat"),
+    "foot": ("side", "body", "sole_pos", "sole_quat", "sole_half_size", "load_cells"),
+    "load_cell": ("name", "pos"),
+}
+"""The keys each table of a model file may hold (a misspelt key is an error, not a default)."""
+
+
+def _table(value: Any, where: str, kind: str) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise ConfigError(f"{where}: expected a table, got {_shown(value)}")
+    for key in value:
+        if key not in _KEYS[kind]:
+            raise ConfigError(f"{where}.{key}: unknown key (expected one of {', '.join(_KEYS[kind])})")
     return value
 
 
@@ -408,7 +434,7 @@ def _tables(data: dict[str, Any], key: str, where: str, required: bool = True) -
     value = _field(data, key, where)
     if not isinstance(value, list):
         raise ConfigError(f"{key}: expected an array of [[{key}]] tables, got {_shown(value)}")
-    return [_table(item, f"{key}[{index}]") for index, item in enumerate(value)]
+    return [_table(item, f"{key}[{index}]", key) for index, item in enumerate(value)]
 
 
 def _inertia(table: dict[str, Any], where: str) -> tuple[float, float, float]:
@@ -451,7 +477,7 @@ def _parse_body(table: dict[str, Any], where: str) -> Body:
     joint = None
     if "joint" in table:
         jwhere = f"{where}.joint"
-        jt = _table(table["joint"], jwhere)
+        jt = _table(table["joint"], jwhere, "joint")
         lower, upper = _vector(jt, "range", jwhere, 2, bound=2 * math.pi)
         if not lower < upper:
             raise ConfigError(f"{jwhere}.range: expected lower < upper, got {[lower, upper]}")
@@ -489,9 +515,8 @@ def _parse_body(table: dict[str, Any], where: str) -> Body:
 def parse_description(data: dict[str, Any], source: str = "<description>") -> ExoDescription:
     """Build an :class:`ExoDescription` from parsed TOML; raises :class:`ConfigError` naming
     the offending field."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: expected a TOML document of tables, got {_shown(data)}")
-    header = _table(_field(data, "model", source), "model")
+    _table(data, source, "document")
+    header = _table(_field(data, "model", source), "model", "model")
     bodies = tuple(_parse_body(t, f"body[{i}]") for i, t in enumerate(_tables(data, "body", source)))
     imus = tuple(
         Imu(
@@ -522,7 +547,11 @@ def parse_description(data: dict[str, Any], source: str = "<description>") -> Ex
                 ),
                 load_cells=tuple(
                     LoadCell(
-                        _string(_table(c, f"{where}.load_cells[{k}]"), "name", f"{where}.load_cells[{k}]"),
+                        _string(
+                            _table(c, f"{where}.load_cells[{k}]", "load_cell"),
+                            "name",
+                            f"{where}.load_cells[{k}]",
+                        ),
                         _vector(c, "pos", f"{where}.load_cells[{k}]", 3),
                     )
                     for k, c in enumerate(cells)
