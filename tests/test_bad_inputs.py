@@ -209,10 +209,37 @@ FROST_FILES = {
     "ffPos_not_a_quaternion": _frost(ffPos=[0.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0]),
 }
 
+
+def _manifest(**changes) -> str:
+    from exostab.campaign.rollout import BASE_COLUMNS
+
+    document = {
+        "name": "t",
+        "spec_hash": "0" * 64,
+        "rollouts": 1,
+        "horizon_steps": 1,
+        "variants": ["on"],
+        "parameters": [],
+        "columns": dict(BASE_COLUMNS),
+        "spec": {"variants": [{"name": "on", "components": "on"}]},
+    }
+    for key, value in changes.items():
+        if value is KeyError:
+            del document[key]
+        else:
+            document[key] = value
+    return json.dumps(document)
+
+
 MANIFEST_FILES = {
     **JSON_FILES,
-    "columns_bad": json.dumps({"name": "x", "columns": {"index": "complex128"}}),
-    "columns_missing": json.dumps({"name": "x"}),
+    "columns_bad_type": _manifest(columns={"index": "complex128"}),
+    "columns_missing": _manifest(columns=KeyError),
+    "variants_missing": _manifest(variants=KeyError),
+    "variants_a_string": _manifest(variants="on"),
+    "rollouts_negative": _manifest(rollouts=-1),
+    "spec_without_variants": _manifest(spec={}),
+    "corrupt_part": _manifest(),  # with a part file that is not Parquet (see the test)
 }
 
 
@@ -331,6 +358,9 @@ def test_a_bad_file_is_one_line_exit_2_and_writes_nothing(kind, name, argv, tmp_
         folder = inputs / "results"
         folder.mkdir()
         path = _write(folder / "campaign.json", files[name])
+        if name == "corrupt_part":
+            (folder / "parts").mkdir()
+            _write(folder / "parts" / "part-000000.parquet", b"PAR1" + BINARY + b"PAR1")
     else:
         path = _write(inputs / f"{name}{suffix}", files[name])
     out = tmp_path / "out"
@@ -420,8 +450,15 @@ def no_long_work(monkeypatch):
 def _results_dir(tmp_path: Path) -> Path:
     results = tmp_path / "results"
     results.mkdir()
-    (results / "campaign.json").write_text(json.dumps({"name": "x", "columns": {"index": "int64"}}))
+    (results / "campaign.json").write_text(_manifest())
     return results
+
+
+def test_a_valid_manifest_without_rows_reports(tmp_path, run_cli):
+    """The corpus' manifest baseline is valid: each bad manifest fails for its own defect."""
+    code, lines = run_cli(["campaign", "report", str(_results_dir(tmp_path)), "--out", str(tmp_path / "r")])
+    assert (code, lines) == (0, [])
+    assert sorted(path.name for path in (tmp_path / "r").iterdir()) == ["summary.json", "summary.md"]
 
 
 def _unwritable_dir(tmp_path: Path) -> Path:
@@ -475,3 +512,16 @@ def test_a_directory_is_refused_as_an_output_file(tmp_path, run_cli, no_long_wor
         _assert_one_line_error(code, lines)
         assert "is a directory" in lines[0]
     assert list(folder.iterdir()) == []
+
+
+def test_the_baselines_of_the_mutated_files_are_valid(tmp_path):
+    """Each mutated file differs from a valid one by its defect alone."""
+    from exostab.campaign.spec import load_campaign_spec
+    from exostab.gait.frost import parse_frost_yaml
+    from exostab.gait.gait_file import parse_gait
+    from exostab.model.description import load_description
+
+    model = load_description(_write(tmp_path / "model.toml", MODEL_TOML))
+    assert parse_gait(json.loads(_gait()), model.joint_names).domains[0].step_duration > 0
+    assert parse_frost_yaml(GOOD_FROST, model).domains[0].step_duration > 0
+    assert load_campaign_spec(_write(tmp_path / "spec.toml", "seeds = 1\n" + SPEC_HEAD)).rollouts == 1

@@ -28,7 +28,7 @@ from typing import Any
 
 from exostab import __version__
 from exostab.atomic_io import write_bytes_atomic, write_text_atomic
-from exostab.campaign.rollout import STATUS_OK, row_columns
+from exostab.campaign.rollout import BASE_COLUMNS, STATUS_OK, row_columns
 from exostab.campaign.spec import CampaignSpec
 from exostab.errors import ConfigError, ExostabError
 from exostab.user_files import load_json
@@ -81,15 +81,46 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError(f"{out_dir}: not a campaign results directory (no {MANIFEST})")
     manifest = load_json(path, "manifest")
+    _check_manifest(manifest, path)
+    return manifest
+
+
+def _check_manifest(manifest: Any, path: Path) -> None:
+    """The fields of a manifest that reading and reporting use, with their types (a one-line
+    ConfigError naming the first bad one)."""
+
+    def bad(key: str, expected: str) -> ConfigError:
+        if key not in manifest:
+            return ConfigError(f"{path}: {key}: missing (required)")
+        return ConfigError(f"{path}: {key}: expected {expected}, got {str(manifest[key])[:60]}")
+
     if not isinstance(manifest, dict):
         raise ConfigError(f"{path}: expected a JSON object, got {type(manifest).__name__}")
+    for key in ("name", "spec_hash"):
+        if not isinstance(manifest.get(key), str):
+            raise bad(key, "a string")
+    for key in ("rollouts", "horizon_steps"):
+        value = manifest.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise bad(key, "a non-negative integer")
+    for key in ("variants", "parameters"):
+        value = manifest.get(key)
+        if not isinstance(value, list) or not all(isinstance(item, str) for item in value):
+            raise bad(key, "a list of names")
+    if not manifest["variants"]:
+        raise bad("variants", "at least one variant")
     columns = manifest.get("columns")
-    if not isinstance(columns, dict) or not all(kind in _ARROW_TYPES for kind in columns.values()):
-        raise ConfigError(
-            f"{path}: columns: expected an object of column types ({', '.join(_ARROW_TYPES)}), "
-            f"got {str(columns)[:60]}"
-        )
-    return manifest
+    if not isinstance(columns, dict) or any(columns.get(name) != kind for name, kind in BASE_COLUMNS.items()):
+        raise bad("columns", f"an object with the row columns ({', '.join(BASE_COLUMNS)}) and their types")
+    if not all(kind in _ARROW_TYPES for kind in columns.values()):
+        raise bad("columns", f"column types among {', '.join(_ARROW_TYPES)}")
+    spec = manifest.get("spec")
+    variants = spec.get("variants") if isinstance(spec, dict) else None
+    if not isinstance(variants, list) or not all(
+        isinstance(v, dict) and isinstance(v.get("name"), str) and isinstance(v.get("components"), str)
+        for v in variants
+    ):
+        raise bad("spec", "the canonical spec with its variants (name, components)")
 
 
 class CampaignStore:
