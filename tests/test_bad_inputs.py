@@ -114,6 +114,7 @@ GAIT_FILES = {
     "format_version_string": _gait(format_version="1"),
     "model_name_a_list": _gait(model__name=[1]),
     "step_width_negative": _gait(step_width=-0.2),
+    "two_domains_one_stance": _gait(hybrid__form="two_domain", domains=GAIT["domains"] * 2),
 }
 
 MODEL_FILES = {
@@ -125,6 +126,8 @@ MODEL_FILES = {
     "negative_mass": _model("mass = 51.1774", "mass = -51.1774"),
     "nan_mass": _model("mass = 51.1774", "mass = nan"),
     "huge_mass": _model("mass = 51.1774", "mass = 1e30"),
+    "tiny_mass": _model("mass = 51.1774", "mass = 1e-12"),
+    "tiny_sole": _model("sole_half_size = [0.0049535,", "sole_half_size = [1e-300,"),
     "mass_a_string": _model("mass = 51.1774", 'mass = "heavy"'),
     "no_pelvis_imu": _model('name = "pelvis_imu"', 'name = "chest_imu"'),
     "tibia_imu_elsewhere": _model('body = "LeftSagittalKneeLink"', 'body = "torso"'),

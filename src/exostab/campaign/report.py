@@ -258,7 +258,6 @@ def write_figures(frame, report: CampaignReport, out_dir: Path) -> list[Path]:
 
     plt = pyplot()
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     valid = frame[frame["status"] == STATUS_OK]
     names = [s.variant for s in report.variants]
     colours = dict(zip(names, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4, strict=False))

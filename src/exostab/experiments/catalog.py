@@ -776,7 +776,6 @@ def run_experiment(name: str, context: ExperimentContext) -> ExperimentOutcome:
 
     if name not in EXPERIMENTS:
         raise ConfigError(f"experiment: unknown name {name!r} (expected one of {', '.join(EXPERIMENTS)})")
-    context.out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     outcome = EXPERIMENTS[name].run(context)
     context.report(1.0)

@@ -162,7 +162,6 @@ def write_hanging_leg_figure(runs: list[HangingLegRun], out_dir: Path) -> Path:
 
     plt = pyplot()
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     figure, axes = plt.subplots(2, len(runs), figsize=(5.5 * len(runs), 5.5), squeeze=False, sharey="row")
     for column, run in enumerate(runs):
         for row, label in enumerate(("roll", "pitch")):

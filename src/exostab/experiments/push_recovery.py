@@ -250,7 +250,6 @@ def write_push_figures(result: PushTestResult, out_dir) -> dict[str, str]:
     plt = pyplot()
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     titles = {"pd": "stance ankle: joint PD (no filter)", "cop_filter": "stance ankle: COP filter"}
     figure, axes = plt.subplots(3, len(result.example_runs), figsize=(11, 8), sharex=True, sharey="row")
     push = result.example_push

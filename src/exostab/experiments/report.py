@@ -32,7 +32,6 @@ def write_report(
 
     wall_time: total duration [s]; command: the command line that produced the report.
     """
-    out_dir.mkdir(parents=True, exist_ok=True)
     counts = {verdict: sum(o.verdict == verdict for o in outcomes) for verdict in (MATCH, PARTIAL, NO_MATCH)}
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [

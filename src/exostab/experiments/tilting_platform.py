@@ -167,7 +167,6 @@ def write_tilting_figure(runs: dict[str, TiltRun], profile: PlatformProfile, out
     plt = pyplot()
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     titles = {
         "joint": "stance ankle PD-held (no pelvis loop)",
         "pelvis_loop": "pelvis loop through the ankle",

@@ -158,7 +158,6 @@ def write_compare_figures(result: CompareResult, out_dir: Path) -> list[Path]:
 
     plt = pyplot()
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     colours = {"without compensation": "tab:red", "with compensation": "tab:blue"}
 

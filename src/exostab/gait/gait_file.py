@@ -317,6 +317,11 @@ def parse_gait(document: Any, joint_names: tuple[str, ...], source: str = "gait"
                 base_coefficients=base,
             )
         )
+    if len(domains) == 2 and domains[0].stance == domains[1].stance:
+        raise ConfigError(
+            f"domains[1].stance: expected the other stance than domains[0] ({domains[0].stance!r}), "
+            f"got {domains[1].stance!r}"
+        )
     state = _get(document, "initial_state", source)
     size = 6 + len(joint_names)
     initial_x = _vector(_get(state, "x", "initial_state"), "initial_state.x", size, MAX_POSITION)

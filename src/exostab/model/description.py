@@ -291,8 +291,15 @@ def _rounded(value: Any) -> Any:
 
 MAX_BODY_MASS = 1000.0
 """Heaviest body a model file may give [kg] (ATALANTE + user is ≈ 130 kg in all)."""
+MIN_BODY_MASS = 1e-3
+"""Lightest body [kg] (ATALANTE's lightest is ≈ 1.7 kg; MuJoCo refuses masses near 1e-15)."""
 MAX_INERTIA = 1000.0
 """Largest principal moment of inertia [kg·m²] (the loaded torso's is ≈ 8)."""
+MIN_INERTIA = 1e-9
+"""Smallest principal moment [kg·m²] (ATALANTE's smallest is ≈ 5e-3; a 1 g, 3 mm bead's is
+≈ 1e-9)."""
+MIN_SOLE_HALF_SIZE = 1e-4
+"""Smallest sole half extent [m] (0.1 mm)."""
 MAX_LENGTH = 10.0
 """Largest |coordinate| of a position (body frames, COMs, IMUs, soles, load cells) [m]."""
 MAX_SOLE_HALF_SIZE = 1.0
@@ -359,6 +366,7 @@ def _number(
     positive: bool = False,
     default: float | None = None,
     bound: float | None = None,
+    minimum: float | None = None,
     unit: str = "",
 ) -> float:
     if key not in table and default is not None:
@@ -370,6 +378,8 @@ def _number(
         raise ConfigError(f"{where}.{key}: expected a positive number{unit}, got {_shown(value)}")
     if bound is not None and abs(value) > bound:
         raise ConfigError(f"{where}.{key}: expected at most {bound:g}{unit}, got {_shown(value)}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{where}.{key}: expected at least {minimum:g}{unit}, got {_shown(value)}")
     return float(value)
 
 
@@ -382,6 +392,7 @@ def _vector(
     *,
     positive: bool = False,
     bound: float | None = MAX_LENGTH,
+    minimum: float | None = None,
 ) -> tuple[float, ...]:
     if key not in table and default is not None:
         return default
@@ -392,6 +403,8 @@ def _vector(
         raise ConfigError(f"{where}.{key}: expected positive numbers, got {_shown(value)}")
     if bound is not None and max(abs(v) for v in value) > bound:
         raise ConfigError(f"{where}.{key}: expected numbers within ±{bound:g}, got {_shown(value)}")
+    if minimum is not None and min(value) < minimum:
+        raise ConfigError(f"{where}.{key}: expected numbers of at least {minimum:g}, got {_shown(value)}")
     return tuple(float(v) for v in value)
 
 
@@ -440,7 +453,7 @@ def _tables(data: dict[str, Any], key: str, where: str, required: bool = True) -
 def _inertia(table: dict[str, Any], where: str) -> tuple[float, float, float]:
     """Principal moments [kg·m²]: positive, bounded, and a triangle (each at most the sum of
     the other two, as for every real mass distribution)."""
-    moments = _vector(table, "inertia_diag", where, 3, positive=True, bound=MAX_INERTIA)
+    moments = _vector(table, "inertia_diag", where, 3, positive=True, bound=MAX_INERTIA, minimum=MIN_INERTIA)
     for index in range(3):
         others = sum(moments) - moments[index]
         if moments[index] > others * (1 + INERTIA_TRIANGLE_TOLERANCE):
@@ -467,7 +480,9 @@ def _string(table: dict[str, Any], key: str, where: str) -> str:
 
 def _parse_body(table: dict[str, Any], where: str) -> Body:
     inertial = Inertial(
-        mass=_number(table, "mass", where, positive=True, bound=MAX_BODY_MASS, unit=" kg"),
+        mass=_number(
+            table, "mass", where, positive=True, bound=MAX_BODY_MASS, minimum=MIN_BODY_MASS, unit=" kg"
+        ),
         com=_vector(table, "com", where, 3),
         inertia_diag=_inertia(table, where),
         inertia_quat=_unit(
@@ -543,7 +558,13 @@ def parse_description(data: dict[str, Any], source: str = "<description>") -> Ex
                 sole_pos=_vector(t, "sole_pos", where, 3),
                 sole_quat=_unit(_vector(t, "sole_quat", where, 4), f"{where}.sole_quat"),
                 sole_half_size=_vector(
-                    t, "sole_half_size", where, 3, positive=True, bound=MAX_SOLE_HALF_SIZE
+                    t,
+                    "sole_half_size",
+                    where,
+                    3,
+                    positive=True,
+                    bound=MAX_SOLE_HALF_SIZE,
+                    minimum=MIN_SOLE_HALF_SIZE,
                 ),
                 load_cells=tuple(
                     LoadCell(
