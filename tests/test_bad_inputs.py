@@ -20,6 +20,7 @@ import pytest
 import yaml
 
 from exostab.cli.main import build_parser, main
+from exostab.experiments.catalog import EXPERIMENTS
 from exostab.gait.library import default_gait_path
 from exostab.user_files import MAX_DEPTH, MAX_FILE_BYTES
 
@@ -210,6 +211,9 @@ FROST_FILES = {
     "step_dur_nan": _frost(step_dur=float("nan")),
     "ffPos_missing": _frost(ffPos=KeyError),
     "ffPos_not_a_quaternion": _frost(ffPos=[0.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0]),
+    "step_dur_a_day": _frost(step_dur=86400.0),
+    "coefficients_huge": _frost(coeff_jt=[1e200] * 96),
+    "joint_speed_huge": _frost(startingVel=[1e9] * 12),
 }
 
 
@@ -268,7 +272,7 @@ COMMANDS = {
         ["gait", "export-frost", "default", "--model", "{file}", "--out", "{out}/gait.yaml"],
         ["walk", "--model", "{file}", "--log", "{out}/log.npz"],
         ["compare", "--model", "{file}", "--out", "{out}"],
-        ["experiment", "hanging-leg", "--model", "{file}", "--out", "{out}"],
+        *(["experiment", name, "--model", "{file}", "--out", "{out}"] for name in EXPERIMENTS),
         ["reproduce", "--model", "{file}", "--out", "{out}"],
         ["figure", "impact-angle", "--model", "{file}", "--out", "{out}"],
     ],

@@ -65,7 +65,7 @@ from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError
 from exostab.gait.bezier import bernstein_basis, bezier, bezier_derivative_coefficients
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
-from exostab.gait.gait_file import BASE_ROWS, Gait, GaitDomain
+from exostab.gait.gait_file import BASE_ROWS, MAX_STEP_DURATION, Gait, GaitDomain, parse_gait
 from exostab.model.description import BUILTIN_MODELS, ExoDescription, load_description
 from exostab.model.mjcf import build_mujoco_model
 from exostab.model.rotations import (
@@ -462,8 +462,11 @@ def parse_frost_yaml(text: str, description: ExoDescription, source: str = "<fro
     joint_coefficients = _coefficients(document, "coeff_jt", n_joints, None)
     frost_base = _coefficients(document, "coeff_b", len(BASE_ROWS), joint_coefficients.shape[1])
     step_duration = _number(document["step_dur"], "step_dur")
-    if step_duration <= 0:
-        raise ConfigError(f"step_dur: expected a positive duration in s, got {step_duration!r}")
+    if not 0 < step_duration <= MAX_STEP_DURATION:
+        raise ConfigError(
+            f"step_dur: expected a positive duration of at most {MAX_STEP_DURATION:g} s, "
+            f"got {step_duration!r}"
+        )
     base_pose = _numbers(document, "ffPos", "7 (position x, y, z, quaternion w, x, y, z)", 7)
     base_velocity = _numbers(document, "ffVel", "6 (linear world, angular base frame)", 6)
     joint_positions = _numbers(document, "startingPos", f"{n_joints}", n_joints)
@@ -490,7 +493,7 @@ def parse_frost_yaml(text: str, description: ExoDescription, source: str = "<fro
             f"coeff_jt: at τ = 1 the left sole is {step_width:.4f} m left of the right sole, "
             "expected > 0 (legs crossed or wrong joint order?)"
         )
-    return Gait(
+    gait = Gait(
         model_name=description.name,
         model_hash=description.content_hash(),
         joint_names=tuple(description.joint_names),
@@ -515,6 +518,11 @@ def parse_frost_yaml(text: str, description: ExoDescription, source: str = "<fro
             "base_angle_rate_fit_residual": fit.rate_residual / step_duration,
         },
     )
+    try:
+        # The gait-file checks (bounds of every coefficient and state): one definition of valid.
+        return parse_gait(gait.to_json_dict(), description.joint_names, "gait")
+    except ConfigError as error:
+        raise ConfigError(f"{source}: the imported gait is out of bounds: {error}") from None
 
 
 def load_frost_yaml(path: str | Path, description: ExoDescription) -> Gait:
