@@ -532,3 +532,33 @@ def test_the_baselines_of_the_mutated_files_are_valid(tmp_path):
     assert parse_gait(json.loads(_gait()), model.joint_names).domains[0].step_duration > 0
     assert parse_frost_yaml(GOOD_FROST, model).domains[0].step_duration > 0
     assert load_campaign_spec(_write(tmp_path / "spec.toml", "seeds = 1\n" + SPEC_HEAD)).rollouts == 1
+
+
+@pytest.mark.slow
+def test_the_installed_command_prints_one_line_and_exits_2(tmp_path):
+    """The same through a real process (interpreter start-up ≈ 2 s, hence slow)."""
+    import subprocess
+    import sys
+
+    path = _write(tmp_path / "binary.json", BINARY)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "exostab.cli.main",
+            "gait",
+            "check",
+            str(path),
+            "--plot",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")},
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [
+        f"exostab: error: {path}: not a UTF-8 text file (byte 0x80 at offset 128)"
+    ]
+    assert not (tmp_path / "out").exists()
