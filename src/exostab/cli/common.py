@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +23,7 @@ DEFAULT_GAIT = "default"
 """Gait argument value of the shipped gait."""
 
 
-def bounded_int(low: int, high: int):
+def bounded_int(low: int, high: int) -> Callable[[str], int]:
     """An argparse ``type``: an integer in ``low..high`` (else argparse's one-line usage error)."""
 
     def parse(text: str) -> int:
