@@ -43,6 +43,7 @@ import numpy as np
 
 from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError
+from exostab.gait.settings import BOUNDS as GAIT_BOUNDS
 from exostab.gait.settings import constraints_from_dict
 from exostab.user_files import load_json
 
@@ -214,8 +215,10 @@ MAX_POSITION = 10.0
 """Largest |base position| [m] in the Bezier rows, the initial state and the step targets."""
 MAX_SPEED = 100.0
 """Largest |initial velocity| [m/s, rad/s]."""
-MAX_STEP = 2.0
-"""Largest |step_length| and step_width [m]."""
+MAX_STEP_LENGTH = GAIT_BOUNDS["step_length"][1]
+MAX_STEP_WIDTH = GAIT_BOUNDS["step_width"][1]
+"""Largest |step_length| and step_width [m]: the bounds of the same targets in an optimiser
+config (:data:`exostab.gait.settings.BOUNDS`)."""
 
 # Node arrays: (rows, width); rows "nodes" = one per collocation node (the length of ``tau``),
 # "domains" = one per domain; widths "state" = 6 + joints, "joints" = joints, ints = fixed.
@@ -339,8 +342,10 @@ def parse_gait(document: Any, joint_names: tuple[str, ...], source: str = "gait"
         domains=tuple(domains),
         initial_x=initial_x,
         initial_xd=_vector(_get(state, "xd", "initial_state"), "initial_state.xd", size, MAX_SPEED),
-        step_length=_float(_get(document, "step_length", source), "step_length", bound=MAX_STEP),
-        step_width=_float(_get(document, "step_width", source), "step_width", positive=True, bound=MAX_STEP),
+        step_length=_float(_get(document, "step_length", source), "step_length", bound=MAX_STEP_LENGTH),
+        step_width=_float(
+            _get(document, "step_width", source), "step_width", positive=True, bound=MAX_STEP_WIDTH
+        ),
         constraints=_constraints(document, source),
         solver=_table(document, "solver", source),
         provenance=_table(document, "provenance", source),
