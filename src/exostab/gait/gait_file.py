@@ -205,9 +205,9 @@ def _rows(table: Any, names: tuple[str, ...], where: str, width: int, bound: flo
 
 
 # Physical bounds of a gait file's numbers (a gait beyond them is a corrupt or foreign file).
-MAX_STEP_DURATION = 10.0
-"""Longest step [s]: human walking takes ≈ 0.5–1.5 s per step, the slowest exoskeleton gaits
-≈ 2–4 s."""
+MAX_STEP_DURATION = GAIT_BOUNDS["step_duration"][1]
+"""Longest step [s] (10: human walking takes ≈ 0.5–1.5 s per step, the slowest exoskeleton
+gaits ≈ 2–4 s), the optimiser config's bound of the same setting."""
 MAX_ANGLE = 2 * math.pi
 """Largest |Bezier coefficient| or initial value of an angle [rad] (joints, base orientation):
 a full turn; the joints' ranges are within ±2 rad."""
