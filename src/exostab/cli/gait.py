@@ -28,7 +28,6 @@ from exostab.output_paths import check_output_dir, check_output_file
 def _cmd_gait_optimize(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
-    from exostab.gait.collocation import optimize_gait
     from exostab.gait.gait_file import save_gait
     from exostab.gait.settings import load_gait_config
 
@@ -50,6 +49,9 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
         "warm_start": args.warm_start,
         "exostab_version": __version__,
     }
+    # Imported once every input is valid (CasADi and SciPy take ≈ 1 s to load).
+    from exostab.gait.collocation import optimize_gait
+
     result = optimize_gait(description, constraints, transcription, warm_start, provenance)
     print(f"gait optimisation: {result.status} after {result.iterations} iterations")
     violation = result.max_violation

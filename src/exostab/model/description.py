@@ -12,6 +12,7 @@ throughout; quaternions are (w, x, y, z). Conventions are documented in ``docs/c
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -625,11 +626,17 @@ def check_exoskeleton_layout(description: ExoDescription) -> None:
             raise ConfigError(f"imu {name!r}: expected on body {body!r}, got {imus[name].body!r}")
 
 
+@functools.cache
+def _builtin_description(name: str) -> ExoDescription:
+    """A built-in description, parsed once per process (descriptions are immutable)."""
+    text = resources.files("exostab.model").joinpath("data", f"{name}.toml").read_text()
+    return parse_description(parse_toml(text, name), name)
+
+
 def load_description(source: str | Path = "atalante_loaded") -> ExoDescription:
     """Load a description by built-in name (see :data:`BUILTIN_MODELS`) or from a TOML file."""
     if isinstance(source, str) and source in BUILTIN_MODELS:
-        text = resources.files("exostab.model").joinpath("data", f"{source}.toml").read_text()
-        return parse_description(parse_toml(text, source), source)
+        return _builtin_description(source)
     path = Path(source)
     if not path.exists():
         raise ConfigError(
