@@ -32,10 +32,12 @@ def _shown(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _check_bounds(numbers: tuple[float, ...], where: str, bounds: tuple[float, float] | None) -> None:
+def _check_bounds(
+    numbers: tuple[float, ...], where: str, bounds: tuple[float, float] | None, value: Any
+) -> None:
+    """``numbers`` (parsed from ``value``, quoted as written in errors) within ``bounds``."""
     if bounds is not None and not all(bounds[0] <= number <= bounds[1] for number in numbers):
-        shown = numbers[0] if len(numbers) == 1 else list(numbers)
-        raise ConfigError(f"{where}: expected values in [{bounds[0]:g}, {bounds[1]:g}], got {_shown(shown)}")
+        raise ConfigError(f"{where}: expected values in [{bounds[0]:g}, {bounds[1]:g}], got {_shown(value)}")
 
 
 def parse_field(
@@ -61,7 +63,7 @@ def parse_field(
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ConfigError(f"{where}: expected a non-negative integer, got {_shown(value)}")
-        _check_bounds((value,), where, bounds)
+        _check_bounds((value,), where, bounds, value)
         return value
     if isinstance(default, tuple):
         if not isinstance(value, list) or len(value) != len(default) or not all(_number(v) for v in value):
@@ -73,7 +75,7 @@ def parse_field(
             raise ConfigError(f"{where}: expected positive numbers, got {value!r}")
         if len(numbers) == 2 and numbers[0] > numbers[1]:
             raise ConfigError(f"{where}: expected [min, max] with min <= max, got {value!r}")
-        _check_bounds(numbers, where, bounds)
+        _check_bounds(numbers, where, bounds, value)
         return numbers
     if not _number(value):
         raise ConfigError(f"{where}: expected a finite number, got {_shown(value)}")
@@ -81,7 +83,7 @@ def parse_field(
         raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")
     if positive and value <= 0:
         raise ConfigError(f"{where}: expected a positive number, got {value!r}")
-    _check_bounds((float(value),), where, bounds)
+    _check_bounds((float(value),), where, bounds, value)
     return float(value)
 
 
