@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -20,6 +21,29 @@ PATIENT_MODEL = "patient"
 
 DEFAULT_GAIT = "default"
 """Gait argument value of the shipped gait."""
+
+
+def bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An argparse ``type``: an integer in ``low..high`` (else argparse's one-line usage error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer in {low}..{high}, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected an integer in {low}..{high}, got {text!r}")
+        return value
+
+    return parse
+
+
+MAX_STEPS = 100_000
+"""Most steps of one walk (≈ a day of walking)."""
+MAX_SEED = 2**63 - 1
+"""Largest seed."""
+MAX_WORKERS = 1024
+"""Most worker processes."""
 
 
 def add_json(parser: argparse.ArgumentParser) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from exostab.atomic_io import write_text_atomic
 from exostab.model.description import ExoDescription
 
 MATCH, PARTIAL, NO_MATCH = "matches", "partly matches", "does not match"
@@ -542,7 +543,7 @@ def _scenario_outcome(context: ExperimentContext, scenarios, seeds: int, steps: 
     )
     figure = write_scenario_figure(results, steps, context.out_dir / f"{stem}.png", title)
     report = ScenarioReport(results, steps, seeds, [figure])
-    (context.out_dir / f"{stem}.json").write_text(json.dumps(report.summary(), indent=1) + "\n")
+    write_text_atomic(context.out_dir / f"{stem}.json", json.dumps(report.summary(), indent=1) + "\n")
     return report
 
 
@@ -775,7 +776,6 @@ def run_experiment(name: str, context: ExperimentContext) -> ExperimentOutcome:
 
     if name not in EXPERIMENTS:
         raise ConfigError(f"experiment: unknown name {name!r} (expected one of {', '.join(EXPERIMENTS)})")
-    context.out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     outcome = EXPERIMENTS[name].run(context)
     context.report(1.0)
