@@ -250,6 +250,42 @@ MANIFEST_FILES = {
 }
 
 
+def _npz(**arrays) -> bytes:
+    """An .npz archive of ``arrays`` (a walk log has time (T,) and qpos (T, nq) and meta_*)."""
+    import io
+
+    import numpy as np
+
+    stream = io.BytesIO()
+    np.savez(stream, **{key: np.asarray(value) for key, value in arrays.items()})
+    return stream.getvalue()
+
+
+def _log(**changes) -> bytes:
+    import numpy as np
+
+    arrays = {"time": np.arange(3) * 0.001, "qpos": np.zeros((3, 19)), "meta_seed": np.array(0)}
+    arrays.update(changes)
+    return _npz(**{key: value for key, value in arrays.items() if value is not KeyError})
+
+
+LOG_FILES = {
+    **GENERIC,
+    "a_zip_of_text": b"PK\x03\x04" + BINARY,
+    "no_qpos": _log(qpos=KeyError),
+    "time_nan": _log(time=[0.0, float("nan"), 0.002]),
+    "time_backwards": _log(time=[0.002, 0.001, 0.0]),
+    "qpos_inf": _log(qpos=[[float("inf")] * 19] * 3),
+    "qpos_wrong_width": _log(qpos=[[0.0] * 5] * 3),
+    "qpos_one_dimensional": _log(qpos=[0.0] * 3),
+    "meta_seed_text": _log(meta_seed="zero"),
+    "meta_seed_huge": _log(meta_seed=2**62),
+    "meta_mass_negative": _log(meta_user_mass=-65.8),
+    "meta_model_a_number": _log(meta_model=3),
+    "object_array": b"",  # written by the test: an object array (a pickle inside)
+}
+
+
 # --------------------------------------------------------------------------- the commands
 
 # Each command reads the bad file as {file}; {out} is an output directory (or a file in it) that
@@ -284,6 +320,7 @@ COMMANDS = {
     "spec": [["campaign", "run", "{file}", "--out", "{out}"]],
     "frost": [["gait", "import-frost", "{file}", "--out", "{out}/gait.json"]],
     "manifest": [["campaign", "report", "{dir}", "--out", "{out}"]],
+    "log": [["replay", "{file}", "--video", "{out}/replay.mp4"]],
 }
 
 CORPUS = {
@@ -294,6 +331,7 @@ CORPUS = {
     "spec": (SPEC_FILES, ".toml"),
     "frost": (FROST_FILES, ".yaml"),
     "manifest": (MANIFEST_FILES, ".json"),
+    "log": (LOG_FILES, ".npz"),
 }
 
 EVERY_COMMAND = {"binary", "no_pelvis_imu", "step_duration_zero"}
@@ -368,6 +406,11 @@ def test_a_bad_file_is_one_line_exit_2_and_writes_nothing(kind, name, argv, tmp_
         if name == "corrupt_part":
             (folder / "parts").mkdir()
             _write(folder / "parts" / "part-000000.parquet", b"PAR1" + BINARY + b"PAR1")
+    elif kind == "log" and name == "object_array":
+        import numpy as np
+
+        path = inputs / "object_array.npz"
+        np.savez(path, time=np.arange(3) * 0.001, qpos=np.array([{"x": 1}, None, 3], dtype=object))
     else:
         path = _write(inputs / f"{name}{suffix}", files[name])
     out = tmp_path / "out"

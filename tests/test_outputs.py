@@ -199,7 +199,7 @@ def test_principal_inertias_must_form_a_triangle(tmp_path):
 
 
 def test_the_required_layout_covers_what_the_controller_reads():
-    from exostab.control.controller import USED_IMUS
+    from exostab.control.fault_monitor import USED_IMUS
     from exostab.control.leg_kinematics import IK_JOINTS
     from exostab.model.description import LEG_JOINTS, REQUIRED_IMUS
 

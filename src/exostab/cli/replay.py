@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from exostab.cli.common import add_json, emit_json
+from exostab.cli.common import MAX_SEED, add_json, bounded_float, bounded_int, emit_json
 from exostab.cli.walk import PROFILE_CHOICES
 
 KEYS_HELP = (
@@ -21,9 +21,12 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
     from exostab.cli.common import model_description
     from exostab.errors import ExostabError
+    from exostab.output_paths import check_output_file
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.replay import WalkLog, replay_model, replay_video, show_replay
 
+    if args.video:
+        check_output_file(args.video, "--video")
     log = WalkLog.load(args.log)
     meta = log.meta
     # The walk's own settings (stored by `walk --log`) unless given here.
@@ -76,13 +79,20 @@ def register(commands: argparse._SubParsersAction) -> None:
     replay.add_argument("log", help="a walk log (.npz) written by exostab walk --log")
     replay.add_argument("--video", help="render the replay headless into this MP4 instead of the viewer")
     replay.add_argument(
-        "--speed", type=float, default=1.0, help="replay speed (x real time; viewer: start speed)"
+        "--speed",
+        type=bounded_float(1 / 16, 16.0),
+        default=1.0,
+        help="replay speed (x real time, 1/16 to 16; viewer: start speed)",
     )
     replay.add_argument(
         "--model", default=None, help="the walk's --model (default: stored in the log, else atalante_loaded)"
     )
-    replay.add_argument("--user-mass", type=float, default=None, help="the walk's --user-mass [kg]")
-    replay.add_argument("--user-height", type=float, default=None, help="the walk's --user-height [m]")
+    replay.add_argument(
+        "--user-mass", type=bounded_float(1.0, 1000.0), default=None, help="the walk's --user-mass [kg]"
+    )
+    replay.add_argument(
+        "--user-height", type=bounded_float(0.1, 3.0), default=None, help="the walk's --user-height [m]"
+    )
     replay.add_argument(
         "--profile",
         default=None,
@@ -90,7 +100,10 @@ def register(commands: argparse._SubParsersAction) -> None:
         "it sets the floor and the joints",
     )
     replay.add_argument(
-        "--seed", type=int, default=None, help="the walk's seed (default: stored in the log, else 0)"
+        "--seed",
+        type=bounded_int(0, MAX_SEED),
+        default=None,
+        help="the walk's seed (default: stored in the log, else 0)",
     )
     add_json(replay)
     replay.set_defaults(handler=_cmd_replay, epilog=KEYS_HELP)

@@ -15,7 +15,10 @@ the first / last tick; R play from the start at speed 1.
 from __future__ import annotations
 
 import logging
+import math
+import stat
 import time as wallclock
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,6 +47,33 @@ TIME_TOLERANCE = 1e-9
 META_KEYS = ("model", "user_mass", "user_height", "profile", "seed", "gait")
 """What ``exostab walk --log`` stores about the walk, as ``meta_<key>`` entries of the log."""
 
+MAX_LOG_BYTES = 2**30
+"""Largest walk log read, on disk and unpacked (a 1 kHz log is ≈ 2 MB per simulated second)."""
+
+
+def _meta_value(key: str, array: np.ndarray) -> str | float | int:
+    """A ``meta_<key>`` entry, checked: text for model/profile/gait, a finite number for the
+    user's mass [kg] and height [m], an integer in 0..10⁷ for the seed."""
+    if array.shape != ():
+        raise ConfigError(f"log.meta_{key}: expected a single value, got shape {array.shape}")
+    value = array.item()
+    if key in ("model", "profile", "gait"):
+        if not isinstance(value, str) or len(value) > 4096:
+            raise ConfigError(f"log.meta_{key}: expected text, got {type(value).__name__}")
+        return value
+    if key == "seed":
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 10**7:
+            raise ConfigError(f"log.meta_seed: expected an integer in 0..10000000, got {value!r}")
+        return value
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise ConfigError(f"log.meta_{key}: expected a positive number, got {value!r}")
+    return float(value)
+
 
 @dataclass
 class WalkLog:
@@ -56,27 +86,43 @@ class WalkLog:
 
     @classmethod
     def load(cls, path: str | Path) -> WalkLog:
-        """Read ``path`` (an ``.npz`` of ``exostab walk --log``)."""
+        """Read ``path`` (an ``.npz`` of ``exostab walk --log``). Anything else, a log larger than
+        :data:`MAX_LOG_BYTES` (on disk or unpacked), non-finite or decreasing times, non-finite
+        qpos or meta entries of the wrong type is a one-line :class:`ConfigError`; object
+        arrays are never unpickled."""
+        path = Path(path)
+        name = str(path)
         try:
+            status = path.stat()
+        except OSError as error:
+            raise ConfigError(f"log: cannot read {name!r} ({error.strerror or error})") from None
+        if not stat.S_ISREG(status.st_mode):
+            raise ConfigError(f"log: expected a file, got {name!r} (not a regular file)")
+        if status.st_size > MAX_LOG_BYTES:
+            raise ConfigError(f"log: {name!r} is larger than {MAX_LOG_BYTES // 2**30} GiB")
+        try:
+            with zipfile.ZipFile(path) as archive:
+                unpacked = sum(info.file_size for info in archive.infolist())
+            if unpacked > MAX_LOG_BYTES:
+                raise ConfigError(f"log: {name!r} unpacks to more than {MAX_LOG_BYTES // 2**30} GiB")
             with np.load(path, allow_pickle=False) as archive:
                 if "time" not in archive or "qpos" not in archive:
-                    raise ConfigError(f"{path}: not a walk log (no 'time' and 'qpos' arrays)")
-                meta = {key: archive[f"meta_{key}"].item() for key in META_KEYS if f"meta_{key}" in archive}
-                log = cls(
-                    np.asarray(archive["time"], dtype=float), np.asarray(archive["qpos"], dtype=float), meta
-                )
-        except (OSError, ValueError) as error:
-            raise ConfigError(f"{path}: cannot read the walk log ({error})") from error
-        if (
-            log.time.ndim != 1
-            or log.qpos.ndim != 2
-            or log.qpos.shape[0] != log.time.size
-            or log.time.size == 0
-        ):
-            raise ConfigError(
-                f"{path}: time (T,) and qpos (T, nq) expected, got {log.time.shape}, {log.qpos.shape}"
-            )
-        return log
+                    raise ConfigError(f"log: {name!r} is not a walk log (no 'time' and 'qpos' arrays)")
+                meta = {key: archive[f"meta_{key}"] for key in META_KEYS if f"meta_{key}" in archive}
+                time = np.asarray(archive["time"], dtype=float)
+                qpos = np.asarray(archive["qpos"], dtype=float)
+        except ConfigError:
+            raise
+        except (OSError, ValueError, TypeError, EOFError, KeyError, zipfile.BadZipFile) as error:
+            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise ConfigError(f"log: {name!r} is not a readable walk log (.npz): {reason}") from None
+        if time.ndim != 1 or qpos.ndim != 2 or qpos.shape[0] != time.size or time.size == 0:
+            raise ConfigError(f"log: time (T,) and qpos (T, nq) expected, got {time.shape}, {qpos.shape}")
+        if not (np.all(np.isfinite(time)) and np.all(np.diff(time) >= 0.0)):
+            raise ConfigError("log.time: expected finite, non-decreasing times [s]")
+        if not np.all(np.isfinite(qpos)):
+            raise ConfigError("log.qpos: expected finite numbers")
+        return cls(time, qpos, {key: _meta_value(key, value) for key, value in meta.items()})
 
     def index_at(self, time: float) -> int:
         """The last tick at or before ``time`` [s] (within 1 ns: ticks are sums of 1 ms steps;
