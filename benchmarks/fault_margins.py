@@ -48,6 +48,7 @@ def margins(readings, monitor: FaultMonitor, dt: float) -> dict[str, float]:
         "cell_abs_force": 0.0,
         "cell_min_fz_plus_tension": math.inf,
         "foot_min_fz": math.inf,
+        "foot_min_fz_plus_shear": math.inf,
         "foot_max_fz": 0.0,
         "imu_encoder_angle": 0.0,
         "time_gap_periods": 0.0,
@@ -74,8 +75,13 @@ def margins(readings, monitor: FaultMonitor, dt: float) -> dict[str, float]:
             cells = reading.load_cells[side]
             worst["cell_abs_force"] = max(worst["cell_abs_force"], float(np.abs(cells).max()))
             total = float(cells[:, 2].sum())
+            shear = math.hypot(float(cells[:, 0].sum()), float(cells[:, 1].sum()))
             worst["cell_min_fz_plus_tension"] = min(
-                worst["cell_min_fz_plus_tension"], float(cells[:, 2].min()) + config.cell_tension * abs(total)
+                worst["cell_min_fz_plus_tension"],
+                float(cells[:, 2].min()) + config.cell_tension * (abs(total) + shear),
+            )
+            worst["foot_min_fz_plus_shear"] = min(
+                worst["foot_min_fz_plus_shear"], total + config.shear_friction * shear
             )
             worst["foot_min_fz"] = min(worst["foot_min_fz"], total)
             worst["foot_max_fz"] = max(worst["foot_max_fz"], total)
@@ -96,7 +102,7 @@ def margins(readings, monitor: FaultMonitor, dt: float) -> dict[str, float]:
     return worst
 
 
-LOWER_BOUNDS = ("cell_min_fz_plus_tension", "foot_min_fz")
+LOWER_BOUNDS = ("cell_min_fz_plus_tension", "foot_min_fz", "foot_min_fz_plus_shear")
 """Statistics whose threshold is a lower bound (the rest are upper bounds)."""
 THRESHOLDS = {
     "abs_joint_position": lambda c: c.joint_position_limit,
@@ -108,6 +114,7 @@ THRESHOLDS = {
     "cell_abs_force": lambda c: c.cell_full_scale,
     "cell_min_fz_plus_tension": lambda c: -c.cell_negative,
     "foot_min_fz": lambda c: -c.cell_negative,
+    "foot_min_fz_plus_shear": lambda c: -c.cell_negative,
     "foot_max_fz": lambda c: c.foot_load_limit,
     "imu_encoder_angle": lambda c: c.imu_encoder_angle,
     "time_gap_periods": lambda c: c.max_time_gap_periods,

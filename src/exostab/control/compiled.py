@@ -110,6 +110,7 @@ class CompiledController:
             (kernel.P_CELL_FULL_SCALE, faults.cell_full_scale),
             (kernel.P_CELL_NEGATIVE, faults.cell_negative),
             (kernel.P_CELL_TENSION, faults.cell_tension),
+            (kernel.P_SHEAR_FRICTION, faults.shear_friction),
             (kernel.P_FOOT_LIMIT, faults.foot_load_limit),
             (kernel.P_DEAD_LOAD, faults.dead_cell_load),
             (kernel.P_COS_IMU_ENCODER, math.cos(0.9 * faults.imu_encoder_angle)),

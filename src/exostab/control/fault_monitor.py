@@ -14,8 +14,9 @@ measured on clean walks):
   accepted, plus a margin, e.g. a sign flip (``jump:joint_positions``): held (so a persistent
   flip of q is caught for (2|q| − margin) / speed limit, 10 ms at 0.3 rad; on the hip and knee
   joints the IMU/encoder check below catches it for as long as it lasts);
-- load cells: a foot's ΣFz below −50 N (``negative_load:<side>``) or above 12 kN
-  (``implausible_load:<side>``), a cell pulling more than the foot's load can explain
+- load cells: a foot pulled down more than friction on the sole's sides can explain,
+  ΣFz < −(50 N + 1.5 |ΣF_xy|) (``negative_load:<side>``), or ΣFz above 12 kN
+  (``implausible_load:<side>``), a cell pulling more than the foot's load and shear can explain
   (``negative_cell:<side>[i]``), an axis at full scale (``saturated_cell:<side>[i]``), an
   all-zero cell on a loaded foot (``dead_cell:<side>[i]``): held (a dead cell stays 0), and left
   out of the impact detector's sum;
@@ -72,11 +73,12 @@ class FaultConfig:
     the last is a jump; joint_position_limit [rad], joint_speed_limit [rad/s], gyro_limit
     [rad/s], accel_limit [m/s²]: plausible ranges; joint_jump_margin [rad]: encoder jump beyond
     ``joint_speed_limit · Δt``; quat_norm_range: accepted |q|; cell_full_scale [N]: a load-cell
-    axis at or above it is saturated; cell_negative [N]: a foot's summed Fz below
-    −cell_negative is a fault, and so is a cell's Fz below −(cell_negative + cell_tension ·
-    |ΣFz|); foot_load_limit [N]: a foot's summed Fz above it is implausible (about 9 × the
-    loaded exoskeleton's weight);
-    dead_cell_load [N]: a foot loaded above it with an all-zero cell has a dead cell;
+    axis at or above it is saturated; cell_negative [N], shear_friction [-]: a foot's summed Fz
+    below −(cell_negative + shear_friction · |ΣF_xy|) is a fault (friction on a side face of the
+    sole can pull it down; 1.5 is above the highest floor friction of the profiles, 1.4), and
+    so is a cell's Fz below −(cell_negative + cell_tension · (|ΣFz| + |ΣF_xy|));
+    foot_load_limit [N]: a foot's summed Fz above it is implausible (about 9 × the loaded
+    exoskeleton's weight); dead_cell_load [N]: a foot loaded above it with an all-zero cell has a dead cell;
     imu_encoder_angle [rad]: tibia IMU vs encoder kinematics; hold_time, recover_time,
     resume_time [s]: the modes' timers.
 
@@ -97,6 +99,7 @@ class FaultConfig:
     cell_full_scale: float = 8000.0
     cell_negative: float = 50.0
     cell_tension: float = 1.0
+    shear_friction: float = 1.5
     foot_load_limit: float = 12000.0
     dead_cell_load: float = 200.0
     imu_encoder_angle: float = 0.25
@@ -122,6 +125,7 @@ class FaultConfig:
             "joint_jump_margin",
             "cell_negative",
             "cell_tension",
+            "shear_friction",
             "foot_load_limit",
             "dead_cell_load",
             "hold_time",
@@ -361,20 +365,22 @@ class FaultMonitor:
             if not finite.all():
                 faults.append(f"nan:load_cells.{side}")
             saturated = finite & (np.abs(forces) >= config.cell_full_scale)
-            # The cells carry tension too (the plate is bolted on; with the COP near an edge or
-            # a large shear the far cells pull): a cell is negative only beyond what the rest
-            # of the foot's load can explain, the foot's sum beyond noise.
-            total = float(np.where(finite, forces, 0.0)[:, 2].sum())
-            negative = finite[:, 2] & (
-                forces[:, 2] < -config.cell_negative - config.cell_tension * abs(total)
-            )
+            # The cells carry tension too (the plate is bolted on: with the COP near an edge or
+            # a large shear the far cells pull), and the foot's sum can be negative when the sole
+            # is pushed sideways (a toe stubbed on a tile's edge: the friction there points down
+            # the sole): only more pull than the foot's load and shear explain is a fault.
+            clean_forces = np.where(finite, forces, 0.0)
+            total = float(clean_forces[:, 2].sum())
+            shear = math.hypot(float(clean_forces[:, 0].sum()), float(clean_forces[:, 1].sum()))
+            floor = -config.cell_negative - config.cell_tension * (abs(total) + shear)
+            negative = finite[:, 2] & (forces[:, 2] < floor)
             for index in range(4):
                 if saturated[index].any():
                     faults.append(f"saturated_cell:{side}[{index}]")
                 if negative[index]:
                     faults.append(f"negative_cell:{side}[{index}]")
             foot_bad = False
-            if total < -config.cell_negative:
+            if total < -config.cell_negative - config.shear_friction * shear:
                 faults.append(f"negative_load:{side}")
                 foot_bad = True
             elif total > config.foot_load_limit:

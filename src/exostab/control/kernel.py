@@ -91,11 +91,12 @@ N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
     P_CELL_FULL_SCALE,
     P_CELL_NEGATIVE,
     P_CELL_TENSION,
+    P_SHEAR_FRICTION,
     P_FOOT_LIMIT,
     P_DEAD_LOAD,
     P_COS_IMU_ENCODER,
-) = range(29)
-N_PARAMS = 29
+) = range(30)
+N_PARAMS = 30
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -227,11 +228,18 @@ def _fast_check(buffer, offsets, n_joints, params, floats, ints, has_last, last,
             if not abs(buffer[start + k]) < full_scale:
                 return False
         total = buffer[start + 2]
+        shear_x, shear_y = buffer[start], buffer[start + 1]
         for cell in range(1, 4):
             total += buffer[start + 3 * cell + 2]
-        if not (total >= -negative and total <= params[P_FOOT_LIMIT]):
+            shear_x += buffer[start + 3 * cell]
+            shear_y += buffer[start + 3 * cell + 1]
+        shear = math.sqrt(shear_x * shear_x + shear_y * shear_y)
+        # 1e-6 N of slack: the monitor's sums may round differently; it decides near the line.
+        if not (
+            total >= -negative - params[P_SHEAR_FRICTION] * shear + 1e-6 and total <= params[P_FOOT_LIMIT]
+        ):
             return False
-        floor = -negative - params[P_CELL_TENSION] * abs(total) + 1e-6
+        floor = -negative - params[P_CELL_TENSION] * (abs(total) + shear) + 1e-6
         for cell in range(4):
             if not buffer[start + 3 * cell + 2] >= floor:
                 return False
