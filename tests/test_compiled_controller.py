@@ -9,7 +9,6 @@ not allocate per tick.
 
 from __future__ import annotations
 
-import functools
 import math
 import tracemalloc
 
@@ -17,17 +16,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from walk_recordings import recorded_readings, shipped_model
 
 from exostab.control.compiled import CompiledController, make_controller
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.sensors import SensorLayout, SensorReading
-from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
-from exostab.model.description import load_description
 from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk, walk_rig
+from exostab.sim.walker import WalkSettings, simulate_walk, walk_rig
 
 CONFIGS = {
     "ankle on": ("on", "off"),
@@ -38,25 +35,13 @@ CONFIGS = {
 }
 
 
-@functools.cache
 def _model():
-    description = load_description()
-    return description, load_gait(default_gait_path(), description.joint_names)
+    return shipped_model()
 
 
-@functools.cache
 def _recorded(profile: str) -> tuple[SensorReading, ...]:
-    """The readings of a 2-step walk (two impacts, two blends) on ``profile``, seed 1."""
-    description, gait = _model()
-    walk = simulate_walk(
-        description,
-        gait,
-        ControllerConfig(),
-        sample_gap(load_reality_gap(profile), 1),
-        WalkSettings(steps=2, log=True),
-    )
-    assert walk.steps_walked == 2
-    return tuple(logged_readings(walk.log, description))
+    """The readings of a 2-step walk on ``profile``, seed 1."""
+    return recorded_readings(profile, 1)
 
 
 def _compare(reference, compiled, readings) -> tuple[float, int]:

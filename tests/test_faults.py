@@ -8,11 +8,11 @@ flags: the clip alone would make any fault test pass.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 import pytest
+from walk_recordings import recorded_readings, shipped_model
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
@@ -21,32 +21,17 @@ from exostab.control.fault_injection import FAULTS, fuzz
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor
 from exostab.control.sensors import SensorReading
 from exostab.errors import ConfigError
-from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
-from exostab.model.description import load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk
+from exostab.sim.walker import WalkSettings, simulate_walk
 
 
-@functools.cache
 def _model():
-    description = load_description()
-    return description, load_gait(default_gait_path(), description.joint_names)
+    return shipped_model()
 
 
-@functools.cache
 def _recorded(profile: str) -> tuple[SensorReading, ...]:
     """The readings of a 2-step walk on ``profile``, seed 3."""
-    description, gait = _model()
-    walk = simulate_walk(
-        description,
-        gait,
-        ControllerConfig(),
-        sample_gap(load_reality_gap(profile), 3),
-        WalkSettings(steps=2, log=True),
-    )
-    assert walk.steps_walked == 2 and walk.faults == 0
-    return tuple(logged_readings(walk.log, description))
+    return recorded_readings(profile, 3)
 
 
 def _controllers(config: ControllerConfig | None = None):

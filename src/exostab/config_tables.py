@@ -18,7 +18,8 @@ from typing import Any
 from exostab.errors import ConfigError
 
 
-def _number(value: Any) -> bool:
+def is_finite_number(value: Any) -> bool:
+    """A real number (not a bool) that is finite, an integer beyond the float range included."""
     if not isinstance(value, int | float) or isinstance(value, bool):
         return False
     try:
@@ -66,7 +67,11 @@ def parse_field(
         _check_bounds((value,), where, bounds, value)
         return value
     if isinstance(default, tuple):
-        if not isinstance(value, list) or len(value) != len(default) or not all(_number(v) for v in value):
+        if (
+            not isinstance(value, list)
+            or len(value) != len(default)
+            or not all(is_finite_number(v) for v in value)
+        ):
             raise ConfigError(f"{where}: expected a list of {len(default)} numbers, got {_shown(value)}")
         numbers = tuple(float(v) for v in value)
         if not signed and min(numbers) < 0:
@@ -77,7 +82,7 @@ def parse_field(
             raise ConfigError(f"{where}: expected [min, max] with min <= max, got {value!r}")
         _check_bounds(numbers, where, bounds, value)
         return numbers
-    if not _number(value):
+    if not is_finite_number(value):
         raise ConfigError(f"{where}: expected a finite number, got {_shown(value)}")
     if not signed and value < 0:
         raise ConfigError(f"{where}: expected a non-negative number, got {value!r}")

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from exostab.config_tables import is_finite_number
 from exostab.control.controller import COMPONENTS
 from exostab.control.hip_regulator import HIP_COMPONENTS, canonical_hips
 from exostab.errors import ConfigError
@@ -226,15 +227,6 @@ def _string(value: Any, where: str) -> str:
     return value.strip()
 
 
-def _number(value: Any) -> bool:
-    if not isinstance(value, int | float) or isinstance(value, bool):
-        return False
-    try:
-        return math.isfinite(value)
-    except OverflowError:  # an integer beyond the float range
-        return False
-
-
 def parse_components(value: Any, where: str) -> str:
     """``on``, ``off`` or a comma list of components, returned in canonical form."""
     text = _string(value, where)
@@ -296,9 +288,9 @@ def _sample(value: Any) -> tuple[ParameterRange, ...]:
         if key not in PARAMETERS:
             raise ConfigError(f"{where}: unknown parameter (expected one of {', '.join(PARAMETERS)})")
         parameter = PARAMETERS[key]
-        if _number(raw):
+        if is_finite_number(raw):
             low = high = float(raw)
-        elif isinstance(raw, list) and len(raw) == 2 and all(_number(v) for v in raw):
+        elif isinstance(raw, list) and len(raw) == 2 and all(is_finite_number(v) for v in raw):
             low, high = float(raw[0]), float(raw[1])
         else:
             raise ConfigError(f"{where}: expected [min, max] or a number in [{parameter.unit}], got {raw!r}")
@@ -355,7 +347,7 @@ def parse_campaign_spec(data: dict[str, Any], base_dir: Path | str = ".") -> Cam
     seeds = _integer(data["seeds"], "seeds", 1, MAX_SEEDS)
     horizon = _integer(data["horizon_steps"], "horizon_steps", 1, MAX_HORIZON_STEPS)
     max_time = data.get("max_time")
-    if max_time is not None and not (_number(max_time) and 0 < max_time <= MAX_TIME):
+    if max_time is not None and not (is_finite_number(max_time) and 0 < max_time <= MAX_TIME):
         raise ConfigError(
             f"max_time: expected a positive number of at most {MAX_TIME:g} s, got {_shown(max_time)}"
         )

@@ -1,0 +1,38 @@
+"""Recorded walks shared by the controller tests (the compiled kernel against the reference,
+the fault model): the shipped model and gait, and the readings of short walks, made once per
+test process."""
+
+from __future__ import annotations
+
+import functools
+
+from exostab.control.controller import ControllerConfig
+from exostab.control.sensors import SensorReading
+from exostab.gait.gait_file import Gait, load_gait
+from exostab.gait.library import default_gait_path
+from exostab.model.description import ExoDescription, load_description
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk
+
+
+@functools.cache
+def shipped_model() -> tuple[ExoDescription, Gait]:
+    """The default description and the shipped gait."""
+    description = load_description()
+    return description, load_gait(default_gait_path(), description.joint_names)
+
+
+@functools.cache
+def recorded_readings(profile: str, seed: int, steps: int = 2) -> tuple[SensorReading, ...]:
+    """The readings of a ``steps``-step walk of the shipped gait with the ankle controller on
+    ``profile``, ``seed`` (it must walk them all, with no sensor fault)."""
+    description, gait = shipped_model()
+    walk = simulate_walk(
+        description,
+        gait,
+        ControllerConfig(),
+        sample_gap(load_reality_gap(profile), seed),
+        WalkSettings(steps=steps, log=True),
+    )
+    assert walk.steps_walked == steps and walk.faults == 0
+    return tuple(logged_readings(walk.log, description))
