@@ -243,6 +243,7 @@ class FaultMonitor:
         self._jumped_stamp: float | None = None
         # When each encoder's value was last accepted [s] (controller clock).
         self._positions_time = np.full(self._joint_count, -math.inf)
+        self._accepted_all = False
 
     def accept(self, last: SensorReading) -> None:
         """Record a reading that passed every check in normal mode, checked elsewhere (the
@@ -250,7 +251,7 @@ class FaultMonitor:
         self.last = last
         self.fault_since = None
         self._jumped_stamp = None
-        self._positions_time[:] = last.time
+        self._accepted_all = True  # every encoder's value accepted at last.time (set lazily)
 
     def resume_weight(self, time: float) -> float:
         """Weight of the walking controller's torques against the hold's: 0 in safe state,
@@ -269,6 +270,9 @@ class FaultMonitor:
         config = self.config
         faults: list[str] = []
         last = self.last
+        if self._accepted_all:
+            self._positions_time[:] = last.time
+            self._accepted_all = False
         clean = reading.copy()
         buffer = clean.buffer
 
