@@ -26,8 +26,10 @@ class FaultKind:
     """One way a reading goes wrong.
 
     corrupt(reading, previous, rng): corrupts ``reading`` in place (``previous``: the reading
-    of the tick before, as the driver sent it); flags: the monitor must raise a flag starting
-    with one of these on that tick (empty: no expectation, e.g. random garbage that may be
+    of the tick before, as the driver sent it) and returns False when this corruption is, by the
+    fault model's rules, indistinguishable from a valid reading (e.g. a dead cell on a foot
+    that then carries less than the dead-cell load), None or True otherwise; flags: the
+    monitor must raise a flag starting with one of these on that tick (empty: no expectation, e.g. random garbage that may be
     harmless); needs_clean_previous: the kind copies ``previous`` (a stale or repeated packet),
     which must then have been a clean one for the expectation to hold; clock: the kind corrupts
     the time stamp, and right after a tick with a time flag two consistent stamps are a clock
@@ -36,7 +38,7 @@ class FaultKind:
     after a tick without one."""
 
     name: str
-    corrupt: Callable[[SensorReading, SensorReading, np.random.Generator], None]
+    corrupt: Callable[[SensorReading, SensorReading, np.random.Generator], bool | None]
     flags: tuple[str, ...]
     needs_clean_previous: bool = False
     clock: bool = False
@@ -61,9 +63,26 @@ def _tilt_tibia(reading: SensorReading, previous: SensorReading, rng: np.random.
     quat[:] = quat_wxyz_from_rotation(quat_to_matrix(quat) @ rotation_from_rpy((0.5, 0.0, 0.0)))
 
 
-def _negative_cell(reading: SensorReading, previous: SensorReading, rng: np.random.Generator) -> None:
+def _shear(cells: np.ndarray) -> float:
+    return math.hypot(float(cells[:, 0].sum()), float(cells[:, 1].sum()))
+
+
+def _negative_load(reading: SensorReading, previous: SensorReading, rng: np.random.Generator) -> None:
+    # A pull no friction on the sole's sides can explain (FaultConfig.shear_friction = 1.5).
+    cells = reading.load_cells[SIDES[int(rng.integers(2))]]
+    cells[:, 2] = -(100.0 + 2.0 * _shear(cells)) / 4.0
+
+
+def _dead_cell(reading: SensorReading, previous: SensorReading, rng: np.random.Generator) -> bool:
     cells = reading.load_cells[_loaded(reading)]
-    cells[int(rng.integers(4)), 2] = -3.0 * abs(float(cells[:, 2].sum())) - 100.0
+    cells[int(rng.integers(4))] = 0.0
+    return float(cells[:, 2].sum()) > 200.0  # FaultConfig.dead_cell_load
+
+
+def _negative_cell(reading: SensorReading, previous: SensorReading, rng: np.random.Generator) -> None:
+    # Enough pull that the foot's sum fails the load rule whatever the other cells read.
+    cells = reading.load_cells[_loaded(reading)]
+    cells[int(rng.integers(4)), 2] = -(3.0 * abs(float(cells[:, 2].sum())) + 4.0 * _shear(cells) + 300.0)
 
 
 def _set(view_of: Callable[[SensorReading], np.ndarray], value: float) -> Callable:
@@ -130,15 +149,11 @@ FAULT_KINDS: tuple[FaultKind, ...] = (
         ("implausible_load:",),
     ),
     FaultKind("saturated_cell", _set(lambda r: r.load_cells[_loaded(r)][:, 2], 9000.0), ("saturated_cell:",)),
-    FaultKind(
-        "negative_load",
-        lambda r, p, g: r.load_cells[SIDES[int(g.integers(2))]].__setitem__((slice(None), 2), -300.0),
-        ("negative_load:",),
-    ),
+    FaultKind("negative_load", _negative_load, ("negative_load:",)),
     FaultKind("negative_cell", _negative_cell, ("negative_cell:", "negative_load:")),
     FaultKind(
         "dead_cell",
-        lambda r, p, g: r.load_cells[_loaded(r)].__setitem__(int(g.integers(4)), 0.0),
+        _dead_cell,
         # Zeroing a cell moves the foot's load: a cell in tension may then pull beyond the rule.
         ("dead_cell:", "negative_cell:", "negative_load:"),
     ),
@@ -199,6 +214,7 @@ def fuzz(
             previous, previous_clean, previous_time_fault = None, False, False
         reading = sequence[position]
         kind = None
+        detectable = True
         if position > 0 and rng.random() < probability:  # a first reading has nothing to compare with
             kind = kinds[int(rng.integers(len(kinds)))]
             if kind.needs_clean_previous and not (previous is not None and previous_clean):
@@ -206,7 +222,7 @@ def fuzz(
         sent = reading
         if kind is not None:
             sent = reading.copy()
-            kind.corrupt(sent, previous if previous is not None else reading, rng)
+            detectable = kind.corrupt(sent, previous if previous is not None else reading, rng) is not False
             report.injected += 1
             report.by_kind[kind.name] = report.by_kind.get(kind.name, 0) + 1
         try:
@@ -227,6 +243,7 @@ def fuzz(
             if (
                 kind is not None
                 and kind.flags
+                and detectable
                 and not (kind.clock and previous_time_fault)
                 and not any(flag.startswith(kind.flags + REJECTED) for flag in status.faults)
             ):
