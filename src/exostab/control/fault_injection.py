@@ -30,8 +30,9 @@ class FaultKind:
     fault model's rules, indistinguishable from a valid reading (e.g. a dead cell on a foot
     that then carries less than the dead-cell load), None or True otherwise; flags: the
     monitor must raise a flag starting with one of these on that tick (empty: no expectation,
-    e.g. random garbage that may be harmless); needs_clean_previous: the kind copies ``previous`` (a stale or repeated packet),
-    which must then have been a clean one for the expectation to hold; clock: the kind corrupts
+    e.g. random garbage that may be harmless); needs_clean_previous: the kind copies
+    ``previous`` (a stale or repeated packet), which must then have been a clean one for the
+    expectation to hold; clock: the kind corrupts
     the time stamp, and right after a tick with a time flag two consistent stamps are a clock
     reset that the monitor re-anchors to (:attr:`FaultMonitor.clock_offset
     <exostab.control.fault_monitor.FaultMonitor.clock_offset>`), so the expectation holds only
