@@ -138,15 +138,18 @@ def test_compiled_and_reference_agree_through_faults_and_the_safe_state():
 
 def test_seeded_fuzz_never_crashes_and_flags_every_injected_fault():
     """10⁴ ticks over recorded walks of both profiles, a random fault of a random kind on 30 %
-    of them (``benchmarks/fault_fuzz.py`` runs 10⁶)."""
+    of them, and bursts of one kind long enough for the safe state (``benchmarks/fault_fuzz.py``
+    runs 10⁶)."""
     description, _ = _model()
     limits = np.array([j.torque_limit for j in description.joints])
     _, compiled = _controllers()
     report = fuzz(compiled, limits, [_recorded("ideal"), _recorded("hardware")], ticks=10_000, seed=0)
     assert report.exceptions == 0
     assert report.non_finite_requested == 0 and report.out_of_limits == 0
-    assert report.injected > 2500
+    assert report.injected > 2000
     assert report.missed == 0, report.missed_examples[:5]
+    # Bursts of faults reached the safe state, and the controller came back.
+    assert report.modes.get("safe", 0) > 0 and report.modes.get("resuming", 0) > 0
 
 
 @pytest.mark.parametrize(

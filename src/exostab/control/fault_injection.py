@@ -107,7 +107,9 @@ FAULT_KINDS: tuple[FaultKind, ...] = (
     FaultKind("nan_joint", _set(lambda r: r.joint_positions, math.nan), ("nan:joint_positions",)),
     FaultKind("inf_velocity", _set(lambda r: r.joint_velocities, math.inf), ("nan:joint_velocities",)),
     FaultKind("spike_velocity", _set(lambda r: r.joint_velocities, 1e3), ("spike:joint_velocities",)),
-    FaultKind("encoder_sign_flip", _flip_largest_joint, ("jump:joint_positions",)),
+    # A flip that lasts passes the jump rule once the encoder may have moved that far; on the hip
+    # and knee joints the IMU/encoder rule then flags it (documented: not on the ankles).
+    FaultKind("encoder_sign_flip", _flip_largest_joint, ("jump:joint_positions", "disagree:")),
     FaultKind(
         "zero_quat",
         lambda r, p, g: r.imus["pelvis_imu"].quat.__setitem__(slice(None), 0.0),
@@ -197,12 +199,24 @@ def fuzz(
     probability: float = 0.3,
     kinds: Sequence[FaultKind] = FAULT_KINDS,
     progress: Callable[[int], None] | None = None,
+    burst_probability: float = 0.002,
+    burst_ticks: tuple[int, int] = (10, 200),
+    quiet_ticks: int = 450,
 ) -> FuzzReport:
     """Replay ``sequences`` of recorded readings (each from the start, the controller reset at
     its first time stamp, cycling until ``ticks`` ticks) through ``controller`` (``reset``,
     ``step(reading, dt) -> command`` with ``requested``), injecting on each tick with
-    ``probability`` a fault of a kind drawn uniformly from ``kinds`` (seeded by ``seed``)."""
+    ``probability`` a fault of a kind drawn uniformly from ``kinds`` (seeded by ``seed``); and,
+    so that the safe state and the recovery are exercised too, starting with
+    ``burst_probability`` per tick a burst of ``burst_ticks`` (uniform, both included)
+    consecutive faulty ticks of one kind (not a clock kind: a clock that stays off is a clock
+    reset, which the monitor re-anchors to; nor one that copies the previous reading), followed
+    by ``quiet_ticks`` clean ones (longer than the recovery and the resume: under 30 % of
+    faulty ticks the controller would otherwise stay in safe state, as it should)."""
     rng = np.random.default_rng(seed)
+    burst_kinds = [kind for kind in kinds if not kind.clock and not kind.needs_clean_previous]
+    burst_kind: FaultKind | None = None
+    burst_left = quiet_left = 0
     report = FuzzReport()
     sequence_index = 0
     position = 0
@@ -216,7 +230,21 @@ def fuzz(
         reading = sequence[position]
         kind = None
         detectable = True
-        if position > 0 and rng.random() < probability:  # a first reading has nothing to compare with
+        if position == 0:  # a first reading has nothing to compare with
+            burst_left = quiet_left = 0
+        elif burst_left > 0:
+            kind, burst_left = burst_kind, burst_left - 1
+            if burst_left == 0:
+                quiet_left = quiet_ticks
+        elif quiet_left > 0:
+            quiet_left -= 1
+        elif burst_kinds and rng.random() < burst_probability:
+            burst_kind = burst_kinds[int(rng.integers(len(burst_kinds)))]
+            burst_left = int(rng.integers(burst_ticks[0], burst_ticks[1] + 1)) - 1
+            kind = burst_kind
+            if burst_left == 0:
+                quiet_left = quiet_ticks
+        elif rng.random() < probability:
             kind = kinds[int(rng.integers(len(kinds)))]
             if kind.needs_clean_previous and not (previous is not None and previous_clean):
                 kind = None
