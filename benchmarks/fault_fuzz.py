@@ -4,7 +4,8 @@ Run: python benchmarks/fault_fuzz.py [--ticks N] [--seeds N] [--reference] [--js
 Records 4-step walks of the shipped gait (ideal and hardware profiles, seed 0), then replays
 them through the compiled controller (``--reference``: the readable one, ~30× slower) with a
 fault of a random kind (:data:`exostab.control.fault_injection.FAULT_KINDS`, random garbage
-included) injected on 30 % of the ticks, for each fuzz seed 0..N-1. Asserts nothing; reports
+included) injected on 30 % of the ticks and bursts of one kind that reach the safe state
+(:func:`~exostab.control.fault_injection.fuzz`), for each fuzz seed 0..N-1. Asserts nothing; reports
 exceptions, ticks with a non-finite command before the final clip, torques out of limits,
 injected faults not flagged on their tick, and the ticks per fault mode. Prints a table and,
 with --json, one JSON object as the last line.
@@ -64,7 +65,7 @@ def main() -> None:
         print(
             f"{seed:4d} {report.ticks:9d} {report.injected:9d} {report.missed:7d} {report.exceptions:10d} "
             f"{report.non_finite_requested:10d} {report.out_of_limits:13d} {report.modes.get('safe', 0):10d} "
-            f"{wall:9.1f}"
+            f"{report.modes.get('resuming', 0):9d} {wall:9.1f}"
         )
         for example in report.missed_examples[:3] + report.exception_examples[:3]:
             print(f"     {example}")
