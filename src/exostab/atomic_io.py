@@ -63,6 +63,14 @@ def save_figure_atomic(figure: Any, path: str | Path, **savefig: Any) -> Path:
     return write_bytes_atomic(path, buffer.getvalue())
 
 
+def leftover_temporaries(folder: str | Path) -> list[Path]:
+    """The temporaries of :class:`AtomicPath` in ``folder`` that a killed writer left behind
+    (``.NAME.<random>.part.SUFFIX``, and ``.NAME.<random>.part`` of files without a suffix or
+    of earlier versions)."""
+    folder = Path(folder)
+    return sorted({*folder.glob(".*.part"), *folder.glob(".*.part.*")})
+
+
 class AtomicPath:
     """A temporary file name beside ``path`` for a writer that needs a name (e.g. an encoder):
     :meth:`commit` renames it to ``path``, :meth:`discard` removes it.

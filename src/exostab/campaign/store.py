@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from exostab import __version__
-from exostab.atomic_io import write_bytes_atomic, write_text_atomic
+from exostab.atomic_io import leftover_temporaries, write_bytes_atomic, write_text_atomic
 from exostab.campaign.rollout import BASE_COLUMNS, STATUS_OK, row_columns
 from exostab.campaign.spec import CampaignSpec
 from exostab.errors import ConfigError, ExostabError
@@ -155,7 +155,7 @@ class CampaignStore:
         self._created, created = [], self._created
         for name in (MANIFEST, ".lock"):
             (self.out_dir / name).unlink(missing_ok=True)
-        for leftover in (self.out_dir / PARTS).glob(".*.part"):
+        for leftover in leftover_temporaries(self.out_dir / PARTS):
             leftover.unlink(missing_ok=True)
         for folder in reversed(created):
             try:
@@ -207,7 +207,7 @@ class CampaignStore:
                 "exostab_version": __version__,
             }
             write_text_atomic(manifest_path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-        for leftover in (self.out_dir / PARTS).glob(".*.part"):
+        for leftover in leftover_temporaries(self.out_dir / PARTS):
             # A temporary of a write killed before its rename: never a complete part.
             leftover.unlink(missing_ok=True)
 
