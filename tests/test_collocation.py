@@ -115,3 +115,112 @@ def test_warm_re_solve_for_a_new_step_length_is_short(coarse_problem, coarse_res
     mirrored = relabel_coordinates(coarse_problem.description, x[-1])
     mirrored[0] -= 0.13
     np.testing.assert_allclose(x[0], mirrored, atol=1e-6)
+
+
+def test_cache_directory_follows_the_environment(monkeypatch, tmp_path):
+    from exostab.gait.collocation.derivative_cache import cache_root
+
+    monkeypatch.setenv("EXOSTAB_CACHE_DIR", str(tmp_path / "override"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_root() == tmp_path / "override"
+    monkeypatch.delenv("EXOSTAB_CACHE_DIR")
+    assert cache_root() == tmp_path / "xdg" / "exostab"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache_root() == tmp_path / "home" / ".cache" / "exostab"
+
+
+def test_cache_key_is_the_problem_not_the_targets(description, coarse_problem):
+    """The same NLP gives the same key; new step targets (NLP parameters) too, so re-solving
+    for them reuses the cached derivatives; a changed constraint gives a new key."""
+    from exostab.gait.collocation.derivative_cache import problem_key
+
+    key = problem_key(coarse_problem)
+    assert problem_key(build_gait_problem(description, GaitConstraints(), COARSE)) == key
+    assert problem_key(build_gait_problem(description, GaitConstraints(step_length=0.15), COARSE)) == key
+    changed = build_gait_problem(description, GaitConstraints(friction_coefficient=0.5), COARSE)
+    assert problem_key(changed) != key
+
+
+def test_point_rows_and_rest_rebuild_g(coarse_problem):
+    """Every row of g is either a point output (at the recorded point and row) or a row of
+    g_rest, which zeroes exactly the point rows: what the structured derivatives rely on."""
+    import casadi as cs
+
+    problem = coarse_problem
+    nlp = problem.nlp
+    rng = np.random.default_rng(1)
+    z = problem.x0 + 0.01 * rng.standard_normal(problem.x0.size)
+    evaluate = cs.Function("g", [nlp["x"], nlp["p"]], [nlp["g"], problem.g_rest])
+    g, rest = (np.array(value).ravel() for value in evaluate(z, problem.parameters))
+    point_rows = np.zeros(g.size, dtype=bool)
+    for block in problem.point_blocks:
+        points = block.columns.shape[0]
+        inputs = [z[block.columns[:, start : start + size]].T for start, size in _input_spans(block)]
+        outputs = np.array(block.function.map(points)(*inputs)).ravel(order="F")
+        np.testing.assert_allclose(g[block.g_rows], outputs[block.g_sources], rtol=1e-12, atol=1e-12)
+        point_rows[block.g_rows] = True
+    assert np.all(rest[point_rows] == 0.0)
+    np.testing.assert_allclose(rest[~point_rows], g[~point_rows], rtol=1e-12, atol=1e-9)
+    assert point_rows.sum() == sum(
+        block_size(problem, name)
+        for name in ("dynamics", "contact_acceleration", "friction", "cop", "yaw_moment", "swing_height")
+    ) + len(problem.point_blocks)  # + the clearance row, a second use of the mid-step height
+
+
+def _input_spans(block):
+    start = 0
+    for index in range(block.function.n_in()):
+        size = block.function.size1_in(index)
+        yield start, size
+        start += size
+
+
+@pytest.mark.slow  # derives the structured derivatives of the coarse problem (~20-40 s, then cached)
+def test_structured_derivatives_equal_casadis(coarse_problem, tmp_path, monkeypatch):
+    """The Jacobian and Hessian handed to IPOPT equal CasADi's own at a random point, and a
+    damaged cache entry is rebuilt."""
+    import casadi as cs
+
+    from exostab.gait.collocation.derivative_cache import structured_derivatives
+
+    monkeypatch.setenv("EXOSTAB_CACHE_DIR", str(tmp_path))
+    problem = coarse_problem
+    functions, record = structured_derivatives(problem)
+    assert record.origin == "derived"
+    reference = cs.nlpsol("reference", "ipopt", problem.nlp, {"print_time": False, "ipopt.print_level": 0})
+    rng = np.random.default_rng(0)
+    z = problem.x0 + 0.01 * rng.standard_normal(problem.x0.size)
+    lam_g = rng.standard_normal(problem.lbg.size)
+    ours = np.array(cs.densify(functions["jac_g"](z, problem.parameters)[1]))
+    theirs = np.array(cs.densify(reference.get_function("nlp_jac_g")(z, problem.parameters)[1]))
+    np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-9)
+    ours = np.array(cs.densify(functions["hess_lag"](z, problem.parameters, 0.7, lam_g)))
+    theirs = np.array(cs.densify(reference.get_function("nlp_hess_l")(z, problem.parameters, 0.7, lam_g)))
+    assert np.all(np.tril(ours, -1) == 0.0)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-7)
+    _, record = structured_derivatives(problem)
+    assert record.origin == "cached"
+    (tmp_path / "gait-derivatives" / record.key / "hess_lag.casadi").write_bytes(b"damaged")
+    _, record = structured_derivatives(problem)
+    assert record.origin == "derived"
+
+
+@pytest.mark.slow  # a second solve of the coarse problem, with CasADi's own derivatives
+def test_structured_and_casadi_derivatives_reach_the_same_optimum(coarse_problem, coarse_result):
+    from exostab.gait.collocation import GaitSolver
+
+    reference = GaitSolver(coarse_problem, derivatives="casadi").solve()
+    assert coarse_result.gait.solver["derivatives"] == "structured"
+    assert reference.success and reference.gait.solver["derivatives"] == "casadi"
+    assert abs(coarse_result.cost - reference.cost) <= 1e-8 * abs(reference.cost)
+    np.testing.assert_allclose(coarse_result.z, reference.z, atol=1e-6)
+    assert coarse_result.max_violation < 1e-6
+
+
+def test_unknown_derivatives_are_rejected(coarse_problem):
+    from exostab.errors import ExostabError
+    from exostab.gait.collocation import GaitSolver
+
+    with pytest.raises(ExostabError, match="derivatives"):
+        GaitSolver(coarse_problem, derivatives="finite_differences")

@@ -18,6 +18,7 @@ def optimize_gait(
     transcription: Transcription | None = None,
     warm_start: Gait | None = None,
     provenance: dict[str, Any] | None = None,
+    derivatives: str = "structured",
 ) -> GaitResult:
     """Build and solve in one call; raises :class:`ExostabError` if the hybrid forms differ."""
     transcription = transcription or Transcription()
@@ -27,4 +28,4 @@ def optimize_gait(
             f"{transcription.hybrid_form}"
         )
     problem = build_gait_problem(description, constraints, transcription, warm_start)
-    return solve_gait_problem(problem, provenance)
+    return solve_gait_problem(problem, provenance, derivatives=derivatives)

@@ -16,6 +16,25 @@ NX = 18
 NJ = 12
 
 
+@dataclass(frozen=True, eq=False)
+class PointBlock:
+    """One domain's per-point function, mapped over its P points, as the structured derivatives
+    see it (:mod:`~exostab.gait.collocation.derivatives`).
+
+    function: (x, ẋ, ẍ, u, λ) of one point → its outputs (rows of
+    :data:`~exostab.gait.collocation.transcription.POINT_OUTPUTS`); inputs: the MX symbols of
+    the domain's X, XD, XDD, U, LAMBDA blocks (each (n, P)); columns (P, n_in): the decision
+    vector index of every input entry of each point; g_rows, g_sources: the rows of g that are
+    point outputs and, for each, its flat index into vec(outputs) (outputs stacked (n_out, P)).
+    """
+
+    function: cs.Function
+    inputs: tuple[cs.MX, ...]
+    columns: np.ndarray
+    g_rows: np.ndarray
+    g_sources: np.ndarray
+
+
 @dataclass
 class GaitProblem:
     """A built (unsolved) gait NLP.
@@ -23,7 +42,9 @@ class GaitProblem:
     nlp: CasADi ``{"x", "f", "g"}``; lbx/ubx/lbg/ubg/x0: bounds and initial guess;
     variable_blocks: name → (slice, shape) into the decision vector (column-major);
     blocks: name → slices into g; tau: (P,) phases of the points; parameters: values of the NLP
-    parameters (step length [m], step width [m], step duration [s]); build_time in [s].
+    parameters (step length [m], step width [m], step duration [s]); build_time in [s];
+    point_blocks, g_rest: what the structured derivatives need (:class:`PointBlock` per domain,
+    and g with the point-output rows zeroed).
     """
 
     description: ExoDescription
@@ -45,6 +66,8 @@ class GaitProblem:
     parameters: np.ndarray
     build_time: float
     foot_yaw: dict[str, float] = field(default_factory=dict)
+    point_blocks: tuple[PointBlock, ...] = ()
+    g_rest: cs.MX | None = None
 
     def unpack(self, z: np.ndarray) -> dict[str, np.ndarray]:
         """Decision vector → named arrays (unscaled: torques in [N·m], wrenches in [N, N·m])."""

@@ -11,6 +11,8 @@ from typing import Any
 import casadi as cs
 import numpy as np
 
+from exostab.errors import ExostabError
+from exostab.gait.collocation.derivative_cache import DerivativeRecord, structured_derivatives
 from exostab.gait.collocation.problem import GaitProblem
 from exostab.gait.collocation.solution import gait_from_solution
 from exostab.gait.gait_file import Gait
@@ -40,19 +42,47 @@ class GaitResult:
     lam_g: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
 
 
+DERIVATIVES = ("structured", "casadi")
+"""How the solver gets the NLP's Jacobian and Hessian: 'structured' (assembled from one point's
+symbolic derivatives, cached on disk: :mod:`.derivatives`, :mod:`.derivative_cache`) or
+'casadi' (CasADi's own derivatives of the MX graph, as before; also used with
+``transcription.expand``). Both are derivatives of the same NLP."""
+
+
 class GaitSolver:
     """IPOPT (MUMPS) for one built :class:`GaitProblem`, reusable: re-solve for new step
     targets (the NLP parameters) and warm-start from a previous result's primal and dual values
     without rebuilding the problem or re-deriving its Jacobians and Hessian.
 
-    creation_time: seconds spent creating the CasADi solver (derivative generation).
+    derivatives: one of :data:`DERIVATIVES`; use_cache: read and write the disk cache of the
+    structured derivatives (:mod:`.derivative_cache`). creation_time: seconds spent creating
+    the CasADi solver, including getting the derivatives; derivative_record: where the
+    structured derivatives came from (None with 'casadi').
     """
 
-    def __init__(self, problem: GaitProblem) -> None:
+    def __init__(self, problem: GaitProblem, derivatives: str = "structured", use_cache: bool = True) -> None:
+        if derivatives not in DERIVATIVES:
+            raise ExostabError(f"derivatives: expected one of {', '.join(DERIVATIVES)}, got {derivatives!r}")
         self.problem = problem
+        self.derivatives = (
+            "casadi" if problem.transcription.expand or not problem.point_blocks else derivatives
+        )
+        self.use_cache = use_cache
+        self.derivative_record: DerivativeRecord | None = None
+        self._derivative_functions: dict[str, cs.Function] | None = None
         self._solvers: dict[bool, Any] = {}
         self.creation_time = 0.0
         self._solver(warm=False)
+
+    def _derivative_options(self) -> dict[str, cs.Function]:
+        if self.derivatives != "structured":
+            return {}
+        if self._derivative_functions is None:
+            exact = self.problem.transcription.hessian == "exact"
+            self._derivative_functions, self.derivative_record = structured_derivatives(
+                self.problem, hessian=exact, use_cache=self.use_cache
+            )
+        return dict(self._derivative_functions)
 
     def _solver(self, warm: bool) -> Any:
         if warm not in self._solvers:
@@ -82,6 +112,7 @@ class GaitSolver:
                     }
                 )
             start = time.perf_counter()
+            options.update(self._derivative_options())
             self._solvers[warm] = cs.nlpsol("gait", "ipopt", self.problem.nlp, options)
             self.creation_time += time.perf_counter() - start
         return self._solvers[warm]
@@ -139,6 +170,7 @@ class GaitSolver:
             "build_time_s": build_time,
             "solve_time_s": solve_time,
             "warm_started": warm is not None,
+            "derivatives": self.derivatives,
         }
         targets = dataclasses.replace(
             problem.constraints,
@@ -163,7 +195,9 @@ class GaitSolver:
         )
 
 
-def solve_gait_problem(problem: GaitProblem, provenance: dict[str, Any] | None = None) -> GaitResult:
+def solve_gait_problem(
+    problem: GaitProblem, provenance: dict[str, Any] | None = None, derivatives: str = "structured"
+) -> GaitResult:
     """Solve ``problem`` once with IPOPT (MUMPS) from its initial guess; IPOPT's iteration log
-    goes to stdout when the transcription's print_level > 0."""
-    return GaitSolver(problem).solve(provenance=provenance)
+    goes to stdout when the transcription's print_level > 0. derivatives: see :data:`DERIVATIVES`."""
+    return GaitSolver(problem, derivatives=derivatives).solve(provenance=provenance)

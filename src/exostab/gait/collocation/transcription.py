@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as cs
 import numpy as np
@@ -13,7 +14,7 @@ import numpy as np
 from exostab.gait.bezier import bezier, bezier_derivative
 from exostab.gait.collocation.geometry import natural_foot_yaw, pose_residual
 from exostab.gait.collocation.initial_guess import initial_guess
-from exostab.gait.collocation.problem import NJ, NX, GaitProblem
+from exostab.gait.collocation.problem import NJ, NX, GaitProblem, PointBlock
 from exostab.gait.collocation.registries import ConstraintRegistry, VariableRegistry
 from exostab.gait.dynamics import FloatingBaseDynamics, build_floating_base_dynamics
 from exostab.gait.gait_file import Gait
@@ -85,6 +86,9 @@ def _layout(sizes: tuple[tuple[str, int], ...]) -> dict[str, slice]:
 
 POINT_LAYOUT: dict[str, slice] = _layout(POINT_OUTPUTS)
 """Name → rows of the per-point function's output (see :data:`POINT_OUTPUTS`)."""
+
+POINT_SIZE = sum(size for _, size in POINT_OUTPUTS)
+"""Rows of the per-point function's output (36)."""
 
 POINT_MAP = "serial"
 """How the per-point function is mapped over the points: one ``serial`` map node (its
@@ -165,6 +169,14 @@ def point_function(
     return cs.Function(f"point_{domain.name}", [x, xd, xdd, u_scaled, lam_scaled], [outputs], {"cse": True})
 
 
+def swing_velocity_function(dynamics: FloatingBaseDynamics, swing: str) -> cs.Function:
+    """(x, ẋ) → velocity [m/s] of the ``swing`` sole origin in the world (as in the point outputs)."""
+    x, xd = cs.SX.sym("x", NX), cs.SX.sym("xd", NX)
+    return cs.Function(
+        f"swing_velocity_{swing}", [x, xd], [cs.jtimes(dynamics.sole_position[swing](x), x, xd)]
+    )
+
+
 def build_gait_problem(
     description: ExoDescription,
     constraints: GaitConstraints | None = None,
@@ -220,6 +232,7 @@ def build_gait_problem(
     domains = system.domains
     n_domains = len(domains)
     handles: list[DomainVariables] = []
+    point_blocks: list[tuple[cs.Function, tuple[cs.MX, ...], np.ndarray]] = []
     for d, domain in enumerate(domains):
         prefix = domain.name
         v = DomainVariables(
@@ -239,43 +252,67 @@ def build_gait_problem(
         handles.append(v)
         X, XD, XDD, ALPHA = v.x, v.xd, v.xdd, v.alpha
 
-        point = point_function(dynamics, domain, constraints, force_scale, torque_scale).map(
-            points, POINT_MAP
-        )
+        point_function_d = point_function(dynamics, domain, constraints, force_scale, torque_scale)
+        point = point_function_d.map(points, POINT_MAP)
         values = point(X, XD, XDD, v.torque, v.wrench)
 
         def rows(name: str, columns: slice | int = slice(None), values: cs.MX = values) -> cs.MX:
             return values[POINT_LAYOUT[name], columns]
 
-        g.add("dynamics", rows("dynamics"))
-        g.add("contact_acceleration", rows("contact_acceleration"))
-        g.add("friction", rows("normal_force"), constraints.min_normal_force, np.inf)
-        g.add("friction", rows("friction_cone"), -np.inf, 0.0)
-        g.add("cop", rows("cop"), -np.inf, 0.0)
-        g.add("yaw_moment", rows("yaw_moment"), -np.inf, 0.0)
+        def source(name: str, columns: slice | int = slice(None), d: int = d) -> tuple[int, np.ndarray]:
+            # Flat indices into vec(values) of values[name rows, columns], in vec order.
+            row_index = np.arange(POINT_SIZE)[POINT_LAYOUT[name]]
+            column_index = np.atleast_1d(np.arange(points)[columns])
+            return d, (column_index[:, None] * POINT_SIZE + row_index[None, :]).ravel()
+
+        def add_rows(block: str, name: str, columns: slice | int = slice(None), *bounds: Any) -> None:
+            g.add(block, rows(name, columns), *bounds, point_source=source(name, columns))
+
+        add_rows("dynamics", "dynamics")
+        add_rows("contact_acceleration", "contact_acceleration")
+        add_rows("friction", "normal_force", slice(None), constraints.min_normal_force, np.inf)
+        add_rows("friction", "friction_cone", slice(None), -np.inf, 0.0)
+        add_rows("cop", "cop", slice(None), -np.inf, 0.0)
+        add_rows("yaw_moment", "yaw_moment", slice(None), -np.inf, 0.0)
         interior = slice(1, points - 1)
-        g.add("swing_height", rows("swing_height", interior), 0.0, constraints.clearance_max)
-        g.add(
-            "clearance",
-            rows("swing_height", points // 2),
-            constraints.clearance_min,
-            constraints.clearance_max,
+        add_rows("swing_height", "swing_height", interior, 0.0, constraints.clearance_max)
+        add_rows(
+            "clearance", "swing_height", points // 2, constraints.clearance_min, constraints.clearance_max
         )
-        swing_velocity_end, swing_velocity_start = rows("swing_velocity", -1), rows("swing_velocity", 0)
-        g.add("impact_velocity", swing_velocity_end[2], *constraints.impact_vertical_speed)
-        g.add(
-            "impact_velocity",
-            swing_velocity_end[0] ** 2 + swing_velocity_end[1] ** 2,
-            -np.inf,
-            constraints.impact_horizontal_speed_max**2,
+        # The swing sole's velocity at τ = 1 and 0: the same expression as the point outputs',
+        # evaluated directly for the derivatives (these rows are nonlinear in the outputs).
+        swing_velocity = swing_velocity_function(dynamics, domain.swing)
+        direct_end, direct_start = swing_velocity(X[:, -1], XD[:, -1]), swing_velocity(X[:, 0], XD[:, 0])
+        for label, velocity, direct, vertical, horizontal in (
+            (
+                "impact_velocity",
+                rows("swing_velocity", -1),
+                direct_end,
+                constraints.impact_vertical_speed,
+                constraints.impact_horizontal_speed_max,
+            ),
+            (
+                "liftoff_velocity",
+                rows("swing_velocity", 0),
+                direct_start,
+                constraints.liftoff_vertical_speed,
+                constraints.liftoff_horizontal_speed_max,
+            ),
+        ):
+            g.add(label, velocity[2], *vertical, derivative_expression=direct[2])
+            g.add(
+                label,
+                velocity[0] ** 2 + velocity[1] ** 2,
+                -np.inf,
+                horizontal**2,
+                derivative_expression=direct[0] ** 2 + direct[1] ** 2,
+            )
+        inputs = (X, XD, XDD, v.torque, v.wrench)
+        columns = np.concatenate(
+            [variables.columns(f"{prefix}/{block}") for block in ("X", "XD", "XDD", "U", "LAMBDA")],
+            axis=1,
         )
-        g.add("liftoff_velocity", swing_velocity_start[2], *constraints.liftoff_vertical_speed)
-        g.add(
-            "liftoff_velocity",
-            swing_velocity_start[0] ** 2 + swing_velocity_start[1] ** 2,
-            -np.inf,
-            constraints.liftoff_horizontal_speed_max**2,
-        )
+        point_blocks.append((point_function_d, inputs, columns))
 
         # Virtual constraints: the joints follow the Bezier polynomials of the phase. Written as
         # products with constant basis matrices: few MX nodes, so fast derivatives.
@@ -384,6 +421,17 @@ def build_gait_problem(
         parameters=np.array([nominal.step_length, nominal.step_width, nominal.step_duration]),
         build_time=0.0,
         foot_yaw=foot_yaw,
+        point_blocks=tuple(
+            PointBlock(
+                function=function,
+                inputs=inputs,
+                columns=columns,
+                g_rows=np.array(g.point_rows[d][0], dtype=int),
+                g_sources=np.array(g.point_rows[d][1], dtype=int),
+            )
+            for d, (function, inputs, columns) in enumerate(point_blocks)
+        ),
+        g_rest=cs.vertcat(*g.rest_expressions),
     )
     guess = initial_guess(problem, warm_start)
     for name, value in guess.items():
