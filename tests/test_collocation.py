@@ -176,18 +176,16 @@ def _input_spans(block):
         start += size
 
 
-@pytest.mark.slow  # derives the structured derivatives of the coarse problem (~20-40 s, then cached)
-def test_structured_derivatives_equal_casadis(coarse_problem, tmp_path, monkeypatch):
-    """The Jacobian and Hessian handed to IPOPT equal CasADi's own at a random point, and a
-    damaged cache entry is rebuilt."""
+@pytest.mark.slow  # the coarse solve derives (or loads) its structured derivatives first
+def test_structured_derivatives_equal_casadis(coarse_problem, coarse_result):
+    """The Jacobian and Hessian handed to IPOPT equal CasADi's own at a random point."""
     import casadi as cs
 
     from exostab.gait.collocation.derivative_cache import structured_derivatives
 
-    monkeypatch.setenv("EXOSTAB_CACHE_DIR", str(tmp_path))
     problem = coarse_problem
-    functions, record = structured_derivatives(problem)
-    assert record.origin == "derived"
+    functions, record = structured_derivatives(problem)  # the coarse solve has cached them
+    assert record.origin == "cached"
     reference = cs.nlpsol("reference", "ipopt", problem.nlp, {"print_time": False, "ipopt.print_level": 0})
     rng = np.random.default_rng(0)
     z = problem.x0 + 0.01 * rng.standard_normal(problem.x0.size)
@@ -199,11 +197,39 @@ def test_structured_derivatives_equal_casadis(coarse_problem, tmp_path, monkeypa
     theirs = np.array(cs.densify(reference.get_function("nlp_hess_l")(z, problem.parameters, 0.7, lam_g)))
     assert np.all(np.tril(ours, -1) == 0.0)
     np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-7)
-    _, record = structured_derivatives(problem)
-    assert record.origin == "cached"
-    (tmp_path / "gait-derivatives" / record.key / "hess_lag.casadi").write_bytes(b"damaged")
-    _, record = structured_derivatives(problem)
-    assert record.origin == "derived"
+
+
+def test_cache_entries_are_reused_and_a_damaged_one_is_rebuilt(coarse_problem, tmp_path, monkeypatch):
+    """The cache's bookkeeping, with a cheap stand-in for the (slow) derivation."""
+    import casadi as cs
+
+    from exostab.gait.collocation import derivative_cache
+
+    derived = []
+
+    def stand_in(problem, points, hessian=True):
+        derived.append(len(points))
+        x = cs.SX.sym("x", 2)
+        return {
+            "jac_g": cs.Function("nlp_jac_g", [x], [2 * x]),
+            "hess_lag": cs.Function("nlp_hess_l", [x], [x]),
+        }
+
+    monkeypatch.setattr(derivative_cache, "derive_point_derivatives", lambda point: (point, point))
+    monkeypatch.setattr(derivative_cache, "structured_nlp_functions", stand_in)
+    monkeypatch.setenv("EXOSTAB_CACHE_DIR", str(tmp_path))
+    _, record = derivative_cache.structured_derivatives(coarse_problem)
+    assert record.origin == "derived" and derived == [1]
+    entry = tmp_path / "gait-derivatives" / record.key
+    assert sorted(path.name for path in entry.iterdir()) == ["hess_lag.casadi", "jac_g.casadi"]
+    functions, record = derivative_cache.structured_derivatives(coarse_problem)
+    assert record.origin == "cached" and derived == [1]
+    assert float(functions["jac_g"]([1.0, 2.0])[1]) == 4.0
+    (entry / "hess_lag.casadi").write_bytes(b"damaged")
+    _, record = derivative_cache.structured_derivatives(coarse_problem)
+    assert record.origin == "derived" and derived == [1, 1]
+    _, record = derivative_cache.structured_derivatives(coarse_problem, use_cache=False)
+    assert record.origin == "derived" and record.path == ""
 
 
 @pytest.mark.slow  # a second solve of the coarse problem, with CasADi's own derivatives

@@ -45,9 +45,12 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
         "constraints": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(constraints).items()},
         "transcription": asdict(transcription),
         "warm_start": args.warm_start,
+        "derivatives": args.derivatives,
         "exostab_version": __version__,
     }
-    result = optimize_gait(description, constraints, transcription, warm_start, provenance)
+    result = optimize_gait(
+        description, constraints, transcription, warm_start, provenance, derivatives=args.derivatives
+    )
     print(f"gait optimisation: {result.status} after {result.iterations} iterations")
     violation = result.max_violation
     print(f"  cost {result.cost:.6g} ({transcription.cost}), max constraint violation {violation:.2e}")
@@ -146,6 +149,13 @@ def register(commands: argparse._SubParsersAction) -> None:
     optimize.add_argument("--warm-start", help="gait file (or 'default') to start from")
     optimize.add_argument("--quiet", action="store_true", help="hide IPOPT's iteration log")
     optimize.add_argument("--save-failed", action="store_true", help="write the gait even if IPOPT fails")
+    optimize.add_argument(
+        "--derivatives",
+        choices=("structured", "casadi"),
+        default="structured",
+        help="NLP derivatives: structured (assembled per point, cached on disk; default) or casadi "
+        "(CasADi's own, slower); the same NLP",
+    )
     add_json(optimize)
     optimize.set_defaults(handler=_cmd_gait_optimize)
     check = gait_commands.add_parser("check", help="verify a gait independently (MuJoCo inverse dynamics)")
