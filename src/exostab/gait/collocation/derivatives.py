@@ -1,12 +1,12 @@
 """Structured derivatives of the gait NLP: the constraint Jacobian and the Hessian of the
 Lagrangian assembled from one point's symbolic derivatives.
 
-Why. Most of g is one per-point function (dynamics, contact, friction, COP, …: 84 inputs, 36
+Why. Most of g is one per-point function (dynamics, contact, friction, COP, …: 72 inputs, 36
 outputs) mapped over the collocation points. CasADi's own derivatives of the MX graph call
 vectorised directional derivatives of that function with symbolic seeds (57 forward
 directions for the Jacobian, 22 forward-over-adjoint for the Hessian: 1.8 M and 2.0 M SX
 instructions per point). The symbolic Jacobian and Hessian of the point function itself, taken
-in SX where the seeds are constants and simplify away, are 10× smaller (171 k and 477 k
+in SX where the seeds are constants and simplify away, are 4–10× smaller (171 k and 477 k
 instructions for the default model) and are derived once, for one point, in ~10 s.
 
 How. ``g`` is unchanged (the NLP is the same); only the derivative functions handed to IPOPT
