@@ -35,8 +35,11 @@ Modules: :mod:`~exostab.gait.collocation.registries` (named variable and constra
 :mod:`~exostab.gait.collocation.geometry` (foot placement, sole-pose residual),
 :mod:`~exostab.gait.collocation.transcription` (:func:`build_gait_problem`),
 :mod:`~exostab.gait.collocation.initial_guess`, :mod:`~exostab.gait.collocation.solver`
-(:class:`GaitSolver`, :class:`GaitResult`), :mod:`~exostab.gait.collocation.solution` (solution
-→ gait), :mod:`~exostab.gait.collocation.optimize` (:func:`optimize_gait`). The public names are
+(:class:`GaitSolver`, :class:`GaitResult`), :mod:`~exostab.gait.collocation.derivatives`
+(IPOPT's Jacobian and Hessian assembled from one point's symbolic derivatives),
+:mod:`~exostab.gait.collocation.derivative_cache` (their disk cache),
+:mod:`~exostab.gait.collocation.solution` (solution → gait),
+:mod:`~exostab.gait.collocation.optimize` (:func:`optimize_gait`). The public names are
 re-exported here.
 """
 
@@ -44,10 +47,11 @@ from __future__ import annotations
 
 from exostab.gait.collocation.optimize import optimize_gait
 from exostab.gait.collocation.problem import GaitProblem
-from exostab.gait.collocation.solver import GaitResult, GaitSolver, solve_gait_problem
+from exostab.gait.collocation.solver import DERIVATIVES, GaitResult, GaitSolver, solve_gait_problem
 from exostab.gait.collocation.transcription import build_gait_problem
 
 __all__ = [
+    "DERIVATIVES",
     "GaitProblem",
     "GaitResult",
     "GaitSolver",

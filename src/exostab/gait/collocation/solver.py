@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -11,11 +12,13 @@ from typing import Any
 import casadi as cs
 import numpy as np
 
-from exostab.errors import ExostabError
+from exostab.errors import ConfigError
 from exostab.gait.collocation.derivative_cache import DerivativeRecord, structured_derivatives
 from exostab.gait.collocation.problem import GaitProblem
 from exostab.gait.collocation.solution import gait_from_solution
 from exostab.gait.gait_file import Gait
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -62,11 +65,13 @@ class GaitSolver:
 
     def __init__(self, problem: GaitProblem, derivatives: str = "structured", use_cache: bool = True) -> None:
         if derivatives not in DERIVATIVES:
-            raise ExostabError(f"derivatives: expected one of {', '.join(DERIVATIVES)}, got {derivatives!r}")
+            raise ConfigError(f"derivatives: expected one of {', '.join(DERIVATIVES)}, got {derivatives!r}")
         self.problem = problem
         self.derivatives = (
             "casadi" if problem.transcription.expand or not problem.point_blocks else derivatives
         )
+        if self.derivatives != derivatives:
+            logger.info("transcription.expand is set: CasADi's own derivatives of the expanded NLP are used")
         self.use_cache = use_cache
         self.derivative_record: DerivativeRecord | None = None
         self._derivative_functions: dict[str, cs.Function] | None = None
