@@ -125,7 +125,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--only", default="", help="comma-separated gait names (default: all)")
+    parser.add_argument("--only", default="", help="comma-separated case names: default, the held-out gaits, patient_50kg_1.60m (default: all)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     description = load_description()
@@ -135,7 +135,7 @@ def main() -> None:
     cases += [
         (name, GAITS_DIR / f"{name}.json", None) for name in HELD_OUT if (GAITS_DIR / f"{name}.json").exists()
     ]
-    cases.append(("default, patient 50 kg / 1.60 m", default_gait_path(), Patient(mass=50.0, height=1.60)))
+    cases.append(("patient_50kg_1.60m", default_gait_path(), Patient(mass=50.0, height=1.60)))
     if args.only:
         cases = [case for case in cases if case[0] in args.only.split(",")]
     total: dict[str, float] = {}

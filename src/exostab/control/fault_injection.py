@@ -81,9 +81,10 @@ def _dead_cell(reading: SensorReading, previous: SensorReading, rng: np.random.G
 
 
 def _negative_cell(reading: SensorReading, previous: SensorReading, rng: np.random.Generator) -> None:
-    # Enough pull that the foot's sum fails the load rule whatever the other cells read.
+    # Enough pull that the foot's sum fails the load rule whatever the other (valid) cells read
+    # (with FaultConfig's cell_tension = 4 and shear_friction = 1.5).
     cells = reading.load_cells[_loaded(reading)]
-    cells[int(rng.integers(4)), 2] = -(3.0 * abs(float(cells[:, 2].sum())) + 4.0 * _shear(cells) + 300.0)
+    cells[int(rng.integers(4)), 2] = -(6.0 * abs(float(cells[:, 2].sum())) + 7.0 * _shear(cells) + 300.0)
 
 
 def _set(view_of: Callable[[SensorReading], np.ndarray], value: float) -> Callable:
@@ -151,7 +152,9 @@ FAULT_KINDS: tuple[FaultKind, ...] = (
         lambda r, p, g: r.load_cells[_unloaded(r)].__setitem__((slice(None), 2), 4999.0),
         ("implausible_load:",),
     ),
-    FaultKind("saturated_cell", _set(lambda r: r.load_cells[_loaded(r)][:, 2], 9000.0), ("saturated_cell:",)),
+    FaultKind(
+        "saturated_cell", _set(lambda r: r.load_cells[_loaded(r)][:, 2], 12000.0), ("saturated_cell:",)
+    ),
     FaultKind("negative_load", _negative_load, ("negative_load:",)),
     FaultKind("negative_cell", _negative_cell, ("negative_cell:", "negative_load:")),
     FaultKind(

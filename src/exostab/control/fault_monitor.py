@@ -15,9 +15,9 @@ measured on clean walks):
   flip of q is caught for (2|q| − margin) / speed limit, 10 ms at 0.3 rad; on the hip and knee
   joints the IMU/encoder check below catches it for as long as it lasts);
 - load cells: a foot pulled down more than friction on the sole's sides can explain,
-  ΣFz < −(50 N + 1.5 |ΣF_xy|) (``negative_load:<side>``), or ΣFz above 12 kN
+  ΣFz < −(50 N + 1.5 |ΣF_xy|) (``negative_load:<side>``), or ΣFz above 18 kN
   (``implausible_load:<side>``), a cell pulling more than the foot's load and shear can explain
-  (``negative_cell:<side>[i]``), an axis at full scale (``saturated_cell:<side>[i]``), an
+  (``negative_cell:<side>[i]``), an axis at full scale (10 kN) (``saturated_cell:<side>[i]``), an
   all-zero cell on a loaded foot (``dead_cell:<side>[i]``): held (a dead cell stays 0), and left
   out of the impact detector's sum;
 - the tibia IMU's orientation relative to the pelvis IMU against the hip and knee encoders'
@@ -77,14 +77,16 @@ class FaultConfig:
     below −(cell_negative + shear_friction · |ΣF_xy|) is a fault (friction on a side face of the
     sole can pull it down; 1.5 is above the highest floor friction of the profiles, 1.4), and
     so is a cell's Fz below −(cell_negative + cell_tension · (|ΣFz| + |ΣF_xy|));
-    foot_load_limit [N]: a foot's summed Fz above it is implausible (about 9 × the loaded
+    foot_load_limit [N]: a foot's summed Fz above it is implausible (about 14 × the loaded
     exoskeleton's weight); dead_cell_load [N]: a foot loaded above it with an all-zero cell has a dead cell;
     imu_encoder_angle [rad]: tibia IMU vs encoder kinematics; hold_time, recover_time,
     resume_time [s]: the modes' timers.
 
-    Calibration (``benchmarks/fault_margins.py``, clean walks of every profile and held-out gait):
-    the largest value each rule sees on a clean walk, against its threshold, is in
-    ``docs/faults.md``.
+    Calibration (``benchmarks/fault_margins.py``, 108 clean walks: 9 gaits and users × 4
+    profiles × 3 seeds): cell_full_scale, foot_load_limit and cell_tension are ≈ 1.5× the
+    largest clean value (MuJoCo's impact peaks reach 6.7 kN on a cell and 11.9 kN on a foot; a
+    cell's pull needs 2.3 × (|ΣFz| + |ΣF_xy|) while a robot falls); the margins of every rule
+    are in ``docs/faults.md``.
     """
 
     period: float = 0.001
@@ -96,11 +98,11 @@ class FaultConfig:
     accel_limit: float = 500.0
     joint_jump_margin: float = 0.05
     quat_norm_range: tuple[float, float] = (0.9, 1.1)
-    cell_full_scale: float = 8000.0
+    cell_full_scale: float = 10000.0
     cell_negative: float = 50.0
-    cell_tension: float = 1.0
+    cell_tension: float = 4.0
     shear_friction: float = 1.5
-    foot_load_limit: float = 12000.0
+    foot_load_limit: float = 18000.0
     dead_cell_load: float = 200.0
     imu_encoder_angle: float = 0.25
     hold_time: float = 0.05
