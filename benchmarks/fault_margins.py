@@ -125,7 +125,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--only", default="", help="comma-separated case names: default, the held-out gaits, patient_50kg_1.60m (default: all)")
+    parser.add_argument(
+        "--only",
+        default="",
+        help="comma-separated case names: default, the held-out gaits, patient_50kg_1.60m (default: all)",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     description = load_description()
