@@ -151,14 +151,48 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
     controller = CompiledController(gait, description, ControllerConfig())
     ground = GroundContactCheck(model, description)
     reading = sensors.read(model, data, plant, reader)
-    controller.tick(reading)
+    # The controller pieces run on a recorded walk's readings in order: the same reading over and
+    # over is a stale, repeated packet to the fault monitor (its slow path, not the hot one).
+    recorded = [
+        r.buffer
+        for r in logged_readings(
+            simulate_walk(
+                description,
+                gait,
+                ControllerConfig(),
+                sample_gap(load_reality_gap("ideal"), 0),
+                WalkSettings(steps=2, log=True),
+            ).log,
+            description,
+        )
+    ]
+    replay = recorded[0].copy()
+    replay_reading = type(reading).on_buffer(reading.layout, replay)
+    position = [0]
+
+    def next_reading():
+        k = position[0] % len(recorded)
+        if k == 0:
+            controller.reset(recorded[0][0])
+        replay[:] = recorded[k]
+        position[0] += 1
+
+    def wrapper_tick():
+        next_reading()
+        controller.tick(replay_reading)
+
+    def kernel_tick():
+        next_reading()
+        kernel.controller_tick(*args)
+
+    controller.tick(replay_reading)
     c = controller
-    args = (reading.buffer, c._offsets, c._floats, c._ints, c._state, c._work, c._matrices)
-    args += (c.torques, c._status, True, c._last.buffer)
+    args = (replay, c._offsets, c._floats, c._ints, c._state, c._work, c._matrices)
+    args += (c.torques, c.requested, c._status, True, True, 0.001, c._last.buffer)
     pieces = {
         "sensor read (in place)": lambda: sensors.read(model, data, plant, reader, out=reading),
-        "controller tick (wrapper + kernel)": lambda: controller.tick(reading),
-        "controller kernel alone": lambda: kernel.controller_tick(*args),
+        "controller tick (wrapper + kernel; incl. 1 buffer copy)": wrapper_tick,
+        "controller kernel alone (incl. 1 buffer copy)": kernel_tick,
         "sole-wrench capture": lambda: reader.capture(data),
         "contact check": lambda: ground.touching_body(model, data),
         "mj_step1 + mj_step2": lambda: (mujoco.mj_step1(model, data), mujoco.mj_step2(model, data)),
