@@ -221,7 +221,10 @@ def test_a_sensor_clock_that_jumps_for_good_is_re_anchored():
         assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("value", [math.nan, math.inf, 1e9])
+@pytest.mark.parametrize(
+    "value",
+    [math.nan, pytest.param(math.inf, marks=pytest.mark.slow), pytest.param(1e9, marks=pytest.mark.slow)],
+)
 def test_a_bad_time_stamp_just_after_an_impact_swaps_no_leg(value):
     """Found by the fuzz on 5c372e5: time NaN right after an impact gave two phantom leg swaps,
     and one stamp at +inf or +1e9 s froze the phase for good."""
