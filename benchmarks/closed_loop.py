@@ -183,7 +183,12 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
 
     def kernel_tick():
         next_reading()
-        kernel.controller_tick(*args)
+        # has_last is False on the first reading after a reset (as the wrapper passes it):
+        # True there would compare with the last walk's final reading, fail the fast check and
+        # return at once, timing only the check.
+        has_last = position[0] % len(recorded) != 1
+        code = kernel.controller_tick(*args[:11], has_last, *args[12:])
+        assert code == kernel.TICK_OK
 
     controller.tick(replay_reading)
     c = controller
