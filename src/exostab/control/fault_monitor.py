@@ -47,6 +47,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from exostab.control.ankle_kinematics import axis_rotation, skew
 from exostab.control.sensors import SensorReading
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription, quat_to_matrix
@@ -162,7 +163,8 @@ class ImuEncoderCheck:
             raise ConfigError("model: pelvis_imu must be on the pelvis body")
         self._pelvis_mount_t = quat_to_matrix(pelvis.quat).T
         names = description.joint_names
-        self.chains: dict[str, list[tuple[np.ndarray, np.ndarray, int]]] = {}
+        # Per side, pelvis → tibia: (fixed rotation, unit axis, joint index, [axis]×, [axis]×²).
+        self.chains: dict[str, list[tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray]]] = {}
         self._tibia_mount: dict[str, np.ndarray] = {}
         self.joint_indices: dict[str, tuple[int, ...]] = {}
         for side in SIDES:
@@ -174,8 +176,16 @@ class ImuEncoderCheck:
                 if body.joint is None:
                     raise ConfigError(f"model: body {name} between the pelvis and {imu.name} has no joint")
                 axis = np.asarray(body.joint.axis, dtype=float)
+                axis = axis / np.linalg.norm(axis)
+                axis_skew = skew(axis)
                 chain.append(
-                    (quat_to_matrix(body.quat), axis / np.linalg.norm(axis), names.index(body.joint.name))
+                    (
+                        quat_to_matrix(body.quat),
+                        axis,
+                        names.index(body.joint.name),
+                        axis_skew,
+                        axis_skew @ axis_skew,
+                    )
                 )
                 name = body.parent
             self.chains[side] = chain[::-1]
@@ -185,8 +195,8 @@ class ImuEncoderCheck:
     def predicted(self, side: str, joint_positions: np.ndarray) -> np.ndarray:
         """Rotation tibia IMU → pelvis IMU from the encoders."""
         rotation = self._pelvis_mount_t.copy()
-        for fixed, axis, index in self.chains[side]:
-            rotation = rotation @ fixed @ _axis_angle(axis, float(joint_positions[index]))
+        for fixed, _, index, axis_skew, axis_skew2 in self.chains[side]:
+            rotation = rotation @ fixed @ axis_rotation(axis_skew, axis_skew2, float(joint_positions[index]))
         return rotation @ self._tibia_mount[side]
 
     def angle(self, side: str, reading: SensorReading) -> float:
@@ -196,19 +206,6 @@ class ImuEncoderCheck:
         )
         error = measured.T @ self.predicted(side, reading.joint_positions)
         return math.acos(min(1.0, max(-1.0, (float(np.trace(error)) - 1.0) / 2.0)))
-
-
-def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    x, y, z = axis
-    c, s = math.cos(angle), math.sin(angle)
-    t = 1.0 - c
-    return np.array(
-        [
-            [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
-            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
-            [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
-        ]
-    )
 
 
 @dataclass
