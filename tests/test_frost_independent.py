@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 from exostab.gait.check import check_gait
 from exostab.gait.frost import frost_yaml_string, load_frost_yaml
 from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
+from exostab.gait.library import shipped_gait_path
 from exostab.model.backends import build_pinocchio
 
 pin = pytest.importorskip("pinocchio")
@@ -111,7 +111,9 @@ def kinematics(description):
 
 @pytest.fixture(scope="module")
 def default_gait(description):
-    return load_gait(default_gait_path(), description.joint_names)
+    # The paper gait, not today's default: its pelvis rolls to 12.6° (the comfort default stays
+    # within 5°), large enough that reading the angle rows in the wrong order is > 1° off.
+    return load_gait(shipped_gait_path("paper"), description.joint_names)
 
 
 @pytest.fixture(scope="module")

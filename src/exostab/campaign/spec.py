@@ -329,7 +329,7 @@ def parse_campaign_spec(data: dict[str, Any], base_dir: Path | str = ".") -> Cam
     ``base_dir``. Loads the model, gait and profile to validate them and to hash their content.
     Raises a one-line :class:`ConfigError` naming the field."""
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import default_gait_path
+    from exostab.gait.library import SHIPPED_GAITS, shipped_gait_path
     from exostab.model.description import BUILTIN_MODELS, load_description
 
     base_dir = Path(base_dir)
@@ -366,9 +366,9 @@ def parse_campaign_spec(data: dict[str, Any], base_dir: Path | str = ".") -> Cam
         raise ConfigError(f"model: {error}") from None
     gait = _string(data.get("gait", DEFAULT_GAIT), "gait")
     gait_path = (
-        str(default_gait_path())
-        if gait == DEFAULT_GAIT
-        else _resolve(gait, base_dir, (DEFAULT_GAIT,), "gait")
+        str(shipped_gait_path(gait))
+        if gait in SHIPPED_GAITS
+        else _resolve(gait, base_dir, tuple(SHIPPED_GAITS), "gait")
     )
     try:
         load_gait(gait_path, exo.joint_names)

@@ -119,12 +119,10 @@ def model_description(args: argparse.Namespace) -> ExoDescription:
 
 
 def gait_path(name: str) -> Path:
-    """``default`` → the shipped gait; anything else is a file path."""
-    if name == DEFAULT_GAIT:
-        from exostab.gait.library import default_gait_path
+    """A shipped gait's name (``default``, ``paper``) → its file; anything else is a path."""
+    from exostab.gait.library import gait_path as resolve
 
-        return default_gait_path()
-    return Path(name)
+    return resolve(name)
 
 
 def load_gait_argument(name: str, description: ExoDescription) -> Gait:

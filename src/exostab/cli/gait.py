@@ -9,6 +9,7 @@ convert between gait files and FROST Bezier YAML (AMBER layout).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -106,11 +107,14 @@ def _cmd_gait_check(args: argparse.Namespace) -> int:
                         "value": i.value,
                         "limit": i.limit,
                         "margin": i.margin,
+                        "relative_margin": i.relative_margin if math.isfinite(i.relative_margin) else None,
+                        "active": i.active,
                         "passed": i.passed,
                         "unit": i.unit,
                     }
                     for i in report.items
                 ],
+                "thin_margins": [i.name for i in report.thin_margins()],
                 "figures": [str(f) for f in figures],
             }
         )

@@ -163,7 +163,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     """Add ``walk`` and ``compare`` to the subparsers object ``commands`` of the main parser."""
     walk = commands.add_parser("walk", help="walk the gait in MuJoCo with the ankle controller")
     add_model_arguments(walk)
-    walk.add_argument("--gait", default="default", help="gait file or 'default'")
+    walk.add_argument(
+        "--gait",
+        default="default",
+        help="gait file, or 'default' (comfort gait) or 'paper' (the gait the paper reproduction used)",
+    )
     walk.add_argument(
         "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
     )
@@ -185,7 +189,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     walk.set_defaults(handler=_cmd_walk)
     compare = commands.add_parser("compare", help="walks with vs without ankle compensation over many seeds")
     add_model_arguments(compare)
-    compare.add_argument("--gait", default="default", help="gait file or 'default'")
+    compare.add_argument(
+        "--gait",
+        default="default",
+        help="gait file, or 'default' (comfort gait) or 'paper' (the gait the paper reproduction used)",
+    )
     compare.add_argument(
         "--profile",
         default="terrain",

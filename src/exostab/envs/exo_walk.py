@@ -66,12 +66,10 @@ def env_description(config: EnvConfig) -> ExoDescription:
 
 
 def env_gait(config: EnvConfig, description: ExoDescription) -> Gait:
-    """The gait ``config.gait`` names (``default``: the shipped gait)."""
-    if config.gait == "default":
-        from exostab.gait.library import default_gait_path
+    """The gait ``config.gait`` names (a shipped gait's name, e.g. ``default``, or a file)."""
+    from exostab.gait.library import gait_path
 
-        return load_gait(default_gait_path(), description.joint_names)
-    return load_gait(Path(config.gait), description.joint_names)
+    return load_gait(gait_path(config.gait), description.joint_names)
 
 
 class ExoWalkEnv(gym.Env):

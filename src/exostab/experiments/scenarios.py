@@ -198,13 +198,13 @@ def _model(name: str):
 
 def _load(scenario: Scenario):
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import default_gait_path
+    from exostab.gait.library import gait_path
 
     key = (scenario.gait, scenario.model, scenario.plant or "", _profile_name(scenario.profile))
     if key not in _LOADED:
         description = _model(scenario.model)
         plant = _model(scenario.plant) if scenario.plant else None
-        path = default_gait_path() if scenario.gait == "default" else Path(scenario.gait)
+        path = gait_path(scenario.gait)
         if not path.is_file():
             raise ConfigError(f"gait: {path} does not exist (build it: python benchmarks/build_gaits.py)")
         gait = load_gait(path, description.joint_names)

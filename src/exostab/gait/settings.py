@@ -28,8 +28,13 @@ class GaitConstraints:
     cop_length, cop_width [m]: the COP rectangle, centred under the ankle (paper Fig. 4);
     yaw_moment_ratio [m]: |Mz| ≤ ratio · Fz;
     clearance_min, clearance_max [m]: swing-sole height at mid-step ≥ min, everywhere ≤ max;
+    swing_sole_clearance [m]: every bottom corner of the swing sole ≥ this × 4τ(1 − τ) (the
+    whole sole clears the floor, by half this at τ = 0.15 and 0.85);
     impact_vertical_speed [m/s]: (min, max) of the swing sole's vertical velocity at impact;
-    impact_horizontal_speed_max [m/s]; liftoff_vertical_speed [m/s]: (min, max) at τ = 0;
+    impact_horizontal_speed_max [m/s]; impact_angular_speed_max [rad/s]: the swing foot's
+    angular speed just before impact (the paper's "healthier for the device" strike; 0.25 m/s
+    and 0.1 rad/s are what FROST gaits of this robot land with);
+    liftoff_vertical_speed [m/s]: (min, max) at τ = 0;
     liftoff_horizontal_speed_max [m/s]; pelvis_roll_max, pelvis_pitch_max, pelvis_yaw_max [rad];
     joint_range_margin [rad]: kept from the model's joint limits.
     """
@@ -44,11 +49,13 @@ class GaitConstraints:
     yaw_moment_ratio: float = 0.02
     clearance_min: float = 0.065
     clearance_max: float = 0.10
-    impact_vertical_speed: tuple[float, float] = (-0.8, -0.1)
+    swing_sole_clearance: float = 0.03
+    impact_vertical_speed: tuple[float, float] = (-0.25, -0.05)
     impact_horizontal_speed_max: float = 0.1
+    impact_angular_speed_max: float = 0.1
     liftoff_vertical_speed: tuple[float, float] = (0.0, 0.8)
     liftoff_horizontal_speed_max: float = 0.2
-    pelvis_roll_max: float = 0.2617993877991494  # 15°
+    pelvis_roll_max: float = 0.08726646259971647  # 5°
     pelvis_pitch_max: float = 0.3490658503988659  # 20°
     pelvis_yaw_max: float = 0.2617993877991494  # 15°
     joint_range_margin: float = 0.01
@@ -70,7 +77,9 @@ class Transcription:
     (0 silent … 5 one line per iteration); hybrid_form: 'symmetric_one_domain' or 'two_domain';
     base_orientation_weight [N²·m²/rad²]: adds ``weight · ∫ (roll² + pitch² + yaw²) dt`` to the
     cost, so the optimiser does not buy torque savings with a swaying pelvis (the ankle
-    controller tracks the pelvis orientation of the gait); constraint_backoff [-]: fraction by
+    controller tracks the pelvis orientation of the gait); jerk_weight [N²·m²·s⁶/rad²]: adds
+    ``weight · ∫ ‖d³q/dt³‖² dt`` over the 12 joints (smooth joint motion for the user and the
+    drives; the joints are Bezier polynomials, so their jerk is exact); constraint_backoff [-]: fraction by
     which inequality limits are tightened at the collocation points, so that they still hold
     between points (``exostab gait check`` verifies the nominal limits on a dense resampling);
     expand: let CasADi expand the NLP to scalar expressions: iterations about 5× faster, but
@@ -87,6 +96,7 @@ class Transcription:
     print_level: int = 5
     hybrid_form: str = "symmetric_one_domain"
     base_orientation_weight: float = 1.0e5
+    jerk_weight: float = 0.05
     constraint_backoff: float = 0.05
     expand: bool = False
 
@@ -129,8 +139,10 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "yaw_moment_ratio": (0.0, 1.0),
     "clearance_min": (0.0, 0.5),
     "clearance_max": (0.0, 1.0),
+    "swing_sole_clearance": (0.0, 0.5),
     "impact_vertical_speed": (-10.0, 10.0),
     "impact_horizontal_speed_max": (0.0, 10.0),
+    "impact_angular_speed_max": (0.0, 100.0),
     "liftoff_vertical_speed": (-10.0, 10.0),
     "liftoff_horizontal_speed_max": (0.0, 10.0),
     "pelvis_roll_max": (0.0, _HALF_TURN),
@@ -142,6 +154,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "tolerance": (0.0, 1.0),
     "print_level": (0, 12),
     "base_orientation_weight": (0.0, 1.0e12),
+    "jerk_weight": (0.0, 1.0e12),
 }
 """Inclusive bounds of the settings a TOML file may give (``step_duration`` must also be > 0:
 a zero-length step reached CasADi as a division by zero)."""
@@ -176,6 +189,7 @@ def backed_off(constraints: GaitConstraints, fraction: float) -> GaitConstraints
         clearance_max=constraints.clearance_max - fraction * clearance_span / 2,
         impact_vertical_speed=(low + fraction * span / 2, high - fraction * span / 2),
         impact_horizontal_speed_max=constraints.impact_horizontal_speed_max * keep,
+        impact_angular_speed_max=constraints.impact_angular_speed_max * keep,
         liftoff_vertical_speed=(lift_low + fraction * lift_span / 2, lift_high - fraction * lift_span / 2),
         liftoff_horizontal_speed_max=constraints.liftoff_horizontal_speed_max * keep,
         pelvis_roll_max=constraints.pelvis_roll_max * keep,
@@ -184,9 +198,18 @@ def backed_off(constraints: GaitConstraints, fraction: float) -> GaitConstraints
     )
 
 
+LEGACY_UNCONSTRAINED: dict[str, float] = {"impact_angular_speed_max": math.inf, "swing_sole_clearance": 0.0}
+"""Limits added after gait files were first written: a gait file's ``constraints`` table
+without them was solved without them, so reading it back leaves them unconstrained (checking
+such a gait against today's default would report a limit it was never asked to meet)."""
+
+
 def constraints_from_dict(table: dict[str, Any]) -> GaitConstraints:
-    """:class:`GaitConstraints` from a plain table (e.g. a gait file's ``constraints``)."""
-    return _coerce(GaitConstraints, table, "constraints")
+    """:class:`GaitConstraints` from a gait file's ``constraints`` table (limits the table
+    predates: :data:`LEGACY_UNCONSTRAINED`)."""
+    constraints = _coerce(GaitConstraints, table, "constraints")
+    missing = {name: value for name, value in LEGACY_UNCONSTRAINED.items() if name not in table}
+    return dataclasses.replace(constraints, **missing) if missing else constraints
 
 
 def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcription]:

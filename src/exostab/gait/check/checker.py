@@ -3,6 +3,9 @@ periodicity and the initial state (:func:`check_gait`); and the nominal COP enve
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 
 from exostab.errors import ConfigError
@@ -43,6 +46,36 @@ def resolve_constraints(gait: Gait, constraints: GaitConstraints | None) -> Gait
     return GaitConstraints()
 
 
+def optimiser_points(gait: Gait) -> tuple[int, float] | None:
+    """(points per step, constraint back-off) of the collocation that made ``gait``, from its
+    ``solver.transcription`` record; None when the gait does not say (e.g. a FROST import)."""
+    transcription = (gait.solver or {}).get("transcription")
+    if not isinstance(transcription, dict):
+        return None
+    try:
+        intervals = int(transcription["intervals"])
+        backoff = float(transcription.get("constraint_backoff", 0.0))
+        collocation = transcription.get("collocation", "hermite_simpson")
+    except (KeyError, TypeError, ValueError):
+        return None
+    points = 2 * intervals + 1 if collocation == "hermite_simpson" else intervals + 1
+    return (points, backoff) if 3 <= points <= 10_000 and 0.0 <= backoff < 0.5 else None
+
+
+def _mark_active(items: list[CheckItem], at_points: list[CheckItem]) -> list[CheckItem]:
+    """Each inequality marked active when, at the optimiser's points, its margin is within
+    0.5 % of its scale of the margin the optimiser enforced there."""
+    node_margin = {(item.name, item.domain): item.margin for item in at_points}
+    marked = []
+    for item in items:
+        key = (item.name, item.domain)
+        if math.isfinite(item.enforced) and item.scale > 0 and key in node_margin:
+            active = node_margin[key] <= item.enforced + 0.005 * item.scale
+            item = dataclasses.replace(item, active=bool(active))
+        marked.append(item)
+    return marked
+
+
 def check_gait(
     gait: Gait,
     description: ExoDescription,
@@ -81,7 +114,10 @@ def check_gait(
     machine.kinematics(qpos_initial)
     transform_initial_stance = machine.transform_site_to_world(domains[0].stance)
 
+    optimiser = optimiser_points(gait)
+    backoff = optimiser[1] if optimiser else math.nan
     items: list[CheckItem] = []
+    at_points: list[CheckItem] = []
     sampled: list[DomainSamples] = []
     transform_stance = transform_initial_stance
     for domain in domains:
@@ -89,7 +125,14 @@ def check_gait(
             machine, domain, transform_stance, samples, tolerances.finite_difference_step
         )
         sampled.append(samples_domain)
-        items += domain_items(machine, gait, domain, samples_domain, constraints, tolerances)
+        domain_checks = domain_items(machine, gait, domain, samples_domain, constraints, tolerances, backoff)
+        if optimiser:
+            # The same items at the optimiser's own points: which limits the optimum presses.
+            points = sample_domain(
+                machine, domain, transform_stance, optimiser[0], tolerances.finite_difference_step
+            )
+            at_points += domain_items(machine, gait, domain, points, constraints, tolerances, backoff)
+        items += _mark_active(domain_checks, at_points)
         machine.kinematics(samples_domain.qpos[-1])
         transform_stance = machine.transform_site_to_world(OTHER_SIDE[domain.stance])
 
@@ -158,6 +201,7 @@ def check_gait(
             f"x {envelope.fraction[0]:.3f} (x in [{envelope.x_range[0] * 1e3:.1f}, "
             f"{envelope.x_range[1] * 1e3:.1f}] mm), y {envelope.fraction[1]:.3f}; "
             "the COP filter's window must contain it",
+            scale=1.0,
         )
     )
     return GaitCheckReport(

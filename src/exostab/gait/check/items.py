@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -18,28 +19,64 @@ from exostab.model.rotations import rotation_angle, rotation_from_rpy, rpy_from_
 
 
 def upper_item(
-    name: str, value: float, limit: float, unit: str, domain: str = "", detail: str = ""
+    name: str,
+    value: float,
+    limit: float,
+    unit: str,
+    domain: str = "",
+    detail: str = "",
+    *,
+    scale: float = math.nan,
+    enforced: float = math.nan,
 ) -> CheckItem:
     margin = limit - value
-    return CheckItem(name, float(value), float(limit), float(margin), bool(margin >= 0), unit, domain, detail)
+    return CheckItem(
+        name, float(value), float(limit), float(margin), bool(margin >= 0), unit, domain, detail,
+        float(scale), float(enforced),
+    )  # fmt: skip
 
 
 def lower_item(
-    name: str, value: float, limit: float, unit: str, domain: str = "", detail: str = "", strict: bool = False
+    name: str,
+    value: float,
+    limit: float,
+    unit: str,
+    domain: str = "",
+    detail: str = "",
+    strict: bool = False,
+    *,
+    scale: float = math.nan,
+    enforced: float = math.nan,
 ) -> CheckItem:
     margin = value - limit
     passed = margin > 0 if strict else margin >= 0
-    return CheckItem(name, float(value), float(limit), float(margin), bool(passed), unit, domain, detail)
+    return CheckItem(
+        name, float(value), float(limit), float(margin), bool(passed), unit, domain, detail,
+        float(scale), float(enforced),
+    )  # fmt: skip
 
 
 def range_item(
-    name: str, value: float, bounds: tuple[float, float], unit: str, domain: str = "", detail: str = ""
+    name: str,
+    value: float,
+    bounds: tuple[float, float],
+    unit: str,
+    domain: str = "",
+    detail: str = "",
+    *,
+    backoff: float = math.nan,
 ) -> CheckItem:
+    """A two-sided limit; scale is half the span (the optimiser's back-off tightens each end
+    by ``backoff`` × that)."""
     low, high = bounds
     margin = min(value - low, high - value)
     limit = low if value - low < high - value else high
     detail = detail or f"range [{low:.4g}, {high:.4g}]"
-    return CheckItem(name, float(value), float(limit), float(margin), bool(margin >= 0), unit, domain, detail)
+    half = (high - low) / 2
+    return CheckItem(
+        name, float(value), float(limit), float(margin), bool(margin >= 0), unit, domain, detail,
+        float(half), float(backoff * half),
+    )  # fmt: skip
 
 
 def worst(values: np.ndarray, tau: np.ndarray, names: Sequence[str] | None = None) -> tuple[float, str]:
@@ -73,9 +110,10 @@ def velocity_difference(qvel_a: np.ndarray, qvel_b: np.ndarray, names: Sequence[
 
 
 def sole_velocity(machine: Machine, qpos: np.ndarray, qvel: np.ndarray, side: str) -> np.ndarray:
+    """Linear [m/s] and angular [rad/s] velocity (6,) of the ``side`` sole, world frame."""
     machine.data.qpos[:] = qpos
     mujoco.mj_fwdPosition(machine.model, machine.data)
-    return site_jacobian(machine.model, machine.data, machine.site[side])[:3] @ qvel
+    return site_jacobian(machine.model, machine.data, machine.site[side]) @ qvel
 
 
 def domain_items(
@@ -85,8 +123,18 @@ def domain_items(
     samples: DomainSamples,
     constraints: GaitConstraints,
     tolerances: CheckTolerances,
+    backoff: float = math.nan,
 ) -> list[CheckItem]:
+    """The items of one domain; backoff: the optimiser's constraint back-off (NaN: unknown),
+    which gives each inequality's enforced margin."""
     description = machine.description
+
+    def upper(name: str, value: float, limit: float, unit: str, detail: str = "") -> CheckItem:
+        # An upper limit the optimiser tightened by the back-off.
+        return upper_item(
+            name, value, limit, unit, domain.name, detail, scale=limit, enforced=backoff * limit
+        )
+
     names = description.joint_names
     tau, name = samples.tau, domain.name
     stance, swing = domain.stance, OTHER_SIDE[domain.stance]
@@ -132,7 +180,7 @@ def domain_items(
 
     torque_limits = np.array([joint.torque_limit for joint in description.joints])
     value, where = worst(np.abs(samples.torques) / torque_limits, tau, names)
-    items.append(upper_item("torque", value, 1.0, "-", name, f"|u|/limit, {where}"))
+    items.append(upper("torque", value, 1.0, "-", f"|u|/limit, {where}"))
 
     force, moment = samples.wrench_in_sole[:, :3], samples.wrench_in_sole[:, 3:]
     normal = force[:, 2]
@@ -141,28 +189,30 @@ def domain_items(
     offset = np.abs(samples.cop_in_sole - centre)
     offset[~loaded] = np.inf
     value, where = worst(offset[:, 0], tau)
-    items.append(
-        upper_item("cop_x", value, constraints.cop_length / 2, "m", name, f"|COP_x − ankle|, {where}")
-    )
+    items.append(upper("cop_x", value, constraints.cop_length / 2, "m", f"|COP_x − ankle|, {where}"))
     value, where = worst(offset[:, 1], tau)
-    items.append(
-        upper_item("cop_y", value, constraints.cop_width / 2, "m", name, f"|COP_y − ankle|, {where}")
-    )
+    items.append(upper("cop_y", value, constraints.cop_width / 2, "m", f"|COP_y − ankle|, {where}"))
     with np.errstate(divide="ignore", invalid="ignore"):
         friction = np.where(loaded, np.hypot(force[:, 0], force[:, 1]) / normal, np.inf)
         yaw = np.where(loaded, np.abs(moment[:, 2]) / normal, np.inf)
     value, where = worst(friction, tau)
-    items.append(
-        upper_item("friction", value, constraints.friction_coefficient, "-", name, f"|F_t|/F_z, {where}")
-    )
+    items.append(upper("friction", value, constraints.friction_coefficient, "-", f"|F_t|/F_z, {where}"))
     value, where = worst(-normal, tau)
+    minimum = constraints.min_normal_force
     items.append(
-        lower_item("normal_force", -value, constraints.min_normal_force, "N", name, f"min F_z, {where}")
+        lower_item(
+            "normal_force",
+            -value,
+            minimum,
+            "N",
+            name,
+            f"min F_z, {where}",
+            scale=minimum,
+            enforced=minimum * backoff / (1 - backoff),
+        )  # fmt: skip
     )
     value, where = worst(yaw, tau)
-    items.append(
-        upper_item("yaw_moment", value, constraints.yaw_moment_ratio, "m", name, f"|M_z|/F_z, {where}")
-    )
+    items.append(upper("yaw_moment", value, constraints.yaw_moment_ratio, "m", f"|M_z|/F_z, {where}"))
 
     value, where = worst(samples.swing_height, tau)
     items.append(
@@ -173,6 +223,7 @@ def domain_items(
             "m",
             name,
             f"max swing sole height, {where}",
+            backoff=backoff,
         )
     )
     low, high = tolerances.penetration_window
@@ -187,6 +238,22 @@ def domain_items(
                 "m",
                 name,
                 f"lowest point of the swing sole box for τ in ({low}, {high}), {where}",
+            )
+        )
+    if constraints.swing_sole_clearance > 0:
+        interior = (tau > 0) & (tau < 1)
+        floor = constraints.swing_sole_clearance * 4 * tau * (1 - tau)
+        value, where = worst(floor[interior] - samples.swing_lowest[interior], tau[interior])
+        items.append(
+            lower_item(
+                "swing_sole_clearance",
+                -value,
+                -tolerances.penetration,
+                "m",
+                name,
+                f"lowest swing-sole point − {constraints.swing_sole_clearance:g} m × 4τ(1−τ), {where}",
+                scale=constraints.swing_sole_clearance,
+                enforced=tolerances.penetration,
             )
         )
 
@@ -219,30 +286,48 @@ def domain_items(
     velocity_liftoff = sole_velocity(machine, samples.qpos[0], samples.qvel[0], swing)
     items.append(
         range_item(
-            "impact_vertical_speed", velocity_impact[2], constraints.impact_vertical_speed, "m/s", name
+            "impact_vertical_speed",
+            velocity_impact[2],
+            constraints.impact_vertical_speed,
+            "m/s",
+            name,
+            backoff=backoff,
         )
     )
     items.append(
-        upper_item(
+        upper(
             "impact_horizontal_speed",
             float(np.hypot(*velocity_impact[:2])),
             constraints.impact_horizontal_speed_max,
             "m/s",
-            name,
+        )
+    )
+    angular_speed = float(np.linalg.norm(velocity_impact[3:]))
+    items.append(
+        upper(
+            "impact_angular_speed",
+            angular_speed,
+            constraints.impact_angular_speed_max,
+            "rad/s",
+            "swing foot angular speed just before impact",
         )
     )
     items.append(
         range_item(
-            "liftoff_vertical_speed", velocity_liftoff[2], constraints.liftoff_vertical_speed, "m/s", name
+            "liftoff_vertical_speed",
+            velocity_liftoff[2],
+            constraints.liftoff_vertical_speed,
+            "m/s",
+            name,
+            backoff=backoff,
         )
     )
     items.append(
-        upper_item(
+        upper(
             "liftoff_horizontal_speed",
             float(np.hypot(*velocity_liftoff[:2])),
             constraints.liftoff_horizontal_speed_max,
             "m/s",
-            name,
         )
     )
 
@@ -272,10 +357,23 @@ def domain_items(
     ranges = np.array([joint.range for joint in description.joints])
     distance = np.minimum(samples.joint_positions - ranges[:, 0], ranges[:, 1] - samples.joint_positions)
     value, where = worst(-distance, tau, names)
-    items.append(lower_item("joint_range", -value, 0.0, "rad", name, f"min distance to a limit, {where}"))
+    # Scale: half the range of the joint nearest its limit; the optimiser keeps joint_range_margin.
+    nearest = int(np.argmin(np.min(distance, axis=0)))
+    items.append(
+        lower_item(
+            "joint_range",
+            -value,
+            0.0,
+            "rad",
+            name,
+            f"min distance to a limit, {where}",
+            scale=float(np.diff(ranges[nearest])[0] / 2),
+            enforced=constraints.joint_range_margin,
+        )  # fmt: skip
+    )
     velocity_limits = np.array([joint.velocity_limit for joint in description.joints])
     value, where = worst(np.abs(samples.joint_velocities) / velocity_limits, tau, names)
-    items.append(upper_item("joint_velocity", value, 1.0, "-", name, f"|q̇|/limit, {where}"))
+    items.append(upper("joint_velocity", value, 1.0, "-", f"|q̇|/limit, {where}"))
     for index, (label, limit) in enumerate(
         (
             ("pelvis_roll", constraints.pelvis_roll_max),
@@ -284,5 +382,5 @@ def domain_items(
         )
     ):
         value, where = worst(np.abs(samples.base_rpy[:, index]), tau)
-        items.append(upper_item(label, value, limit, "rad", name, where))
+        items.append(upper(label, value, limit, "rad", where))
     return items

@@ -3,6 +3,7 @@ domain, and the report that collects them (see :mod:`exostab.gait.check`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +49,12 @@ class CheckItem:
     """One verified quantity: value and limit in ``unit``; margin > 0 means satisfied.
 
     domain: the domain it was measured on ('' for whole-gait items); detail: where the worst
-    case is (joint, τ) or the raw numbers behind the value.
+    case is (joint, τ) or the raw numbers behind the value. For the inequalities of
+    :class:`~exostab.gait.settings.GaitConstraints` also: scale, the size of the limit that
+    :attr:`relative_margin` is a fraction of (the limit, or half the span of a range; NaN for
+    the checker's own tolerances); enforced, the margin the optimiser kept at its collocation
+    points (the constraint back-off; NaN if it imposed none); active, whether the optimum sits
+    on that enforced limit at the points (None when unknown, e.g. a FROST import).
     """
 
     name: str
@@ -59,6 +65,14 @@ class CheckItem:
     unit: str
     domain: str = ""
     detail: str = ""
+    scale: float = math.nan
+    enforced: float = math.nan
+    active: bool | None = None
+
+    @property
+    def relative_margin(self) -> float:
+        """margin / scale (NaN for a tolerance item)."""
+        return self.margin / self.scale if self.scale > 0 else math.nan
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +137,13 @@ class GaitCheckReport:
     def passed(self) -> bool:
         """Every item satisfied."""
         return all(item.passed for item in self.items)
+
+    def thin_margins(self, fraction: float = 0.05) -> tuple[CheckItem, ...]:
+        """Inequalities not active at the optimum whose margin is under ``fraction`` of their
+        scale (a shipped gait keeps ≥ 5 % on every inequality the optimiser is not pressing)."""
+        return tuple(
+            item for item in self.items if item.active is not True and item.relative_margin < fraction
+        )
 
     def item(self, name: str, domain: str | None = None) -> CheckItem:
         """The first item called ``name`` (on ``domain`` if given); KeyError if none."""

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 from exostab.gait.check.report import GaitCheckReport
 
 
 def format_report(report: GaitCheckReport) -> str:
-    """A plain-text table of the items (name, domain, value, limit, margin, unit, ok)."""
-    header = ("item", "domain", "value", "limit", "margin", "unit", "ok")
+    """A plain-text table of the items (name, domain, value, limit, margin, margin as a % of
+    the limit's scale, unit, whether the optimum presses the limit, ok)."""
+    header = ("item", "domain", "value", "limit", "margin", "margin %", "unit", "active", "ok")
     rows = [
         (
             item.name,
@@ -15,7 +18,9 @@ def format_report(report: GaitCheckReport) -> str:
             f"{item.value:.4g}",
             f"{item.limit:.4g}",
             f"{item.margin:.3g}",
+            f"{100 * item.relative_margin:.1f}" if math.isfinite(item.relative_margin) else "-",
             item.unit,
+            {True: "yes", False: "no", None: "-"}[item.active],
             "ok" if item.passed else "FAIL",
         )
         for item in report.items
@@ -34,6 +39,11 @@ def format_report(report: GaitCheckReport) -> str:
     lines.append(
         f"{verdict}; cycle-closing reset shifted the base by "
         f"({report.step_shift[0]:.4f}, {report.step_shift[1]:.4f}) m"
+    )
+    thin = report.thin_margins()
+    lines.append(
+        "inequalities not active at the optimum with under 5 % margin: "
+        + (", ".join(f"{item.name} ({100 * item.relative_margin:.1f} %)" for item in thin) or "none")
     )
     if not report.model_matches:
         lines.append("note: the gait was made for a different model (content hash differs)")

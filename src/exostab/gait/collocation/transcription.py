@@ -51,15 +51,15 @@ def quadrature_weights(transcription: Transcription, duration: float) -> np.ndar
     return weights
 
 
-def basis_matrices(degree: int, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(M+1, P) matrices B, B', B'' with ``Bezier(α, τ_k) = (α @ B)[:, k]`` and likewise for the
-    first and second derivatives with respect to τ."""
+def basis_matrices(degree: int, tau: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(M+1, P) matrices of the Bezier basis and its first three τ-derivatives at ``tau``:
+    ``Bezier(α, τ_k) = (α @ B[0])[:, k]``, and ``(α @ B[n])[:, k]`` is the n-th derivative."""
     identity = np.eye(degree + 1)
     return tuple(
         np.array(
             [bezier_derivative(identity, t, order=order) if order else bezier(identity, t) for t in tau]
         ).T
-        for order in range(3)
+        for order in range(4)
     )
 
 
@@ -71,6 +71,7 @@ POINT_OUTPUTS: tuple[tuple[str, int], ...] = (
     ("cop", 4),  # the COP rectangle's four sides, multiplied through by F_z, / (m g) [m]
     ("yaw_moment", 2),  # ±M_z − ratio · F_z, / (m g) [m]
     ("swing_height", 1),  # swing sole origin z [m], world
+    ("swing_corners", 4),  # z of the swing sole's four bottom corners [m], world
     ("swing_velocity", 3),  # swing sole origin velocity [m/s], world
 )
 """Rows of the per-point function's output, in order: name and size."""
@@ -88,7 +89,7 @@ POINT_LAYOUT: dict[str, slice] = _layout(POINT_OUTPUTS)
 """Name → rows of the per-point function's output (see :data:`POINT_OUTPUTS`)."""
 
 POINT_SIZE = sum(size for _, size in POINT_OUTPUTS)
-"""Rows of the per-point function's output (36)."""
+"""Rows of the per-point function's output (40)."""
 
 POINT_MAP = "serial"
 """How the per-point function is mapped over the points: one ``serial`` map node (its
@@ -153,6 +154,9 @@ def point_function(
     )
     swing_position = dynamics.sole_position[swing](x)
     swing_velocity = cs.jtimes(swing_position, x, xd)
+    half = dynamics.description.foot(swing).sole_half_extent_in_foot
+    corners_in_sole = np.array([[sx * half[0], sy * half[1], 0.0] for sx in (-1, 1) for sy in (-1, 1)]).T
+    swing_corners = (swing_position + dynamics.sole_rotation[swing](x) @ corners_in_sole)[2, :].T
     rows = {
         "dynamics": dynamics_residual,
         "contact_acceleration": contact_acceleration,
@@ -161,6 +165,7 @@ def point_function(
         "cop": cop / force_scale,
         "yaw_moment": yaw_moment / force_scale,
         "swing_height": swing_position[2],
+        "swing_corners": swing_corners,
         "swing_velocity": swing_velocity,
     }
     for name, size in POINT_OUTPUTS:
@@ -276,6 +281,11 @@ def build_gait_problem(
         add_rows("yaw_moment", "yaw_moment", slice(None), -np.inf, 0.0)
         interior = slice(1, points - 1)
         add_rows("swing_height", "swing_height", interior, 0.0, constraints.clearance_max)
+        # The whole sole, not only its centre, clears the ground in swing, by a parabola of the
+        # phase (zero at lift-off and strike): a toe or heel grazing a floor a few mm uneven is
+        # what a soft strike is otherwise bought with.
+        corner_floor = constraints.swing_sole_clearance * 4 * tau * (1 - tau)
+        add_rows("swing_height", "swing_corners", interior, np.repeat(corner_floor[interior], 4), np.inf)
         add_rows(
             "clearance", "swing_height", points // 2, constraints.clearance_min, constraints.clearance_max
         )
@@ -357,6 +367,14 @@ def build_gait_problem(
             / force_scale,
         )
         g.add("impact", jacobian_swing @ XD_PLUS)
+        # The landing foot's angular speed just before the impact (a smooth, flat strike).
+        angular_velocity = jacobian_swing[3:, :] @ XD[:, -1]
+        g.add(
+            "impact_velocity",
+            cs.sumsqr(angular_velocity),
+            -np.inf,
+            constraints.impact_angular_speed_max**2,
+        )
         mu = constraints.friction_coefficient
         g.add("impact", IMPULSE[2], 0.0, np.inf)
         g.add("impact", IMPULSE[0] ** 2 + IMPULSE[1] ** 2 - mu**2 * IMPULSE[2] ** 2, -np.inf, 0.0)
@@ -385,6 +403,7 @@ def build_gait_problem(
 
     # Cost.
     cost = 0
+    jerk_basis = basis_matrices(transcription.bezier_degree, tau)[3]
     for handle in handles:
         X, U, XDD = handle.x, handle.torque, handle.xdd
         if transcription.cost == "torque_squared":
@@ -394,6 +413,9 @@ def build_gait_problem(
         else:
             integrand = cs.sum1(XDD[6:, :] ** 2)
         integrand = integrand + transcription.base_orientation_weight * cs.sum1(X[3:6, :] ** 2)
+        if transcription.jerk_weight:
+            jerk = handle.alpha @ jerk_basis / duration**3
+            integrand = integrand + transcription.jerk_weight * cs.sum1(jerk**2)
         cost = cost + integrand @ weights
 
     problem = GaitProblem(
