@@ -11,8 +11,9 @@ import pytest
 
 from exostab.cli.main import main
 from exostab.gait.gait_file import load_gait, save_gait
-from exostab.gait.library import default_gait_path
-from exostab.gait.settings import load_gait_config
+from exostab.gait.check import check_gait
+from exostab.gait.library import default_gait_path, shipped_gait_path
+from exostab.gait.settings import GaitConstraints, load_gait_config
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = ROOT / "configs" / "default_gait.toml"
@@ -38,6 +39,31 @@ def test_shipped_gait_records_how_it_was_made(description):
         k: v for k, v in asdict(transcription).items() if k != "print_level"
     }
     assert gait.solver["success"] and gait.solver["max_violation"] < 1e-6
+
+
+def test_shipped_gait_meets_the_comfort_limits_with_margins(description):
+    """Issue 14's comfort limits, measured by the independent check (not the optimiser): a soft
+    flat strike, a pelvis within ±5°, the whole sole clearing the floor; and every inequality
+    the optimum does not press keeps ≥ 5 % of margin."""
+    report = check_gait(load_gait(default_gait_path(), description.joint_names), description)
+    assert report.passed
+    assert report.item("impact_vertical_speed").value >= -0.25
+    assert report.item("impact_angular_speed").value <= 0.1
+    assert report.item("pelvis_roll").value <= np.radians(5.0)
+    assert report.item("swing_sole_clearance").passed
+    assert report.thin_margins() == ()
+    assert all(item.active is not None for item in report.items if item.scale > 0 and item.enforced >= 0)
+
+
+def test_the_paper_gait_fails_the_comfort_limits(description):
+    """The check can fail: the gait made before the comfort limits, held to today's defaults,
+    lands too hard, rotates its foot and rolls its pelvis too far."""
+    paper = load_gait(shipped_gait_path("paper"), description.joint_names)
+    report = check_gait(paper, description, constraints=GaitConstraints())
+    failing = {item.name for item in report.items if not item.passed}
+    assert {"impact_vertical_speed", "impact_angular_speed", "pelvis_roll"} <= failing
+    # Read with its own (recorded) limits it passes: limits it predates are not imposed on it.
+    assert check_gait(paper, description).passed
 
 
 @pytest.mark.slow  # the full IPOPT solve of the shipped gait

@@ -403,10 +403,10 @@ def tilting_platform(context: ExperimentContext) -> ExperimentOutcome:
 def _compare(context: ExperimentContext, profile: str, seeds: int, steps: int):
     from exostab.experiments.walking import compare_walks, write_compare_figures
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import default_gait_path
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
     from exostab.sim.reality_gap import load_reality_gap
 
-    gait = load_gait(default_gait_path(), context.description.joint_names)
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), context.description.joint_names)
     result = compare_walks(
         context.description,
         gait,

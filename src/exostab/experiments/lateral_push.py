@@ -54,13 +54,13 @@ def push_trial(
     """Walk ``steps`` steps of the shipped gait with ``config`` under ``push`` (profile, seed);
     a walk that stops short of ``steps`` counts as a fall."""
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import default_gait_path
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
     from exostab.model.description import load_description
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     description = load_description("atalante_loaded")
-    gait = load_gait(default_gait_path(), description.joint_names)
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
     result = simulate_walk(
         description,
         gait,

@@ -37,6 +37,7 @@ from exostab.control.controller import ControllerConfig
 from exostab.control.impact_detector import ImpactDetectorConfig
 from exostab.errors import ConfigError
 from exostab.figures import pyplot, save_figure
+from exostab.gait.library import EXPERIMENT_GAIT
 from exostab.sim.reality_gap import FIXED_ONE_TICK_DELAY, RealityGap, ideal_with, load_reality_gap, sample_gap
 
 HELD_OUT_GAITS = ("two_domain", "long_step", "short_step", "slow", "fast", "narrow", "frost_like", "patient")
@@ -51,14 +52,15 @@ TIME_BASED_SWITCHING = ImpactDetectorConfig(threshold=math.inf, min_phase=1.0, m
 class Scenario:
     """One walking situation.
 
-    gait: gait file path or 'default'; model: the model the gait and the controller are for;
+    gait: gait file path or a shipped gait's name (default :data:`EXPERIMENT_GAIT`);
+    model: the model the gait and the controller are for;
     plant: the simulated model (None: ``model``); profile: reality gap (built-in name, TOML
     path or a :class:`~exostab.sim.reality_gap.RealityGap`); time_switching: legs swap at τ = 1
     (no load-cell impact detection), for both variants; group: the table section.
     """
 
     name: str
-    gait: str = "default"
+    gait: str = EXPERIMENT_GAIT
     model: str = "atalante_loaded"
     plant: str | None = None
     profile: str | RealityGap = "ideal"
@@ -125,6 +127,10 @@ def held_out_scenarios(gait_dir: Path, profiles: Sequence[str] = ("ideal", "hard
     scenarios = []
     for profile in profiles:
         scenarios.append(Scenario(f"default / {profile}", profile=profile, group=profile))
+        # The comfort default gait (issue 14) is held out too: the controller predates it.
+        scenarios.append(
+            Scenario(f"comfort default / {profile}", gait="default", profile=profile, group=profile)
+        )
         for name in HELD_OUT_GAITS:
             model = PATIENT_MODEL if name == "patient" else "atalante_loaded"
             path = str(gait_dir / f"{name}.json")

@@ -20,6 +20,11 @@ SHIPPED_GAITS: dict[str, str] = {
 }
 """Gait names a ``--gait`` option accepts besides a file path, and their files."""
 
+EXPERIMENT_GAIT = "paper"
+"""The gait of the paper reproduction (``exostab experiment``): the one the ankle controller
+was tuned on and docs/experiments.md was measured with; the comfort default is one of the
+held-out gaits of ``exostab experiment held-out``."""
+
 
 def default_gait_path() -> Path:
     """Path of the shipped default gait file."""
