@@ -19,8 +19,11 @@ def test_scenario_sets_are_well_formed(tmp_path):
     scenarios = held_out_scenarios(tmp_path)
     names = [s.name for s in scenarios]
     assert len(names) == len(set(names))
-    # Every held-out gait in both profiles, plus the two cross-user pairs per profile.
-    assert len(scenarios) == 2 * (1 + len(HELD_OUT_GAITS) + 2)
+    # The tuned (paper) gait, the comfort default and every held-out gait in both profiles,
+    # plus the two cross-user pairs per profile.
+    assert len(scenarios) == 2 * (2 + len(HELD_OUT_GAITS) + 2)
+    assert {s.gait for s in scenarios if s.name.startswith("default /")} == {"paper"}
+    assert {s.gait for s in scenarios if s.name.startswith("comfort default /")} == {"default"}
     imperfections = imperfection_scenarios()
     names = {getattr(s.profile, "name", s.profile) for s in imperfections}
     assert names == {"ideal", "terrain", "delay_1tick", "flexibility", "imperfections"}
