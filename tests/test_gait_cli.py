@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from exostab.cli.main import main
-from exostab.gait.gait_file import load_gait, save_gait
 from exostab.gait.check import check_gait
+from exostab.gait.gait_file import load_gait, save_gait
 from exostab.gait.library import default_gait_path, shipped_gait_path
 from exostab.gait.settings import GaitConstraints, load_gait_config
 
