@@ -8,14 +8,21 @@ The same :class:`GaitConstraints` are what ``exostab gait check`` verifies a gai
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from exostab.config_tables import override_dataclass
 from exostab.errors import ConfigError
 from exostab.user_files import load_toml
+
+if TYPE_CHECKING:
+    from exostab.model.description import Foot
 
 
 @dataclass(frozen=True)
@@ -25,7 +32,9 @@ class GaitConstraints:
     step_duration [s]; step_length, step_width [m] (stance-to-swing sole origin at impact,
     along and across the walking direction); friction_coefficient μ [-] (Fx² + Fy² ≤ μ² Fz²);
     min_normal_force [N] (Fz ≥ it: the paper's Fz > 0 with a margin);
-    cop_length, cop_width [m]: the COP rectangle, centred under the ankle (paper Fig. 4);
+    cop_length, cop_width [m]: the COP rectangle, centred at ``cop_center``: 'ankle' (under the
+    ankle, paper Fig. 4; the default) or 'sole' (the sole box's centre, e.g. FROST's "within 80 %
+    of the sole"), see :func:`cop_centre_in_sole`;
     yaw_moment_ratio [m]: |Mz| ≤ ratio · Fz;
     clearance_min, clearance_max [m]: swing-sole height at mid-step ≥ min, everywhere ≤ max;
     swing_sole_clearance [m]: every bottom corner of the swing sole ≥ this × 4τ(1 − τ) (the
@@ -59,6 +68,25 @@ class GaitConstraints:
     pelvis_pitch_max: float = 0.3490658503988659  # 20°
     pelvis_yaw_max: float = 0.2617993877991494  # 15°
     joint_range_margin: float = 0.01
+    cop_center: str = "ankle"
+
+    def __post_init__(self) -> None:
+        if self.cop_center not in COP_CENTERS:
+            raise ConfigError(
+                f"constraints.cop_center: expected one of {', '.join(COP_CENTERS)}, got {self.cop_center!r}"
+            )
+
+
+COP_CENTERS = ("ankle", "sole")
+"""Where the COP rectangle of :class:`GaitConstraints` is centred (:func:`cop_centre_in_sole`)."""
+
+
+def cop_centre_in_sole(constraints: GaitConstraints, foot: Foot) -> np.ndarray:
+    """Centre (x, y) [m] of the COP rectangle in ``foot``'s sole frame: the ankle
+    (``foot.position_ankle_in_sole``) or the sole box's centre (the sole frame's origin)."""
+    if constraints.cop_center == "sole":
+        return np.zeros(2)
+    return np.asarray(foot.position_ankle_in_sole[:2], dtype=float).copy()
 
 
 COSTS = ("torque_squared", "normalized_torque_squared", "joint_acceleration_squared")
@@ -225,3 +253,30 @@ def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcri
         _coerce(GaitConstraints, data.get("constraints", {}), "constraints"),
         _coerce(Transcription, data.get("transcription", {}), "transcription"),
     )
+
+
+HASH_OMITTED_AT: dict[str, Any] = {"cop_center": "ankle"}
+"""Settings left out of :func:`config_hash` when they have this value: options added after
+gaits were made, whose value here leaves the problem as it was (so the hash stays too)."""
+
+HASH_IGNORED = ("print_level",)
+"""Transcription settings that do not shape the gait (IPOPT's log verbosity)."""
+
+
+def config_hash(constraints: GaitConstraints, transcription: Transcription) -> str:
+    """SHA-256 of the resolved settings: the canonical JSON (keys sorted, floats to 12
+    significant digits, as the model's content hash) of every constraint and transcription
+    field, without :data:`HASH_IGNORED` and the :data:`HASH_OMITTED_AT` values. Two gaits with
+    the same config hash and model hash were made from the same problem."""
+    document: dict[str, dict[str, Any]] = {}
+    for section, settings in (("constraints", constraints), ("transcription", transcription)):
+        fields = {}
+        for key, value in dataclasses.asdict(settings).items():
+            if key in HASH_IGNORED or (key in HASH_OMITTED_AT and value == HASH_OMITTED_AT[key]):
+                continue
+            fields[key] = [float(f"{v:.12g}") for v in value] if isinstance(value, tuple) else value
+            if isinstance(value, float):
+                fields[key] = float(f"{value:.12g}")
+        document[section] = fields
+    canonical = json.dumps(document, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()

@@ -59,8 +59,9 @@ checker's own tolerances of :class:`CheckTolerances`:
   stance foot sliding or tilting) is much larger.
 - ``stance_sole_height``, ``stance_sole_tilt``: the stance sole at τ = 0 is on the ground
   (|z| ≤ 1 mm) and flat (≤ 0.01 rad).
-- ``torque``: max |u_i| / limit_i ≤ 1. ``cop_x``, ``cop_y``: max |COP − ankle| along x and y
-  ≤ half of ``cop_length`` / ``cop_width`` (rectangle centred at ``position_ankle_in_sole``).
+- ``torque``: max |u_i| / limit_i ≤ 1. ``cop_x``, ``cop_y``: max |COP − centre| along x and y
+  ≤ half of ``cop_length`` / ``cop_width`` (rectangle centred at the constraints' ``cop_center``:
+  ``position_ankle_in_sole`` for 'ankle', the sole box's centre for 'sole').
   ``friction``: max |F_t| / F_z ≤ μ. ``normal_force``: min F_z ≥ ``min_normal_force``.
   ``yaw_moment``: max |M_z| / F_z ≤ ``yaw_moment_ratio`` [m].
 - ``cop_envelope`` (whole gait): the nominal COP's largest excursion as a fraction of the sole's

@@ -22,7 +22,7 @@ from exostab.gait.check.resampling import sample_domain
 from exostab.gait.cop_envelope import CopEnvelope, cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait
-from exostab.gait.settings import GaitConstraints, constraints_from_dict
+from exostab.gait.settings import GaitConstraints, constraints_from_dict, cop_centre_in_sole
 from exostab.model.description import ExoDescription
 from exostab.model.symmetry import mirror_qpos, mirror_qvel
 
@@ -213,7 +213,7 @@ def check_gait(
         joint_ranges=np.array([joint.range for joint in description.joints]),
         torque_limits=np.array([joint.torque_limit for joint in description.joints]),
         velocity_limits=np.array([joint.velocity_limit for joint in description.joints]),
-        cop_centre=foot.position_ankle_in_sole[:2].copy(),
+        cop_centre=cop_centre_in_sole(constraints, foot),
         sole_half_extent=foot.sole_half_extent_in_foot[:2].copy(),
         step_shift=step_shift,
         hybrid_form=gait.hybrid_form,

@@ -13,7 +13,7 @@ from exostab.gait.bezier import bezier
 from exostab.gait.check.machine import Machine, site_jacobian
 from exostab.gait.check.report import OTHER_SIDE, CheckItem, CheckTolerances, DomainSamples
 from exostab.gait.gait_file import Gait, GaitDomain
-from exostab.gait.settings import GaitConstraints
+from exostab.gait.settings import GaitConstraints, cop_centre_in_sole
 from exostab.model.description import quat_to_matrix
 from exostab.model.rotations import rotation_angle, rotation_from_rpy, rpy_from_rotation
 
@@ -185,13 +185,14 @@ def domain_items(
     force, moment = samples.wrench_in_sole[:, :3], samples.wrench_in_sole[:, 3:]
     normal = force[:, 2]
     loaded = normal > 0
-    centre = description.foot(stance).position_ankle_in_sole[:2]
+    centre = cop_centre_in_sole(constraints, description.foot(stance))
     offset = np.abs(samples.cop_in_sole - centre)
     offset[~loaded] = np.inf
     value, where = worst(offset[:, 0], tau)
-    items.append(upper("cop_x", value, constraints.cop_length / 2, "m", f"|COP_x − ankle|, {where}"))
+    where_centre = f"centre ({constraints.cop_center})"
+    items.append(upper("cop_x", value, constraints.cop_length / 2, "m", f"|COP_x − {where_centre}|, {where}"))
     value, where = worst(offset[:, 1], tau)
-    items.append(upper("cop_y", value, constraints.cop_width / 2, "m", f"|COP_y − ankle|, {where}"))
+    items.append(upper("cop_y", value, constraints.cop_width / 2, "m", f"|COP_y − {where_centre}|, {where}"))
     with np.errstate(divide="ignore", invalid="ignore"):
         friction = np.where(loaded, np.hypot(force[:, 0], force[:, 1]) / normal, np.inf)
         yaw = np.where(loaded, np.abs(moment[:, 2]) / normal, np.inf)

@@ -80,7 +80,7 @@ def plot_gait_check(report: GaitCheckReport, out_dir: str | Path) -> list[Path]:
             markersize=2,
             label=f"COP ({samples.name})",
         )
-    axis.plot(centre[1], centre[0], "k+", label="ankle")
+    axis.plot(centre[1], centre[0], "k+", label=f"COP area centre ({report.constraints.cop_center})")
     axis.set_xlabel("y in the stance sole frame [m]")
     axis.set_ylabel("x in the stance sole frame [m] (toe up)")
     axis.set_aspect("equal")

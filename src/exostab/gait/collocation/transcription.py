@@ -19,7 +19,7 @@ from exostab.gait.collocation.registries import ConstraintRegistry, VariableRegi
 from exostab.gait.dynamics import FloatingBaseDynamics, build_floating_base_dynamics
 from exostab.gait.gait_file import Gait
 from exostab.gait.hybrid import Domain, symmetric_one_domain, two_domain_cycle
-from exostab.gait.settings import GaitConstraints, Transcription, backed_off
+from exostab.gait.settings import GaitConstraints, Transcription, backed_off, cop_centre_in_sole
 from exostab.model.description import ExoDescription
 from exostab.model.symmetry import joint_relabeling
 
@@ -139,7 +139,7 @@ def point_function(
     mu = constraints.friction_coefficient
     friction_cone = (force[0] ** 2 + force[1] ** 2 - mu**2 * force[2] ** 2) / force_scale
     foot = dynamics.description.foot(stance)
-    centre = foot.position_ankle_in_sole
+    centre = cop_centre_in_sole(constraints, foot)
     half_length, half_width = constraints.cop_length / 2, constraints.cop_width / 2
     # COP = (−My/Fz, Mx/Fz) inside the rectangle, multiplied through by Fz > 0.
     cop = cs.vertcat(
