@@ -1,7 +1,8 @@
-"""``exostab gait optimize|check|import-frost|export-frost``: HZD gaits and FROST interop.
+"""``exostab gait optimize|check|library|import-frost|export-frost``: HZD gaits and FROST interop.
 
 ``optimize`` solves the full-order HZD collocation problem and writes a gait file; ``check``
-verifies a gait independently (MuJoCo inverse dynamics); ``import-frost`` and ``export-frost``
+verifies a gait independently (MuJoCo inverse dynamics); ``library`` solves patient-tailored
+gaits over a grid (:mod:`exostab.gait.tailoring`); ``import-frost`` and ``export-frost``
 convert between gait files and FROST Bezier YAML (AMBER layout).
 :func:`register` adds the commands to the ``exostab`` parser (:mod:`exostab.cli.main`).
 """
@@ -11,10 +12,12 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from exostab import __version__
 from exostab.cli.common import (
+    PATIENT_MODEL,
     add_json,
     add_model_arguments,
     bounded_int,
@@ -22,14 +25,34 @@ from exostab.cli.common import (
     gait_path,
     load_gait_argument,
     model_description,
+    progress_bar,
 )
 from exostab.output_paths import check_output_dir, check_output_file
 
+if TYPE_CHECKING:
+    from exostab.model.description import ExoDescription
+
+
+def _command_line(command: str) -> str:
+    """The command as typed (``exostab gait ...``), or ``exostab gait <command>`` when run
+    otherwise (``python -m``, tests)."""
+    if sys.argv and sys.argv[0].endswith("exostab"):
+        return "exostab " + " ".join(sys.argv[1:])
+    return f"exostab gait {command}"
+
+
+def command_model_record(args: argparse.Namespace, description: ExoDescription) -> dict[str, Any]:
+    """The provenance ``model`` entry of the model the ``--model`` arguments selected."""
+    from exostab.gait.provenance import model_record
+
+    if args.model == PATIENT_MODEL:
+        return model_record(description, args.model, user_mass=args.user_mass, user_height=args.user_height)
+    return model_record(description, args.model)
+
 
 def _cmd_gait_optimize(args: argparse.Namespace) -> int:
-    from dataclasses import asdict
-
     from exostab.gait.gait_file import save_gait
+    from exostab.gait.provenance import gait_provenance
     from exostab.gait.settings import load_gait_config
 
     check_output_file(args.out)
@@ -40,17 +63,15 @@ def _cmd_gait_optimize(args: argparse.Namespace) -> int:
 
         transcription = replace(transcription, print_level=0)
     warm_start = load_gait_argument(args.warm_start, description) if args.warm_start else None
-    provenance = {
-        "command": "exostab " + " ".join(sys.argv[1:])
-        if sys.argv and sys.argv[0].endswith("exostab")
-        else "exostab gait optimize",
-        "config_file": str(args.config) if args.config else None,
-        "constraints": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(constraints).items()},
-        "transcription": asdict(transcription),
-        "warm_start": args.warm_start,
-        "derivatives": args.derivatives,
-        "exostab_version": __version__,
-    }
+    provenance = gait_provenance(
+        command_model_record(args, description),
+        constraints,
+        transcription,
+        _command_line("optimize"),
+        config_file=str(args.config) if args.config else None,
+        warm_start=args.warm_start,
+        derivatives=args.derivatives,
+    )
     # Imported once every input is valid (CasADi and SciPy take ≈ 1 s to load).
     from exostab.gait.collocation import optimize_gait
 
@@ -121,6 +142,150 @@ def _cmd_gait_check(args: argparse.Namespace) -> int:
     return 0 if report.passed else 1
 
 
+DEFAULT_LIBRARY_USERS = "50:1.60,65.8:1.75,90:1.90"
+"""``gait library --users`` default: a light, the reference (145 lb) and a heavy user."""
+
+
+def _number_list(text: str, what: str) -> list[float]:
+    values = []
+    for item in text.split(","):
+        try:
+            value = float(item)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {item.strip()!r} in {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {item.strip()!r} in {text!r}")
+        values.append(value)
+    return values
+
+
+def user_list(text: str) -> tuple[tuple[float, float], ...]:
+    """An argparse ``type``: ``MASS:HEIGHT[,MASS:HEIGHT...]`` in [kg] and [m], each within the
+    patient model's ranges, no user twice."""
+    from exostab.model.patient import HEIGHT_RANGE, MASS_RANGE
+
+    what = "MASS:HEIGHT pairs (kg:m) separated by commas, e.g. 50:1.60,90:1.90"
+    users = []
+    for item in text.split(","):
+        parts = item.split(":")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {item.strip()!r}")
+        mass, height = _number_list(f"{parts[0]},{parts[1]}", what)
+        for label, value, (low, high), unit in (
+            ("mass", mass, MASS_RANGE, "kg"),
+            ("height", height, HEIGHT_RANGE, "m"),
+        ):
+            if not low <= value <= high:
+                raise argparse.ArgumentTypeError(
+                    f"expected a user {label} in [{low:g}, {high:g}] {unit}, "
+                    f"got {value:g} in {item.strip()!r}"
+                )
+        users.append((mass, height))
+    if len(set(users)) != len(users):
+        raise argparse.ArgumentTypeError(f"expected distinct users, got {text!r}")
+    return tuple(users)
+
+
+def _bounded_list(key: str, unit: str) -> Callable[[str], tuple[float, ...]]:
+    """An argparse ``type``: comma-separated distinct numbers within the optimiser config's
+    bounds of ``key`` (:data:`exostab.gait.settings.BOUNDS`; a duration must be > 0)."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        from exostab.gait.settings import BOUNDS
+
+        low, high = BOUNDS[key]
+        positive = key == "step_duration"
+        interval = f"(0, {high:g}]" if positive else f"[{low:g}, {high:g}]"
+        values = _number_list(text, f"numbers in {interval} {unit} separated by commas")
+        for value in values:
+            if not low <= value <= high or (positive and value <= 0):
+                raise argparse.ArgumentTypeError(f"expected numbers in {interval} {unit}, got {value:g}")
+        if len(set(values)) != len(values):
+            raise argparse.ArgumentTypeError(f"expected distinct numbers, got {text!r}")
+        return tuple(values)
+
+    return parse
+
+
+def format_library_table(rows: list[dict[str, Any]]) -> str:
+    """The library's table: one row per grid point (the index's entries)."""
+    header = (
+        f"{'user [kg/m]':>12}{'L [m]':>8}{'T [s]':>7}  {'status':<24}{'iter':>5}{'cost':>11}"
+        f"{'build [s]':>10}{'solve [s]':>10}  file"
+    )
+    lines = [header, "-" * len(header)]
+    for row in rows:
+        cost = f"{row['cost']:.5g}" if row["cost"] is not None else "-"
+        lines.append(
+            f"{row['user_mass']:>6g}/{row['user_height']:<5g}{row['step_length']:>8.3f}"
+            f"{row['step_duration']:>7.2f}  {row['status'][:23]:<24}{row['iterations']:>5}{cost:>11}"
+            f"{row['build_time']:>10.1f}{row['solve_time']:>10.1f}  {row['file'] or '-'}"
+        )
+    return "\n".join(lines)
+
+
+def _cmd_gait_library(args: argparse.Namespace) -> int:
+    from exostab.gait.settings import load_gait_config
+    from exostab.gait.tailoring import LibraryGrid
+
+    out_dir = check_output_dir(args.out)
+    constraints, transcription = load_gait_config(args.config)
+    grid = LibraryGrid(users=args.users, step_lengths=args.step_lengths, step_durations=args.durations)
+    seed = None
+    if args.warm_start != "none":
+        from exostab.gait.gait_file import load_gait
+        from exostab.model.description import load_description
+
+        # Any gait of the 12-joint exoskeleton seeds the first solve (a patient model has the
+        # same joints as atalante_loaded).
+        seed = load_gait(gait_path(args.warm_start), load_description().joint_names)
+    points = grid.points()
+    print(
+        f"gait library: {len(grid.users)} users x {len(grid.step_lengths)} step lengths x "
+        f"{len(grid.step_durations)} durations = {len(points)} gaits on the patient model -> {out_dir}"
+    )
+    bar = progress_bar(len(points), "gait", "gait library")
+
+    def progress(done: int, _total: int, _entry: Any) -> None:
+        bar.update(done - bar.n)
+
+    # Imported once every input is valid (CasADi and SciPy take ≈ 1 s to load).
+    from exostab.gait.tailoring import solve_library
+
+    result = solve_library(
+        grid,
+        out_dir,
+        constraints,
+        transcription,
+        seed,
+        command=_command_line("library"),
+        config_file=str(args.config) if args.config else None,
+        seed_label=None if seed is None else str(gait_path(args.warm_start)),
+        derivatives=args.derivatives,
+        progress=progress,
+    )
+    bar.close()
+    rows = [entry.as_dict() for entry in result.entries]
+    print(format_library_table(rows))
+    failed = len(rows) - result.solved
+    print(
+        f"  {result.solved} of {len(rows)} converged ({failed} failed) in {result.total_time:.1f} s; "
+        f"wrote {result.index}"
+    )
+    if args.json:
+        emit_json(
+            {
+                "out": str(out_dir),
+                "index": str(result.index),
+                "solved": result.solved,
+                "failed": failed,
+                "total_time_s": result.total_time,
+                "entries": rows,
+            }
+        )
+    return 0 if failed == 0 else 1
+
+
 def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
     from exostab.gait.frost import load_frost_yaml
     from exostab.gait.gait_file import save_gait
@@ -152,7 +317,7 @@ def _cmd_gait_export_frost(args: argparse.Namespace) -> int:
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    """Add ``gait optimize|check|import-frost|export-frost`` to the subparsers object ``commands``."""
+    """Add ``gait optimize|check|library|import-frost|export-frost`` to the subparsers object ``commands``."""
     gait = commands.add_parser("gait", help="HZD gait optimisation, checking and FROST interop")
     gait_commands = gait.add_subparsers(dest="gait_command", required=True)
     optimize = gait_commands.add_parser("optimize", help="solve the full-order HZD collocation problem")
@@ -175,9 +340,42 @@ def register(commands: argparse._SubParsersAction) -> None:
     add_model_arguments(check)
     check.add_argument("gait", help="gait file, or 'default' for the shipped gait")
     check.add_argument("--samples", type=bounded_int(2, 100_000), default=200, help="samples per step")
-    check.add_argument("--plot", help="directory for figures")
+    check.add_argument("--plot", "--out", dest="plot", help="directory for figures (PNG)")
     add_json(check)
     check.set_defaults(handler=_cmd_gait_check)
+    library = gait_commands.add_parser(
+        "library", help="patient-tailored gaits over a grid of users x step lengths x durations"
+    )
+    library.add_argument("--out", required=True, help="folder of the gait files and index.json")
+    library.add_argument("--config", help="TOML file with [constraints] and [transcription] tables")
+    library.add_argument(
+        "--users",
+        type=user_list,
+        default=user_list(DEFAULT_LIBRARY_USERS),
+        help=f"MASS:HEIGHT pairs in kg:m (patient model; default {DEFAULT_LIBRARY_USERS})",
+    )
+    library.add_argument(
+        "--step-lengths",
+        type=_bounded_list("step_length", "m"),
+        default=(0.12,),
+        help="step lengths in m, comma-separated (default 0.12)",
+    )
+    library.add_argument(
+        "--durations",
+        type=_bounded_list("step_duration", "s"),
+        default=(1.0,),
+        help="step durations in s, comma-separated (default 1.0)",
+    )
+    library.add_argument(
+        "--warm-start",
+        default="default",
+        help="gait file seeding the first solve ('default': the shipped gait; 'none': the kinematic guess)",
+    )
+    library.add_argument(
+        "--derivatives", choices=("structured", "casadi"), default="structured", help="as for optimize"
+    )
+    add_json(library)
+    library.set_defaults(handler=_cmd_gait_library)
     frost_in = gait_commands.add_parser("import-frost", help="FROST Bezier YAML (AMBER layout) → gait file")
     add_model_arguments(frost_in)
     frost_in.add_argument("yaml", help="FROST YAML file")
