@@ -1,7 +1,7 @@
 """Does a patient's tailored gait walk that patient better than the shipped gait? (issue 14, part 2)
 
 Run: python benchmarks/tailored_gaits.py [--library DIR] [--seeds N] [--steps N]
-         [--profile hardware,ideal] [--workers 1] [--out DIR] [--json]
+         [--profile hardware,ideal] [--variants default,tailored] [--workers 1] [--out DIR] [--json]
 
 For every user of the gait library (``exostab gait library --out results/gait_library``, by
 default 50 kg / 1.60 m, 65.8 kg / 1.75 m and 90 kg / 1.90 m), the library's gait at the shipped
@@ -15,7 +15,10 @@ paper's controller, hips off), for seeds 0..N-1 of each reality-gap profile:
 - (b) *tailored*: the user's gait, with the controller built on the patient model (the gait's
   own model), the patient as the plant.
 
-Both see the same reality-gap draw per seed (``sample_gap(profile, seed)``). Per walk: steps
+``--variants`` may add ``default_patient_ctrl`` (the shipped gait, controller on the patient
+model) and ``tailored_loaded_ctrl`` (the tailored gait, controller on ``atalante_loaded``): they
+change the controller's model alone, to tell the gait's effect from the model's.
+All variants see the same reality-gap draw per seed (``sample_gap(profile, seed)``). Per walk: steps
 walked, pelvis roll/pitch tracking RMS (against each gait's own references), and the applied
 joint torques (MuJoCo's actuator forces at every control tick): RMS over the walk
 (√(∫‖u‖²dt / t)), peak max_i |u_i| / limit_i and its 99th percentile over the ticks, and
@@ -39,7 +42,14 @@ from typing import Any
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-VARIANTS = ("default", "tailored")
+VARIANTS = {
+    "default": ("default", "atalante_loaded"),
+    "tailored": ("tailored", "patient"),
+    "default_patient_ctrl": ("default", "patient"),
+    "tailored_loaded_ctrl": ("tailored", "atalante_loaded"),
+}
+"""Variant → (gait, model the controller is built on). The first two are the comparison; the
+other two swap the controller's model only, to tell the gait's effect from the model's."""
 
 
 class TorqueMeter:
@@ -83,7 +93,7 @@ def walk_one(job: dict[str, Any]) -> dict[str, Any]:
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     plant = patient_description(Patient(mass=job["user_mass"], height=job["user_height"]))
-    controller_model = plant if job["variant"] == "tailored" else load_description()
+    controller_model = plant if VARIANTS[job["variant"]][1] == "patient" else load_description()
     gait = load_gait(job["gait"], controller_model.joint_names)
     settings = WalkSettings(steps=job["steps"])
     meter = TorqueMeter(settings.control_period)
@@ -151,13 +161,13 @@ def summarize(rows: list[dict[str, Any]], target_steps: int) -> dict[str, Any]:
 def format_table(title: str, summary: dict[str, Any], target_steps: int) -> str:
     """The table of one user on one profile (:func:`summarize`)."""
     header = (
-        f"{'gait':<10}{'seeds':>6}{'steps med/min':>14}{'reached ' + str(target_steps):>11}"
+        f"{'variant':<21}{'seeds':>6}{'steps med/min':>14}{'reached ' + str(target_steps):>11}"
         f"{'roll RMS':>10}{'pitch RMS':>10}{'|u| RMS':>9}{'peak/lim':>9}{'p99/lim':>8}{'∫‖u‖²dt/step':>14}"
     )
     lines = [title, header, "-" * len(header)]
     for variant, s in summary["variants"].items():
         lines.append(
-            f"{variant:<10}{s['seeds']:>6}{s['steps_median']:>9.1f} / {s['steps_min']:<2d}"
+            f"{variant:<21}{s['seeds']:>6}{s['steps_median']:>9.1f} / {s['steps_min']:<2d}"
             f"{s['reached']:>11.0%}{math.degrees(s['pelvis_roll_rms']):>9.2f}°"
             f"{math.degrees(s['pelvis_pitch_rms']):>9.2f}°{s['torque_rms']:>9.1f}"
             f"{s['torque_peak_ratio']:>9.2f}{s['torque_p99_ratio']:>8.2f}{s['torque_squared_per_step']:>14.0f}"
@@ -178,7 +188,15 @@ def write_figure(summaries: dict[str, dict[str, Any]], rows: list[dict], target:
     profiles = sorted({row["profile"] for row in rows}, key=lambda p: (p != "hardware", p))
     users = sorted({(row["user_mass"], row["user_height"]) for row in rows})
     figure, axes = plt.subplots(len(profiles), 3, figsize=(13, 3.6 * len(profiles)), squeeze=False)
-    colours = {"default": "tab:grey", "tailored": "tab:green"}
+    colours = {
+        "default": "tab:grey",
+        "tailored": "tab:green",
+        "default_patient_ctrl": "tab:blue",
+        "tailored_loaded_ctrl": "tab:orange",
+    }
+    shown = [variant for variant in colours if any(row["variant"] == variant for row in rows)]
+    offsets = np.linspace(-0.3, 0.3, len(shown)) if len(shown) > 1 else np.zeros(1)
+    width = 0.6 / max(len(shown), 2)
     for row_index, profile in enumerate(profiles):
         for column, (key, label, scale) in enumerate(
             (
@@ -189,7 +207,7 @@ def write_figure(summaries: dict[str, dict[str, Any]], rows: list[dict], target:
         ):
             axis = axes[row_index][column]
             for user_index, user in enumerate(users):
-                for offset, variant in ((-0.17, "default"), (0.17, "tailored")):
+                for offset, variant in zip(offsets, shown, strict=True):
                     values = [
                         row[key] * scale
                         for row in rows
@@ -200,13 +218,13 @@ def write_figure(summaries: dict[str, dict[str, Any]], rows: list[dict], target:
                     if not values:
                         continue
                     x = user_index + offset
-                    jitter = np.linspace(-0.06, 0.06, len(values))
+                    jitter = np.linspace(-width / 3, width / 3, len(values))
                     axis.scatter(x + jitter, values, s=12, color=colours[variant], alpha=0.7)
-                    axis.hlines(np.median(values), x - 0.12, x + 0.12, color="k")
+                    axis.hlines(np.median(values), x - width / 2, x + width / 2, color="k")
             axis.set_xticks(range(len(users)), [f"{m:g} kg\n{h:g} m" for m, h in users])
             axis.set_title(f"{profile}: {label}", fontsize=9)
-    for variant, colour in colours.items():
-        axes[0][0].scatter([], [], color=colour, label=f"{variant} gait")
+    for variant in shown:
+        axes[0][0].scatter([], [], color=colours[variant], label=variant)
     axes[0][0].legend(fontsize=8, loc="lower left")
     return save_figure(figure, path)
 
@@ -236,6 +254,9 @@ def main() -> None:
     parser.add_argument("--profile", default="hardware,ideal", help="comma-separated reality-gap profiles")
     parser.add_argument("--step-length", type=float, default=0.12, help="the tailored gaits' step [m]")
     parser.add_argument("--duration", type=float, default=1.0, help="the tailored gaits' step duration [s]")
+    parser.add_argument(
+        "--variants", default="default,tailored", help=f"comma-separated, among {', '.join(VARIANTS)}"
+    )
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, default=REPO / "results" / "tailored_gaits")
     parser.add_argument("--json", action="store_true")
@@ -253,6 +274,9 @@ def main() -> None:
             f"build it with: exostab gait library --out {args.library}"
         )
     profiles = [name.strip() for name in args.profile.split(",") if name.strip()]
+    variants = [name.strip() for name in args.variants.split(",") if name.strip()]
+    if not set(variants) <= set(VARIANTS):
+        parser.error(f"--variants: expected names among {', '.join(VARIANTS)}, got {args.variants!r}")
     jobs = [
         {
             "user_mass": mass,
@@ -261,11 +285,11 @@ def main() -> None:
             "profile": profile,
             "seed": seed,
             "steps": args.steps,
-            "gait": str(default_gait_path() if variant == "default" else path),
+            "gait": str(default_gait_path() if VARIANTS[variant][0] == "default" else path),
         }
         for profile in profiles
         for (mass, height), path in sorted(gaits.items())
-        for variant in VARIANTS
+        for variant in variants
         for seed in range(args.seeds)
     ]
     start = time.perf_counter()

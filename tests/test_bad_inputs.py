@@ -295,6 +295,7 @@ COMMANDS = {
         ["gait", "check", "{file}", "--plot", "{out}"],
         ["gait", "export-frost", "{file}", "--out", "{out}/gait.yaml"],
         ["gait", "optimize", "--warm-start", "{file}", "--out", "{out}/gait.json"],
+        ["gait", "library", "--warm-start", "{file}", "--out", "{out}"],
         ["walk", "--gait", "{file}", "--log", "{out}/log.npz", "--video", "{out}/walk.mp4"],
         ["compare", "--gait", "{file}", "--out", "{out}"],
     ],
@@ -316,7 +317,10 @@ COMMANDS = {
         ["walk", "--profile", "{file}", "--log", "{out}/log.npz"],
         ["compare", "--profile", "{file}", "--out", "{out}"],
     ],
-    "config": [["gait", "optimize", "--config", "{file}", "--out", "{out}/gait.json"]],
+    "config": [
+        ["gait", "optimize", "--config", "{file}", "--out", "{out}/gait.json"],
+        ["gait", "library", "--config", "{file}", "--out", "{out}"],
+    ],
     "spec": [["campaign", "run", "{file}", "--out", "{out}"]],
     "frost": [["gait", "import-frost", "{file}", "--out", "{out}/gait.json"]],
     "manifest": [["campaign", "report", "{dir}", "--out", "{out}"]],
@@ -464,6 +468,7 @@ def _writer_commands(out: str) -> list[list[str]]:
         ["model", "export", "--format", "urdf", out],
         ["gait", "check", "default", "--plot", out],
         ["gait", "optimize", "--out", out],
+        ["gait", "library", "--out", out],
         ["gait", "import-frost", "{frost}", "--out", out],
         ["gait", "export-frost", "default", "--out", out],
         ["walk", "--log", out],
@@ -488,6 +493,7 @@ def no_long_work(monkeypatch):
     import exostab.gait.check as check
     import exostab.gait.collocation as collocation
     import exostab.gait.frost as frost
+    import exostab.gait.tailoring as tailoring
     import exostab.sim.walker as walker
 
     monkeypatch.setattr(collocation, "optimize_gait", forbidden)
@@ -495,6 +501,7 @@ def no_long_work(monkeypatch):
     monkeypatch.setattr(walker, "simulate_walk", forbidden)
     monkeypatch.setattr(catalog, "run_experiment", forbidden)
     monkeypatch.setattr(frost, "load_frost_yaml", forbidden)
+    monkeypatch.setattr(tailoring, "solve_library", forbidden)
 
 
 def _results_dir(tmp_path: Path) -> Path:
@@ -542,7 +549,7 @@ def test_a_bad_output_path_is_refused_before_any_work(where, tmp_path, run_cli, 
         "results": str(_results_dir(tmp_path)),
     }
     for argv in _writer_commands(str(target)):
-        if where == "an_existing_file" and argv[0] in ("model", "gait", "walk") and argv[1] != "check":
+        if where == "an_existing_file" and argv[0] in ("model", "gait", "walk") and argv[1] not in ("check", "library"):
             continue  # commands writing one file may replace an existing file
         code, lines = run_cli([part.format(**fields) for part in argv])
         assert (code, len(lines)) == (2, 1), (argv, lines)
