@@ -157,6 +157,7 @@ def test_library_writes_gaits_and_an_index_with_provenance_hashes(tmp_path, gait
         gait,
         seed_label="shipped",
         solver_factory=factory,
+        check=False,
         progress=lambda done, total, entry: progress.append((done, total, entry.status)),
     )
     # One problem per user; the first from the seed gait, the second from the first user's gait.
@@ -195,11 +196,31 @@ def test_library_survives_a_problem_that_cannot_be_built(tmp_path, gait):
         raise RuntimeError("casadi exploded")
 
     grid = LibraryGrid(users=((65.8, 1.75),), step_lengths=(0.12,), step_durations=(1.0, 1.1))
-    result = solve_library(grid, tmp_path, solver_factory=factory)
+    result = solve_library(grid, tmp_path, solver_factory=factory, check=False)
     assert result.solved == 0
     assert [entry.status for entry in result.entries] == ["error: casadi exploded"] * 2
     row = load_library_index(tmp_path)["entries"][0]
     assert row["cost"] is None and row["file"] is None  # NaN is not JSON
+
+
+def test_library_records_the_independent_checks_verdict(tmp_path, gait, monkeypatch):
+    import exostab.gait.tailoring as tailoring
+    from exostab.cli.gait import format_library_table
+
+    checked = []
+
+    def fake_check(gait, description):
+        checked.append(description.name)
+        return False, ("swing_penetration[right_stance]: -0.0093 vs -0.001 m",)
+
+    monkeypatch.setattr(tailoring, "_check", fake_check)
+    grid = LibraryGrid(users=((50.0, 1.6),), step_lengths=(0.12,), step_durations=(1.0,))
+    solve_library(grid, tmp_path, solver_factory=lambda d, c, t, w: FakeSolver(gait, d))
+    assert checked == ["atalante_patient_50kg_1.6m"]  # on the gait's own model
+    rows = load_library_index(tmp_path)["entries"]
+    assert rows[0]["check_passed"] is False and rows[0]["file"]  # written all the same
+    table = format_library_table(rows)
+    assert "FAIL" in table and "check fails: swing_penetration[right_stance]" in table
 
 
 @pytest.mark.slow  # two real IPOPT solves on the patient model (derivatives derived once, ~25 s)

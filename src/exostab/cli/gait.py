@@ -211,16 +211,19 @@ def format_library_table(rows: list[dict[str, Any]]) -> str:
     """The library's table: one row per grid point (the index's entries)."""
     header = (
         f"{'user [kg/m]':>12}{'L [m]':>8}{'T [s]':>7}  {'status':<24}{'iter':>5}{'cost':>11}"
-        f"{'build [s]':>10}{'solve [s]':>10}  file"
+        f"{'build [s]':>10}{'solve [s]':>10}{'check':>7}  file"
     )
     lines = [header, "-" * len(header)]
     for row in rows:
         cost = f"{row['cost']:.5g}" if row["cost"] is not None else "-"
+        verdict = {True: "ok", False: "FAIL", None: "-"}[row["check_passed"]]
         lines.append(
             f"{row['user_mass']:>6g}/{row['user_height']:<5g}{row['step_length']:>8.3f}"
             f"{row['step_duration']:>7.2f}  {row['status'][:23]:<24}{row['iterations']:>5}{cost:>11}"
-            f"{row['build_time']:>10.1f}{row['solve_time']:>10.1f}  {row['file'] or '-'}"
+            f"{row['build_time']:>10.1f}{row['solve_time']:>10.1f}{verdict:>7}  {row['file'] or '-'}"
         )
+        for failing in row["check_failing"]:
+            lines.append(f"{'':>12}  check fails: {failing}")
     return "\n".join(lines)
 
 
@@ -263,14 +266,16 @@ def _cmd_gait_library(args: argparse.Namespace) -> int:
         seed_label=None if seed is None else str(gait_path(args.warm_start)),
         derivatives=args.derivatives,
         progress=progress,
+        check=not args.no_check,
     )
     bar.close()
     rows = [entry.as_dict() for entry in result.entries]
     print(format_library_table(rows))
     failed = len(rows) - result.solved
+    unchecked = sum(row["check_passed"] is False for row in rows)
     print(
-        f"  {result.solved} of {len(rows)} converged ({failed} failed) in {result.total_time:.1f} s; "
-        f"wrote {result.index}"
+        f"  {result.solved} of {len(rows)} converged ({failed} failed), {unchecked} converged but fail the "
+        f"independent check, in {result.total_time:.1f} s; wrote {result.index}"
     )
     if args.json:
         emit_json(
@@ -279,6 +284,7 @@ def _cmd_gait_library(args: argparse.Namespace) -> int:
                 "index": str(result.index),
                 "solved": result.solved,
                 "failed": failed,
+                "check_failed": unchecked,
                 "total_time_s": result.total_time,
                 "entries": rows,
             }
@@ -373,6 +379,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     library.add_argument(
         "--derivatives", choices=("structured", "casadi"), default="structured", help="as for optimize"
+    )
+    library.add_argument(
+        "--no-check", action="store_true", help="skip the independent check of each gait (≈ 5 s each)"
     )
     add_json(library)
     library.set_defaults(handler=_cmd_gait_library)

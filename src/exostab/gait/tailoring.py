@@ -172,11 +172,14 @@ class LibraryEntry:
     model_name: str
     model_hash: str
     config_hash: str
+    check_passed: bool | None = None
+    check_failing: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready fields (the point's fields inline; a non-finite number as None)."""
         row = {**self.point.as_dict(), **dataclasses.asdict(self)}
         del row["point"]
+        row["check_failing"] = list(self.check_failing)
         for key, value in row.items():
             if isinstance(value, float) and not math.isfinite(value):
                 row[key] = None
@@ -232,6 +235,7 @@ def solve_library(
     derivatives: str = "structured",
     progress: Callable[[int, int, LibraryEntry], None] | None = None,
     solver_factory: SolverFactory | None = None,
+    check: bool = True,
 ) -> LibraryResult:
     """Solve every point of ``grid`` (see the module docstring) and write the gaits and the
     index into ``out_dir``.
@@ -244,6 +248,8 @@ def solve_library(
     object with ``solve(step_length=, step_duration=, warm=, provenance=)`` returning a
     :class:`~exostab.gait.collocation.GaitResult` and a ``build_time`` [s] attribute (default:
     build the problem and a :class:`~exostab.gait.collocation.GaitSolver`; tests pass a fake).
+    check: run the independent check (:func:`exostab.gait.check.check_gait`, ≈ 5 s) on every
+    converged gait and record its verdict (a gait that fails it is still written).
     """
     start = time.perf_counter()
     out_dir = Path(out_dir)
@@ -329,12 +335,14 @@ def solve_library(
                         point, f"error: {error}", warm_label, model, point_hash, entry_build_time
                     )
                 else:
-                    file = None
+                    file, verdict = None, (None, ())
                     if result.success:
                         save_gait(result.gait, out_dir / point.file_name)
                         file = point.file_name
                         results[point] = result
                         gaits[point] = result.gait
+                        if check:
+                            verdict = _check(result.gait, description)
                     entry = LibraryEntry(
                         point=point,
                         status=result.status,
@@ -349,6 +357,8 @@ def solve_library(
                         model_name=model["name"],
                         model_hash=model["content_hash"],
                         config_hash=point_hash,
+                        check_passed=verdict[0],
+                        check_failing=verdict[1],
                     )
             entries.append(entry)
             logger.info("gait library: %s: %s in %.1f s", _describe(point), entry.status, entry.solve_time)
@@ -358,6 +368,21 @@ def solve_library(
                 progress(len(entries), len(points), entry)
         del solver  # its derivative functions hold hundreds of MB
     return LibraryResult(tuple(entries), index_path, time.perf_counter() - start, metadata)
+
+
+def _check(gait: Gait, description: Any) -> tuple[bool, tuple[str, ...]]:
+    """The independent check's verdict on ``gait`` and its failing items."""
+    from exostab.gait.check import check_gait
+
+    report = check_gait(gait, description)
+    failing = tuple(
+        f"{item.name}[{item.domain}]: {item.value:.4g} vs {item.limit:.4g} {item.unit}"
+        if item.domain
+        else f"{item.name}: {item.value:.4g} vs {item.limit:.4g} {item.unit}"
+        for item in report.items
+        if not item.passed
+    )
+    return report.passed, failing
 
 
 def _failed_entry(
