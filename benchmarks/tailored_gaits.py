@@ -86,6 +86,7 @@ class TorqueMeter:
 def walk_one(job: dict[str, Any]) -> dict[str, Any]:
     """One walk of a job (user, variant, profile, seed, gait path, steps); a row of numbers."""
     from exostab.control.controller import ControllerConfig
+    from exostab.errors import ExostabError
     from exostab.gait.gait_file import load_gait
     from exostab.model.description import load_description
     from exostab.model.patient import Patient, patient_description
@@ -97,17 +98,21 @@ def walk_one(job: dict[str, Any]) -> dict[str, Any]:
     gait = load_gait(job["gait"], controller_model.joint_names)
     settings = WalkSettings(steps=job["steps"])
     meter = TorqueMeter(settings.control_period)
-    walk = simulate_walk(
-        controller_model,
-        gait,
-        ControllerConfig(),
-        sample_gap(load_reality_gap(job["profile"]), job["seed"]),
-        settings,
-        frame_callback=meter,
-        plant=plant,
-    )
+    identity = {key: job[key] for key in ("user_mass", "user_height", "variant", "profile", "seed")}
+    try:
+        walk = simulate_walk(
+            controller_model,
+            gait,
+            ControllerConfig(),
+            sample_gap(load_reality_gap(job["profile"]), job["seed"]),
+            settings,
+            frame_callback=meter,
+            plant=plant,
+        )
+    except ExostabError as error:  # e.g. the controller refuses a gait whose COP leaves the sole
+        return {**identity, "not_run": str(error)}
     return {
-        **{key: job[key] for key in ("user_mass", "user_height", "variant", "profile", "seed")},
+        **identity,
         "steps_walked": walk.steps_walked,
         "fell": walk.fell,
         "fall_reason": walk.fall_reason,
@@ -126,8 +131,12 @@ def summarize(rows: list[dict[str, Any]], target_steps: int) -> dict[str, Any]:
     ``target_steps``; paired by seed, how often tailored walks ≥ default steps."""
     summary: dict[str, Any] = {"variants": {}}
     by_seed: dict[str, dict[int, int]] = {variant: {} for variant in VARIANTS}
+    summary["not_run"] = {}
     for variant in VARIANTS:
-        walks = [row for row in rows if row["variant"] == variant]
+        refused = [row for row in rows if row["variant"] == variant and "not_run" in row]
+        if refused:
+            summary["not_run"][variant] = f"{len(refused)} walks: {refused[0]['not_run']}"
+        walks = [row for row in rows if row["variant"] == variant and "not_run" not in row]
         if not walks:
             continue
         steps = np.array([row["steps_walked"] for row in walks])
@@ -172,6 +181,8 @@ def format_table(title: str, summary: dict[str, Any], target_steps: int) -> str:
             f"{math.degrees(s['pelvis_pitch_rms']):>9.2f}°{s['torque_rms']:>9.1f}"
             f"{s['torque_peak_ratio']:>9.2f}{s['torque_p99_ratio']:>8.2f}{s['torque_squared_per_step']:>14.0f}"
         )
+    for variant, reason in summary.get("not_run", {}).items():
+        lines.append(f"{variant:<21} not run: {reason}")
     lines.append(
         f"seeds with tailored steps >= default: {summary['tailored_at_least_default']}/"
         f"{summary['paired_seeds']} (more: {summary['tailored_more']})"
@@ -214,6 +225,7 @@ def write_figure(summaries: dict[str, dict[str, Any]], rows: list[dict], target:
                         if row["profile"] == profile
                         and (row["user_mass"], row["user_height"]) == user
                         and row["variant"] == variant
+                        and "not_run" not in row
                     ]
                     if not values:
                         continue
@@ -299,7 +311,7 @@ def main() -> None:
             rows.append(walk_one(job))
             print(
                 f"  [{number}/{len(jobs)}] {job['profile']} {job['user_mass']:g} kg {job['variant']:<8} "
-                f"seed {job['seed']}: {rows[-1]['steps_walked']} steps",
+                f"seed {job['seed']}: {rows[-1].get('steps_walked', 'not run')} steps",
                 flush=True,
             )
     else:

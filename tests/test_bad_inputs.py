@@ -549,7 +549,11 @@ def test_a_bad_output_path_is_refused_before_any_work(where, tmp_path, run_cli, 
         "results": str(_results_dir(tmp_path)),
     }
     for argv in _writer_commands(str(target)):
-        if where == "an_existing_file" and argv[0] in ("model", "gait", "walk") and argv[1] not in ("check", "library"):
+        if (
+            where == "an_existing_file"
+            and argv[0] in ("model", "gait", "walk")
+            and argv[1] not in ("check", "library")
+        ):
             continue  # commands writing one file may replace an existing file
         code, lines = run_cli([part.format(**fields) for part in argv])
         assert (code, len(lines)) == (2, 1), (argv, lines)

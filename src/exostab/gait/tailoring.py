@@ -32,7 +32,7 @@ from typing import Any
 from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError, ExostabError
 from exostab.gait.gait_file import Gait, save_gait
-from exostab.gait.provenance import gait_provenance, model_record
+from exostab.gait.provenance import gait_provenance, model_record, settings_record
 from exostab.gait.settings import BOUNDS, GaitConstraints, Transcription, config_hash
 from exostab.model.patient import HEIGHT_RANGE, MASS_RANGE, Patient, patient_description
 
@@ -261,6 +261,8 @@ def solve_library(
         "command": command,
         "config_file": config_file,
         "base_config_hash": config_hash(constraints, transcription),
+        "constraints": settings_record(constraints),
+        "transcription": settings_record(transcription),
         "grid": {
             "users": [list(user) for user in grid.users],
             "step_lengths": list(grid.step_lengths),
