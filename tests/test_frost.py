@@ -96,6 +96,7 @@ def test_load_builds_a_symmetric_right_stance_gait(tmp_path, description):
         "format": "FROST Bezier YAML (AMBER lab)",
     }
     assert 0 < gait.provenance["base_angle_fit_residual"] < 1e-3
+    assert gait.provenance["model_hash"] == gait.model_hash and gait.provenance["config_hash"] is None
     assert 0 < gait.provenance["base_angle_rate_fit_residual"] < 1e-2
     # The initial state in exostab coordinates maps back to the file's MuJoCo state, 5 mm
     # higher (exostab's floor is 5 mm above the lab's).

@@ -516,6 +516,9 @@ def parse_frost_yaml(text: str, description: ExoDescription, source: str = "<fro
             "format": FORMAT_NAME,
             "base_angle_fit_residual": fit.angle_residual,
             "base_angle_rate_fit_residual": fit.rate_residual / step_duration,
+            # As every gait file: the model's hash; no exostab settings made it (FROST did).
+            "model_hash": description.content_hash(),
+            "config_hash": None,
         },
     )
     try:
