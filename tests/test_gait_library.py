@@ -272,6 +272,32 @@ def test_provenance_records_the_model_and_both_hashes():
     json.dumps(provenance)  # JSON-ready
 
 
+def test_gait_optimize_passes_the_patient_and_the_hashes_to_the_gait(tmp_path, monkeypatch):
+    import exostab.gait.collocation as collocation
+    from exostab.errors import ExostabError
+
+    recorded = []
+
+    def fake_optimize(description, constraints, transcription, warm_start, provenance, derivatives):
+        recorded.append((description, constraints, transcription, provenance))
+        raise ExostabError("not solved in a fast test")
+
+    monkeypatch.setattr(collocation, "optimize_gait", fake_optimize)
+    arguments = ["gait", "optimize", "--model", "patient", "--user-mass", "90", "--user-height", "1.9"]
+    assert main([*arguments, "--out", str(tmp_path / "g.json"), "--quiet"]) == 2
+    description, constraints, transcription, provenance = recorded[0]
+    assert provenance["model"]["source"] == "patient" and provenance["model"]["user_mass"] == 90.0
+    assert provenance["model_hash"] == description.content_hash() == provenance["model"]["content_hash"]
+    assert description.name == "atalante_patient_90kg_1.9m"
+    assert provenance["config_hash"] == config_hash(constraints, transcription)
+    assert main(["gait", "optimize", "--out", str(tmp_path / "g.json"), "--quiet"]) == 2
+    assert recorded[1][3]["model"] == {
+        "source": "atalante_loaded",
+        "name": "atalante_loaded",
+        "content_hash": recorded[1][0].content_hash(),
+    }
+
+
 # ------------------------------------------------------------------ COP centre
 
 
