@@ -34,6 +34,7 @@ from exostab.errors import ConfigError, ExostabError
 from exostab.gait.gait_file import Gait, save_gait
 from exostab.gait.provenance import gait_provenance, model_record, settings_record
 from exostab.gait.settings import BOUNDS, GaitConstraints, Transcription, config_hash
+from exostab.model.description import ExoDescription
 from exostab.model.patient import HEIGHT_RANGE, MASS_RANGE, Patient, patient_description
 
 logger = logging.getLogger(__name__)
@@ -372,7 +373,7 @@ def solve_library(
     return LibraryResult(tuple(entries), index_path, time.perf_counter() - start, metadata)
 
 
-def _check(gait: Gait, description: Any) -> tuple[bool, tuple[str, ...]]:
+def _check(gait: Gait, description: ExoDescription) -> tuple[bool, tuple[str, ...]]:
     """The independent check's verdict on ``gait`` and its failing items."""
     from exostab.gait.check import check_gait
 
@@ -417,7 +418,7 @@ class _ProblemSolver:
 
     def __init__(
         self,
-        description: Any,
+        description: ExoDescription,
         constraints: GaitConstraints,
         transcription: Transcription,
         warm_start: Gait | None,
@@ -437,7 +438,10 @@ class _ProblemSolver:
 
 def _default_solver_factory(derivatives: str) -> SolverFactory:
     def factory(
-        description: Any, constraints: GaitConstraints, transcription: Transcription, warm_start: Gait | None
+        description: ExoDescription,
+        constraints: GaitConstraints,
+        transcription: Transcription,
+        warm_start: Gait | None,
     ) -> _ProblemSolver:
         return _ProblemSolver(description, constraints, transcription, warm_start, derivatives)
 
