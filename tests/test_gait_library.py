@@ -268,7 +268,7 @@ def test_provenance_records_the_model_and_both_hashes():
     }
     assert provenance["model_hash"] == description.content_hash()
     assert provenance["config_hash"] == config_hash(GaitConstraints(), Transcription())
-    assert provenance["constraints"]["impact_vertical_speed"] == [-0.8, -0.1]
+    assert provenance["constraints"]["impact_vertical_speed"] == list(GaitConstraints().impact_vertical_speed)
     json.dumps(provenance)  # JSON-ready
 
 
@@ -345,44 +345,6 @@ def test_the_transcriptions_cop_rows_use_the_centre(description):
     assert np.all(rows["sole"] < 0)
     assert np.any(rows["ankle"] > 0)
     del cs
-
-
-def test_swing_corner_heights_are_the_sole_box_corners_mujoco_sees(description, gait):
-    """The transcription's corner heights (swing_sole_corners) at the shipped gait's nodes: their
-    minimum is MuJoCo's lowest point of the swing sole box (to 1.2 µm, a constant offset between
-    the URDF sole frame and the MJCF box), and ≈ 0 with the foot flat on the ground at lift-off
-    (the shipped gait starts it 0.06 mm low)."""
-    from exostab.gait.check.machine import Machine
-    from exostab.gait.collocation.transcription import swing_corner_height_function
-    from exostab.gait.dynamics import build_floating_base_dynamics, qpos_from_coordinates
-
-    dynamics = build_floating_base_dynamics(description)
-    swing = "left"  # the symmetric gait's one domain is right stance
-    corners = swing_corner_height_function(dynamics, swing)
-    machine = Machine(description)
-    nodes = gait.nodes["x"]
-    for x in nodes[:: max(1, len(nodes) // 6)]:
-        machine.kinematics(qpos_from_coordinates(x))
-        lowest = float(np.min(np.array(corners(x)).ravel()))
-        assert lowest == pytest.approx(machine.lowest_box_point(swing), abs=1e-5)
-    np.testing.assert_allclose(np.array(corners(nodes[0])).ravel(), 0.0, atol=1e-4)
-
-
-def test_library_default_keeps_the_swing_soles_corners_above_ground(tmp_path, gait, monkeypatch):
-    import exostab.gait.tailoring as tailoring
-
-    seen = []
-
-    def fake(grid, out_dir, constraints, transcription, seed, **options):
-        seen.append(constraints)
-        raise tailoring.ExostabError("stop here")
-
-    monkeypatch.setattr(tailoring, "solve_library", fake)
-    assert main(["gait", "library", "--out", str(tmp_path / "a")]) == 2
-    config = tmp_path / "plain.toml"
-    config.write_text("[constraints]\nstep_width = 0.29\n")
-    assert main(["gait", "library", "--out", str(tmp_path / "b"), "--config", str(config)]) == 2
-    assert seen[0].swing_sole_corners and not seen[1].swing_sole_corners
 
 
 # ------------------------------------------------------------------ the benchmark's table

@@ -227,22 +227,12 @@ def format_library_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-LIBRARY_DEFAULTS = {"swing_sole_corners": True}
-"""What ``gait library`` changes in the default constraints when no ``--config`` is given: the
-swing sole's corners stay above the ground (without it, the tailored gaits of the 50 and 65.8 kg
-users dipped their toe 9.3 and 3.8 mm into the floor mid-swing and failed the check)."""
-
-
 def _cmd_gait_library(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
     from exostab.gait.settings import load_gait_config
     from exostab.gait.tailoring import LibraryGrid
 
     out_dir = check_output_dir(args.out)
     constraints, transcription = load_gait_config(args.config)
-    if args.config is None:
-        constraints = replace(constraints, **LIBRARY_DEFAULTS)
     grid = LibraryGrid(users=args.users, step_lengths=args.step_lengths, step_durations=args.durations)
     seed = None
     if args.warm_start != "none":
@@ -363,11 +353,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "library", help="patient-tailored gaits over a grid of users x step lengths x durations"
     )
     library.add_argument("--out", required=True, help="folder of the gait files and index.json")
-    library.add_argument(
-        "--config",
-        help="TOML file with [constraints] and [transcription] tables (default: the defaults with "
-        "swing_sole_corners = true)",
-    )
+    library.add_argument("--config", help="TOML file with [constraints] and [transcription] tables")
     library.add_argument(
         "--users",
         type=user_list,

@@ -45,11 +45,7 @@ class GaitConstraints:
     and 0.1 rad/s are what FROST gaits of this robot land with);
     liftoff_vertical_speed [m/s]: (min, max) at τ = 0;
     liftoff_horizontal_speed_max [m/s]; pelvis_roll_max, pelvis_pitch_max, pelvis_yaw_max [rad];
-    joint_range_margin [rad]: kept from the model's joint limits; swing_sole_corners: also keep
-    the four bottom corners of the swing sole box at or above the ground at every interior
-    point (the swing height bounds hold the sole origin only; a pitched foot can then dip its
-    toe or heel into the floor, which ``exostab gait check`` reports as ``swing_penetration``).
-    Off by default: the shipped gait's problem is unchanged.
+    joint_range_margin [rad]: kept from the model's joint limits.
     """
 
     step_duration: float = 1.0
@@ -73,7 +69,6 @@ class GaitConstraints:
     pelvis_yaw_max: float = 0.2617993877991494  # 15°
     joint_range_margin: float = 0.01
     cop_center: str = "ankle"
-    swing_sole_corners: bool = False
 
     def __post_init__(self) -> None:
         if self.cop_center not in COP_CENTERS:
@@ -260,7 +255,7 @@ def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcri
     )
 
 
-HASH_OMITTED_AT: dict[str, Any] = {"cop_center": "ankle", "swing_sole_corners": False}
+HASH_OMITTED_AT: dict[str, Any] = {"cop_center": "ankle"}
 """Settings left out of :func:`config_hash` when they have this value: options added after
 gaits were made, whose value here leaves the problem as it was (so the hash stays too)."""
 

@@ -182,20 +182,6 @@ def swing_velocity_function(dynamics: FloatingBaseDynamics, swing: str) -> cs.Fu
     )
 
 
-def swing_corner_height_function(dynamics: FloatingBaseDynamics, swing: str) -> cs.Function:
-    """x → (4,) world heights [m] of the ``swing`` sole box's bottom corners (the sole frame's
-    (±half length, ±half width, 0)), for ``GaitConstraints.swing_sole_corners``."""
-    x = cs.SX.sym("x", NX)
-    half = dynamics.description.foot(swing).sole_half_extent_in_foot
-    position, rotation = dynamics.sole_position[swing](x), dynamics.sole_rotation[swing](x)
-    heights = [
-        position[2] + rotation[2, 0] * sx * half[0] + rotation[2, 1] * sy * half[1]
-        for sx in (1.0, -1.0)
-        for sy in (1.0, -1.0)
-    ]
-    return cs.Function(f"swing_corner_heights_{swing}", [x], [cs.vertcat(*heights)])
-
-
 def build_gait_problem(
     description: ExoDescription,
     constraints: GaitConstraints | None = None,
@@ -303,9 +289,6 @@ def build_gait_problem(
         add_rows(
             "clearance", "swing_height", points // 2, constraints.clearance_min, constraints.clearance_max
         )
-        if constraints.swing_sole_corners:
-            corners = swing_corner_height_function(dynamics, domain.swing)
-            g.add("swing_corners", corners.map(points - 2)(X[:, 1 : points - 1]), 0.0, np.inf)
         # The swing sole's velocity at τ = 1 and 0: the same expression as the point outputs',
         # evaluated directly for the derivatives (these rows are nonlinear in the outputs).
         swing_velocity = swing_velocity_function(dynamics, domain.swing)
