@@ -1,7 +1,8 @@
 """The comfort and effort figures of gaits, side by side (issue 14: frost_like vs the default).
 
 Run: python benchmarks/gait_report.py [GAIT ...] [--model M] [--out DIR] [--json]
-(default GAITs: the shipped gait and results/gaits/frost_like.json, built by
+(GAIT: a file or a shipped gait's name, default and paper; default GAITs: the shipped gait and
+results/gaits/frost_like.json, built by
 ``python benchmarks/build_gaits.py --only frost_like``).
 
 Everything is measured by the independent check (:func:`exostab.gait.check.check_gait`: MuJoCo
@@ -163,7 +164,7 @@ def main() -> None:
     results = {}
     for name in names:
         path = gait_path(name)
-        label = "default" if name == "default" else path.stem
+        label = name if Path(name) != path else path.stem  # a shipped gait's name, or the file's
         gait = load_gait(path, description.joint_names)
         results[label] = gait_figures(gait, description, args.out / label if args.out else None)
         results[label]["gait"] = str(path)
