@@ -87,6 +87,8 @@ def test_grid_rejects_what_the_cli_rejects():
         LibraryGrid(users=((60.0, 1.7),), step_lengths=(0.1, 0.1), step_durations=(1.0,))
     with pytest.raises(ConfigError, match="mass"):
         LibraryGrid(users=((10.0, 1.7),), step_lengths=(0.1,), step_durations=(1.0,))
+    with pytest.raises(ConfigError, match="share the file"):
+        LibraryGrid(users=((60.0, 1.7),), step_lengths=(0.1201, 0.1202), step_durations=(1.0,))
     with pytest.raises(ConfigError, match="at most"):
         LibraryGrid(
             users=tuple((30.0 + i / 10, 1.7) for i in range(101)),

@@ -48,8 +48,10 @@ MAX_POINTS = 1000
 
 DISTANCE_SCALES = {"user_mass": 10.0, "user_height": 0.10, "step_length": 0.02, "step_duration": 0.1}
 """Units of the distance between grid points [kg, m, m, s]: 10 kg of user mass counts as much as
-10 cm of stature, 2 cm of step length or 0.1 s of step duration (each about the change that
-moves the optimum as much as the others, by the shipped grid's solve times)."""
+10 cm of stature, 2 cm of step length or 0.1 s of step duration. An assumption (about one grid
+step of a typical library each), not a measurement; it only chooses which solved neighbour a
+solve starts from, and the optimum it converges to does not depend on it beyond IPOPT's
+tolerance (barring another local optimum)."""
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,13 @@ class LibraryGrid:
         count = len(self.users) * len(self.step_lengths) * len(self.step_durations)
         if count > MAX_POINTS:
             raise ConfigError(f"grid: expected at most {MAX_POINTS} points, got {count}")
+        names = [point.file_name for point in self.points()]
+        if len(set(names)) != count:
+            clash = next(name for name in names if names.count(name) > 1)
+            raise ConfigError(
+                f"grid: two points would share the file {clash} (values closer than the names' "
+                "precision: mass and height to 6 digits, step length to 1 mm, duration to 10 ms)"
+            )
 
     def points(self) -> list[LibraryPoint]:
         """Every point, user by user (in the given order), then by step length, then duration."""
