@@ -12,7 +12,8 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--json]
 - ratio: our simulated-seconds-per-wall-second over the peer's (targets: ideal >= 0.9,
   hardware >= 0.5), best of R repeats each;
 - controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
-  and the reference on the readings of a recorded walk, p50 / p99 [µs], ankle components on,
+  and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
+  tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
   with and without the hip regulator (target p99 <= 20 µs), and the reference with the H-LIP foot
   placement (not compiled);
 - pieces: each piece of a tick timed alone (sensor read, controller, capture, contact, physics);
@@ -103,16 +104,25 @@ def recorded_readings(description, gait, steps: int):
     return logged_readings(walk.log, description)
 
 
-def tick_percentiles(controller, readings) -> tuple[float, float]:
+def tick_percentiles(make_controller, readings, passes: int) -> tuple[float, float, float]:
+    """(p50, p99, p99 of the per-tick minimum) [µs] over ``passes`` passes of a fresh controller
+    through ``readings``: p50 and p99 of the pass with the lowest p99, and the p99 of each
+    tick's fastest pass. A tick's own cost repeats from pass to pass (the same readings, the
+    same branches); what the scheduler and the other processes on the cores add does not, so
+    the per-tick minimum is the tick's cost and the gap to the plain p99 is the machine's."""
     # One buffer for all readings, as in the loop (the layout check is then an identity test).
     live = readings[0].copy()
-    durations = np.empty(len(readings))
-    for k, reading in enumerate(readings):
-        live.buffer[:] = reading.buffer
-        start = time.perf_counter()
-        controller.tick(live)
-        durations[k] = time.perf_counter() - start
-    return float(np.percentile(durations, 50) * 1e6), float(np.percentile(durations, 99) * 1e6)
+    durations = np.empty((passes, len(readings)))
+    for run in range(passes):
+        controller = make_controller()
+        for k, reading in enumerate(readings):
+            live.buffer[:] = reading.buffer
+            start = time.perf_counter()
+            controller.tick(live)
+            durations[run, k] = time.perf_counter() - start
+    best = durations[int(np.argmin(np.percentile(durations, 99, axis=1)))]
+    own = durations.min(axis=0)
+    return tuple(float(np.percentile(d, q) * 1e6) for d, q in ((best, 50), (best, 99), (own, 99)))
 
 
 def hot_path_allocations(description, gait, ticks: int = 1000) -> tuple[float, float]:
@@ -264,7 +274,7 @@ def main() -> None:
         }
 
     readings = recorded_readings(description, gait, min(args.steps, 4))
-    print(f"{'controller tick':34s} p50 [µs]  p99 [µs]   (target p99 <= 20 µs, compiled)")
+    print(f"{'controller tick':34s} p50 [µs]  p99 [µs]  p99 own [µs]  (target p99 <= 20 µs, compiled)")
     for label, hips in (
         ("ankle on", "off"),
         ("ankle on + hip regulator", "on"),
@@ -273,11 +283,14 @@ def main() -> None:
         config = ControllerConfig.from_components("on", hips)
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))
         for kind, cls in kinds if "foot_placement" not in hips else kinds[1:]:  # placement: not compiled
-            p50, p99 = tick_percentiles(cls(gait, description, config), readings)
-            print(f"{kind + ', ' + label:34s} {p50:8.1f}  {p99:8.1f}")
+            p50, p99, own = tick_percentiles(
+                lambda cls=cls, config=config: cls(gait, description, config), readings, max(args.repeats, 3)
+            )
+            print(f"{kind + ', ' + label:34s} {p50:8.1f}  {p99:8.1f}  {own:12.1f}")
             rows[f"tick_{kind}_{label.replace(' ', '_').replace('+', 'plus')}"] = {
                 "p50_us": p50,
                 "p99_us": p99,
+                "p99_own_us": own,
             }
     print(f"{'pieces of a tick (each alone)':34s} µs per call")
     pieces = tick_pieces(description, gait)
