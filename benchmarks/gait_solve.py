@@ -2,11 +2,12 @@
 of the structured derivatives, and with CasADi's own derivatives for reference) and warm
 re-solves after a small change of the step length.
 
-Run: python benchmarks/gait_solve.py [--skip-casadi] [--json]
+Run: python benchmarks/gait_solve.py [--skip-casadi] [--skip-compiled] [--json]
 Every cold case runs in a fresh Python process (so nothing is shared but the disk cache; import
 time is not counted). "no cache" uses an empty temporary cache directory; "cached" then reuses
 it. Prints a table (build = problem construction, create = solver creation including getting
-the derivatives, solve = IPOPT, total = the three) and, with --json, one JSON object as the
+the derivatives, solve = IPOPT, total = the three; "compiled, no cache" includes compiling the
+point derivatives' C, the one-time cost of that mode) and, with --json, one JSON object as the
 last line. The machine's load average is printed too: on shared cores it moves every number.
 Goal (issue 14) on a 2-core machine: cold (cached) <= 5 s, warm <= 1 s.
 """
@@ -22,7 +23,7 @@ import sys
 import tempfile
 import time
 
-CASES = ("structured", "casadi")
+CASES = ("structured", "compiled", "casadi")
 
 
 def run_case(derivatives: str) -> dict:
@@ -92,6 +93,9 @@ def _subprocess(derivatives: str, cache: str) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-casadi", action="store_true", help="skip the CasADi-derivatives reference")
+    parser.add_argument(
+        "--skip-compiled", action="store_true", help="skip the compiled derivatives (~2 min to compile)"
+    )
     parser.add_argument("--case", choices=CASES, help=argparse.SUPPRESS)  # one run, in this process
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -101,10 +105,12 @@ def main() -> None:
     load_before = os.getloadavg()
     runs = []
     with tempfile.TemporaryDirectory(prefix="exostab-cache-") as cache:
-        for label, derivatives in (("no cache", "structured"), ("cached", "structured")):
-            run = _subprocess(derivatives, cache)
-            run["label"] = f"structured, {label}"
-            runs.append(run)
+        kinds = ("structured",) if args.skip_compiled else ("structured", "compiled")
+        for derivatives in kinds:
+            for label in ("no cache", "cached"):
+                run = _subprocess(derivatives, cache)
+                run["label"] = f"{derivatives}, {label}"
+                runs.append(run)
         if not args.skip_casadi:
             run = _subprocess("casadi", cache)
             run["label"] = "casadi derivatives (before)"

@@ -250,3 +250,38 @@ def test_unknown_derivatives_are_rejected(coarse_problem):
 
     with pytest.raises(ExostabError, match="derivatives"):
         GaitSolver(coarse_problem, derivatives="finite_differences")
+
+
+@pytest.mark.slow  # compiles the point derivatives' C (-O0: ~30 s on 2 cores)
+def test_compiled_derivatives_equal_the_structured_ones(coarse_problem, coarse_result, tmp_path, monkeypatch):
+    """The compiled Jacobian and Hessian give the SX ones' numbers, the second call loads the
+    libraries from the cache, and without a C compiler the structured ones are used."""
+    import casadi as cs
+
+    from exostab.gait.collocation import derivative_cache
+
+    problem = coarse_problem
+    reference, _ = derivative_cache.structured_derivatives(problem)  # cached by the coarse solve
+    cache = derivative_cache.cache_root()
+    monkeypatch.setenv("EXOSTAB_CACHE_DIR", str(tmp_path))
+    compiled, record = derivative_cache.compiled_derivatives(problem, flags=("-O0",))
+    assert record.origin == "compiled now"
+    entry = tmp_path / "gait-derivatives" / record.path.rsplit("/", 1)[-1]
+    assert {path.suffix for path in entry.iterdir()} == {".so", ".json", ".casadi"}  # no C left behind
+    rng = np.random.default_rng(1)
+    z = problem.x0 + 0.01 * rng.standard_normal(problem.x0.size)
+    lam_g = rng.standard_normal(problem.lbg.size)
+    for name, arguments in (
+        ("jac_g", (z, problem.parameters)),
+        ("hess_lag", (z, problem.parameters, 0.7, lam_g)),
+    ):
+        ours = compiled[name](*arguments)
+        theirs = reference[name](*arguments)
+        ours, theirs = (np.array(cs.densify(v[-1] if isinstance(v, tuple) else v)) for v in (ours, theirs))
+        np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-12)
+    _, record = derivative_cache.compiled_derivatives(problem, flags=("-O0",))
+    assert record.origin == "compiled, cached"
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setenv("EXOSTAB_CACHE_DIR", str(cache))  # where the structured ones are
+    _, record = derivative_cache.compiled_derivatives(problem, flags=("-O0",))
+    assert record.origin == "cached (no C compiler)"

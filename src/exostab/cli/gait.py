@@ -335,10 +335,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     optimize.add_argument("--save-failed", action="store_true", help="write the gait even if IPOPT fails")
     optimize.add_argument(
         "--derivatives",
-        choices=("structured", "casadi"),
+        choices=("structured", "compiled", "casadi"),
         default="structured",
-        help="NLP derivatives: structured (assembled per point, cached on disk; default) or casadi "
-        "(CasADi's own, slower); the same NLP",
+        help="NLP derivatives: structured (assembled per point, cached on disk; default), compiled "
+        "(the same compiled to C once per problem, ~2 min the first time, then ~2.5x faster per "
+        "iteration; needs a C compiler, else structured) or casadi (CasADi's own, slower); the same NLP",
     )
     add_json(optimize)
     optimize.set_defaults(handler=_cmd_gait_optimize)
@@ -378,7 +379,10 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="gait file seeding the first solve ('default': the shipped gait; 'none': the kinematic guess)",
     )
     library.add_argument(
-        "--derivatives", choices=("structured", "casadi"), default="structured", help="as for optimize"
+        "--derivatives",
+        choices=("structured", "compiled", "casadi"),
+        default="structured",
+        help="as for optimize",
     )
     library.add_argument(
         "--no-check", action="store_true", help="skip the independent check of each gait (≈ 5 s each)"

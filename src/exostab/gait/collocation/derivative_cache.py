@@ -16,19 +16,27 @@ clear the cache.
 
 from __future__ import annotations
 
+import concurrent.futures
+import dataclasses
 import hashlib
+import json
 import logging
 import os
+import shutil
+import subprocess
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as cs
 
+from exostab.errors import ExostabError
 from exostab.gait.collocation.derivatives import (
     PointDerivatives,
     derive_point_derivatives,
+    rest_derivatives,
     structured_nlp_functions,
 )
 from exostab.gait.collocation.problem import GaitProblem
@@ -131,4 +139,143 @@ def structured_derivatives(
     return functions, DerivativeRecord(origin, key, str(entry) if use_cache else "", seconds)
 
 
-__all__ = ["CACHE_ENV", "FORMAT", "DerivativeRecord", "cache_root", "problem_key", "structured_derivatives"]
+# --------------------------------------------------------------------------- compiled
+
+COMPILE_FLAGS: tuple[str, ...] = ("-O1",)
+"""C compiler flags of the compiled point derivatives. -O1: the Hessian of one point (12.6 MB
+of generated C for the default model) compiles in ~2 min on one core and then runs 9.5× faster
+than CasADi's SX virtual machine (0.30 vs 2.86 ms per point); -O0 compiles in ~20 s for 3.5×."""
+
+COMPILED_FORMAT = "compiled-point-derivatives-1"
+
+
+def c_compiler() -> str | None:
+    """The C compiler: ``$CC`` if set, else ``cc``, when it is on the PATH; None otherwise."""
+    return shutil.which(os.environ.get("CC", "cc"))
+
+
+def _compile(source: Path, library: Path, compiler: str, flags: Sequence[str]) -> None:
+    """``source`` → shared ``library`` (written to a temporary name in its folder, then renamed)."""
+    temporary = library.with_name(f".{library.name}.{os.getpid()}.tmp")
+    try:
+        subprocess.run(
+            [compiler, "-shared", "-fPIC", *flags, str(source), "-o", str(temporary)],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        os.replace(temporary, library)
+    except subprocess.CalledProcessError as error:
+        raise ExostabError(
+            f"derivatives: compiling {source.name} failed: {error.stderr.strip()[:300]}"
+        ) from None
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def compiled_derivatives(
+    problem: GaitProblem,
+    hessian: bool = True,
+    *,
+    flags: Sequence[str] = COMPILE_FLAGS,
+) -> tuple[dict[str, cs.Function], DerivativeRecord]:
+    """nlpsol's ``jac_g`` (and ``hess_lag``) for ``problem`` with each point function's
+    Jacobian and Hessian generated as C by CasADi and compiled once into shared libraries,
+    cached on disk under the problem's key (and the flags); the scatter around them is rebuilt
+    each time (~1 s). Without a C compiler (:func:`c_compiler`), the structured SX derivatives
+    of :func:`structured_derivatives` (same numbers, slower) with a warning."""
+    compiler = c_compiler()
+    if compiler is None:
+        logger.warning("no C compiler (set CC or install cc): using the uncompiled structured derivatives")
+        functions, record = structured_derivatives(problem, hessian)
+        return functions, dataclasses.replace(record, origin=f"{record.origin} (no C compiler)")
+    start = time.perf_counter()
+    key = problem_key(problem)
+    suffix = hashlib.sha256(" ".join([COMPILED_FORMAT, *flags]).encode()).hexdigest()[:8]
+    entry = cache_root() / "gait-derivatives" / f"{key}-c{suffix}"
+    manifest_path = entry / "manifest.json"
+    kinds = ("jacobian", "hessian") if hessian else ("jacobian",)
+    origin = "compiled, cached"
+    manifest = _read_manifest(manifest_path, len(problem.point_blocks), kinds)
+    rest_files = {"jacobian": entry / "rest_jacobian.casadi", "hessian": entry / "rest_hessian.casadi"}
+    if manifest is None:
+        origin = "compiled now"
+        entry.mkdir(parents=True, exist_ok=True)
+        jobs, names = [], []
+        for index, block in enumerate(problem.point_blocks):
+            derived = dict(
+                zip(("jacobian", "hessian"), derive_point_derivatives(block.function), strict=True)
+            )
+            for kind in kinds:
+                stem = f"point{index}_{kind}"
+                generator = cs.CodeGenerator(f"{stem}.c")
+                generator.add(derived[kind])
+                # CasADi writes the file into the working directory: write it in the entry.
+                source = Path(generator.generate(str(entry) + os.sep))
+                jobs.append((source, entry / f"{stem}.so"))
+                names.append(
+                    {"block": index, "kind": kind, "name": derived[kind].name(), "file": f"{stem}.so"}
+                )
+        # One compile per core: the Hessian is the long one.
+        with concurrent.futures.ThreadPoolExecutor(max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+            for future in [
+                pool.submit(_compile, source, library, compiler, flags) for source, library in jobs
+            ]:
+                future.result()
+        for source, _ in jobs:
+            source.unlink(missing_ok=True)
+        manifest = {"format": COMPILED_FORMAT, "flags": list(flags), "functions": names}
+        temporary = manifest_path.with_name(f".manifest.{os.getpid()}.tmp")
+        temporary.write_text(json.dumps(manifest, indent=1))
+        os.replace(temporary, manifest_path)
+    loaded: dict[tuple[int, str], cs.Function] = {
+        (item["block"], item["kind"]): cs.external(item["name"], str(entry / item["file"]))
+        for item in manifest["functions"]
+    }
+    points = [
+        PointDerivatives(loaded[(index, "jacobian")], loaded.get((index, "hessian")), "compiled")
+        for index in range(len(problem.point_blocks))
+    ]
+    # The rest of the NLP (cost, impact and swing-target rows): small SX functions, saved
+    # beside the libraries (deriving them takes ~4 s, loading them ~0.1 s).
+    if all(rest_files[kind].is_file() for kind in kinds):
+        rest = (
+            cs.Function.load(str(rest_files["jacobian"])),
+            cs.Function.load(str(rest_files["hessian"])) if hessian else None,
+        )
+    else:
+        rest = rest_derivatives(problem, hessian)
+        _save({f"rest_{kind}": function for kind, function in zip(kinds, rest, strict=False)}, entry)
+    functions = structured_nlp_functions(problem, points, hessian=hessian, rest=rest)
+    seconds = time.perf_counter() - start
+    logger.info("gait derivatives %s in %.1f s (%s)", origin, seconds, entry)
+    return functions, DerivativeRecord(origin, key, str(entry), seconds)
+
+
+def _read_manifest(path: Path, blocks: int, kinds: Sequence[str]) -> dict | None:
+    """The entry's manifest if it lists a library of every (block, kind) that exists; else None."""
+    try:
+        manifest = json.loads(path.read_text())
+        present = {
+            (item["block"], item["kind"])
+            for item in manifest["functions"]
+            if (path.parent / item["file"]).is_file()
+        }
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    wanted = {(block, kind) for block in range(blocks) for kind in kinds}
+    return manifest if manifest.get("format") == COMPILED_FORMAT and wanted <= present else None
+
+
+__all__ = [
+    "CACHE_ENV",
+    "COMPILE_FLAGS",
+    "FORMAT",
+    "DerivativeRecord",
+    "c_compiler",
+    "cache_root",
+    "compiled_derivatives",
+    "problem_key",
+    "structured_derivatives",
+]

@@ -126,15 +126,19 @@ def _point_hessian(
 
 
 def structured_nlp_functions(
-    problem: GaitProblem, derivatives: Sequence[PointDerivatives], hessian: bool = True
+    problem: GaitProblem,
+    derivatives: Sequence[PointDerivatives],
+    hessian: bool = True,
+    rest: tuple[cs.Function, cs.Function | None] | None = None,
 ) -> dict[str, cs.Function]:
     """nlpsol options ``jac_g`` (and ``hess_lag`` if ``hessian``) for ``problem``, with the
-    point blocks' derivatives from ``derivatives`` (one per :attr:`GaitProblem.point_blocks`)."""
+    point blocks' derivatives from ``derivatives`` (one per :attr:`GaitProblem.point_blocks`);
+    rest: the derivatives of the rest of the NLP (:func:`rest_derivatives`) if already made."""
     if problem.g_rest is None or len(derivatives) != len(problem.point_blocks):
         raise ValueError("structured derivatives need the problem's point blocks and g_rest")
     z, p, f, g = (problem.nlp[key] for key in ("x", "p", "f", "g"))
     n_z, n_g = z.shape[0], g.shape[0]
-    rest_jacobian, rest_hessian = _rest_derivatives(problem, hessian)
+    rest_jacobian, rest_hessian = rest or rest_derivatives(problem, hessian)
     jacobian = rest_jacobian(z, p)
     for block, point in zip(problem.point_blocks, derivatives, strict=True):
         jacobian = jacobian + _point_jacobian(block, point.jacobian, n_g, n_z)
@@ -156,7 +160,7 @@ def structured_nlp_functions(
     return functions
 
 
-def _rest_derivatives(problem: GaitProblem, hessian: bool) -> tuple[cs.Function, cs.Function | None]:
+def rest_derivatives(problem: GaitProblem, hessian: bool) -> tuple[cs.Function, cs.Function | None]:
     """SX Jacobian of g_rest and upper-triangular Hessian of σ f + λᵀ g_rest, both taken
     symbolically on the expanded (SX) cost and g_rest: few nonlinear rows (swing target,
     impact, swing velocities at τ = 0, 1), so small functions."""
@@ -175,4 +179,4 @@ def _rest_derivatives(problem: GaitProblem, hessian: bool) -> tuple[cs.Function,
     return jacobian, hessian_function
 
 
-__all__ = ["PointDerivatives", "derive_point_derivatives", "structured_nlp_functions"]
+__all__ = ["PointDerivatives", "derive_point_derivatives", "rest_derivatives", "structured_nlp_functions"]
