@@ -56,3 +56,14 @@ def test_mirrored_configuration_mirrors_the_leg_frames(description, mujoco_model
             # Mirrored rotation: M R M, up to the sign flip of the mirrored frame's y axis.
             rotation = data.xmat[i].reshape(3, 3)
             np.testing.assert_allclose(MIRROR @ rotation @ MIRROR, mirrored.xmat[j].reshape(3, 3), atol=1e-9)
+
+
+def test_the_coordinate_mirror_is_an_involution_and_matches_mirror_qvel(description):
+    """One mirror map: applied twice it is the identity, and on the joints and base rates it
+    is what :func:`mirror_qvel` does to a MuJoCo velocity (same sign convention)."""
+    from exostab.model.symmetry import coordinate_mirror, mirror_qvel
+
+    mirror = coordinate_mirror(description)
+    np.testing.assert_array_equal(mirror @ mirror, np.eye(mirror.shape[0]))
+    rates = np.random.default_rng(0).standard_normal(mirror.shape[0])
+    np.testing.assert_array_equal(mirror @ rates, mirror_qvel(rates, description))

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import skew
-from exostab.gait.bezier import bernstein_basis
+from exostab.gait.bezier import fit_bezier
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.rotations import rpy_from_rotation
 from exostab.model.side import Side
@@ -103,15 +103,6 @@ def swing_up_in_swing_foot(legs: LegRotations, stance: str, joint_positions: np.
     rotation_swing_in_pelvis = legs.rotation_foot_in_pelvis(swing, joint_positions)
     rotation_swing_in_stance = np.swapaxes(rotation_stance_in_pelvis, -1, -2) @ rotation_swing_in_pelvis
     return rotation_swing_in_stance[..., 2, :2].copy()  # = (R_stance_swingᵀ e_z)[:2]
-
-
-def fit_bezier(tau: np.ndarray, values: np.ndarray, degree: int) -> tuple[np.ndarray, float]:
-    """Least-squares Bezier coefficients (rows, degree + 1) of ``values`` (samples, rows) at
-    ``tau``, and the max absolute residual."""
-    basis = np.array(bernstein_basis(degree, tau)).T
-    coefficients, *_ = np.linalg.lstsq(basis, values, rcond=None)
-    residual = float(np.abs(basis @ coefficients - values).max())
-    return coefficients.T, residual
 
 
 @dataclass(frozen=True)

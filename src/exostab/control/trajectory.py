@@ -20,11 +20,11 @@ import numpy as np
 
 from exostab.control.gait_references import LegRotations, OrientationReference, orientation_reference
 from exostab.errors import ConfigError
-from exostab.gait.bezier import bezier_derivative_coefficients
+from exostab.gait.bezier import bernstein_to_monomial, bezier_derivative_coefficients
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
 from exostab.model.side import Side
-from exostab.model.symmetry import joint_relabeling
+from exostab.model.symmetry import BASE_MIRROR_SIGNS, joint_relabeling
 
 
 @dataclass(frozen=True)
@@ -45,14 +45,8 @@ class Polynomial:
 
     def __init__(self, coefficients: np.ndarray) -> None:
         degree = coefficients.shape[1] - 1
-        # Bernstein → monomial basis: y(τ) = Σ_j c_j τ^j.
-        from math import comb
-
-        conversion = np.zeros((degree + 1, degree + 1))
-        for k in range(degree + 1):
-            for j in range(k, degree + 1):
-                conversion[k, j] = comb(degree, k) * comb(degree - k, j - k) * (-1) ** (j - k)
-        self.monomial = coefficients @ conversion
+        # y(τ) = Σ_j c_j τ^j: Horner-free powers are cheaper than Bernstein terms at 1 kHz.
+        self.monomial = coefficients @ bernstein_to_monomial(degree)
         self.degree = degree
 
     def __call__(self, tau: float) -> np.ndarray:
@@ -80,7 +74,6 @@ class GaitTrajectory:
             raise ConfigError("gait: joint names differ from the model's")
         self.step_duration = {domain.stance: domain.step_duration for domain in gait.domains}
         permutation, signs = joint_relabeling(description)
-        mirror_base = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
         self._joints: dict[str, tuple[Polynomial, Polynomial]] = {}
         self._pelvis: dict[str, tuple[Polynomial, Polynomial]] = {}
         self._swing_up: dict[str, Polynomial] = {}
@@ -95,7 +88,7 @@ class GaitTrajectory:
             self._add(
                 other,
                 signs[:, None] * domain.joint_coefficients[permutation],
-                mirror_base[:, None] * domain.base_coefficients,
+                BASE_MIRROR_SIGNS[:, None] * domain.base_coefficients,
             )
 
     def _add(self, stance: str, joints: np.ndarray, base: np.ndarray) -> None:

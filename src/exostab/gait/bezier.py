@@ -20,6 +20,37 @@ def bernstein_basis(degree: int, tau: Any) -> list[Any]:
     return [comb(degree, k) * tau**k * (1 - tau) ** (degree - k) for k in range(degree + 1)]
 
 
+def bernstein_matrix(degree: int, tau: Any) -> Any:
+    """(P, degree + 1) matrix of the Bernstein polynomials at the phases ``tau`` (P,) (NumPy):
+    ``bernstein_matrix(M, tau) @ coefficients.T`` evaluates Bezier rows at every phase."""
+    import numpy as np
+
+    return np.column_stack(np.broadcast_arrays(*bernstein_basis(degree, np.asarray(tau, dtype=float))))
+
+
+def bernstein_to_monomial(degree: int) -> Any:
+    """(degree + 1, degree + 1) matrix C with ``coefficients @ C`` the power-basis coefficients:
+    ``Σ_k α_k B_k(τ) = Σ_j (α @ C)_j τ^j`` (NumPy)."""
+    import numpy as np
+
+    conversion = np.zeros((degree + 1, degree + 1))
+    for k in range(degree + 1):
+        for j in range(k, degree + 1):
+            conversion[k, j] = comb(degree, k) * comb(degree - k, j - k) * (-1) ** (j - k)
+    return conversion
+
+
+def fit_bezier(tau: Any, values: Any, degree: int) -> tuple[Any, float]:
+    """Least-squares Bezier coefficients (rows, degree + 1) of ``values`` (samples, rows) at
+    the phases ``tau`` (samples,), and the max absolute residual (NumPy)."""
+    import numpy as np
+
+    basis = bernstein_matrix(degree, tau)
+    coefficients, *_ = np.linalg.lstsq(basis, values, rcond=None)
+    residual = float(np.abs(basis @ coefficients - values).max())
+    return coefficients.T, residual
+
+
 def bezier(coefficients: Any, tau: Any) -> Any:
     """Outputs ``(n_outputs,)`` at phase ``tau`` for coefficients ``(n_outputs, M + 1)``."""
     degree = coefficients.shape[1] - 1

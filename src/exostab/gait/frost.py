@@ -63,7 +63,7 @@ import yaml
 
 from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError
-from exostab.gait.bezier import bernstein_basis, bezier, bezier_derivative_coefficients
+from exostab.gait.bezier import bernstein_matrix, bezier, bezier_derivative_coefficients
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import BASE_ROWS, MAX_STEP_DURATION, Gait, GaitDomain, parse_gait
 from exostab.model.description import BUILTIN_MODELS, ExoDescription, load_description
@@ -220,19 +220,14 @@ class BaseFit:
     rate_residual: float
 
 
-def _basis(degree: int, tau: np.ndarray) -> np.ndarray:
-    """(len(tau), degree + 1) Bernstein matrix: ``values = basis @ coefficients.T``."""
-    return np.column_stack(np.broadcast_arrays(*bernstein_basis(degree, tau)))
-
-
 _PHASES = np.linspace(0.0, 1.0, FIT_SAMPLES)
 
 
 def _samples(coefficients: np.ndarray, tau: np.ndarray = _PHASES) -> tuple[np.ndarray, np.ndarray]:
     """Values (N, rows) and d/dτ (N, rows) of Bezier ``coefficients`` (rows, degree + 1)."""
     degree = coefficients.shape[1] - 1
-    values = _basis(degree, tau) @ coefficients.T
-    rates = _basis(degree - 1, tau) @ bezier_derivative_coefficients(coefficients).T
+    values = bernstein_matrix(degree, tau) @ coefficients.T
+    rates = bernstein_matrix(degree - 1, tau) @ bezier_derivative_coefficients(coefficients).T
     return values, rates
 
 
@@ -253,7 +248,7 @@ def _fit_angles(values: np.ndarray, end_values: np.ndarray, end_rates: np.ndarra
         fixed = [0, 1, degree - 1, degree]
     free = [k for k in range(degree + 1) if k not in fixed]
     if free:
-        basis = _basis(degree, _PHASES)
+        basis = bernstein_matrix(degree, _PHASES)
         target = values - basis[:, fixed] @ coefficients[:, fixed].T
         coefficients[:, free] = np.linalg.lstsq(basis[:, free], target, rcond=None)[0].T
     return coefficients

@@ -22,7 +22,7 @@ from exostab.errors import ModelError
 from exostab.gait.contact import impact_map
 from exostab.gait.dynamics import FloatingBaseDynamics
 from exostab.model.description import ExoDescription
-from exostab.model.symmetry import joint_relabeling
+from exostab.model.symmetry import coordinate_mirror
 
 OTHER_SIDE = {"left": "right", "right": "left"}
 
@@ -83,12 +83,10 @@ def symmetric_one_domain() -> HybridSystem:
 def relabel_coordinates(description: ExoDescription, x: np.ndarray, xd: np.ndarray | None = None):
     """Mirror ``x = [p, rpy, q]`` (and ``ẋ``) in the sagittal plane: legs swapped; base y, roll,
     yaw and the frontal-hip, transverse-hip and Henke joints change sign. Returns x, or (x, ẋ)."""
-    permutation, signs = joint_relabeling(description)
-    base_signs = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    matrix = coordinate_mirror(description)
 
     def mirror(vector: np.ndarray) -> np.ndarray:
-        vector = np.asarray(vector, dtype=float)
-        return np.concatenate([base_signs * vector[:6], signs * vector[6:][permutation]])
+        return matrix @ np.asarray(vector, dtype=float)
 
     return mirror(x) if xd is None else (mirror(x), mirror(xd))
 

@@ -41,12 +41,31 @@ def joint_relabeling(description: ExoDescription) -> tuple[np.ndarray, np.ndarra
     return permutation, signs
 
 
+BASE_MIRROR_SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+"""Mirror in the sagittal (x–z) plane of the floating base: y, roll and yaw change sign. The
+same signs serve the coordinates (x, y, z, roll, pitch, yaw) and the velocities (v, ω)."""
+
+QUATERNION_MIRROR_SIGNS = np.array([1.0, -1.0, 1.0, -1.0])
+"""The same mirror on a (w, x, y, z) orientation quaternion."""
+
+
+def coordinate_mirror(description: ExoDescription) -> np.ndarray:
+    """(6 + n, 6 + n) matrix M with ``M @ [p, rpy, q]`` the mirror image (legs swapped), also
+    for the rates ``[ṗ, d(rpy)/dt, q̇]``; M @ M = I."""
+    permutation, signs = joint_relabeling(description)
+    n = len(permutation)
+    mirror = np.zeros((6 + n, 6 + n))
+    mirror[np.arange(6), np.arange(6)] = BASE_MIRROR_SIGNS
+    mirror[6 + np.arange(n), 6 + permutation] = signs
+    return mirror
+
+
 def mirror_qpos(qpos: np.ndarray, description: ExoDescription) -> np.ndarray:
     """Mirror image of a MuJoCo configuration (legs swapped)."""
     permutation, signs = joint_relabeling(description)
     mirrored = np.array(qpos, dtype=float)
     mirrored[1] = -qpos[1]
-    mirrored[3:7] = qpos[3:7] * np.array([1.0, -1.0, 1.0, -1.0])
+    mirrored[3:7] = qpos[3:7] * QUATERNION_MIRROR_SIGNS
     mirrored[7:] = signs * np.asarray(qpos[7:])[permutation]
     return mirrored
 
@@ -55,6 +74,6 @@ def mirror_qvel(qvel: np.ndarray, description: ExoDescription) -> np.ndarray:
     """Mirror image of a MuJoCo velocity (legs swapped)."""
     permutation, signs = joint_relabeling(description)
     mirrored = np.array(qvel, dtype=float)
-    mirrored[:6] = qvel[:6] * np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    mirrored[:6] = qvel[:6] * BASE_MIRROR_SIGNS
     mirrored[6:] = signs * np.asarray(qvel[6:])[permutation]
     return mirrored

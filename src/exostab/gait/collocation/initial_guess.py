@@ -3,12 +3,11 @@ dynamics, or the nodes of a previous gait (warm start)."""
 
 from __future__ import annotations
 
-from math import comb
-
 import casadi as cs
 import numpy as np
 from scipy.optimize import least_squares
 
+from exostab.gait.bezier import fit_bezier
 from exostab.gait.collocation.geometry import pose_residual, stance_position_in_world
 from exostab.gait.collocation.problem import NJ, NX, GaitProblem
 from exostab.gait.contact import impact_map
@@ -90,7 +89,7 @@ def initial_guess(problem: GaitProblem, warm_start: Gait | None) -> dict[str, np
             if warm_start.domains[d].degree == degree:
                 guess[f"{prefix}/ALPHA"] = warm_start.domains[d].joint_coefficients
             else:
-                guess[f"{prefix}/ALPHA"] = fit_bezier(tau, warm["X"][6:, :], degree)
+                guess[f"{prefix}/ALPHA"] = fit_rows(tau, warm["X"][6:, :], degree)
             continue
         X = kinematic_guess(problem, d)
         XD = np.gradient(X, tau * duration, axis=1, edge_order=2)
@@ -111,7 +110,7 @@ def initial_guess(problem: GaitProblem, warm_start: Gait | None) -> dict[str, np
         guess[f"{prefix}/XDD"] = XDD
         guess[f"{prefix}/U"] = U / problem.torque_scale[:, None]
         guess[f"{prefix}/LAMBDA"] = LAM / problem.force_scale
-        guess[f"{prefix}/ALPHA"] = fit_bezier(tau, X[6:, :], degree)
+        guess[f"{prefix}/ALPHA"] = fit_rows(tau, X[6:, :], degree)
         guess[f"{prefix}/XD_PLUS"] = impact.xd_post[:, None]
         guess[f"{prefix}/IMPULSE"] = impact.impulse[:, None] / problem.force_scale
     return guess
@@ -147,9 +146,6 @@ def warm_nodes(
     }
 
 
-def fit_bezier(tau: np.ndarray, values: np.ndarray, degree: int) -> np.ndarray:
-    """Least-squares Bezier coefficients (k, M+1) of ``values`` (k, P) sampled at phases ``tau`` (P,)."""
-    basis = np.array(
-        [[comb(degree, k) * t**k * (1 - t) ** (degree - k) for k in range(degree + 1)] for t in tau]
-    )
-    return np.linalg.lstsq(basis, values.T, rcond=None)[0].T
+def fit_rows(tau: np.ndarray, values: np.ndarray, degree: int) -> np.ndarray:
+    """Least-squares Bezier coefficients (k, M+1) of the rows ``values`` (k, P) at ``tau`` (P,)."""
+    return fit_bezier(tau, values.T, degree)[0]

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from exostab.gait.collocation.initial_guess import fit_bezier
+from exostab.gait.collocation.initial_guess import fit_rows
 from exostab.gait.collocation.problem import GaitProblem
 from exostab.gait.gait_file import Gait, GaitDomain
 from exostab.gait.settings import GaitConstraints
@@ -32,7 +32,7 @@ def gait_from_solution(
                 stance=domain.stance,
                 step_duration=targets.step_duration,
                 joint_coefficients=values[f"{domain.name}/ALPHA"],
-                base_coefficients=fit_bezier(problem.tau, X[:6, :], transcription.bezier_degree),
+                base_coefficients=fit_rows(problem.tau, X[:6, :], transcription.bezier_degree),
             )
         )
         node_tau.append(problem.tau)

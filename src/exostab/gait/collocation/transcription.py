@@ -21,7 +21,7 @@ from exostab.gait.gait_file import Gait
 from exostab.gait.hybrid import Domain, symmetric_one_domain, two_domain_cycle
 from exostab.gait.settings import GaitConstraints, Transcription, backed_off, cop_centre_in_sole
 from exostab.model.description import ExoDescription
-from exostab.model.symmetry import joint_relabeling
+from exostab.model.symmetry import coordinate_mirror
 
 logger = logging.getLogger(__name__)
 
@@ -380,13 +380,7 @@ def build_gait_problem(
         g.add("impact", IMPULSE[0] ** 2 + IMPULSE[1] ** 2 - mu**2 * IMPULSE[2] ** 2, -np.inf, 0.0)
 
     # Periodicity through the reset maps.
-    permutation, signs = joint_relabeling(description)
-    mirror = np.zeros((NX, NX))
-    base_signs = [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
-    for i, s in enumerate(base_signs):
-        mirror[i, i] = s
-    for i in range(NJ):
-        mirror[6 + i, 6 + permutation[i]] = signs[i]
+    mirror = coordinate_mirror(description)
     for d in range(n_domains):
         X_end, XD_plus = handles[d].x[:, -1], handles[d].xd_post_impact
         following = (d + 1) % n_domains
