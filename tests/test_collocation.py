@@ -136,7 +136,7 @@ def test_cache_key_is_the_problem_not_the_targets(description, coarse_problem):
     from exostab.gait.collocation.derivative_cache import problem_key
 
     key = problem_key(coarse_problem)
-    assert problem_key(build_gait_problem(description, GaitConstraints(), COARSE)) == key
+    # Built anew (so the key is reproducible) and with other targets: the same key.
     assert problem_key(build_gait_problem(description, GaitConstraints(step_length=0.15), COARSE)) == key
     changed = build_gait_problem(description, GaitConstraints(friction_coefficient=0.5), COARSE)
     assert problem_key(changed) != key

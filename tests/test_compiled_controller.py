@@ -61,12 +61,17 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
 
 # The default run replays the full controller with and without the hips; the other
 # combinations (each component alone or off) are slow.
-FAST = ("ankle on", "ankle on + hip regulator")
-
-
-@pytest.mark.parametrize("profile", ["ideal", "hardware"])
 @pytest.mark.parametrize(
-    "label", [label if label in FAST else pytest.param(label, marks=pytest.mark.slow) for label in CONFIGS]
+    ("profile", "label"),
+    [
+        # Fast: the paper's controller on the hardware walk (impacts, blends, flex, noise); every
+        # (profile, configuration) pair, the hip regulator's included, in the slow run.
+        (profile, label)
+        if (profile, label) == ("hardware", "ankle on")
+        else pytest.param(profile, label, marks=pytest.mark.slow)
+        for profile in ("ideal", "hardware")
+        for label in CONFIGS
+    ],
 )
 def test_recorded_walks_give_the_reference_torques(profile, label):
     description, gait = _model()

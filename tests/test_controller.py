@@ -210,10 +210,19 @@ def reading_at(description, gait, time, swing_fz, stance_fz=1200.0, stance="righ
     return SensorReading(time, joints.copy(), np.zeros(12), imus, cells)
 
 
-def test_impact_detection_triggers_once_per_step_despite_chatter(description, gait):
+@pytest.mark.parametrize(
+    "kind",
+    # The compiled controller in the fast run (3000 ticks in 0.1 s); the reference (2.7 s) in
+    # the slow run; the two are bit-equal on recorded walks (tests/test_compiled_controller.py).
+    ["compiled", pytest.param("reference", marks=pytest.mark.slow)],
+)
+def test_impact_detection_triggers_once_per_step_despite_chatter(description, gait, kind):
     """The swing-foot force chatters around the threshold after touch-down; the controller must
     count exactly one impact per step."""
-    controller = AnkleCompensationController(gait, description, ControllerConfig())
+    from exostab.control.compiled import CompiledController
+
+    controller_class = CompiledController if kind == "compiled" else AnkleCompensationController
+    controller = controller_class(gait, description, ControllerConfig())
     rng = np.random.default_rng(0)
     impacts = 0
     dt = 0.001

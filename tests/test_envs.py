@@ -29,6 +29,7 @@ def _zeros(env) -> np.ndarray:
     return np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
 
 
+@pytest.mark.slow  # Gymnasium's checker steps several episodes (3 s); the other env tests are fast
 def test_gymnasium_env_checker_passes():
     from gymnasium.utils.env_checker import check_env
 
@@ -145,6 +146,7 @@ def test_residual_changes_the_walk_through_the_controller_torques():
     assert env.realisation.control_delay_ticks == 0
 
 
+@pytest.mark.slow  # 1 s; the fast run keeps the zero-action, seeding and vector-env tests
 def test_random_actions_smoke_with_resets():
     """Random actions on the hardware profile with pushes: observations in the space, finite
     rewards, reward terms and infos, and episodes that end are reset."""
@@ -168,6 +170,7 @@ def test_random_actions_smoke_with_resets():
         fresh.step(_zeros(fresh))
 
 
+@pytest.mark.slow  # the reference controller is ~1 ms a tick; compiled = reference is tested fast elsewhere
 def test_reference_controller_runs_the_same_walk():
     """compiled=False: the readable reference controller (bit-equal to the compiled one) gives the
     same observations over 30 env steps of the hardware profile."""

@@ -42,7 +42,19 @@ def _controllers(config: ControllerConfig | None = None):
     )
 
 
-@pytest.mark.parametrize("kind", [name for name, kind in FAULTS.items() if kind.flags])
+# One kind per rule family in the fast run (encoders, IMU orientation, load cells, time); every
+# kind in the slow run (CI runs both).
+FAST_FAULT_KINDS = ("nan_joint", "zero_quat", "encoder_sign_flip", "cells_4999", "time_backwards", "stale")
+
+
+@pytest.mark.parametrize(
+    "kind",
+    [
+        name if name in FAST_FAULT_KINDS else pytest.param(name, marks=pytest.mark.slow)
+        for name, kind in FAULTS.items()
+        if kind.flags
+    ],
+)
 def test_each_fault_is_flagged_on_its_tick_and_the_command_stays_finite(kind):
     readings = _recorded("hardware")
     fault = FAULTS[kind]
@@ -136,17 +148,18 @@ def test_compiled_and_reference_agree_through_faults_and_the_safe_state():
         assert a.status.steps == b.status.steps and a.status.phase == b.status.phase, tick
 
 
-def test_seeded_fuzz_never_crashes_and_flags_every_injected_fault():
-    """10⁴ ticks over recorded walks of both profiles, a random fault of a random kind on 30 %
-    of them, and bursts of one kind long enough for the safe state (``benchmarks/fault_fuzz.py``
-    runs 10⁶)."""
+@pytest.mark.parametrize(("ticks", "seed"), [(5_000, 0), pytest.param(100_000, 1, marks=pytest.mark.slow)])
+def test_seeded_fuzz_never_crashes_and_flags_every_injected_fault(ticks, seed):
+    """5·10³ ticks (10⁵ in the slow run) over recorded walks of both profiles, a random fault of
+    a random kind on 30 % of them, and bursts of one kind long enough for the safe state
+    (``benchmarks/fault_fuzz.py`` runs 10⁶)."""
     description, _ = _model()
     limits = np.array([j.torque_limit for j in description.joints])
     _, compiled = _controllers()
-    report = fuzz(compiled, limits, [_recorded("ideal"), _recorded("hardware")], ticks=10_000, seed=0)
+    report = fuzz(compiled, limits, [_recorded("ideal"), _recorded("hardware")], ticks=ticks, seed=seed)
     assert report.exceptions == 0
     assert report.non_finite_requested == 0 and report.out_of_limits == 0
-    assert report.injected > 2000
+    assert report.injected > 0.2 * ticks
     assert report.missed == 0, report.missed_examples[:5]
     # Bursts of faults reached the safe state, and the controller came back.
     assert report.modes.get("safe", 0) > 0 and report.modes.get("resuming", 0) > 0
@@ -154,12 +167,7 @@ def test_seeded_fuzz_never_crashes_and_flags_every_injected_fault():
 
 @pytest.mark.parametrize(
     "kind",
-    [
-        k
-        if k in ("cells_4999", "time_far", "zero_quat", "encoder_sign_flip")
-        else pytest.param(k, marks=pytest.mark.slow)
-        for k in FAULTS
-    ],
+    [k if k == "cells_4999" else pytest.param(k, marks=pytest.mark.slow) for k in FAULTS],
 )
 def test_a_walk_with_one_corrupted_reading_still_walks(kind):
     description, gait = _model()
@@ -229,10 +237,13 @@ def test_a_bad_time_stamp_just_after_an_impact_swaps_no_leg(value):
     """Found by the fuzz on 5c372e5: time NaN right after an impact gave two phantom leg swaps,
     and one stamp at +inf or +1e9 s froze the phase for good."""
     readings = _recorded("ideal")
-    for controller in _controllers():
-        controller.reset(readings[0].time)
-        clean = [controller.step(reading, 0.001).status.steps for reading in readings]
-        first = clean.index(1)
+    # The clean step counts once, from the compiled controller (bit-equal to the reference on
+    # clean walks: tests/test_compiled_controller.py).
+    reference, compiled = _controllers()
+    compiled.reset(readings[0].time)
+    clean = [compiled.step(reading, 0.001).status.steps for reading in readings]
+    first = clean.index(1)
+    for controller in (reference, compiled):
         controller.reset(readings[0].time)
         steps = []
         for tick, reading in enumerate(readings):

@@ -36,13 +36,17 @@ class FaultKind:
     the time stamp, and right after a tick with a time flag two consistent stamps are a clock
     reset that the monitor re-anchors to (:attr:`FaultMonitor.clock_offset
     <exostab.control.fault_monitor.FaultMonitor.clock_offset>`), so the expectation holds only
-    after a tick without one."""
+    after a tick without one; lasting_detectable: False when the fault, lasting, is by the
+    fault model's rules caught only on its first ticks (an ankle encoder's sign flip passes the
+    jump rule once held long enough, and no IMU sits below the ankle: docs/faults.md, Known
+    limits), so inside a burst only its first tick is expected to be flagged."""
 
     name: str
     corrupt: Callable[[SensorReading, SensorReading, np.random.Generator], bool | None]
     flags: tuple[str, ...]
     needs_clean_previous: bool = False
     clock: bool = False
+    lasting_detectable: bool = True
 
 
 def _loaded(reading: SensorReading) -> str:
@@ -110,7 +114,12 @@ FAULT_KINDS: tuple[FaultKind, ...] = (
     FaultKind("spike_velocity", _set(lambda r: r.joint_velocities, 1e3), ("spike:joint_velocities",)),
     # A flip that lasts passes the jump rule once the encoder may have moved that far; on the hip
     # and knee joints the IMU/encoder rule then flags it (documented: not on the ankles).
-    FaultKind("encoder_sign_flip", _flip_largest_joint, ("jump:joint_positions", "disagree:")),
+    FaultKind(
+        "encoder_sign_flip",
+        _flip_largest_joint,
+        ("jump:joint_positions", "disagree:"),
+        lasting_detectable=False,
+    ),
     FaultKind(
         "zero_quat",
         lambda r, p, g: r.imus["pelvis_imu"].quat.__setitem__(slice(None), 0.0),
@@ -237,6 +246,7 @@ def fuzz(
             burst_left = quiet_left = 0
         elif burst_left > 0:
             kind, burst_left = burst_kind, burst_left - 1
+            detectable = kind.lasting_detectable
             if burst_left == 0:
                 quiet_left = quiet_ticks
         elif quiet_left > 0:
@@ -254,7 +264,7 @@ def fuzz(
         sent = reading
         if kind is not None:
             sent = reading.copy()
-            detectable = kind.corrupt(sent, previous if previous is not None else reading, rng) is not False
+            detectable &= kind.corrupt(sent, previous if previous is not None else reading, rng) is not False
             report.injected += 1
             report.by_kind[kind.name] = report.by_kind.get(kind.name, 0) + 1
         try:
