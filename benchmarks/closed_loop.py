@@ -1,6 +1,6 @@
 """Closed-loop speed against a minimal peer loop on the same model, in one run.
 
-Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--json]
+Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--json]
 
 - peer: a plain Python joint-PD loop on the same MuJoCo model (same options, link collisions
   on): it tracks the gait's joints (precomputed per tick), switches the stance leg every step
@@ -38,7 +38,7 @@ from exostab.control.controller import AnkleCompensationController, ControllerCo
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
+from exostab.gait.library import gait_path
 from exostab.model.description import load_description
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.sim.closed_loop import run_closed_loop
@@ -227,11 +227,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--gait", default="default", help="a shipped gait's name (default, paper) or a file")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     description = load_description()
-    gait = load_gait(default_gait_path(), description.joint_names)
-    rows: dict[str, object] = {}
+    gait = load_gait(gait_path(args.gait), description.joint_names)
+    rows: dict[str, object] = {"gait": args.gait}
 
     # Warm up numba's compiled kernels (cached on disk after the first run ever).
     simulate_walk(
