@@ -22,7 +22,7 @@ def test_scenario_sets_are_well_formed(tmp_path):
     # The tuned (paper) gait, the comfort default and every held-out gait in both profiles,
     # plus the two cross-user pairs per profile.
     assert len(scenarios) == 2 * (2 + len(HELD_OUT_GAITS) + 2)
-    assert {s.gait for s in scenarios if s.name.startswith("default /")} == {"paper"}
+    assert {s.gait for s in scenarios if s.name.startswith("paper (tuned on) /")} == {"paper"}
     assert {s.gait for s in scenarios if s.name.startswith("comfort default /")} == {"default"}
     imperfections = imperfection_scenarios()
     names = {getattr(s.profile, "name", s.profile) for s in imperfections}

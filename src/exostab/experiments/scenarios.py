@@ -122,11 +122,12 @@ class ScenarioResult:
 
 
 def held_out_scenarios(gait_dir: Path, profiles: Sequence[str] = ("ideal", "hardware")) -> list[Scenario]:
-    """The default gait and every held-out gait in ``gait_dir`` under ``profiles``, then the
-    cross-user pairs (the loaded model's gait walked by the patient and the reverse)."""
+    """The gait the controller was tuned on (``paper``), the comfort default and every held-out
+    gait in ``gait_dir`` under ``profiles``, then the cross-user pairs (the paper gait walked by
+    the patient, and the patient's gait walked by the loaded model)."""
     scenarios = []
     for profile in profiles:
-        scenarios.append(Scenario(f"default / {profile}", profile=profile, group=profile))
+        scenarios.append(Scenario(f"paper (tuned on) / {profile}", profile=profile, group=profile))
         # The comfort default gait (issue 14) is held out too: the controller predates it.
         scenarios.append(
             Scenario(f"comfort default / {profile}", gait="default", profile=profile, group=profile)
@@ -139,7 +140,7 @@ def held_out_scenarios(gait_dir: Path, profiles: Sequence[str] = ("ideal", "hard
             )
         scenarios.append(
             Scenario(
-                f"default on patient / {profile}", plant=PATIENT_MODEL, profile=profile, group="other user"
+                f"paper gait on patient / {profile}", plant=PATIENT_MODEL, profile=profile, group="other user"
             )
         )
         scenarios.append(
