@@ -29,7 +29,7 @@ import numpy as np
 from exostab.control.controller import ControllerConfig
 from exostab.errors import ExostabError
 from exostab.gait.gait_file import load_gait
-from exostab.gait.library import default_gait_path
+from exostab.gait.library import gait_path
 from exostab.model.description import load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
@@ -68,7 +68,7 @@ def _walk(arguments: tuple) -> tuple[str, str, int, int, str, float]:
     gait_name, variant, seed, profile, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     description = load_description("atalante_loaded")
-    path = default_gait_path() if gait_name == "default" else Path(gait_name)
+    path = gait_path(gait_name)
     try:
         gait = load_gait(path, description.joint_names)
         config = ControllerConfig.from_components(ankle, hips, **overrides)
@@ -87,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--profile", default="hardware")
     parser.add_argument("--seeds", default="0:10")
     parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--gaits", default="default", help="comma list of gait files or 'default'")
+    parser.add_argument(
+        "--gaits", default="default", help="comma list of gait files or shipped names (default, paper)"
+    )
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--json", action="store_true")
