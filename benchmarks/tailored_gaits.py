@@ -275,17 +275,28 @@ def main() -> None:
     args = parser.parse_args()
     if args.seeds < 1 or args.steps < 1 or args.workers < 1:
         parser.error("--seeds, --steps and --workers must be at least 1")
+    from exostab.errors import ExostabError
     from exostab.gait.library import default_gait_path
     from exostab.output_paths import check_output_dir
 
     check_output_dir(args.out)
-    gaits = tailored_gaits(args.library, args.step_length, args.duration)
+    try:
+        gaits = tailored_gaits(args.library, args.step_length, args.duration)
+    except ExostabError as error:
+        parser.error(f"--library: {error} (build it with: exostab gait library --out {args.library})")
     if not gaits:
         parser.error(
             f"no converged gait at L={args.step_length} m, T={args.duration} s in {args.library}; "
             f"build it with: exostab gait library --out {args.library}"
         )
     profiles = [name.strip() for name in args.profile.split(",") if name.strip()]
+    from exostab.sim.reality_gap import load_reality_gap
+
+    for profile in profiles:  # a bad name is one line here, not a traceback from a worker
+        try:
+            load_reality_gap(profile)
+        except (ExostabError, OSError) as error:
+            parser.error(f"--profile: {error}")
     variants = [name.strip() for name in args.variants.split(",") if name.strip()]
     if not set(variants) <= set(VARIANTS):
         parser.error(f"--variants: expected names among {', '.join(VARIANTS)}, got {args.variants!r}")
