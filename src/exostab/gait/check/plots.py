@@ -103,6 +103,10 @@ def plot_gait_check(report: GaitCheckReport, out_dir: str | Path) -> list[Path]:
     axis.axhline(0.0, color="k", linewidth=0.8)
     axis.plot(tau, report.swing_height, label="swing sole origin")
     axis.plot(tau, report._stack("swing_lowest"), linestyle="--", label="lowest point of the sole box")
+    if report.constraints.swing_sole_clearance > 0:
+        phase = tau % 1.0  # cycle phase → τ of each step
+        floor = report.constraints.swing_sole_clearance * 4 * phase * (1 - phase)
+        axis.plot(tau, floor, color="0.4", linewidth=0.8, linestyle=":", label="sole-corner floor")
     axis.set_xlabel("phase τ")
     axis.set_ylabel("height [m]")
     axis.legend(fontsize=8)
