@@ -11,11 +11,32 @@ memory or time further down (a delay of 10¹² ticks, a kilometre of mm tiles).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 from collections.abc import Collection, Mapping
 from typing import Any
 
 from exostab.errors import ConfigError
+
+
+def rounded_for_hash(value: Any) -> Any:
+    """``value`` (nested dicts, lists, tuples) with every float rounded to 12 significant digits
+    and tuples as lists: floats whose last bit depends on the NumPy build hash alike."""
+    if isinstance(value, float):
+        return float(f"{value:.12g}")
+    if isinstance(value, dict):
+        return {key: rounded_for_hash(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [rounded_for_hash(item) for item in value]
+    return value
+
+
+def canonical_hash(value: Any) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``value`` (keys sorted, no spaces, floats through
+    :func:`rounded_for_hash`): the content hash of models and gait settings."""
+    canonical = json.dumps(rounded_for_hash(value), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()
 
 
 def is_finite_number(value: Any) -> bool:

@@ -8,8 +8,6 @@ The same :class:`GaitConstraints` are what ``exostab gait check`` verifies a gai
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from exostab.config_tables import override_dataclass
+from exostab.config_tables import canonical_hash, override_dataclass
 from exostab.errors import ConfigError
 from exostab.user_files import load_toml
 
@@ -264,19 +262,16 @@ HASH_IGNORED = ("print_level",)
 
 
 def config_hash(constraints: GaitConstraints, transcription: Transcription) -> str:
-    """SHA-256 of the resolved settings: the canonical JSON (keys sorted, floats to 12
-    significant digits, as the model's content hash) of every constraint and transcription
-    field, without :data:`HASH_IGNORED` and the :data:`HASH_OMITTED_AT` values. Two gaits with
-    the same config hash and model hash were made from the same problem."""
-    document: dict[str, dict[str, Any]] = {}
-    for section, settings in (("constraints", constraints), ("transcription", transcription)):
-        fields = {}
-        for key, value in dataclasses.asdict(settings).items():
-            if key in HASH_IGNORED or (key in HASH_OMITTED_AT and value == HASH_OMITTED_AT[key]):
-                continue
-            fields[key] = [float(f"{v:.12g}") for v in value] if isinstance(value, tuple) else value
-            if isinstance(value, float):
-                fields[key] = float(f"{value:.12g}")
-        document[section] = fields
-    canonical = json.dumps(document, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canonical.encode()).hexdigest()
+    """SHA-256 of the resolved settings: :func:`~exostab.config_tables.canonical_hash` (as the
+    model's content hash) of every constraint and transcription field, without
+    :data:`HASH_IGNORED` and the :data:`HASH_OMITTED_AT` values. Two gaits with the same config
+    hash and model hash were made from the same problem."""
+    document = {
+        section: {
+            key: value
+            for key, value in dataclasses.asdict(settings).items()
+            if key not in HASH_IGNORED and not (key in HASH_OMITTED_AT and value == HASH_OMITTED_AT[key])
+        }
+        for section, settings in (("constraints", constraints), ("transcription", transcription))
+    }
+    return canonical_hash(document)

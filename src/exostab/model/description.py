@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
-import json
 import math
 from dataclasses import dataclass
 from importlib import resources
@@ -23,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from exostab.config_tables import canonical_hash
 from exostab.errors import ConfigError, ModelError
 from exostab.user_files import load_toml, parse_toml
 
@@ -273,19 +272,7 @@ class ExoDescription:
         normalised by floating-point arithmetic whose last bit depends on the NumPy build (the
         same TOML hashed differently under two NumPy releases), far below any physical meaning.
         """
-        canonical = json.dumps(_rounded(self.to_dict()), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(canonical.encode()).hexdigest()
-
-
-def _rounded(value: Any) -> Any:
-    """``value`` with every float rounded to 12 significant digits (for hashing)."""
-    if isinstance(value, float):
-        return float(f"{value:.12g}")
-    if isinstance(value, dict):
-        return {key: _rounded(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [_rounded(item) for item in value]
-    return value
+        return canonical_hash(self.to_dict())
 
 
 # --------------------------------------------------------------------------- TOML loading
