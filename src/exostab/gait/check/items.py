@@ -30,10 +30,7 @@ def upper_item(
     enforced: float = math.nan,
 ) -> CheckItem:
     margin = limit - value
-    return CheckItem(
-        name, float(value), float(limit), float(margin), bool(margin >= 0), unit, domain, detail,
-        float(scale), float(enforced),
-    )  # fmt: skip
+    return _item(name, value, limit, margin, margin >= 0, unit, domain, detail, scale, enforced)
 
 
 def lower_item(
@@ -50,10 +47,7 @@ def lower_item(
 ) -> CheckItem:
     margin = value - limit
     passed = margin > 0 if strict else margin >= 0
-    return CheckItem(
-        name, float(value), float(limit), float(margin), bool(passed), unit, domain, detail,
-        float(scale), float(enforced),
-    )  # fmt: skip
+    return _item(name, value, limit, margin, passed, unit, domain, detail, scale, enforced)
 
 
 def range_item(
@@ -73,9 +67,24 @@ def range_item(
     limit = low if value - low < high - value else high
     detail = detail or f"range [{low:.4g}, {high:.4g}]"
     half = (high - low) / 2
+    return _item(name, value, limit, margin, margin >= 0, unit, domain, detail, half, backoff * half)
+
+
+def _item(
+    name: str,
+    value: float,
+    limit: float,
+    margin: float,
+    passed: bool,
+    unit: str,
+    domain: str,
+    detail: str,
+    scale: float,
+    enforced: float,
+) -> CheckItem:
     return CheckItem(
-        name, float(value), float(limit), float(margin), bool(margin >= 0), unit, domain, detail,
-        float(half), float(backoff * half),
+        name, float(value), float(limit), float(margin), bool(passed), unit, domain, detail,
+        scale=float(scale), enforced=float(enforced),
     )  # fmt: skip
 
 
@@ -283,54 +292,27 @@ def domain_items(
             f"roll={rpy_swing[0]:.2e}, pitch={rpy_swing[1]:.2e}",
         )
     )
-    velocity_impact = sole_velocity(machine, samples.qpos[-1], samples.qvel[-1], swing)
-    velocity_liftoff = sole_velocity(machine, samples.qpos[0], samples.qvel[0], swing)
-    items.append(
-        range_item(
-            "impact_vertical_speed",
-            velocity_impact[2],
-            constraints.impact_vertical_speed,
-            "m/s",
-            name,
-            backoff=backoff,
+    for event, index, vertical, horizontal_max in (
+        ("impact", -1, constraints.impact_vertical_speed, constraints.impact_horizontal_speed_max),
+        ("liftoff", 0, constraints.liftoff_vertical_speed, constraints.liftoff_horizontal_speed_max),
+    ):
+        velocity = sole_velocity(machine, samples.qpos[index], samples.qvel[index], swing)
+        items.append(
+            range_item(f"{event}_vertical_speed", velocity[2], vertical, "m/s", name, backoff=backoff)
         )
-    )
-    items.append(
-        upper(
-            "impact_horizontal_speed",
-            float(np.hypot(*velocity_impact[:2])),
-            constraints.impact_horizontal_speed_max,
-            "m/s",
+        items.append(
+            upper(f"{event}_horizontal_speed", float(np.hypot(*velocity[:2])), horizontal_max, "m/s")
         )
-    )
-    angular_speed = float(np.linalg.norm(velocity_impact[3:]))
-    items.append(
-        upper(
-            "impact_angular_speed",
-            angular_speed,
-            constraints.impact_angular_speed_max,
-            "rad/s",
-            "swing foot angular speed just before impact",
-        )
-    )
-    items.append(
-        range_item(
-            "liftoff_vertical_speed",
-            velocity_liftoff[2],
-            constraints.liftoff_vertical_speed,
-            "m/s",
-            name,
-            backoff=backoff,
-        )
-    )
-    items.append(
-        upper(
-            "liftoff_horizontal_speed",
-            float(np.hypot(*velocity_liftoff[:2])),
-            constraints.liftoff_horizontal_speed_max,
-            "m/s",
-        )
-    )
+        if event == "impact":
+            items.append(
+                upper(
+                    "impact_angular_speed",
+                    float(np.linalg.norm(velocity[3:])),
+                    constraints.impact_angular_speed_max,
+                    "rad/s",
+                    "swing foot angular speed just before impact",
+                )
+            )
 
     step = transform_swing_to_world[:3, 3] - transform_stance_end[:3, 3]
     width = step[1] if swing == "left" else -step[1]
