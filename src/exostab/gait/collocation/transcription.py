@@ -206,6 +206,9 @@ def build_gait_problem(
     )
     tau = phases(transcription)
     points = tau.size
+    # The Bezier basis and its τ-derivatives at the points: for the virtual constraints and
+    # the jerk cost (constant matrices: few MX nodes, so fast derivatives).
+    basis = basis_matrices(transcription.bezier_degree, tau)
     # Step length, width and duration are NLP parameters: a solver built once can re-solve for
     # new targets (see GaitSolver) without rebuilding or re-deriving anything.
     targets = cs.MX.sym("targets", 3)
@@ -326,7 +329,6 @@ def build_gait_problem(
 
         # Virtual constraints: the joints follow the Bezier polynomials of the phase. Written as
         # products with constant basis matrices: few MX nodes, so fast derivatives.
-        basis = basis_matrices(transcription.bezier_degree, tau)
         g.add("outputs", X[6:, :] - ALPHA @ basis[0])
         g.add("outputs", XD[6:, :] - ALPHA @ basis[1] / duration)
         g.add("outputs", XDD[6:, :] - ALPHA @ basis[2] / duration**2)
@@ -397,7 +399,6 @@ def build_gait_problem(
 
     # Cost.
     cost = 0
-    jerk_basis = basis_matrices(transcription.bezier_degree, tau)[3]
     for handle in handles:
         X, U, XDD = handle.x, handle.torque, handle.xdd
         if transcription.cost == "torque_squared":
@@ -408,7 +409,7 @@ def build_gait_problem(
             integrand = cs.sum1(XDD[6:, :] ** 2)
         integrand = integrand + transcription.base_orientation_weight * cs.sum1(X[3:6, :] ** 2)
         if transcription.jerk_weight:
-            jerk = handle.alpha @ jerk_basis / duration**3
+            jerk = handle.alpha @ basis[3] / duration**3
             integrand = integrand + transcription.jerk_weight * cs.sum1(jerk**2)
         cost = cost + integrand @ weights
 
