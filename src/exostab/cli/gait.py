@@ -338,7 +338,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         choices=("structured", "compiled", "casadi"),
         default="structured",
         help="NLP derivatives: structured (assembled per point, cached on disk; default), compiled "
-        "(the same compiled to C once per problem, ~2 min the first time, then ~2.5x faster per "
+        "(the same compiled to C once per problem, ~2 min the first time, then 2-3.5x faster per "
         "iteration; needs a C compiler, else structured) or casadi (CasADi's own, slower); the same NLP",
     )
     add_json(optimize)

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import casadi as cs
 
+from exostab.atomic_io import write_text_atomic
 from exostab.errors import ExostabError
 from exostab.gait.collocation.derivatives import (
     PointDerivatives,
@@ -203,32 +204,32 @@ def compiled_derivatives(
         origin = "compiled now"
         entry.mkdir(parents=True, exist_ok=True)
         jobs, names = [], []
-        for index, block in enumerate(problem.point_blocks):
-            derived = dict(
-                zip(("jacobian", "hessian"), derive_point_derivatives(block.function), strict=True)
-            )
-            for kind in kinds:
-                stem = f"point{index}_{kind}"
-                generator = cs.CodeGenerator(f"{stem}.c")
-                generator.add(derived[kind])
-                # CasADi writes the file into the working directory: write it in the entry.
-                source = Path(generator.generate(str(entry) + os.sep))
-                jobs.append((source, entry / f"{stem}.so"))
-                names.append(
-                    {"block": index, "kind": kind, "name": derived[kind].name(), "file": f"{stem}.so"}
+        # The C sources go to a private temporary folder (removed after the compiles), so two
+        # processes compiling the same entry never share or delete each other's sources.
+        with tempfile.TemporaryDirectory(dir=entry, prefix=".sources-") as sources:
+            for index, block in enumerate(problem.point_blocks):
+                derived = dict(
+                    zip(("jacobian", "hessian"), derive_point_derivatives(block.function), strict=True)
                 )
-        # One compile per core: the Hessian is the long one.
-        with concurrent.futures.ThreadPoolExecutor(max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
-            for future in [
-                pool.submit(_compile, source, library, compiler, flags) for source, library in jobs
-            ]:
-                future.result()
-        for source, _ in jobs:
-            source.unlink(missing_ok=True)
+                for kind in kinds:
+                    stem = f"point{index}_{kind}"
+                    generator = cs.CodeGenerator(f"{stem}.c")
+                    generator.add(derived[kind])
+                    source = Path(generator.generate(sources + os.sep))
+                    jobs.append((source, entry / f"{stem}.so"))
+                    names.append(
+                        {"block": index, "kind": kind, "name": derived[kind].name(), "file": f"{stem}.so"}
+                    )
+            # One compile per core: the Hessian is the long one.
+            workers = max(1, min(len(jobs), os.cpu_count() or 1))
+            with concurrent.futures.ThreadPoolExecutor(workers) as pool:
+                futures = [
+                    pool.submit(_compile, source, library, compiler, flags) for source, library in jobs
+                ]
+                for future in futures:
+                    future.result()
         manifest = {"format": COMPILED_FORMAT, "flags": list(flags), "functions": names}
-        temporary = manifest_path.with_name(f".manifest.{os.getpid()}.tmp")
-        temporary.write_text(json.dumps(manifest, indent=1))
-        os.replace(temporary, manifest_path)
+        write_text_atomic(manifest_path, json.dumps(manifest, indent=1))
     loaded: dict[tuple[int, str], cs.Function] = {
         (item["block"], item["kind"]): cs.external(item["name"], str(entry / item["file"]))
         for item in manifest["functions"]

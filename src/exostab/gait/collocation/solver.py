@@ -54,9 +54,9 @@ DERIVATIVES = ("structured", "compiled", "casadi")
 symbolic derivatives, cached on disk: :mod:`.derivatives`, :mod:`.derivative_cache`),
 'compiled' (the same, with the point derivatives generated as C and compiled once per problem
 with the system C compiler, cached on disk; ~2 min the first time, then each IPOPT iteration
-is ~2.5× faster; without a compiler it falls back to 'structured') or 'casadi' (CasADi's own
-derivatives of the MX graph, as before; also used with ``transcription.expand``). All are
-derivatives of the same NLP."""
+is 2–3.5× faster (measured: docs/gait.md, "Speed"); without a compiler it falls back to
+'structured') or 'casadi' (CasADi's own derivatives of the MX graph, as before; also used
+with ``transcription.expand``). All are derivatives of the same NLP."""
 
 
 class GaitSolver:
