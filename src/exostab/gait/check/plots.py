@@ -25,33 +25,45 @@ def plot_gait_check(report: GaitCheckReport, out_dir: str | Path) -> list[Path]:
     def save(figure: Figure, filename: str) -> None:
         paths.append(save_figure_atomic(figure, out_dir / filename, dpi=110))
 
-    figure = Figure(figsize=(11, 12), layout="constrained")
-    # One column per leg (model order: left leg first), hip to ankle downwards.
-    axes = figure.subplots(6, 2, sharex=True).T.ravel()
-    for index, axis in enumerate(axes):
-        axis.plot(tau, np.degrees(report.joint_positions[:, index]), color="C0")
-        for bound in report.joint_ranges[index]:
-            axis.axhline(np.degrees(bound), color="k", linestyle="--", linewidth=0.8)
-        axis.set_title(names[index], fontsize=9)
-        axis.set_ylabel("deg")
-    for axis in axes[5::6]:
-        axis.set_xlabel("phase τ")
-    figure.suptitle("Joint trajectories (dashed: joint limits)")
-    save(figure, "gait_check_joints.png")
+    def per_joint(
+        values: np.ndarray, bounds: np.ndarray, colors: tuple[str, str], unit: str, title: str
+    ) -> Figure:
+        # One column per leg (model order: left leg first), hip to ankle downwards; values
+        # (N, 12), bounds (12, k): dashed horizontal lines per joint.
+        figure = Figure(figsize=(11, 12), layout="constrained")
+        axes = figure.subplots(6, 2, sharex=True).T.ravel()
+        for index, axis in enumerate(axes):
+            axis.plot(tau, values[:, index], color=colors[0])
+            for bound in bounds[index]:
+                axis.axhline(bound, color=colors[1], linestyle="--", linewidth=0.8)
+            axis.set_title(names[index], fontsize=9)
+            axis.set_ylabel(unit)
+        for axis in axes[5::6]:
+            axis.set_xlabel("phase τ")
+        figure.suptitle(title)
+        return figure
 
-    figure = Figure(figsize=(11, 12), layout="constrained")
-    axes = figure.subplots(6, 2, sharex=True).T.ravel()
-    for index, axis in enumerate(axes):
-        axis.plot(tau, report.torques[:, index], color="C1")
-        limit = report.torque_limits[index]
-        axis.axhline(limit, color="r", linestyle="--", linewidth=0.8)
-        axis.axhline(-limit, color="r", linestyle="--", linewidth=0.8)
-        axis.set_title(names[index], fontsize=9)
-        axis.set_ylabel("N·m")
-    for axis in axes[5::6]:
-        axis.set_xlabel("phase τ")
-    figure.suptitle("Joint torques from MuJoCo inverse dynamics (dashed: limits)")
-    save(figure, "gait_check_torques.png")
+    save(
+        per_joint(
+            np.degrees(report.joint_positions),
+            np.degrees(report.joint_ranges),
+            ("C0", "k"),
+            "deg",
+            "Joint trajectories (dashed: joint limits)",
+        ),
+        "gait_check_joints.png",
+    )
+    limits = report.torque_limits[:, None]
+    save(
+        per_joint(
+            report.torques,
+            np.hstack([limits, -limits]),
+            ("C1", "r"),
+            "N·m",
+            "Joint torques from MuJoCo inverse dynamics (dashed: limits)",
+        ),
+        "gait_check_torques.png",
+    )
 
     figure = Figure(figsize=(5, 8), layout="constrained")
     axis = figure.subplots()
