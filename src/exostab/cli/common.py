@@ -19,7 +19,6 @@ if TYPE_CHECKING:
 PATIENT_MODEL = "patient"
 """``--model`` value of the empty exoskeleton worn by the de Leva manikin."""
 
-DEFAULT_GAIT = "default"
 """Gait argument value of the shipped gait."""
 
 
