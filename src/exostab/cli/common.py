@@ -19,8 +19,6 @@ if TYPE_CHECKING:
 PATIENT_MODEL = "patient"
 """``--model`` value of the empty exoskeleton worn by the de Leva manikin."""
 
-"""Gait argument value of the shipped gait."""
-
 
 def bounded_int(low: int, high: int) -> Callable[[str], int]:
     """An argparse ``type``: an integer in ``low..high`` (else argparse's one-line usage error)."""
