@@ -37,7 +37,7 @@ from exostab.sim.walker import WalkSettings, simulate_walk
 DEFAULT_VARIANTS = (
     "ankle=on/off",
     "ankle+hips=on/hip_roll,hip_pitch",
-    "ankle+hips+placement=on/on",
+    "ankle+hips+placement=on/hip_roll,hip_pitch,foot_placement",
 )
 
 

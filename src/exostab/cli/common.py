@@ -52,6 +52,10 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
     return parse
 
 
+HIP_CHOICES = "hip_roll, hip_pitch, foot_placement, posture_trim, feedforward"
+"""The ``--hips`` components for help texts (kept equal to
+:data:`exostab.control.hip_regulator.HIP_COMPONENTS` by a test; spelled out so that building
+the parser does not import the controller)."""
 MAX_STEPS = 100_000
 """Most steps of one walk (≈ a day of walking)."""
 MAX_SEED = 2**63 - 1

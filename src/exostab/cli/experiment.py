@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 
 from exostab.cli.common import (
+    HIP_CHOICES,
     MAX_SEED,
     MAX_WORKERS,
     add_json,
@@ -43,8 +44,8 @@ def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
         "--hips",
         default=None,
         help="walking experiments: the compensated controller also runs these hip components (on, or a "
-        "comma list of hip_roll, hip_pitch, foot_placement; default off; lateral-push: its hip variant, "
-        "default all three). The pose experiments ignore it",
+        f"comma list of {HIP_CHOICES}; default off; lateral-push: its hip variant, default "
+        "hip_roll,hip_pitch,foot_placement). The pose experiments ignore it",
     )
 
 

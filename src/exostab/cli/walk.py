@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 
 from exostab.cli.common import (
+    HIP_CHOICES,
     MAX_SEED,
     MAX_STEPS,
     MAX_WORKERS,
@@ -176,8 +177,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--hips",
         default="off",
         help="stabilization beyond the ankles: off (default: the paper's controller), on (the hip "
-        "regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of hip_roll, hip_pitch, "
-        "foot_placement (H-LIP steps, by name only)",
+        f"regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of {HIP_CHOICES}",
     )
     walk.add_argument(
         "--steps", type=bounded_int(1, MAX_STEPS), default=20, help="stop after this many steps"
@@ -204,7 +204,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--hips",
         default="off",
         help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
-        "hip_roll, hip_pitch, foot_placement) as a third variant",
+        f"{HIP_CHOICES}) as a third variant",
     )
     compare.add_argument("--seeds", type=bounded_int(1, 100_000), default=20, help="seeds per variant")
     compare.add_argument(

@@ -50,8 +50,10 @@ class CompiledController:
             # The kernel's own copies (numba freezes a module's globals into its disk cache).
             raise ConfigError("controller: the kernel's singularity thresholds differ from the controller's")
         reference = AnkleCompensationController(gait, description, config, nominal_cop)
-        if reference.config.foot_placement:
-            raise ConfigError("controller: foot_placement is not compiled; use the reference controller")
+        if reference.config.foot_placement or reference.config.posture_trim or reference.config.feedforward:
+            raise ConfigError(
+                "controller: foot_placement and posture_trim are not compiled; use the reference controller"
+            )
         self.reference = reference
         self.config = reference.config
         self.description = description
@@ -369,6 +371,6 @@ def make_controller(
     """The compiled controller, or the reference when ``compiled`` is False or the
     configuration uses what the kernel does not cover (foot placement)."""
     config = config or ControllerConfig()
-    if compiled and not config.foot_placement:
+    if compiled and not (config.foot_placement or config.posture_trim or config.feedforward):
         return CompiledController(gait, description, config, nominal_cop)
     return AnkleCompensationController(gait, description, config, nominal_cop)

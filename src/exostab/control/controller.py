@@ -36,11 +36,13 @@ import numpy as np
 from exostab.control.ankle_kinematics import SwingFootIK
 from exostab.control.com_estimator import ComEstimator
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
+from exostab.control.feedforward import TorqueFeedforward
 from exostab.control.foot_placement import HlipPlacement
 from exostab.control.hip_regulator import HipRegulator, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.leg_kinematics import SwingLegIK
 from exostab.control.pelvis_loop import PelvisImu
+from exostab.control.posture_trim import PostureTrim, nominal_cop_table
 from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorReading
 from exostab.control.stance_ankle import StanceAnkle
@@ -49,6 +51,7 @@ from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription, quat_to_matrix
+from exostab.model.load_cells import LoadCellArray
 from exostab.model.side import SIDES, Side
 
 COMPONENTS = ("swing_foot_ik", "pelvis_loop", "cop_filter")
@@ -115,6 +118,10 @@ class ControllerConfig:
     placement_gain: float = 0.25
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
     placement_ramp: float = 0.5
+    posture_trim: bool = False
+    feedforward: bool = False
+    trim_gain: float = 0.5
+    trim_limit: float = math.radians(3.0)
     faults: FaultConfig = field(default_factory=FaultConfig)
 
     @classmethod
@@ -237,6 +244,15 @@ class AnkleCompensationController:
             self.leg_ik = {side: SwingLegIK(description, side) for side in SIDES}
             self._legs = {side: self.leg_ik[side].kinematics for side in SIDES}
             self._leg_joints = {side: np.array(self._legs[side].joint_indices) for side in SIDES}
+        self.feedforward = TorqueFeedforward.from_gait(gait, description) if self.config.feedforward else None
+        self.trim: PostureTrim | None = None
+        if self.config.posture_trim:
+            nominal, height = nominal_cop_table(gait, description)
+            self.trim = PostureTrim(nominal, height, self.config.trim_gain, self.config.trim_limit)
+            self._cells_xy = {
+                side: LoadCellArray.from_foot(description.foot(side)).position_cells_in_sole[:, :2]
+                for side in SIDES
+            }
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -259,6 +275,8 @@ class AnkleCompensationController:
         self._landing_shift = np.zeros(3)
         if self.placement is not None:
             self.com_estimator.reset()
+        if self.trim is not None:
+            self.trim.reset()
 
     @property
     def swing(self) -> str:
@@ -314,6 +332,7 @@ class AnkleCompensationController:
         v_desired: np.ndarray,
         setpoint_rpy: np.ndarray,
         setpoint_rate: np.ndarray,
+        feedforward: np.ndarray | None = None,
     ) -> tuple[np.ndarray, bool]:
         ankle = self.stance_ankle[side]
         index = ankle.index
@@ -330,6 +349,7 @@ class AnkleCompensationController:
             lambda: self._pelvis_state(reading),
             setpoint_rpy,
             setpoint_rate,
+            feedforward,
         )
         return torques, result is not None and result.saturated
 
@@ -430,6 +450,8 @@ class AnkleCompensationController:
         swing_force = float(cells[:, 2].sum()) if not excluded.any() else float(cells[~excluded, 2].sum())
         impact = mode is not Mode.SAFE and self.impact_detector.detect(phase, swing_force)
         if impact:
+            if self.trim is not None:
+                self.trim.end_step()
             previous_swing = self.swing
             self.stance = previous_swing
             self.step_start = time
@@ -454,16 +476,27 @@ class AnkleCompensationController:
         placement_converged = True
         if self.placement is not None:
             q_desired, placement_converged = self._place_swing_foot(reading, phase, q_desired)
+        pelvis_target = setpoint.pelvis_rpy
+        if self.trim is not None:
+            if time - self.switch_time >= self.config.blend_time:
+                stance = self.stance
+                self.trim.update(stance, phase, reading.load_cells[stance], self._cells_xy[stance])
+            trim = np.array([self.trim.roll, self.trim.pitch, 0.0])
+            pelvis_target = np.asarray(pelvis_target, dtype=float) + trim
         if self.hips.enabled:
             rpy, _ = self._pelvis_state(reading)
-            error_roll = math.remainder(float(setpoint.pelvis_rpy[0] - rpy[0]), math.tau)
-            error_pitch = math.remainder(float(setpoint.pelvis_rpy[1] - rpy[1]), math.tau)
+            error_roll = math.remainder(float(pelvis_target[0] - rpy[0]), math.tau)
+            error_pitch = math.remainder(float(pelvis_target[1] - rpy[1]), math.tau)
             q_desired = self.hips.apply(
                 q_desired, self.hips.correction(self.stance, phase, error_roll, error_pitch)
             )
         torques = self.kp * (q_desired - reading.joint_positions) + self.kd * (
             v_desired - reading.joint_velocities
         )
+        u_ff = None
+        if self.feedforward is not None:
+            u_ff = self.feedforward.at(self.stance, phase)
+            torques = torques + u_ff
 
         converged, iterations, saturated = True, 0, False
         if self.config.ankle_compensation:
@@ -480,7 +513,13 @@ class AnkleCompensationController:
                 for role_stance in (is_stance,) if blend >= 1.0 else (is_stance, not is_stance):
                     if role_stance:
                         value, saturated_here = self._stance_torques(
-                            reading, side, q_desired, v_desired, setpoint.pelvis_rpy, setpoint.pelvis_rpy_rate
+                            reading,
+                            side,
+                            q_desired,
+                            v_desired,
+                            pelvis_target,
+                            setpoint.pelvis_rpy_rate,
+                            None if u_ff is None else u_ff[index],
                         )
                         saturated = saturated or (saturated_here and is_stance)
                     else:
@@ -490,6 +529,8 @@ class AnkleCompensationController:
                         value, converged_here, iterations_here = self._swing_torques(
                             reading, side, q_desired, v_desired, target_up
                         )
+                        if u_ff is not None:
+                            value = value + u_ff[index]
                         if not is_stance:
                             converged, iterations = converged_here, iterations_here
                     if new is None:

@@ -62,6 +62,7 @@ class StanceAnkle:
         pelvis_state: Callable[[], tuple[np.ndarray, np.ndarray]],
         setpoint_rpy: np.ndarray,
         setpoint_rate: np.ndarray,
+        feedforward: np.ndarray | None = None,
     ) -> tuple[np.ndarray, CopFilterResult | None]:
         """(sagittal, Henke) torques [N·m] and the COP filter's result (None when it is off).
 
@@ -83,6 +84,8 @@ class StanceAnkle:
             )
         else:
             torques = joint_pd()
+        if feedforward is not None:
+            torques = torques + feedforward
         if not self.cop_filter:
             return torques, None
         force = reading.load_cells[self.side].sum(axis=0)
