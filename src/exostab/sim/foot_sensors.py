@@ -31,9 +31,18 @@ class FootForceReader:
         self._wrench_in_contact = np.zeros(6)
         self._captured = np.zeros((len(self.sides), 6))
         self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-        self._geoms = np.array([self._geom[side] for side in self.sides], dtype=np.int64)
-        self._sites = np.array([self._site[side] for side in self.sides], dtype=np.int64)
+        # Per foot: its sole geom (row 0) and sole-frame site (row 1), as the kernel takes them.
+        self._geoms_and_sites = np.array(
+            [[self._geom[side] for side in self.sides], [self._site[side] for side in self.sides]],
+            dtype=np.int64,
+        )
         self._scratch = np.zeros((3, 3))
+        # Views of the fixed-size site arrays of the last data read (MuJoCo builds a new array
+        # at every attribute access: ≈ 0.1–0.3 µs each, per tick). The contact and efc arrays
+        # live in the arena, at addresses and lengths that change every step: read each time.
+        self._data: mujoco.MjData | None = None
+        self._site_xpos = np.zeros((0, 3))
+        self._site_xmat = np.zeros((0, 9))
 
     def capture(self, data: mujoco.MjData) -> None:
         """Keep the current sole wrenches for :attr:`captured`. Call it after a completed
@@ -62,18 +71,18 @@ class FootForceReader:
             return out
         if out is None:
             out = np.zeros((len(self.sides), 6))
-        contacts = data.contact
+        if data is not self._data:
+            self._data, self._site_xpos, self._site_xmat = data, data.site_xpos, data.site_xmat
+        contacts = data.contact  # ncon long
         _elliptic_wrenches(
-            data.ncon,
             contacts.geom,
             contacts.efc_address,
             contacts.frame,
             contacts.pos,
             data.efc_force,
-            data.site_xpos,
-            data.site_xmat,
-            self._geoms,
-            self._sites,
+            self._site_xpos,
+            self._site_xmat,
+            self._geoms_and_sites,
             self._scratch,
             out,
         )
@@ -125,14 +134,17 @@ class FootForceReader:
 
 @njit
 def _elliptic_wrenches(
-    ncon, pairs, efc_address, frame, pos, efc_force, site_xpos, site_xmat, geoms, sites, scratch, out
+    pairs, efc_address, frame, pos, efc_force, site_xpos, site_xmat, geoms_and_sites, scratch, out
 ):
-    """FootForceReader.sole_wrenches for the elliptic cone, into ``out`` (n_feet, 6): the same
-    operations in the same order as the numpy version (so bit-equal)."""
+    """FootForceReader.sole_wrenches for the elliptic cone, into ``out`` (n_feet, 6), from the
+    ``data.contact`` fields (ncon rows) and each foot's (sole geom, site) column of
+    ``geoms_and_sites``: the same operations in the same order as the numpy version (so
+    bit-equal)."""
     out[:] = 0.0
     force, torque, local = scratch[0], scratch[1], scratch[2]
-    for k in range(geoms.size):
-        geom, site = geoms[k], sites[k]
+    ncon = pairs.shape[0]
+    for k in range(geoms_and_sites.shape[1]):
+        geom, site = geoms_and_sites[0, k], geoms_and_sites[1, k]
         any_contact = False
         for n in range(ncon):
             sign = (1.0 if pairs[n, 1] == geom else 0.0) - (1.0 if pairs[n, 0] == geom else 0.0)
