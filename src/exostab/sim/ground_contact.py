@@ -29,22 +29,34 @@ class GroundContactCheck:
         self._kind[sorted(ground)] = _GROUND
         self._kind[sorted(soles)] = _SOLE
 
+    @property
+    def geom_kinds(self) -> np.ndarray:
+        """(ngeom,) int8 kind of each geom (other, ground, sole), for a compiled caller of
+        :func:`first_touching`."""
+        return self._kind
+
     def touching_body(self, model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
         """Name of the first non-sole body touching the ground, or None."""
         if not data.ncon:
             return None
         pairs = data.contact.geom[: data.ncon]
-        first = _first_touching(pairs, self._kind)
+        first = first_touching(pairs, self._kind)
         if first < 0:
             return None
-        other = pairs[first, 1] if self._kind[pairs[first, 0]] == _GROUND else pairs[first, 0]
+        return self.body_touching(model, pairs[first])
+
+    def body_touching(self, model: mujoco.MjModel, pair: np.ndarray) -> str:
+        """Name of the body of the non-ground geom of a contact's geom ``pair`` (2,) that
+        :func:`first_touching` found."""
+        other = pair[1] if self._kind[pair[0]] == _GROUND else pair[0]
         return model.body(model.geom_bodyid[other]).name
 
 
 @njit
-def _first_touching(pairs, kind):
-    """Index of the first contact between a ground geom and a geom that is neither ground nor a
-    sole (a contact with a sole in it does not count), or -1."""
+def first_touching(pairs, kind):
+    """Index of the first contact (``pairs``: ``data.contact.geom``, (ncon, 2)) between a ground
+    geom and a geom that is neither ground nor a sole (a contact with a sole in it does not
+    count), or -1; ``kind``: :attr:`GroundContactCheck.geom_kinds`."""
     for k in range(pairs.shape[0]):
         a, b = kind[pairs[k, 0]], kind[pairs[k, 1]]
         if (a == _GROUND) != (b == _GROUND) and a != _SOLE and b != _SOLE:

@@ -35,7 +35,7 @@ from exostab.model.rotations import rpy_from_rotation
 from exostab.model.side import Side
 from exostab.sim.closed_loop import Rig, run_closed_loop
 from exostab.sim.foot_sensors import FootForceReader
-from exostab.sim.ground_contact import GroundContactCheck
+from exostab.sim.ground_contact import GroundContactCheck, first_touching
 from exostab.sim.push import Push
 from exostab.sim.reality_gap import CommandDelay, SampledGap
 
@@ -226,7 +226,9 @@ def simulate_walk(
     logs: dict[str, list] = collections.defaultdict(list) if settings.log else {}
     next_progress = 0.0
     steps_walked = 0
-    xmat = data.xmat
+    max_steps = settings.steps
+    # The pelvis's row-major rotation in the world: one view for the walk (data outlives it).
+    rotation_pelvis_in_world = data.xmat[1]
     period = rig.control_period
     tick = 0
 
@@ -238,10 +240,8 @@ def simulate_walk(
         controller.tick(reading, period)
         if controller.faults:
             faults += len(controller.faults)
-        _rpy_into(xmat[1], rpy)
-        desired_rpy = controller.desired_pelvis_rpy
-        steps_walked = controller.steps
-        if controller.impact:
+        if controller.impact:  # the only tick at which the controller's step count changes
+            steps_walked = controller.steps
             swing_before = controller.stance  # the foot that just struck is the new stance foot
             swing_rpy = rpy_from_rotation(data.site_xmat[sole_sites[swing_before]].reshape(3, 3))
             step = errors[step_first:n_errors] if n_errors > step_first else np.zeros((1, 2))
@@ -260,8 +260,7 @@ def simulate_walk(
             step_start_time = data.time
         if n_errors == len(errors):
             errors = np.concatenate([errors, np.zeros_like(errors)])
-        errors[n_errors, 0] = rpy[0] - desired_rpy[0]
-        errors[n_errors, 1] = rpy[1] - desired_rpy[1]
+        _pelvis_error_into(rotation_pelvis_in_world, controller.desired_pelvis_rpy, rpy, errors, n_errors)
         n_errors += 1
         if settings.log:
             _log_tick(logs, data, reading, controller, rpy, sole_sites)
@@ -273,7 +272,7 @@ def simulate_walk(
             frame_callback(model, data)
         fall_reason = fall_rule.reason(data)
         now = data.time
-        if fall_reason or steps_walked >= settings.steps or now >= max_time:
+        if fall_reason or steps_walked >= max_steps or now >= max_time:
             return True
         if progress is not None and now >= next_progress:
             progress(now, steps_walked)
@@ -333,24 +332,61 @@ class FallRule:
         self.settings = settings
         self._ground_contact = GroundContactCheck(model, description)
         self._cos_fall_tilt = math.cos(settings.fall_tilt)
+        # Views of the last data judged (MuJoCo builds a new array at every attribute access):
+        # qpos and the pelvis's row-major rotation in the world.
+        self._data: mujoco.MjData | None = None
+        self._qpos = np.zeros(0)
+        self._rotation_pelvis_in_world = np.zeros(9)
 
     def reason(self, data: mujoco.MjData) -> str:
         """Why the robot fell, or '' if it has not."""
+        if data is not self._data:
+            self._data, self._qpos, self._rotation_pelvis_in_world = data, data.qpos, data.xmat[1]
         settings = self.settings
-        if not _finite(data.qpos):
+        pairs = data.contact.geom
+        verdict = _fall_verdict(
+            self._qpos,
+            self._rotation_pelvis_in_world,
+            settings.fall_height,
+            self._cos_fall_tilt,
+            pairs,
+            self._ground_contact.geom_kinds,
+        )
+        if verdict == _STANDING:
+            return ""
+        if verdict == _DIVERGED:
             return "simulation diverged (non-finite state)"
-        if data.qpos[2] < settings.fall_height:
+        if verdict == _BELOW:
             return f"pelvis below {settings.fall_height:.2f} m"
-        if data.xmat[1, 8] < self._cos_fall_tilt:
-            roll, pitch, _ = rpy_from_rotation(data.xmat[1].reshape(3, 3))
+        if verdict == _TILTED:
+            roll, pitch, _ = rpy_from_rotation(self._rotation_pelvis_in_world.reshape(3, 3))
             plane = "frontal" if abs(roll) > abs(pitch) else "sagittal"
             return (
                 f"pelvis tilted over {math.degrees(settings.fall_tilt):.0f} deg, {plane} plane "
                 f"(roll {math.degrees(roll):+.0f}, pitch {math.degrees(pitch):+.0f} deg)"
             )
-        if (body := self._ground_contact.touching_body(self.model, data)) is not None:
-            return f"{body} touched the ground"
-        return ""
+        return f"{self._ground_contact.body_touching(self.model, pairs[verdict])} touched the ground"
+
+
+_STANDING, _DIVERGED, _BELOW, _TILTED = -1, -2, -3, -4
+"""The verdicts of :func:`_fall_verdict` that are not a contact's index."""
+
+
+@njit
+def _fall_verdict(qpos, rotation_pelvis_in_world, fall_height, cos_fall_tilt, pairs, geom_kinds):
+    """FallRule's tests in its order, in one compiled call: ``_DIVERGED`` (non-finite qpos),
+    ``_BELOW`` (pelvis height under ``fall_height`` [m]), ``_TILTED`` (the pelvis z axis's world
+    z component, ``rotation_pelvis_in_world`` (9,) row-major, under ``cos_fall_tilt``), the index
+    of the first contact of ``pairs`` (``data.contact.geom``) with a non-sole body on the
+    ground, or ``_STANDING``."""
+    if not _finite(qpos):
+        return _DIVERGED
+    if qpos[2] < fall_height:
+        return _BELOW
+    if rotation_pelvis_in_world[8] < cos_fall_tilt:
+        return _TILTED
+    first = first_touching(pairs, geom_kinds)
+    return first if first >= 0 else _STANDING
 
 
 def logged_readings(log: dict[str, np.ndarray], description: ExoDescription) -> list[SensorReading]:
@@ -390,11 +426,17 @@ def _nominal_cop(gait: Gait, description: ExoDescription):
 
 
 @njit
-def _rpy_into(rotation_flat, out):
-    """rpy_from_rotation of a row-major 3 × 3 rotation (9,) into ``out`` (bit-equal)."""
-    out[0] = math.atan2(rotation_flat[7], rotation_flat[8])
-    out[1] = math.atan2(-rotation_flat[6], math.hypot(rotation_flat[0], rotation_flat[3]))
-    out[2] = math.atan2(rotation_flat[3], rotation_flat[0])
+def _pelvis_error_into(rotation_pelvis_in_world, desired_rpy, rpy, errors, row):
+    """The pelvis's (roll, pitch, yaw) [rad] from its row-major rotation in the world (9,)
+    into ``rpy`` (rpy_from_rotation, bit-equal), and its (roll, pitch) error from
+    ``desired_rpy`` into ``errors[row]``."""
+    rpy[0] = math.atan2(rotation_pelvis_in_world[7], rotation_pelvis_in_world[8])
+    rpy[1] = math.atan2(
+        -rotation_pelvis_in_world[6], math.hypot(rotation_pelvis_in_world[0], rotation_pelvis_in_world[3])
+    )
+    rpy[2] = math.atan2(rotation_pelvis_in_world[3], rotation_pelvis_in_world[0])
+    errors[row, 0] = rpy[0] - desired_rpy[0]
+    errors[row, 1] = rpy[1] - desired_rpy[1]
 
 
 @njit
