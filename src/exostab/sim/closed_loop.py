@@ -85,6 +85,11 @@ class ClosedLoop:
         self.ticks = 0
         """Ticks actuated."""
         self._substeps = rig.substeps
+        # ``data.ctrl`` once (MuJoCo builds a new array at every attribute access); it stays
+        # valid while ``rig.data`` lives, which is as long as this loop.
+        self._ctrl = rig.data.ctrl
+        # A delay of 0 ticks passes the command through: skip the call.
+        self._delay = rig.delay if rig.delay is not None and rig.delay.ticks > 0 else None
 
     def sense(self) -> SensorReading:
         """``before_tick``, ``mj_step1`` and the sensor read of the next tick."""
@@ -99,19 +104,20 @@ class ClosedLoop:
         """The tick's torques [N·m] through the delay, pushes and ``external``, ``mj_step2``, the
         remaining substeps, the sole wrenches captured."""
         rig = self.rig
-        model, data, delay, pushes, external = rig.model, rig.data, rig.delay, rig.pushes, self.external
-        data.ctrl[:] = delay.push(torques) if delay is not None else torques
+        model, data, delay, pushes, external = rig.model, rig.data, self._delay, rig.pushes, self.external
+        self._ctrl[:] = delay.push(torques) if delay is not None else torques
         if pushes:
             apply_pushes(model, data, pushes)
         if external is not None:
             external(data)
         mujoco.mj_step2(model, data)
-        for _ in range(self._substeps - 1):
-            if pushes:
-                apply_pushes(model, data, pushes)
-            if external is not None:
-                external(data)
-            mujoco.mj_step(model, data)
+        if self._substeps > 1:
+            for _ in range(self._substeps - 1):
+                if pushes:
+                    apply_pushes(model, data, pushes)
+                if external is not None:
+                    external(data)
+                mujoco.mj_step(model, data)
         rig.foot_reader.capture(data)
         self.ticks += 1
 
