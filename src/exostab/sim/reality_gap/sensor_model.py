@@ -66,8 +66,9 @@ class _Layout:
         linear += [a for name in joints for a in address(f"{name}_vel", 1)]
         linear += [a for name in imus for a in address(f"{name}_gyro", 3)]
         linear += [a for name in imus for a in address(f"{name}_accel", 3)]
-        self.linear = np.array(linear, dtype=int)
-        self.quat = np.array([a for name in imus for a in address(f"{name}_quat", 4)], dtype=int)
+        quat = [a for name in imus for a in address(f"{name}_quat", 4)]
+        # The sensordata addresses the read takes: the linear entries, then the quaternions.
+        self.addresses = np.array(linear + quat, dtype=np.int64)
         # The load-cell split is linear in the sole wrench: FootForceReader.corner_forces as one
         # matrix, ≈ 50× faster than calling it.
         nf = len(self.sides)
@@ -107,14 +108,10 @@ class _Layout:
         bias[self.n_linear : self.n_linear + self.n_cells] = cell_bias
         bias[self.n_linear + self.n_cells :] = orientation_bias
         self.sigma, self.bias = sigma, bias
-        # The flat reading's layout and the read's scratch (so a read allocates nothing).
+        # The flat reading's layout and the read's scratch (so a read allocates nothing): the
+        # linear entries, the cell forces, the quaternion products (ni, 16), the quaternions.
         self.reading_layout = SensorLayout(nj, self.imu_names, tuple(self.sides))
-        self.scratch_linear = np.zeros(len(linear))
-        self.scratch_cells = np.zeros(12 * nf)
-        self.scratch_products = np.zeros((ni, 16))
-        self.scratch_quats = np.zeros((ni, 4))
-        self.no_noise = np.zeros(sigma.size)
-        self.no_rotation = np.zeros((ni, 4))
+        self.scratch = np.zeros(len(linear) + 12 * nf + 16 * ni + 4 * ni)
         self.biases = {
             "gyro": {name: gyro_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)},
             "imu_orientation": {
@@ -155,11 +152,18 @@ class SensorModel:
         self._rng = np.random.default_rng([*entropy, _STREAM_SENSORS, 0])
         self._bias_entropy = [*entropy, _STREAM_SENSORS, 1]
         self._layout: _Layout | None = None
-        self._additive = np.zeros((0, 0))
-        self._rotations = np.zeros((0, 0, 4))
+        # The noise batch: per read, its additive noise (the first n_linear + n_cells entries of
+        # a row) and its orientation error quaternion per IMU; reads left in it: the rows from
+        # _next to _batch_end.
         self._noise = np.zeros((0, 0))
         self._rotation_batch = np.zeros((0, 0, 4))
-        self._next = 0
+        self._next = self._batch_end = 0
+        # Views of the last data and foot reader read (MuJoCo builds a new array at every
+        # attribute access); sensordata has a fixed size, so they stay valid while data lives.
+        self._data: mujoco.MjData | None = None
+        self._sensordata = np.zeros(0)
+        self._foot_reader: FootForceReader | None = None
+        self._captured = np.zeros(0)
         if model is not None and description is not None:
             self.bind(model, description, foot_reader or FootForceReader(model, description))
 
@@ -168,9 +172,7 @@ class SensorModel:
         self._layout = _Layout(
             model, description, foot_reader, self.settings, np.random.default_rng(self._bias_entropy)
         )
-        self._additive = np.zeros((0, 0))
-        self._rotations = np.zeros((0, 0, 4))
-        self._next = 0
+        self._next = self._batch_end = 0
 
     def _draw_batch(self, layout: _Layout) -> None:
         """Noise for the next :data:`NOISE_BATCH` reads in one draw (a per-read draw and its
@@ -183,14 +185,12 @@ class SensorModel:
         noise *= layout.sigma
         noise += layout.bias
         split = layout.n_linear + layout.n_cells
-        self._additive = noise[:, :split]
         # Rotation by r in the IMU frame: q ⊗ [1, r/2] / ‖[1, r/2]‖.
         rotations = self._rotation_batch
         rotations[:, :, 0] = 1.0
         rotations[:, :, 1:] = 0.5 * noise[:, split:].reshape(NOISE_BATCH, -1, 3)
         rotations /= np.linalg.norm(rotations, axis=2, keepdims=True)
-        self._rotations = rotations
-        self._next = 0
+        self._next, self._batch_end = 0, NOISE_BATCH
 
     @property
     def biases(self) -> dict[str, dict[str, np.ndarray]]:
@@ -229,32 +229,34 @@ class SensorModel:
             out = SensorReading.on_buffer(layout.reading_layout)
         elif out.layout is not layout.reading_layout and out.layout != layout.reading_layout:
             raise ValueError(f"out: expected a reading of layout {layout.reading_layout}, got {out.layout}")
-        enabled = self.settings.enabled
+        if data is not self._data:
+            self._data, self._sensordata = data, data.sensordata
+        if foot_reader is not self._foot_reader:
+            self._foot_reader, self._captured = foot_reader, foot_reader.captured.reshape(-1)
+        settings = self.settings
+        enabled = settings.enabled
+        row = self._next
         if enabled:
-            if self._next == len(self._additive):
+            if row == self._batch_end:
                 self._draw_batch(layout)
-            noise, delta = self._additive[self._next], self._rotations[self._next]
-            self._next += 1
-        else:
-            noise, delta = layout.no_noise, layout.no_rotation
+                row = 0
+            self._next = row + 1
         _read_into(
-            data.sensordata,
+            self._sensordata,
             data.time,
-            layout.linear,
-            layout.quat,
-            foot_reader.captured.reshape(-1),
+            layout.addresses,
+            self._captured,
             layout.cell_map,
-            noise,
-            delta,
+            self._noise,
+            self._rotation_batch,
+            row,
             enabled,
             layout.inverse_step,
-            self.settings.encoder_quantization,
+            settings.encoder_quantization,
             layout.reading_layout.joint_count,
-            layout.scratch_linear,
-            layout.scratch_cells,
-            layout.scratch_products,
+            len(layout.imu_names),
+            layout.scratch,
             _HAMILTON_T,
-            layout.scratch_quats,
             out.buffer,
         )
         return out
@@ -264,45 +266,50 @@ class SensorModel:
 def _read_into(
     sensordata,
     time,
-    linear_index,
-    quat_index,
+    addresses,
     captured,
     cell_map,
     noise,
-    delta,
+    rotations,
+    row,
     enabled,
     inverse_step,
     step,
     n_joints,
-    linear,
-    cells,
-    products,
+    n_imus,
+    scratch,
     hamilton_t,
-    quats,
     out,
 ):
     """SensorModel.read's arithmetic (the same operations, in the same order, with the same BLAS
-    calls as the numpy version it replaced, so bit-equal) into the flat buffer ``out``."""
-    n_imus = quats.shape[0]
-    for k in range(linear_index.size):
-        linear[k] = sensordata[linear_index[k]]
+    calls as the numpy version it replaced, so bit-equal) into the flat buffer ``out``: the
+    ``sensordata`` entries at ``addresses`` (the linear ones, then the quaternions), the load
+    cells from the ``captured`` sole wrenches, and when ``enabled`` the noise of batch row ``row``
+    (``noise``: additive, ``rotations``: each IMU's orientation error quaternion)."""
+    n_linear = 2 * n_joints + 6 * n_imus
+    n_cells = cell_map.shape[0]
+    linear = scratch[:n_linear]
+    cells = scratch[n_linear : n_linear + n_cells]
+    products = scratch[n_linear + n_cells : n_linear + n_cells + 16 * n_imus].reshape((n_imus, 16))
+    quats = scratch[n_linear + n_cells + 16 * n_imus : n_linear + n_cells + 20 * n_imus].reshape((n_imus, 4))
+    for k in range(n_linear):
+        linear[k] = sensordata[addresses[k]]
     np.dot(cell_map, captured, cells)
     for i in range(n_imus):
         for a in range(4):
-            quats[i, a] = sensordata[quat_index[4 * i + a]]
+            quats[i, a] = sensordata[addresses[n_linear + 4 * i + a]]
     if enabled:
-        n_linear = linear.size
         for k in range(n_linear):
-            linear[k] += noise[k]
-        for k in range(cells.size):
-            cells[k] += noise[n_linear + k]
+            linear[k] += noise[row, k]
+        for k in range(n_cells):
+            cells[k] += noise[row, n_linear + k]
         if inverse_step > 0:
             for k in range(n_joints):
                 linear[k] = np.rint(linear[k] * inverse_step) * step
         for i in range(n_imus):
             for a in range(4):
                 for b in range(4):
-                    products[i, 4 * a + b] = quats[i, a] * delta[i, b]
+                    products[i, 4 * a + b] = quats[i, a] * rotations[row, i, b]
         np.dot(products, hamilton_t, quats)
     out[0] = time
     for k in range(2 * n_joints):
@@ -315,5 +322,5 @@ def _read_into(
             out[start + 10 * i + 4 + a] = linear[2 * n_joints + 3 * i + a]
             out[start + 10 * i + 7 + a] = linear[2 * n_joints + 3 * n_imus + 3 * i + a]
     start += 10 * n_imus
-    for k in range(cells.size):
+    for k in range(n_cells):
         out[start + k] = cells[k]
