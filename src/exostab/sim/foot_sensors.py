@@ -43,6 +43,7 @@ class FootForceReader:
         self._data: mujoco.MjData | None = None
         self._site_xpos = np.zeros((0, 3))
         self._site_xmat = np.zeros((0, 9))
+        self._contact_pairs = np.zeros((0, 2), dtype=np.int32)
 
     def capture(self, data: mujoco.MjData) -> None:
         """Keep the current sole wrenches for :attr:`captured`. Call it after a completed
@@ -58,12 +59,21 @@ class FootForceReader:
         """(n_feet, 6) wrenches of the last :meth:`capture` (zeros before the first)."""
         return self._captured
 
+    @property
+    def contact_pairs(self) -> np.ndarray:
+        """(ncon, 2) ``data.contact.geom`` of the last :meth:`capture` or :meth:`sole_wrenches`,
+        for a check of the same state that would otherwise fetch it again (e.g.
+        :class:`~exostab.sim.walker.FallRule`); a view into MuJoCo's arena, so valid only until
+        the next physics step."""
+        return self._contact_pairs
+
     def sole_wrenches(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
         """(n_feet, 6) ground-on-sole force [N] and torque about the sole origin [N·m], each in
         its sole frame, in :attr:`sides` order; one pass over the contacts for all feet. Written
         into ``out`` when given (no allocation; compiled for the elliptic cone, bit-equal to
         :meth:`sole_wrenches_numpy`)."""
         if not self._elliptic:
+            self._contact_pairs = data.contact.geom
             wrenches = self.sole_wrenches_numpy(data)
             if out is None:
                 return wrenches
@@ -74,8 +84,9 @@ class FootForceReader:
         if data is not self._data:
             self._data, self._site_xpos, self._site_xmat = data, data.site_xpos, data.site_xmat
         contacts = data.contact  # ncon long
+        self._contact_pairs = contacts.geom
         _elliptic_wrenches(
-            contacts.geom,
+            self._contact_pairs,
             contacts.efc_address,
             contacts.frame,
             contacts.pos,

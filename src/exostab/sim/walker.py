@@ -270,7 +270,8 @@ def simulate_walk(
         nonlocal fall_reason, next_progress
         if frame_callback is not None:
             frame_callback(model, data)
-        fall_reason = fall_rule.reason(data)
+        # The loop captured the sole wrenches of this state just before: its contact pairs.
+        fall_reason = fall_rule.reason(data, foot_reader.contact_pairs)
         now = data.time
         if fall_reason or steps_walked >= max_steps or now >= max_time:
             return True
@@ -338,12 +339,14 @@ class FallRule:
         self._qpos = np.zeros(0)
         self._rotation_pelvis_in_world = np.zeros(9)
 
-    def reason(self, data: mujoco.MjData) -> str:
-        """Why the robot fell, or '' if it has not."""
+    def reason(self, data: mujoco.MjData, contact_pairs: np.ndarray | None = None) -> str:
+        """Why the robot fell, or '' if it has not. ``contact_pairs``: ``data.contact.geom`` of
+        this state if the caller holds it already (the loop's
+        :attr:`~exostab.sim.foot_sensors.FootForceReader.contact_pairs` after its capture)."""
         if data is not self._data:
             self._data, self._qpos, self._rotation_pelvis_in_world = data, data.qpos, data.xmat[1]
         settings = self.settings
-        pairs = data.contact.geom
+        pairs = data.contact.geom if contact_pairs is None else contact_pairs
         verdict = _fall_verdict(
             self._qpos,
             self._rotation_pelvis_in_world,
