@@ -10,7 +10,8 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--js
   profile and hardware profile (flex joints, terrain, sensor noise, delay);
   both run for the same simulated seconds (ours: the walk of N steps; peer: as long);
 - ratio: our simulated-seconds-per-wall-second over the peer's (targets: ideal >= 0.9,
-  hardware >= 0.5), best of R repeats each;
+  hardware >= 0.5), best of R repeats each, the repeats interleaved (ours ideal, ours
+  hardware, peer, then again);
 - controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
   and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
@@ -238,10 +239,12 @@ def main() -> None:
     simulate_walk(
         description, gait, ControllerConfig(), sample_gap(load_reality_gap("ideal"), 0), WalkSettings(steps=1)
     )
-    walks = {}
-    for profile in ("ideal", "hardware"):
-        best = None
-        for _ in range(args.repeats):
+    # The repeats interleave ours (ideal, hardware) and the peer: a burst of load from other
+    # processes on the shared cores then slows one repeat of each, not every repeat of one side.
+    walks: dict = {}
+    peer = None
+    for _ in range(args.repeats):
+        for profile in ("ideal", "hardware"):
             walk = simulate_walk(
                 description,
                 gait,
@@ -249,11 +252,11 @@ def main() -> None:
                 sample_gap(load_reality_gap(profile), 0),
                 WalkSettings(steps=args.steps),
             )
-            if best is None or walk.wall_time < best.wall_time:
-                best = walk
-        walks[profile] = best
-    sim_seconds = walks["ideal"].time
-    peer = min((peer_loop(description, gait, sim_seconds) for _ in range(args.repeats)), key=lambda r: r[1])
+            if profile not in walks or walk.wall_time < walks[profile].wall_time:
+                walks[profile] = walk
+        run = peer_loop(description, gait, walks["ideal"].time)  # the ideal walk's seconds
+        if peer is None or run[1] < peer[1]:
+            peer = run
     peer_factor = peer[0] / peer[1]
     targets = "(targets: ideal >= 0.9, hardware >= 0.5)"
     print(f"{'closed loop':34s} sim [s]  wall [s]  RT factor  vs peer   {targets}")
