@@ -17,7 +17,8 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--js
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
   with and without the hip regulator (target p99 <= 20 µs), and the reference with the H-LIP foot
   placement (not compiled);
-- pieces: each piece of a tick timed alone (sensor read, controller, capture, contact, physics);
+- pieces: each piece of a tick timed alone (sensor read, controller, capture, contact check, the
+  walker's fall rule, physics);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
   check) over 1000 ticks under tracemalloc: net bytes per tick and the transient peak.
 Prints a table and, with --json, one JSON object as the last line.
@@ -45,7 +46,7 @@ from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk, walk_rig
+from exostab.sim.walker import FallRule, WalkSettings, logged_readings, simulate_walk, walk_rig
 
 
 def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
@@ -161,6 +162,7 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
     model, data, plant, reader, sensors = rig.model, rig.data, rig.plant, rig.foot_reader, rig.sensors
     controller = CompiledController(gait, description, ControllerConfig())
     ground = GroundContactCheck(model, description)
+    fall_rule = FallRule(model, description, WalkSettings())
     reading = sensors.read(model, data, plant, reader)
     # The controller pieces run on a recorded walk's readings in order: the same reading over and
     # over is a stale, repeated packet to the fault monitor (its slow path, not the hot one).
@@ -211,6 +213,7 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
         "controller kernel alone (incl. 1 buffer copy)": kernel_tick,
         "sole-wrench capture": lambda: reader.capture(data),
         "contact check": lambda: ground.touching_body(model, data),
+        "fall rule (walker: state + contacts)": lambda: fall_rule.reason(data, reader.contact_pairs),
         "mj_step1 + mj_step2": lambda: (mujoco.mj_step1(model, data), mujoco.mj_step2(model, data)),
     }
     times = {}

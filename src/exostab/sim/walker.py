@@ -190,7 +190,9 @@ def simulate_walk(
     The controller is built from the nominal ``description`` (it does not know the gap); the
     simulated model is the sampled one. ``progress(time, steps)`` is called about 20 times per
     simulated second; ``frame_callback(model, data)`` at every control tick (for video, or cheap
-    per-tick metrics; a callback with a ``bind_foot_reader(reader)`` method is given the walk's
+    per-tick metrics; it must not step or forward the physics: the fall rule that follows it
+    judges the contacts the tick's capture read; a callback with a ``bind_foot_reader(reader)``
+    method is given the walk's
     :class:`~exostab.sim.foot_sensors.FootForceReader`, whose ``captured`` wrenches are then
     those of the tick just simulated). ``plant``: the exoskeleton + user that is simulated, if it
     is not the one the gait and the controller were made for (e.g. the gait of
