@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import json
+import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from exostab.cli.main import main
 from exostab.control.controller import ControllerConfig
+from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, simulate_walk
+from exostab.sim.walker import FallRule, WalkSettings, simulate_walk, walk_rig
 
 
 @pytest.fixture(scope="module")
@@ -86,3 +89,41 @@ def test_shipped_single_effect_profiles_load():
             if getattr(gap, name).enabled
         ]
         assert enabled == [effect]
+
+
+def test_fall_rule_names_each_way_of_falling(description, gait):
+    """Each of the rule's tests, on a state made to fail it (and only the earlier ones to pass),
+    with the contact pairs fetched by the rule or handed over from the capture of the state."""
+
+    def judged(settings, change):
+        rig = walk_rig(description, gait, sample_gap(load_reality_gap("ideal"), 0), settings)
+        change(rig.data)
+        mujoco.mj_forward(rig.model, rig.data)
+        rig.foot_reader.capture(rig.data)
+        rule = FallRule(rig.model, description, settings)
+        fetched = rule.reason(rig.data)
+        assert rule.reason(rig.data, rig.foot_reader.contact_pairs) == fetched
+        return fetched, GroundContactCheck(rig.model, description).touching_body(rig.model, rig.data)
+
+    upright = WalkSettings()
+    assert judged(upright, lambda data: None) == ("", None)
+
+    def diverge(data):
+        data.qpos[9] = math.nan
+
+    assert judged(upright, diverge)[0] == "simulation diverged (non-finite state)"
+
+    def lift_down(data):
+        data.qpos[2] -= 0.4  # the legs sink into the floor
+
+    assert judged(upright, lift_down)[0] == "pelvis below 0.60 m"
+    # Without the height and tilt tests, the same state is a non-sole body on the ground, the one
+    # the contact check names.
+    reason, body = judged(WalkSettings(fall_height=-math.inf, fall_tilt=math.pi), lift_down)
+    assert body is not None and reason == f"{body} touched the ground"
+
+    def pitch_forward(data):
+        data.qpos[3:7] = (math.cos(0.35), 0.0, math.sin(0.35), 0.0)  # 40 deg about y
+
+    reason, _ = judged(WalkSettings(fall_height=-math.inf), pitch_forward)
+    assert reason.startswith("pelvis tilted over 35 deg, sagittal plane (roll +0, pitch +40 deg)")
