@@ -164,29 +164,15 @@ class SensorModel:
         self._sensordata = np.zeros(0)
         self._foot_reader: FootForceReader | None = None
         self._captured = np.zeros(0)
-        self._constants: tuple = ()
         if model is not None and description is not None:
             self.bind(model, description, foot_reader or FootForceReader(model, description))
 
     def bind(self, model: mujoco.MjModel, description: ExoDescription, foot_reader: FootForceReader) -> None:
         """Precompute the sensor addresses of ``model`` and draw the biases."""
-        layout = self._layout = _Layout(
+        self._layout = _Layout(
             model, description, foot_reader, self.settings, np.random.default_rng(self._bias_entropy)
         )
         self._next = self._batch_end = 0
-        # The read kernel's arguments that are the same at every read of this model.
-        settings = self.settings
-        self._constants = (
-            layout.addresses,
-            layout.cell_map,
-            settings.enabled,
-            layout.inverse_step,
-            settings.encoder_quantization,
-            layout.reading_layout.joint_count,
-            len(layout.imu_names),
-            layout.scratch,
-            _HAMILTON_T,
-        )
 
     def _draw_batch(self, layout: _Layout) -> None:
         """Noise for the next :data:`NOISE_BATCH` reads in one draw (a per-read draw and its
@@ -247,8 +233,10 @@ class SensorModel:
             self._data, self._sensordata = data, data.sensordata
         if foot_reader is not self._foot_reader:
             self._foot_reader, self._captured = foot_reader, foot_reader.captured.reshape(-1)
+        settings = self.settings
+        enabled = settings.enabled
         row = self._next
-        if self.settings.enabled:
+        if enabled:
             if row == self._batch_end:
                 self._draw_batch(layout)
                 row = 0
@@ -256,12 +244,20 @@ class SensorModel:
         _read_into(
             self._sensordata,
             data.time,
+            layout.addresses,
             self._captured,
+            layout.cell_map,
             self._noise,
             self._rotation_batch,
             row,
+            enabled,
+            layout.inverse_step,
+            settings.encoder_quantization,
+            layout.reading_layout.joint_count,
+            len(layout.imu_names),
+            layout.scratch,
+            _HAMILTON_T,
             out.buffer,
-            *self._constants,
         )
         return out
 
@@ -270,13 +266,12 @@ class SensorModel:
 def _read_into(
     sensordata,
     time,
+    addresses,
     captured,
+    cell_map,
     noise,
     rotations,
     row,
-    out,
-    addresses,
-    cell_map,
     enabled,
     inverse_step,
     step,
@@ -284,6 +279,7 @@ def _read_into(
     n_imus,
     scratch,
     hamilton_t,
+    out,
 ):
     """SensorModel.read's arithmetic (the same operations, in the same order, with the same BLAS
     calls as the numpy version it replaced, so bit-equal) into the flat buffer ``out``: the
