@@ -183,7 +183,6 @@ class CompiledController:
         self._layout: SensorLayout | None = None
         self._offsets = np.zeros(7, dtype=np.int64)
         self._last: SensorReading | None = None
-        self._kernel_arrays: tuple[np.ndarray, ...] = ()
         self.faults: tuple[str, ...] = ()
         """Faults flagged at the last tick."""
         self.reset()
@@ -214,9 +213,13 @@ class CompiledController:
         self._offsets = np.array(offsets, dtype=np.int64)
         self._layout = layout
         self._last = SensorReading.on_buffer(layout)
-        # The kernel's arguments after the reading, up to its flags, once per layout (the same
-        # arrays every tick: the fast path then looks up none of them).
-        self._kernel_arrays = (
+        if self.monitor.last is not None:
+            # A reading of another layout: its values cannot be compared with the last one's.
+            self.monitor.reset(self.monitor.last.time)
+
+    def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
+        return kernel.controller_tick(
+            buffer,
             self._offsets,
             self._floats,
             self._ints,
@@ -226,14 +229,10 @@ class CompiledController:
             self.torques,
             self.requested,
             self._status,
-        )
-        if self.monitor.last is not None:
-            # A reading of another layout: its values cannot be compared with the last one's.
-            self.monitor.reset(self.monitor.last.time)
-
-    def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
-        return kernel.controller_tick(
-            buffer, *self._kernel_arrays, check, self.monitor.last is not None, dt, self._last.buffer
+            check,
+            self.monitor.last is not None,
+            dt,
+            self._last.buffer,
         )
 
     def tick(self, reading: SensorReading, dt: float | None = None) -> None:
