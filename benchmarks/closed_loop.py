@@ -10,13 +10,15 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--js
   profile and hardware profile (flex joints, terrain, sensor noise, delay);
   both run for the same simulated seconds (ours: the walk of N steps; peer: as long);
 - ratio: our simulated-seconds-per-wall-second over the peer's (targets: ideal >= 0.9,
-  hardware >= 0.5), best of R repeats each;
+  hardware >= 0.5), best of R repeats each, the repeats interleaved (ours ideal, ours
+  hardware, peer, then again);
 - controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
   and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
   with and without the hip regulator (target p99 <= 20 µs), and the reference with the H-LIP foot
   placement (not compiled);
-- pieces: each piece of a tick timed alone (sensor read, controller, capture, contact, physics);
+- pieces: each piece of a tick timed alone (sensor read, controller, capture, contact check, the
+  walker's fall rule, physics);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
   check) over 1000 ticks under tracemalloc: net bytes per tick and the transient peak.
 Prints a table and, with --json, one JSON object as the last line.
@@ -44,7 +46,7 @@ from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk, walk_rig
+from exostab.sim.walker import FallRule, WalkSettings, logged_readings, simulate_walk, walk_rig
 
 
 def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
@@ -160,6 +162,7 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
     model, data, plant, reader, sensors = rig.model, rig.data, rig.plant, rig.foot_reader, rig.sensors
     controller = CompiledController(gait, description, ControllerConfig())
     ground = GroundContactCheck(model, description)
+    fall_rule = FallRule(model, description, WalkSettings())
     reading = sensors.read(model, data, plant, reader)
     # The controller pieces run on a recorded walk's readings in order: the same reading over and
     # over is a stale, repeated packet to the fault monitor (its slow path, not the hot one).
@@ -210,6 +213,7 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
         "controller kernel alone (incl. 1 buffer copy)": kernel_tick,
         "sole-wrench capture": lambda: reader.capture(data),
         "contact check": lambda: ground.touching_body(model, data),
+        "fall rule (walker: state + contacts)": lambda: fall_rule.reason(data, reader.contact_pairs),
         "mj_step1 + mj_step2": lambda: (mujoco.mj_step1(model, data), mujoco.mj_step2(model, data)),
     }
     times = {}
@@ -238,10 +242,12 @@ def main() -> None:
     simulate_walk(
         description, gait, ControllerConfig(), sample_gap(load_reality_gap("ideal"), 0), WalkSettings(steps=1)
     )
-    walks = {}
-    for profile in ("ideal", "hardware"):
-        best = None
-        for _ in range(args.repeats):
+    # The repeats interleave ours (ideal, hardware) and the peer: a burst of load from other
+    # processes on the shared cores then slows one repeat of each, not every repeat of one side.
+    walks: dict = {}
+    peer = None
+    for _ in range(args.repeats):
+        for profile in ("ideal", "hardware"):
             walk = simulate_walk(
                 description,
                 gait,
@@ -249,11 +255,11 @@ def main() -> None:
                 sample_gap(load_reality_gap(profile), 0),
                 WalkSettings(steps=args.steps),
             )
-            if best is None or walk.wall_time < best.wall_time:
-                best = walk
-        walks[profile] = best
-    sim_seconds = walks["ideal"].time
-    peer = min((peer_loop(description, gait, sim_seconds) for _ in range(args.repeats)), key=lambda r: r[1])
+            if profile not in walks or walk.wall_time < walks[profile].wall_time:
+                walks[profile] = walk
+        run = peer_loop(description, gait, walks["ideal"].time)  # the ideal walk's seconds
+        if peer is None or run[1] < peer[1]:
+            peer = run
     peer_factor = peer[0] / peer[1]
     targets = "(targets: ideal >= 0.9, hardware >= 0.5)"
     print(f"{'closed loop':34s} sim [s]  wall [s]  RT factor  vs peer   {targets}")
