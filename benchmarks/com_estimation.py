@@ -1,6 +1,7 @@
 """COM estimator error against the simulator's truth over closed-loop walks (issue 11, part 3).
 
-    python benchmarks/com_estimation.py [--profiles ideal,hardware] [--seeds 3] [--steps 10] [--json]
+    python benchmarks/com_estimation.py [--profiles ideal,hardware] [--seeds 3] [--steps 10]
+        [--velocity difference|kinematic] [--json]
 
 Each walk (ankle controller on, the shipped gait) is logged at the control rate; the estimator
 (:class:`exostab.control.com_estimator.ComEstimator`) runs on the *measured* encoders and pelvis
@@ -29,7 +30,7 @@ from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
 
 
-def walk_errors(profile: str, seed: int, steps: int) -> dict[str, np.ndarray]:
+def walk_errors(profile: str, seed: int, steps: int, velocity: str = "difference") -> dict[str, np.ndarray]:
     description = load_description("atalante_loaded")
     gait = load_gait(default_gait_path(), description.joint_names)
     gap = load_reality_gap(profile)
@@ -43,14 +44,19 @@ def walk_errors(profile: str, seed: int, steps: int) -> dict[str, np.ndarray]:
     )
     data = mujoco.MjData(model)
     sites = {side: model.site(f"{side}_sole").id for side in ("left", "right")}
-    estimator = ComEstimator(description)
+    estimator = ComEstimator(description, velocity=velocity)
     position_errors, velocity_errors = [], []
     previous_truth = None
     since_swap = 0.0
     for k in range(len(log["time"])):
         stance = "right" if log["stance"][k] == 0 else "left"
         estimate = estimator.update(
-            float(log["time"][k]), log["joint_positions"][k], log["pelvis_imu_quat"][k], stance
+            float(log["time"][k]),
+            log["joint_positions"][k],
+            log["pelvis_imu_quat"][k],
+            stance,
+            log["joint_velocities"][k],
+            log["pelvis_imu_gyro"][k],
         )
         data.qpos[:] = log["qpos"][k]
         data.qvel[:] = log["qvel"][k]
@@ -78,6 +84,9 @@ def main() -> int:
     parser.add_argument("--profiles", default="ideal,hardware")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument(
+        "--velocity", default="difference", help="the estimator's velocity: difference (default) or kinematic"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = []
@@ -88,7 +97,7 @@ def main() -> int:
     print(header)
     print("-" * len(header))
     for profile in args.profiles.split(","):
-        errors = [walk_errors(profile, seed, args.steps) for seed in range(args.seeds)]
+        errors = [walk_errors(profile, seed, args.steps, args.velocity) for seed in range(args.seeds)]
         position = np.concatenate([e["position"] for e in errors])
         velocity = np.concatenate([e["velocity"] for e in errors])
         row = {

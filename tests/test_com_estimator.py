@@ -44,3 +44,28 @@ def test_velocity_follows_a_steady_motion():
     behind = estimator.position(rate * 0.2985, quat, "right")
     true_velocity = (ahead - behind) / 0.002
     assert np.abs(state.velocity - true_velocity).max() < 0.05 * np.abs(true_velocity).max()
+
+
+def test_kinematic_velocity_matches_mujoco_at_random_states():
+    """ṙ from encoders + gyro equals MuJoCo's COM velocity minus the sole's, at any state."""
+    description = load_description("atalante_loaded")
+    model = build_mujoco_model(description)
+    data = mujoco.MjData(model)
+    estimator = ComEstimator(description, velocity="kinematic")
+    quat_sensor = model.sensor("pelvis_imu_quat")
+    gyro_sensor = model.sensor("pelvis_imu_gyro")
+    velocity = np.zeros(6)
+    for seed in range(6):
+        qpos, qvel = random_state(model, description, np.random.default_rng(seed))
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        quat = data.sensordata[quat_sensor.adr[0] : quat_sensor.adr[0] + 4].copy()
+        gyro = data.sensordata[gyro_sensor.adr[0] : gyro_sensor.adr[0] + 3].copy()
+        for stance in ("left", "right"):
+            site = model.site(f"{stance}_sole").id
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, site, velocity, 0)
+            truth = data.subtree_linvel[1] - velocity[3:]
+            estimate = estimator.kinematic_velocity(qpos[7:], qvel[6:], quat, gyro, stance)
+            # The FK's central difference along q̇ (step 1e-4 s) is the only approximation.
+            assert np.abs(estimate - truth).max() < 1e-5 * max(1.0, np.abs(truth).max())

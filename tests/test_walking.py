@@ -91,6 +91,29 @@ def test_shipped_single_effect_profiles_load():
         assert enabled == [effect]
 
 
+def test_shipped_imu_bias_profile_has_only_the_imu_orientation_bias():
+    from pathlib import Path
+
+    gap = load_reality_gap(Path(__file__).resolve().parents[1] / "configs" / "reality_gap" / "imu_bias.toml")
+    assert [
+        name for name in ("flexibility", "mass", "contact", "terrain", "delay") if getattr(gap, name).enabled
+    ] == []
+    sensors = gap.sensors
+    assert sensors.enabled and sensors.imu_orientation_bias_max == 1e-2
+    others = (
+        "encoder_noise",
+        "encoder_velocity_noise",
+        "encoder_quantization",
+        "imu_orientation_noise",
+        "gyro_noise",
+        "gyro_bias_max",
+        "accel_noise",
+        "load_cell_noise",
+        "load_cell_bias_max",
+    )
+    assert all(getattr(sensors, name) == 0.0 for name in others)
+
+
 def test_fall_rule_names_each_way_of_falling(description, gait):
     """Each of the rule's tests, on a state made to fail it (and only the earlier ones to pass),
     with the contact pairs fetched by the rule or handed over from the capture of the state."""

@@ -11,11 +11,22 @@ the COM relative to the stance sole, the quantity step-to-step laws (H-LIP) act 
 the model's masses (a heavier user biases it) and rigid links (the hip and ankle flexibility of
 the reality gap is invisible to the encoders).
 
-Velocity: the time derivative of r by a backward difference over the control period, low-passed
-by a first-order filter (time constant ``velocity_time_constant``, 20 ms by default: chosen to
-reject encoder quantisation and IMU noise at 1 kHz while lagging a 1 s step by 2 %). At a leg swap
-r jumps to the new stance sole, so that tick is not differenced; the filtered velocity carries
-over (relative to a planted sole the COM velocity is the world one, continuous at the swap).
+Velocity, ``velocity="kinematic"``: the derivative of r from the encoder velocities and the
+pelvis gyro, with no differencing in time,
+
+    ṙ = R_world_pelvis · (ω_pelvis × r_pelvis + ∂r_pelvis/∂q · q̇),
+
+the joint part by a central difference of the FK along q̇ (the same model assumptions as the
+position), then the same low-pass. Differencing r at 1 kHz amplifies the IMU's orientation noise
+(2e-3 rad on ``hardware``: ≈ 1.7 m/s per tick before the filter); the gyro and encoder
+velocities carry a few mm/s of noise instead.
+
+Velocity, ``velocity="difference"`` (the default, as before): the time derivative of r by a
+backward difference over the control period, low-passed by a first-order filter (time constant
+``velocity_time_constant``, 20 ms by default: chosen to reject encoder quantisation and IMU
+noise at 1 kHz while lagging a 1 s step by 2 %). At a leg swap r jumps to the new stance sole, so
+that tick is not differenced; the filtered velocity carries over (relative to a planted sole the
+COM velocity is the world one, continuous at the swap).
 """
 
 from __future__ import annotations
@@ -100,10 +111,14 @@ class ComEstimator:
         velocity_time_constant: float = 0.02,
         axes: str = "world",
         heading_offset: dict[str, float] | None = None,
+        velocity: str = "difference",
     ) -> None:
         if axes not in ("world", "stance_heading"):
             raise ValueError(f"axes: expected 'world' or 'stance_heading', got {axes!r}")
+        if velocity not in ("difference", "kinematic"):
+            raise ValueError(f"velocity: expected 'difference' or 'kinematic', got {velocity!r}")
         self.axes = axes
+        self.velocity_mode = velocity
         self.heading_offset = dict(heading_offset or {})
         self.kinematics = BodyKinematics(description)
         self._feet = {
@@ -128,26 +143,75 @@ class ComEstimator:
         direction whichever foot is down)."""
         return self._position_and_heading(joint_positions, quat_pelvis_imu, stance)[0]
 
-    def _position_and_heading(
-        self, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
-    ) -> tuple[np.ndarray, float]:
+    def _offset_in_pelvis(self, joint_positions: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
+        """(COM − stance sole in the pelvis frame [m], the stance foot's rotation in the pelvis)."""
         rotations, positions = self.kinematics.poses(joint_positions)
         body, sole_in_foot = self._feet[stance]
         sole = positions[body] + rotations[body] @ sole_in_foot
+        return self.kinematics.com_in_pelvis(rotations, positions) - sole, rotations[body]
+
+    def _position_and_heading(
+        self, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
+    ) -> tuple[np.ndarray, float]:
+        offset_in_pelvis, rotation_foot = self._offset_in_pelvis(joint_positions, stance)
         rotation_pelvis_in_world = quat_to_matrix(quat_pelvis_imu) @ self._rotation_imu_in_pelvis.T
-        offset = rotation_pelvis_in_world @ (self.kinematics.com_in_pelvis(rotations, positions) - sole)
+        offset = rotation_pelvis_in_world @ offset_in_pelvis
         if self.axes == "world":
             return offset, 0.0
-        rotation_sole_in_world = rotation_pelvis_in_world @ rotations[body]
+        rotation_sole_in_world = rotation_pelvis_in_world @ rotation_foot
         yaw = float(np.arctan2(rotation_sole_in_world[1, 0], rotation_sole_in_world[0, 0]))
         yaw -= self.heading_offset.get(stance, 0.0)
         return _yawed(offset, -yaw), yaw
 
+    def kinematic_velocity(
+        self,
+        joint_positions: np.ndarray,
+        joint_velocities: np.ndarray,
+        quat_pelvis_imu: np.ndarray,
+        gyro_pelvis_imu: np.ndarray,
+        stance: str,
+        heading: float = 0.0,
+    ) -> np.ndarray:
+        """ṙ [m/s] from encoders and the pelvis gyro (module docstring), in world axes turned by
+        −``heading`` [rad]."""
+        step = _VELOCITY_STEP
+        q = np.asarray(joint_positions, dtype=float)
+        qd = np.asarray(joint_velocities, dtype=float)
+        offset, _ = self._offset_in_pelvis(q, stance)
+        ahead, _ = self._offset_in_pelvis(q + step * qd, stance)
+        behind, _ = self._offset_in_pelvis(q - step * qd, stance)
+        rate_in_pelvis = (ahead - behind) / (2.0 * step)
+        omega_pelvis = self._rotation_imu_in_pelvis @ np.asarray(gyro_pelvis_imu, dtype=float)
+        rotation_pelvis_in_world = quat_to_matrix(quat_pelvis_imu) @ self._rotation_imu_in_pelvis.T
+        velocity = rotation_pelvis_in_world @ (np.cross(omega_pelvis, offset) + rate_in_pelvis)
+        return velocity if self.axes == "world" else _yawed(velocity, -heading)
+
     def update(
-        self, time: float, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
+        self,
+        time: float,
+        joint_positions: np.ndarray,
+        quat_pelvis_imu: np.ndarray,
+        stance: str,
+        joint_velocities: np.ndarray | None = None,
+        gyro_pelvis_imu: np.ndarray | None = None,
     ) -> ComState:
-        """The state at ``time`` [s]: position now, filtered velocity."""
+        """The state at ``time`` [s]: position now, filtered velocity. ``joint_velocities``
+        [rad/s] and ``gyro_pelvis_imu`` [rad/s, IMU frame]: needed by ``velocity="kinematic"``."""
         position, heading = self._position_and_heading(joint_positions, quat_pelvis_imu, stance)
+        if self.velocity_mode == "kinematic":
+            if joint_velocities is None or gyro_pelvis_imu is None:
+                raise ValueError("velocity='kinematic' needs joint_velocities and gyro_pelvis_imu")
+            raw = self.kinematic_velocity(
+                joint_positions, joint_velocities, quat_pelvis_imu, gyro_pelvis_imu, stance, heading
+            )
+            if self._last is None or time <= self._last[0]:
+                self._velocity = raw
+            else:
+                dt = time - self._last[0]
+                self._velocity = self._velocity + dt / (self.time_constant + dt) * (raw - self._velocity)
+            self._last = (time, position, stance)
+            self._heading = heading
+            return ComState(position, self._velocity.copy())
         if self._last is not None and self._last[2] != stance:
             # New stance frame: carry the velocity over into its axes.
             self._velocity = _yawed(self._velocity, self._heading - heading)
@@ -159,6 +223,11 @@ class ComEstimator:
         self._last = (time, position, stance)
         self._heading = heading
         return ComState(position, self._velocity.copy())
+
+
+_VELOCITY_STEP = 1e-4
+"""[s] step along q̇ of the central difference of the FK (its error is O(step²·q̈-like terms),
+far below the encoder noise)."""
 
 
 def _yawed(vector: np.ndarray, angle: float) -> np.ndarray:
