@@ -6,10 +6,11 @@ regulator and the H-LIP foot placement, on one reality-gap profile and one or mo
 
 Each variant is ``ankle components / hip components`` with optional controller overrides, e.g.
 ``placement=on/foot_placement/placement_gain=0.5`` (``a:b`` for a tuple, e.g.
-``placement_max_offset=0:0.12``). Defaults: ankle only, ankle + hip regulator,
-ankle + hip regulator + foot placement. Prints, per gait and variant, the share of seeds that
-walk every step, median and min steps, and per seed whether the variant walked fewer steps than
-the first (ankle-only) variant (a regression); the last line is one JSON object with every
+``placement_max_offset=0:0.12``; a word stays a string, e.g. ``com_velocity=kinematic``).
+Defaults: ankle only, ankle + hip regulator, ankle + hip regulator + foot placement. Prints,
+per gait and variant, the share of seeds that walk every step, median and min steps, and per
+seed whether the variant walked fewer steps than the first (ankle-only) variant (a
+regression); the last line is one JSON object with every
 walk's steps (``--json``). A walk that cannot run (missing gait, a gait the controller refuses)
 counts −1 steps and its reason is kept.
 """
@@ -41,6 +42,13 @@ DEFAULT_VARIANTS = (
 )
 
 
+def _number_or_word(value: str) -> float | str:
+    try:
+        return float(value)
+    except ValueError:
+        return value
+
+
 def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
     """'NAME=ANKLE/HIPS[/key=value,...]' → (name, ankle, hips, overrides)."""
     name, _, rest = text.partition("=")
@@ -51,8 +59,11 @@ def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
     if len(parts) == 3 and parts[2]:
         for item in parts[2].split(","):
             key, _, value = item.partition("=")
-            # 'a:b' is a tuple (e.g. placement_max_offset=0:0.12).
-            overrides[key] = tuple(float(v) for v in value.split(":")) if ":" in value else float(value)
+            # 'a:b' is a tuple (e.g. placement_max_offset=0:0.12); a word stays a string
+            # (e.g. com_velocity=kinematic).
+            overrides[key] = (
+                tuple(float(v) for v in value.split(":")) if ":" in value else _number_or_word(value)
+            )
     return name, parts[0], parts[1], overrides
 
 

@@ -166,3 +166,13 @@ def test_placement_off_leaves_the_controller_unchanged(description, gait):
         cells = {"left": np.zeros((4, 3)), "right": np.tile([0.0, 0.0, 300.0], (4, 1))}
         reading = SensorReading(time, q, np.zeros(12), imus, cells)
         assert np.array_equal(off.step(reading).torques, zero.step(reading).torques)
+
+
+def test_placement_can_estimate_the_com_velocity_kinematically(description, gait):
+    config = ControllerConfig(foot_placement=True, com_velocity="kinematic", com_velocity_time_constant=0.005)
+    controller = AnkleCompensationController(gait, description, config)
+    assert controller.com_estimator.velocity_mode == "kinematic"
+    assert controller.com_estimator.time_constant == 0.005
+    with pytest.raises(ValueError, match="velocity: expected"):
+        bad = ControllerConfig(foot_placement=True, com_velocity="x")
+        AnkleCompensationController(gait, description, bad)

@@ -118,6 +118,8 @@ class ControllerConfig:
     placement_gain: float = 0.25
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
     placement_ramp: float = 0.5
+    com_velocity: str = "difference"
+    com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
     feedforward: bool = False
     trim_gain: float = 0.5
@@ -238,7 +240,11 @@ class AnkleCompensationController:
                 self.config.placement_ramp,
             )
             self.com_estimator = ComEstimator(
-                description, axes="stance_heading", heading_offset=self.placement.reference.toe_out
+                description,
+                self.config.com_velocity_time_constant,
+                axes="stance_heading",
+                heading_offset=self.placement.reference.toe_out,
+                velocity=self.config.com_velocity,
             )
             self._walking_in_sole = {side: self.placement.walking_axes_in_sole(side) for side in SIDES}
             self.leg_ik = {side: SwingLegIK(description, side) for side in SIDES}
@@ -354,7 +360,7 @@ class AnkleCompensationController:
         return torques, result is not None and result.saturated
 
     def _place_swing_foot(
-        self, reading: SensorReading, phase: float, q_desired: np.ndarray
+        self, reading: SensorReading, phase: float, q_desired: np.ndarray, v_desired: np.ndarray
     ) -> tuple[np.ndarray, bool]:
         """Joint targets with the H-LIP landing offset on the swing leg and the fading landing
         offset on the stance leg (:mod:`exostab.control.foot_placement`)."""
@@ -365,7 +371,10 @@ class AnkleCompensationController:
         joints = reading.joint_positions.copy()
         swing_joints = self._leg_joints[self.swing]
         joints[swing_joints] = q_desired[swing_joints]
-        state = self.com_estimator.update(reading.time, joints, reading.imus["pelvis_imu"].quat, self.stance)
+        rates = reading.joint_velocities.copy()
+        rates[swing_joints] = v_desired[swing_joints]
+        imu = reading.imus["pelvis_imu"]
+        state = self.com_estimator.update(reading.time, joints, imu.quat, self.stance, rates, imu.gyro)
         offset = placement.offset(self.stance, phase, state.position, state.velocity, self._landing_shift)
         self.placement_offset = offset
         q = q_desired.copy()
@@ -475,7 +484,7 @@ class AnkleCompensationController:
         q_desired, v_desired = setpoint.joint_positions, setpoint.joint_velocities
         placement_converged = True
         if self.placement is not None:
-            q_desired, placement_converged = self._place_swing_foot(reading, phase, q_desired)
+            q_desired, placement_converged = self._place_swing_foot(reading, phase, q_desired, v_desired)
         pelvis_target = setpoint.pelvis_rpy
         if self.trim is not None:
             if time - self.switch_time >= self.config.blend_time:
