@@ -32,6 +32,7 @@ CONFIGS = {
     "pelvis loop only": ("pelvis_loop", "off"),
     "swing IK + COP filter": ("swing_foot_ik,cop_filter", "off"),
     "ankle on + hip regulator": ("on", "on"),
+    "ankle on + feedforward": ("on", "feedforward"),
 }
 
 
@@ -64,10 +65,11 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
 @pytest.mark.parametrize(
     ("profile", "label"),
     [
-        # Fast: the paper's controller on the hardware walk (impacts, blends, flex, noise); every
-        # (profile, configuration) pair, the hip regulator's included, in the slow run.
+        # Fast: the paper's controller, and with the feedforward, on the hardware walk (impacts,
+        # blends, flex, noise); every (profile, configuration) pair, the hip regulator's
+        # included, in the slow run.
         (profile, label)
-        if (profile, label) == ("hardware", "ankle on")
+        if (profile, label) in (("hardware", "ankle on"), ("hardware", "ankle on + feedforward"))
         else pytest.param(profile, label, marks=pytest.mark.slow)
         for profile in ("ideal", "hardware")
         for label in CONFIGS
@@ -156,10 +158,13 @@ def test_closed_loop_walk_is_the_reference_walk(profile):
     assert walks[0].pelvis_roll_rms == walks[1].pelvis_roll_rms
 
 
-def test_foot_placement_runs_the_reference():
+def test_foot_placement_and_posture_trim_run_the_reference():
     description, gait = _model()
-    config = ControllerConfig.from_components("on", "hip_roll,hip_pitch,foot_placement")
-    assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
+    for hips in ("hip_roll,hip_pitch,foot_placement", "posture_trim"):
+        config = ControllerConfig.from_components("on", hips)
+        assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
+    feedforward = ControllerConfig.from_components("on", "feedforward")
+    assert isinstance(make_controller(gait, description, feedforward), CompiledController)
     assert isinstance(make_controller(gait, description, ControllerConfig()), CompiledController)
     assert isinstance(
         make_controller(gait, description, ControllerConfig(), compiled=False), AnkleCompensationController

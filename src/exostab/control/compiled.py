@@ -9,8 +9,8 @@ The kernel's fast check passes only readings that certainly pass every rule of t
 monitor (:mod:`exostab.control.fault_monitor`); any other reading, and every tick outside the
 normal mode, goes through the monitor in Python first (it is rare, and a fault is not a hot
 path), then the kernel runs on the clean copy and the safe state's hold is blended in here, in
-the reference's order of operations. The H-LIP foot placement is not compiled:
-:func:`make_controller` returns the reference for a configuration that uses it.
+the reference's order of operations. The H-LIP foot placement and the posture trim are not
+compiled: :func:`make_controller` returns the reference for a configuration that uses either.
 
 For a loop that must not allocate, :meth:`CompiledController.tick` writes the torques into
 :attr:`~CompiledController.torques` and the status into plain attributes instead of building a
@@ -50,7 +50,7 @@ class CompiledController:
             # The kernel's own copies (numba freezes a module's globals into its disk cache).
             raise ConfigError("controller: the kernel's singularity thresholds differ from the controller's")
         reference = AnkleCompensationController(gait, description, config, nominal_cop)
-        if reference.config.foot_placement or reference.config.posture_trim or reference.config.feedforward:
+        if reference.config.foot_placement or reference.config.posture_trim:
             raise ConfigError(
                 "controller: foot_placement and posture_trim are not compiled; use the reference controller"
             )
@@ -116,6 +116,7 @@ class CompiledController:
             (kernel.P_FOOT_LIMIT, faults.foot_load_limit),
             (kernel.P_DEAD_LOAD, faults.dead_cell_load),
             (kernel.P_COS_IMU_ENCODER, math.cos(0.9 * faults.imu_encoder_angle)),
+            (kernel.P_FEEDFORWARD, config.feedforward),
         ):
             params[index] = value
         tables |= {
@@ -138,6 +139,14 @@ class CompiledController:
             kernel.T_HIP_RATE: np.array([hips._rate[side] for side in SIDES]),
             kernel.T_HIP_RANGE: np.array([[hips._range[i] for i in hips._index[side]] for side in SIDES]),
         }
+        feedforward = reference.feedforward
+        if feedforward is not None:
+            tables[kernel.T_FF_TAU] = feedforward.tau
+            tables[kernel.T_FEEDFORWARD] = np.array([feedforward.torques[side] for side in SIDES])
+        else:
+            # Read only when the feedforward is on; the packing needs an array.
+            tables[kernel.T_FF_TAU] = np.array([0.0, 1.0])
+            tables[kernel.T_FEEDFORWARD] = np.zeros((2, 2, n))
         chains = reference.monitor.imu_encoder
         lengths = {len(chains.chains[side]) for side in SIDES}
         if len(lengths) != 1 or max(lengths) > kernel.MAX_CHAIN:
@@ -164,10 +173,10 @@ class CompiledController:
             indices = chains.joint_indices[side]
             start = kernel.I_CHAIN_INDEX + k * kernel.MAX_CHAIN
             self._ints[start : start + len(indices)] = indices
-        if 2 * n + 8 + kernel.WORK_SCRATCH > kernel.WORK_POWERS:
+        if 3 * n + 8 + kernel.WORK_SCRATCH > kernel.WORK_POWERS:
             raise ConfigError(
                 "controller: the kernel's scratch holds at most "
-                f"{(kernel.WORK_POWERS - 8 - kernel.WORK_SCRATCH) // 2} joints"
+                f"{(kernel.WORK_POWERS - 8 - kernel.WORK_SCRATCH) // 3} joints"
             )
         self._work = np.zeros(kernel.WORK_POWERS + degree1)
         self._matrices = np.zeros((4, 3, 3))
@@ -369,8 +378,8 @@ def make_controller(
     compiled: bool = True,
 ) -> CompiledController | AnkleCompensationController:
     """The compiled controller, or the reference when ``compiled`` is False or the
-    configuration uses what the kernel does not cover (foot placement)."""
+    configuration uses what the kernel does not cover (foot placement, posture trim)."""
     config = config or ControllerConfig()
-    if compiled and not (config.foot_placement or config.posture_trim or config.feedforward):
+    if compiled and not (config.foot_placement or config.posture_trim):
         return CompiledController(gait, description, config, nominal_cop)
     return AnkleCompensationController(gait, description, config, nominal_cop)

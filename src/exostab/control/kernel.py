@@ -7,7 +7,8 @@ the reading as the flat buffer of a :class:`~exostab.control.sensors.SensorLayou
 readable controller stays the reference: tests replay recorded walks through both and require
 equal torques to 1e-9 N·m. What the kernel leaves to Python: a reading that fails the
 fault check's fast path (the reference's slow path cleans it, then the kernel runs on the
-clean copy), and the H-LIP foot placement (a controller with it runs the reference).
+clean copy), the H-LIP foot placement and the posture trim (a controller with either runs the
+reference).
 
 numba compiles on first call and caches the machine code on disk (:mod:`exostab.jit`); without
 numba installed the same functions run as plain Python, correct but slow.
@@ -51,8 +52,10 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_CHAIN_FIXED,
     T_CHAIN_AXIS,
     T_IMU_MOUNTS,
-) = range(26)
-N_TABLES = 26
+    T_FF_TAU,
+    T_FEEDFORWARD,
+) = range(28)
+N_TABLES = 28
 # Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
 # ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each; the length L
 # of the pelvis → tibia chains, then their joint indices (left, then right, MAX_CHAIN each).
@@ -95,8 +98,9 @@ N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
     P_FOOT_LIMIT,
     P_DEAD_LOAD,
     P_COS_IMU_ENCODER,
-) = range(30)
-N_PARAMS = 30
+    P_FEEDFORWARD,
+) = range(31)
+N_PARAMS = 31
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -119,7 +123,9 @@ TICK_OK, TICK_NEEDS_SLOW_PATH = 0, 1
 WORK_POWERS = 128
 """Offset of τ's powers in the scratch ``work`` (which needs WORK_POWERS + degree + 1 floats)."""
 WORK_SCRATCH = 49
-"""Floats of ``work`` after the setpoint (2n + 8) that a tick uses for its intermediate values."""
+"""Floats of ``work`` after the setpoint (2n + 8) that a tick uses for its intermediate values;
+the torque feedforward's n values follow them (so a tick needs 3n + 8 + WORK_SCRATCH floats
+below :data:`WORK_POWERS`)."""
 COP_SINGULAR = 1e-12
 """exostab.control.cop_filter.SINGULAR (a copy: numba freezes globals into its disk cache;
 CompiledController checks that they agree)."""
@@ -545,6 +551,31 @@ def controller_tick(
     for k in range(n):
         torques[k] = kp[k] * (qd[k] - q[k]) + kd[k] * (vd[k] - v[k])
 
+    # Torque feedforward (TorqueFeedforward.at, then added as the reference adds it).
+    feedforward = params[P_FEEDFORWARD] > 0.0
+    u_ff = work[base + WORK_SCRATCH : base + WORK_SCRATCH + n]
+    if feedforward:
+        ff_tau = table_view(floats, ints, T_FF_TAU)[0, 0]
+        ff_table = table_view(floats, ints, T_FEEDFORWARD)[stance]
+        last_sample = ff_tau.size - 1
+        if phase <= ff_tau[0]:
+            for k in range(n):
+                u_ff[k] = ff_table[0, k]
+        elif phase >= ff_tau[last_sample]:
+            for k in range(n):
+                u_ff[k] = ff_table[last_sample, k]
+        else:
+            # np.searchsorted(tau, phase, side="right") - 1, capped below the last sample.
+            sample = 0
+            while sample + 1 < ff_tau.size and ff_tau[sample + 1] <= phase:
+                sample += 1
+            sample = min(sample, last_sample - 1)
+            ff_weight = (phase - ff_tau[sample]) / (ff_tau[sample + 1] - ff_tau[sample])
+            for k in range(n):
+                u_ff[k] = (1.0 - ff_weight) * ff_table[sample, k] + ff_weight * ff_table[sample + 1, k]
+        for k in range(n):
+            torques[k] = torques[k] + u_ff[k]
+
     converged, iterations, saturated = True, 0, False
     swing_ik = params[P_SWING_IK] > 0.0
     cop_filter = params[P_COP_FILTER] > 0.0
@@ -607,6 +638,9 @@ def controller_tick(
                     else:
                         t_sa = kp[i_sa] * (qd[i_sa] - q_sa) + kd[i_sa] * (vd[i_sa] - v_sa)
                         t_h = kp[i_h] * (qd[i_h] - q_h) + kd[i_h] * (vd[i_h] - v_h)
+                    if feedforward:
+                        t_sa = t_sa + u_ff[i_sa]
+                        t_h = t_h + u_ff[i_h]
                     saturated_here = False
                     if cop_filter:
                         cells = offsets[OFF_CELLS_LEFT + side]
@@ -650,6 +684,9 @@ def controller_tick(
                         converged_here, iterations_here = result[2] > 0.0, int(result[3])
                     t_sa = kp[i_sa] * (target_sa - q_sa) + kd[i_sa] * (rate_sa - v_sa)
                     t_h = kp[i_h] * (target_h - q_h) + kd[i_h] * (rate_h - v_h)
+                    if feedforward:
+                        t_sa = t_sa + u_ff[i_sa]
+                        t_h = t_h + u_ff[i_h]
                     if not is_stance:
                         converged, iterations = converged_here, iterations_here
                 values[2 * role] = t_sa
