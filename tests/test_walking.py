@@ -91,6 +91,25 @@ def test_shipped_single_effect_profiles_load():
         assert enabled == [effect]
 
 
+@pytest.mark.parametrize(
+    ("name", "scale"),
+    [("hardware_flat", 0.0), ("hardware_terrain_quarter", 0.25), ("hardware_terrain_half", 0.5)],
+)
+def test_shipped_terrain_map_profiles_scale_only_the_terrain(name, scale):
+    from pathlib import Path
+
+    from exostab.sim.reality_gap import HARDWARE
+
+    gap = load_reality_gap(Path(__file__).resolve().parents[1] / "configs" / "reality_gap" / f"{name}.toml")
+    for effect in ("flexibility", "mass", "contact", "sensors", "delay"):
+        assert getattr(gap, effect) == getattr(HARDWARE, effect)
+    assert gap.terrain.enabled == (scale > 0)
+    if scale > 0:
+        assert gap.terrain.tilt_max_deg == pytest.approx(scale * HARDWARE.terrain.tilt_max_deg)
+        assert gap.terrain.height_std == pytest.approx(scale * HARDWARE.terrain.height_std)
+        assert gap.terrain.height_max == pytest.approx(scale * HARDWARE.terrain.height_max)
+
+
 def test_shipped_imu_bias_profile_has_only_the_imu_orientation_bias():
     from pathlib import Path
 
