@@ -110,6 +110,20 @@ def test_shipped_terrain_map_profiles_scale_only_the_terrain(name, scale):
         assert gap.terrain.height_max == pytest.approx(scale * HARDWARE.terrain.height_max)
 
 
+def test_shipped_calibration_probe_profiles_drop_only_the_bias_and_the_mass_error():
+    from pathlib import Path
+
+    from exostab.sim.reality_gap import HARDWARE
+
+    folder = Path(__file__).resolve().parents[1] / "configs" / "reality_gap"
+    for name, mass in (("hardware_no_imu_bias", True), ("hardware_calibrated", False)):
+        gap = load_reality_gap(folder / f"{name}.toml")
+        assert gap.sensors.imu_orientation_bias_max == 0.0
+        assert gap.sensors.gyro_bias_max == HARDWARE.sensors.gyro_bias_max
+        assert gap.mass.enabled == mass
+        assert gap.terrain == HARDWARE.terrain and gap.flexibility == HARDWARE.flexibility
+
+
 def test_shipped_imu_bias_profile_has_only_the_imu_orientation_bias():
     from pathlib import Path
 
