@@ -94,6 +94,12 @@ class ControllerConfig:
     the ``hardware`` profile seeds 0–7 (20 steps) among {0.25, 0.5, 1}: at 1 the step-to-step
     offsets grow on the nominal ideal walk (the stance leg's stiff PD already corrects what the
     LIP law assumes only a step can); 0.5 walked fewer hardware steps (median 3 vs 9.5).
+    com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
+    'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
+    posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
+    load cells' COP (:mod:`exostab.control.posture_trim`; gain 0.5 tuned on ``hardware`` seeds
+    0–5 between 0.5 and 1.0). feedforward: the gait's joint torques added to the PD
+    (:mod:`exostab.control.feedforward`). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
