@@ -17,11 +17,13 @@ from exostab.errors import ConfigError
 from exostab.gait.check.machine import Machine
 from exostab.gait.check.report import CheckTolerances
 from exostab.gait.check.resampling import sample_domain
+from exostab.model.load_cells import LoadCellArray
 from exostab.model.symmetry import joint_relabeling
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk
 
 CELLS_XY = np.array([[0.1, 0.05], [0.1, -0.05], [-0.1, 0.05], [-0.1, -0.05]])
+CELLS = LoadCellArray(("a", "b", "c", "d"), np.column_stack([CELLS_XY, np.zeros(4)]))
 
 
 def _cells_at(cop_xy: tuple[float, float], total: float = 1000.0) -> np.ndarray:
@@ -42,7 +44,7 @@ def _trim(gain: float = 0.5, limit: float = math.radians(3.0)) -> PostureTrim:
 def _stride(trim: PostureTrim, cop_right, cop_left, ticks: int = 50) -> None:
     for stance, cop in (("right", cop_right), ("left", cop_left)):
         for k in range(ticks):
-            trim.update(stance, k / ticks, _cells_at(cop), CELLS_XY)
+            trim.update(stance, k / ticks, _cells_at(cop), CELLS)
         trim.end_step()
 
 
@@ -77,7 +79,7 @@ def test_trim_is_clipped_and_ignores_an_unloaded_foot():
     assert trim.pitch == pytest.approx(0.01)
     before = (trim.roll, trim.pitch)
     for k in range(20):
-        trim.update("right", k / 20, _cells_at((0.05, 0.01), total=100.0), CELLS_XY)
+        trim.update("right", k / 20, _cells_at((0.05, 0.01), total=100.0), CELLS)
     trim.end_step()
     assert (trim.roll, trim.pitch) == before
 

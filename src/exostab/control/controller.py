@@ -261,10 +261,7 @@ class AnkleCompensationController:
         if self.config.posture_trim:
             nominal, height = nominal_cop_table(gait, description)
             self.trim = PostureTrim(nominal, height, self.config.trim_gain, self.config.trim_limit)
-            self._cells_xy = {
-                side: LoadCellArray.from_foot(description.foot(side)).position_cells_in_sole[:, :2]
-                for side in SIDES
-            }
+            self._cells = {side: LoadCellArray.from_foot(description.foot(side)) for side in SIDES}
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -495,7 +492,7 @@ class AnkleCompensationController:
         if self.trim is not None:
             if time - self.switch_time >= self.config.blend_time:
                 stance = self.stance
-                self.trim.update(stance, phase, reading.load_cells[stance], self._cells_xy[stance])
+                self.trim.update(stance, phase, reading.load_cells[stance], self._cells[stance])
             trim = np.array([self.trim.roll, self.trim.pitch, 0.0])
             pelvis_target = np.asarray(pelvis_target, dtype=float) + trim
         if self.hips.enabled:

@@ -35,15 +35,11 @@ class TorqueFeedforward:
     def from_gait(cls, gait: Gait, description: ExoDescription, samples: int = 101) -> TorqueFeedforward:
         """The table of ``gait`` on ``description`` at ``samples`` points per step."""
         # The check's sampler, imported here: only a controller with the feedforward needs it.
-        from exostab.gait.check.machine import Machine
-        from exostab.gait.check.report import CheckTolerances
-        from exostab.gait.check.resampling import sample_domain
+        from exostab.gait.check.checker import nominal_domain_samples
         from exostab.model.symmetry import joint_relabeling
 
         domain = gait.domains[0]
-        sampled = sample_domain(
-            Machine(description), domain, np.eye(4), samples, CheckTolerances().finite_difference_step
-        )
+        sampled = nominal_domain_samples(gait, description, samples)[0]
         torques = np.asarray(sampled.torques, dtype=float)
         permutation, signs = joint_relabeling(description)
         stance = Side.parse(domain.stance)

@@ -31,7 +31,7 @@ stance foot carries the body (Fz above ``min_normal_force``, past the leg swap's
 trim is clipped to ``limit``.
 
 Nominal COP: the gait's inverse dynamics with the stance sole flat, as a table over τ
-(:func:`exostab.gait.check.nominal_cop_table`), in the right sole's frame; a left stance mirrors y.
+(:func:`nominal_cop_table`), in the right sole's frame; a left stance mirrors y.
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ import numpy as np
 from exostab.errors import ConfigError
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
+from exostab.model.load_cells import LoadCellArray
 from exostab.model.side import Side
 
 
@@ -96,14 +97,12 @@ class PostureTrim:
         self.last_error = np.zeros(2)
         self._have_last = False
 
-    def update(self, stance: str, phase: float, corner_forces: np.ndarray, cells_xy: np.ndarray) -> None:
-        """Add one tick's COP error: ``corner_forces`` (4, 3) [N] of the stance foot's cells in
-        its sole frame, ``cells_xy`` (4, 2) [m] their positions."""
-        normal = corner_forces[:, 2]
-        total = float(normal.sum())
-        if not total >= self.min_normal_force:
+    def update(self, stance: str, phase: float, corner_forces: np.ndarray, cells: LoadCellArray) -> None:
+        """Add one tick's COP error: ``corner_forces`` (4, 3) [N] of the stance foot's ``cells``
+        in its sole frame."""
+        measured = cells.center_of_pressure(corner_forces, self.min_normal_force)
+        if not np.isfinite(measured[0]):
             return
-        measured = normal @ cells_xy / total
         x_nominal, y_nominal = self.nominal.at(stance, phase)
         self._sum[0] += x_nominal - float(measured[0])
         self._sum[1] += y_nominal - float(measured[1])
@@ -133,15 +132,11 @@ def nominal_cop_table(
     the stance sole flat at the origin."""
     # The check's sampler, imported here: only a controller with the trim needs it.
     from exostab.control.com_estimator import BodyKinematics
-    from exostab.gait.check.machine import Machine
-    from exostab.gait.check.report import CheckTolerances
-    from exostab.gait.check.resampling import sample_domain
+    from exostab.gait.check.checker import nominal_domain_samples
     from exostab.model.rotations import rotation_from_rpy
 
     domain = gait.domains[0]
-    sampled = sample_domain(
-        Machine(description), domain, np.eye(4), samples, CheckTolerances().finite_difference_step
-    )
+    sampled = nominal_domain_samples(gait, description, samples)[0]
     cop = np.array(sampled.cop_in_sole, dtype=float)
     if Side.parse(domain.stance) == "left":
         cop[:, 1] = -cop[:, 1]

@@ -27,14 +27,20 @@ from exostab.model.description import ExoDescription
 from exostab.model.symmetry import mirror_qpos, mirror_qvel
 
 
+def nominal_domain_samples(
+    gait: Gait, description: ExoDescription, samples: int = 101
+) -> list[DomainSamples]:
+    """Each domain of ``gait`` on ``description`` sampled at ``samples`` points with its stance
+    sole flat at the origin (the gait's own inverse dynamics: torques, COP, ...)."""
+    machine = Machine(description)
+    step = CheckTolerances().finite_difference_step
+    return [sample_domain(machine, domain, np.eye(4), samples, step) for domain in gait.domains]
+
+
 def nominal_cop_envelope(gait: Gait, description: ExoDescription, samples: int = 101) -> CopEnvelope:
     """The COP envelope of ``gait`` on ``description`` (each domain sampled with its stance
     sole flat at the origin; the COP in the sole frame does not depend on where)."""
-    machine = Machine(description)
-    sampled = [
-        sample_domain(machine, domain, np.eye(4), samples, CheckTolerances().finite_difference_step)
-        for domain in gait.domains
-    ]
+    sampled = nominal_domain_samples(gait, description, samples)
     return cop_envelope(sampled, description.foot(gait.domains[0].stance).sole_half_extent_in_foot[:2])
 
 
