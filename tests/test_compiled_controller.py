@@ -33,6 +33,7 @@ CONFIGS = {
     "swing IK + COP filter": ("swing_foot_ik,cop_filter", "off"),
     "ankle on + hip regulator": ("on", "on"),
     "ankle on + feedforward": ("on", "feedforward"),
+    "ankle on + swing reach": ("on", "swing_reach"),
 }
 
 
@@ -84,6 +85,28 @@ def test_recorded_walks_give_the_reference_torques(profile, label):
     worst, mismatches = _compare(reference, compiled, readings)
     assert worst <= 1e-9, f"{profile}, {label}: torques differ by {worst:.3g} N·m"
     assert mismatches == 0
+
+
+def test_late_landings_give_the_reference_torques():
+    # The recorded walks strike before τ = 1; their time stamps stretched by 1.3 put the strikes
+    # at τ ≈ 1.3, so both controllers run the swing reach's extrapolation through late landings.
+    description, gait = _model()
+    config = ControllerConfig.from_components("on", "swing_reach")
+    reference = AnkleCompensationController(gait, description, config)
+    compiled = CompiledController(gait, description, config)
+    stretched = []
+    for reading in _recorded("hardware"):
+        late = reading.copy()
+        late.buffer[0] = 1.3 * reading.time
+        stretched.append(late)
+    worst, beyond = 0.0, 0
+    for reading in stretched:
+        a, b = reference.step(reading, 0.0013), compiled.step(reading, 0.0013)
+        worst = max(worst, float(np.abs(a.torques - b.torques).max()))
+        assert a.status.phase == b.status.phase and a.status.impact == b.status.impact
+        beyond += a.status.phase > 1.0
+    assert beyond > 100, "the replay never went past τ = 1"
+    assert worst <= 1e-9, f"torques differ by {worst:.3g} N·m"
 
 
 def test_recorded_walk_exercises_impacts_and_blends():

@@ -288,3 +288,32 @@ def test_unknown_component_is_a_config_error():
     assert not ControllerConfig.from_components("off").ankle_compensation
     config = ControllerConfig.from_components("cop_filter")
     assert config.cop_filter and not config.swing_foot_ik and not config.pelvis_loop
+
+
+@pytest.mark.parametrize("stance", ["left", "right"])
+def test_swing_reach_extends_only_the_swing_leg_past_the_step(description, gait, stance):
+    from exostab.control.trajectory import GaitTrajectory
+
+    trajectory = GaitTrajectory(gait, description)
+    swing = trajectory.swing_joints[stance]
+    other = "Left" if stance == "right" else "Right"
+    names = description.joint_names
+    assert [names[k] for k in swing] == [n for n in names if n.startswith(other)]
+    stance_joints = np.setdiff1d(np.arange(len(description.joint_names)), swing)
+    duration = trajectory.step_duration[stance]
+    end = trajectory.setpoint(stance, 1.0 - 1e-9)
+    held = trajectory.setpoint(stance, 1.2)
+    reached = trajectory.setpoint(stance, 1.2, reach=True)
+    # Without the reach the whole target holds; with it the stance leg still holds.
+    np.testing.assert_allclose(held.joint_positions, end.joint_positions, atol=1e-9)
+    assert not held.joint_velocities.any()
+    np.testing.assert_array_equal(reached.joint_positions[stance_joints], held.joint_positions[stance_joints])
+    assert not reached.joint_velocities[stance_joints].any()
+    # The swing leg goes on along the tangent at τ = 1: the end velocities, 0.2 T later.
+    np.testing.assert_allclose(reached.joint_velocities[swing], end.joint_velocities[swing], atol=1e-6)
+    expected = end.joint_positions[swing] + end.joint_velocities[swing] * 0.2 * duration
+    np.testing.assert_allclose(reached.joint_positions[swing], expected, atol=1e-6)
+    assert np.abs(reached.joint_velocities[swing]).max() > 1e-3  # the gait's swing does still move
+    # Before τ = 1 the reach changes nothing.
+    before = trajectory.setpoint(stance, 0.7, reach=True).joint_positions
+    np.testing.assert_array_equal(before, trajectory.setpoint(stance, 0.7).joint_positions)

@@ -17,11 +17,12 @@ from exostab.model.rotations import rpy_from_rotation
 
 def test_components_parse():
     # 'on' is the hip regulator; the foot placement is chosen by name only.
-    others = {"foot_placement": False, "posture_trim": False, "feedforward": False}
+    others = {"foot_placement": False, "posture_trim": False, "feedforward": False, "swing_reach": False}
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())
     assert parse_hip_components("hip_roll") == {"hip_roll": True, "hip_pitch": False, **others}
     assert canonical_hips("feedforward,posture_trim") == "posture_trim,feedforward"
+    assert canonical_hips("swing_reach,feedforward") == "feedforward,swing_reach"
     assert canonical_hips("foot_placement, hip_roll") == "hip_roll,foot_placement"
     assert canonical_hips("hip_pitch, hip_roll") == "on"
     assert canonical_hips("hip_roll,hip_pitch,foot_placement") == "hip_roll,hip_pitch,foot_placement"

@@ -117,6 +117,7 @@ class CompiledController:
             (kernel.P_DEAD_LOAD, faults.dead_cell_load),
             (kernel.P_COS_IMU_ENCODER, math.cos(0.9 * faults.imu_encoder_angle)),
             (kernel.P_FEEDFORWARD, config.feedforward),
+            (kernel.P_SWING_REACH, config.swing_reach),
         ):
             params[index] = value
         tables |= {
@@ -147,6 +148,11 @@ class CompiledController:
             # Read only when the feedforward is on; the packing needs an array.
             tables[kernel.T_FF_TAU] = np.array([0.0, 1.0])
             tables[kernel.T_FEEDFORWARD] = np.zeros((2, 2, n))
+        # Per stance side (SIDES order), 1.0 at the swing leg's joints (the swing reach's rows).
+        swing_mask = np.zeros((2, n))
+        for k, side in enumerate(SIDES):
+            swing_mask[k, trajectory.swing_joints[side]] = 1.0
+        tables[kernel.T_SWING_MASK] = swing_mask[None]
         chains = reference.monitor.imu_encoder
         lengths = {len(chains.chains[side]) for side in SIDES}
         if len(lengths) != 1 or max(lengths) > kernel.MAX_CHAIN:

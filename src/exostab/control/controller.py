@@ -99,7 +99,10 @@ class ControllerConfig:
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
     load cells' COP (:mod:`exostab.control.posture_trim`; gain 0.5 tuned on ``hardware`` seeds
     0–5 between 0.5 and 1.0). feedforward: the gait's joint torques added to the PD
-    (:mod:`exostab.control.feedforward`). All off by default.
+    (:mod:`exostab.control.feedforward`). swing_reach: past τ = 1 without an impact, the swing
+    leg's joint targets go on at their τ = 1 velocities instead of holding
+    (:meth:`~exostab.control.trajectory.GaitTrajectory.setpoint`), so a foot above a lower floor
+    keeps descending until it strikes. All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -128,6 +131,7 @@ class ControllerConfig:
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
     feedforward: bool = False
+    swing_reach: bool = False
     trim_gain: float = 0.5
     trim_limit: float = math.radians(3.0)
     faults: FaultConfig = field(default_factory=FaultConfig)
@@ -483,7 +487,7 @@ class AnkleCompensationController:
                 landed = nominal.copy()
                 landed[self.leg_ik[self.stance].indices] += self._stance_offset
                 self._landing_shift = self.placement.landing_shift(self.stance, nominal, landed)
-        setpoint = self.trajectory.setpoint(self.stance, phase)
+        setpoint = self.trajectory.setpoint(self.stance, phase, reach=self.config.swing_reach)
         q_desired, v_desired = setpoint.joint_positions, setpoint.joint_velocities
         placement_converged = True
         if self.placement is not None:

@@ -54,8 +54,9 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_IMU_MOUNTS,
     T_FF_TAU,
     T_FEEDFORWARD,
-) = range(28)
-N_TABLES = 28
+    T_SWING_MASK,
+) = range(29)
+N_TABLES = 29
 # Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
 # ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each; the length L
 # of the pelvis → tibia chains, then their joint indices (left, then right, MAX_CHAIN each).
@@ -99,8 +100,9 @@ N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
     P_DEAD_LOAD,
     P_COS_IMU_ENCODER,
     P_FEEDFORWARD,
-) = range(31)
-N_PARAMS = 31
+    P_SWING_REACH,
+) = range(32)
+N_PARAMS = 32
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -486,6 +488,9 @@ def controller_tick(
     held = phase >= 1.0
     tau = min(max(phase, 0.0), 1.0)
     scale = 0.0 if held else 1.0 / durations[stance]
+    # Swing reach: past τ = 1 the swing leg's joints go on at their τ = 1 velocities.
+    reach = held and params[P_SWING_REACH] > 0.0
+    swing_mask = table_view(floats, ints, T_SWING_MASK)[0, stance]
     powers_all = work[WORK_POWERS:]
     for j in range(powers_all.size):
         powers_all[j] = tau ** float(j)
@@ -501,11 +506,19 @@ def controller_tick(
         out = work[out0 : out0 + rows]
         np.dot(coefficients, powers_all[: coefficients.shape[1]], out)
         if scaled:
+            reaching = reach and table == T_JOINT_RATES
             for r in range(rows):
-                out[r] = out[r] * scale
+                if reaching and swing_mask[r] > 0.0:
+                    out[r] = out[r] * (1.0 / durations[stance])
+                else:
+                    out[r] = out[r] * scale
         out0 += rows
     qd = work[0:n]
     vd = work[n : 2 * n]
+    if reach:
+        for k in range(n):
+            if swing_mask[k] > 0.0:
+                qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
     rpy_d0, rate_d0, up0 = 2 * n, 2 * n + 3, 2 * n + 6
     base = 2 * n + 8
     rpy, omega = work[base : base + 3], work[base + 3 : base + 6]

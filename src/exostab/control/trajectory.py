@@ -4,7 +4,10 @@ and swing-foot tilt.
 A periodic gait stores one step per domain as Bezier polynomials of the phase τ ∈ [0, 1]. For
 the symmetric one-domain form, the left-stance step is the right-stance step relabeled (legs
 swapped; frontal hip, transverse hip and Henke sign-flipped; pelvis roll and yaw sign-flipped).
-Past τ = 1 (late impact) the trajectory holds its final value with zero velocity.
+Past τ = 1 (late impact) the trajectory holds its final value with zero velocity; with
+``reach`` (the ``swing_reach`` component) the swing leg's joints instead go on at their τ = 1
+velocities, so a swing foot that has not struck keeps descending towards a floor lower than
+planned, while the stance leg and the pelvis targets hold.
 
 The desired pelvis roll and pitch and the swing foot's tilt come from the joints by stance-leg
 forward kinematics with the stance sole flat (:mod:`exostab.control.gait_references`), not from
@@ -23,7 +26,7 @@ from exostab.errors import ConfigError
 from exostab.gait.bezier import bernstein_to_monomial, bezier_derivative_coefficients
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
-from exostab.model.side import Side
+from exostab.model.side import SIDES, Side
 from exostab.model.symmetry import BASE_MIRROR_SIGNS, joint_relabeling
 
 
@@ -79,6 +82,14 @@ class GaitTrajectory:
         self._swing_up: dict[str, Polynomial] = {}
         self.references: dict[str, OrientationReference] = {}
         self._legs = LegRotations(description)
+        # Per stance leg, the swing leg's joints (their names carry the other side's prefix).
+        self.swing_joints = {
+            side: np.array(
+                [k for k, name in enumerate(description.joint_names) if name.startswith(side.other.prefix)],
+                dtype=np.int64,
+            )
+            for side in SIDES
+        }
         for domain in gait.domains:
             self._add(domain.stance, domain.joint_coefficients, domain.base_coefficients)
         if gait.hybrid_form == "symmetric_one_domain":
@@ -119,17 +130,28 @@ class GaitTrajectory:
             self._swing_up[stance].monomial,
         )
 
-    def setpoint(self, stance: str, tau: float) -> Setpoint:
-        """Desired values ``tau`` into a step on ``stance``; τ is clamped to [0, 1]."""
+    def setpoint(self, stance: str, tau: float, reach: bool = False) -> Setpoint:
+        """Desired values ``tau`` into a step on ``stance``; τ is clamped to [0, 1], except for
+        the swing leg's joints with ``reach``: past τ = 1 they extrapolate linearly with their
+        τ = 1 velocities (q(1) + q̇(1)·(τ − 1)·T, T the step duration)."""
         duration = self.step_duration[stance]
         held = tau >= 1.0
+        phase = tau
         tau = min(max(tau, 0.0), 1.0)
         joints, joint_rates = self._joints[stance]
         pelvis, pelvis_rates = self._pelvis[stance]
         scale = 0.0 if held else 1.0 / duration
+        joint_positions = joints(tau)
+        rates = joint_rates(tau)
+        joint_velocities = rates * scale
+        if held and reach:
+            swing = self.swing_joints[stance]
+            joint_velocities[swing] = rates[swing] * (1.0 / duration)
+            extension = joint_velocities[swing] * ((phase - 1.0) * duration)
+            joint_positions[swing] = joint_positions[swing] + extension
         return Setpoint(
-            joint_positions=joints(tau),
-            joint_velocities=joint_rates(tau) * scale,
+            joint_positions=joint_positions,
+            joint_velocities=joint_velocities,
             pelvis_rpy=pelvis(tau),
             pelvis_rpy_rate=pelvis_rates(tau) * scale,
             swing_up_in_swing_foot=self._swing_up[stance](tau),
