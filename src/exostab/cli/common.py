@@ -52,7 +52,9 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
     return parse
 
 
-HIP_CHOICES = "hip_roll, hip_pitch, foot_placement, posture_trim, feedforward, swing_reach"
+HIP_CHOICES = (
+    "hip_roll, hip_pitch, foot_placement, posture_trim, feedforward, swing_reach, standing_calibration"
+)
 """The ``--hips`` components for help texts (kept equal to
 :data:`exostab.control.hip_regulator.HIP_COMPONENTS` by a test; spelled out so that building
 the parser does not import the controller)."""

@@ -96,6 +96,11 @@ class AnkleKinematics:
             raise ValueError("the fast ankle kinematics assume the sagittal ankle axis is the body y axis")
         self._henke = tuple(float(v) for v in geometry.axis_henke)
 
+    def correct_imu_bias(self, bias: np.ndarray) -> None:
+        """Read the tibia IMU through a known orientation bias B (R_measured = R_true · B, IMU
+        frame), e.g. a standing calibration's."""
+        self._imu_to_shank = np.asarray(bias, dtype=float).T @ self._imu_to_shank
+
     def rotation_shank_from_imu(self, rotation_imu_to_world: np.ndarray) -> np.ndarray:
         """Shank-to-world rotation from the tibia IMU's orientation."""
         return rotation_imu_to_world @ self._imu_to_shank

@@ -27,6 +27,7 @@ from exostab.control import cop_filter, kernel, pelvis_loop
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.fault_monitor import USED_IMUS, Mode
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorLayout, SensorReading
+from exostab.control.standing_calibration import StandingCalibration
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
@@ -45,11 +46,12 @@ class CompiledController:
         description: ExoDescription,
         config: ControllerConfig | None = None,
         nominal_cop: CopEnvelope | None = None,
+        calibration: StandingCalibration | None = None,
     ) -> None:
         if (kernel.COP_SINGULAR, kernel.PELVIS_SINGULAR) != (cop_filter.SINGULAR, pelvis_loop.SINGULAR):
             # The kernel's own copies (numba freezes a module's globals into its disk cache).
             raise ConfigError("controller: the kernel's singularity thresholds differ from the controller's")
-        reference = AnkleCompensationController(gait, description, config, nominal_cop)
+        reference = AnkleCompensationController(gait, description, config, nominal_cop, calibration)
         if reference.config.foot_placement or reference.config.posture_trim:
             raise ConfigError(
                 "controller: foot_placement and posture_trim are not compiled; use the reference controller"
@@ -382,10 +384,11 @@ def make_controller(
     config: ControllerConfig | None = None,
     nominal_cop: CopEnvelope | None = None,
     compiled: bool = True,
+    calibration: StandingCalibration | None = None,
 ) -> CompiledController | AnkleCompensationController:
     """The compiled controller, or the reference when ``compiled`` is False or the
     configuration uses what the kernel does not cover (foot placement, posture trim)."""
     config = config or ControllerConfig()
     if compiled and not (config.foot_placement or config.posture_trim):
-        return CompiledController(gait, description, config, nominal_cop)
-    return AnkleCompensationController(gait, description, config, nominal_cop)
+        return CompiledController(gait, description, config, nominal_cop, calibration)
+    return AnkleCompensationController(gait, description, config, nominal_cop, calibration)

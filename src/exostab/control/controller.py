@@ -46,6 +46,7 @@ from exostab.control.posture_trim import PostureTrim, nominal_cop_table
 from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorReading
 from exostab.control.stance_ankle import StanceAnkle
+from exostab.control.standing_calibration import StandingCalibration
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
@@ -102,7 +103,12 @@ class ControllerConfig:
     (:mod:`exostab.control.feedforward`). swing_reach: past τ = 1 without an impact, the swing
     leg's joint targets go on at their τ = 1 velocities instead of holding
     (:meth:`~exostab.control.trajectory.GaitTrajectory.setpoint`), so a foot above a lower floor
-    keeps descending until it strikes. All off by default.
+    keeps descending until it strikes. standing_calibration: the walk runner stands the robot
+    still before the walk and hands the controller a
+    :class:`~exostab.control.standing_calibration.StandingCalibration` (the controller itself
+    only applies one it is given: it reads its IMUs through the measured biases, and with
+    calibration_lean also leans the desired pelvis by the measured COM offset, which walked fewer
+    steps, see docs/control.md). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -132,6 +138,8 @@ class ControllerConfig:
     posture_trim: bool = False
     feedforward: bool = False
     swing_reach: bool = False
+    standing_calibration: bool = False
+    calibration_lean: bool = False
     trim_gain: float = 0.5
     trim_limit: float = math.radians(3.0)
     faults: FaultConfig = field(default_factory=FaultConfig)
@@ -188,6 +196,9 @@ class AnkleCompensationController:
     nominal_cop: the gait's nominal COP envelope
     (:func:`exostab.gait.check.nominal_cop_envelope`, computed by the caller: it needs the
     model's inverse dynamics), which sets or checks the COP filter's α; None leaves α unchecked.
+    calibration: a standing calibration
+    (:func:`exostab.control.standing_calibration.calibrate_standing`) to read the IMUs through
+    and lean the desired pelvis by; None: the model's IMU mounts and the gait's pelvis.
     """
 
     def __init__(
@@ -196,6 +207,7 @@ class AnkleCompensationController:
         description: ExoDescription,
         config: ControllerConfig | None = None,
         nominal_cop: CopEnvelope | None = None,
+        calibration: StandingCalibration | None = None,
     ) -> None:
         self.config = config or ControllerConfig()
         self.description = description
@@ -233,6 +245,13 @@ class AnkleCompensationController:
         self.impact_detector = ImpactDetector(self.config.impact)
         self.monitor = FaultMonitor(description, self.config.faults)
         self.pelvis_imu = PelvisImu(description)
+        self.calibration = calibration
+        if calibration is not None:
+            self.pelvis_imu.correct_bias(calibration.imu_bias["pelvis_imu"])
+            for side in SIDES:
+                self.kinematics[side].correct_imu_bias(calibration.imu_bias[f"{side}_tibia_imu"])
+            if self.config.calibration_lean:
+                self.trajectory.lean(*calibration.lean_rpy)
         self.hips = HipRegulator(
             description,
             self.config.hip_roll,

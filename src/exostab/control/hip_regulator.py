@@ -38,13 +38,23 @@ from exostab.model.description import ExoDescription
 from exostab.model.rotations import rpy_from_rotation
 from exostab.model.side import SIDES
 
-HIP_COMPONENTS = ("hip_roll", "hip_pitch", "foot_placement", "posture_trim", "feedforward", "swing_reach")
+HIP_COMPONENTS = (
+    "hip_roll",
+    "hip_pitch",
+    "foot_placement",
+    "posture_trim",
+    "feedforward",
+    "swing_reach",
+    "standing_calibration",
+)
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
 (:mod:`exostab.control.foot_placement`), the posture trim from the load cells' COP
 (:mod:`exostab.control.posture_trim`), the gait's torques as feedforward
 (:mod:`exostab.control.feedforward`) and the swing leg's reach for a floor lower than planned
-past the step's end (:meth:`exostab.control.trajectory.GaitTrajectory.setpoint`)."""
+past the step's end (:meth:`exostab.control.trajectory.GaitTrajectory.setpoint`); and a standing
+calibration of the IMU biases and the COM before the walk
+(:mod:`exostab.control.standing_calibration`; the walk runner stands the robot and measures)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50

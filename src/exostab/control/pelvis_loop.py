@@ -28,6 +28,11 @@ class PelvisImu:
             raise ValueError("pelvis_imu must be on the pelvis body")
         self._rotation_imu_to_pelvis = quat_to_matrix(imu.quat).T
 
+    def correct_bias(self, bias: np.ndarray) -> None:
+        """Read the IMU through a known orientation bias B (R_measured = R_true · B, IMU frame),
+        e.g. a standing calibration's."""
+        self._rotation_imu_to_pelvis = np.asarray(bias, dtype=float).T @ self._rotation_imu_to_pelvis
+
     def state(self, reading: ImuReading) -> tuple[np.ndarray, np.ndarray]:
         """Pelvis (roll, pitch, yaw) [rad] and angular velocity in the world [rad/s]."""
         rotation_imu_to_world = quat_to_matrix(reading.quat)

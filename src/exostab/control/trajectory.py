@@ -116,6 +116,14 @@ class GaitTrajectory:
         )
         self._swing_up[stance] = Polynomial(reference.swing_up)
 
+    def lean(self, roll: float, pitch: float) -> None:
+        """Add a constant (roll, pitch) [rad] to the desired pelvis orientation of both stances
+        (a standing calibration's lean, world axes: the same for either stance leg). It goes into
+        the polynomials' constant terms, so :meth:`polynomials` carries it too."""
+        for pelvis, _ in self._pelvis.values():
+            pelvis.monomial[0, 0] += roll
+            pelvis.monomial[1, 0] += pitch
+
     def polynomials(self, stance: str) -> tuple[np.ndarray, ...]:
         """The monomial coefficients :meth:`setpoint` evaluates for ``stance``, for a compiled
         evaluation: joints (n, d + 1), joint rates per unit τ (n, d), pelvis rpy (3, ·), its

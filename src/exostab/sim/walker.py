@@ -24,6 +24,7 @@ from exostab.control.compiled import make_controller
 from exostab.control.controller import COMPONENTS, ControllerConfig
 from exostab.control.hip_regulator import HIP_COMPONENTS
 from exostab.control.sensors import ImuReading, SensorReading
+from exostab.control.standing_calibration import StandingCalibration, calibrate_standing
 from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -37,7 +38,7 @@ from exostab.sim.closed_loop import Rig, run_closed_loop
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.ground_contact import GroundContactCheck, first_touching
 from exostab.sim.push import Push
-from exostab.sim.reality_gap import CommandDelay, SampledGap
+from exostab.sim.reality_gap import CommandDelay, SampledGap, load_reality_gap, sample_gap
 
 logger = logging.getLogger(__name__)
 
@@ -105,6 +106,7 @@ class WalkResult:
     components: tuple[str, ...]
     gap: dict = field(default_factory=dict)
     log: dict[str, np.ndarray] | None = None
+    calibration: dict | None = None
 
     def summary(self) -> dict:
         """JSON-ready summary (no log arrays)."""
@@ -121,6 +123,7 @@ class WalkResult:
             "profile": self.profile,
             "components": list(self.components),
             "per_step": [record.__dict__ for record in self.steps],
+            **({"calibration": self.calibration} if self.calibration is not None else {}),
         }
 
 
@@ -206,9 +209,14 @@ def simulate_walk(
     actual pelvis rpy, swing-sole rpy.
     """
     settings = settings or WalkSettings()
+    calibration = (
+        walk_calibration(description, gait, realisation, settings, plant)
+        if controller_config.standing_calibration
+        else None
+    )
     rig = walk_rig(description, gait, realisation, settings, plant)
     model, data, sampled, foot_reader = rig.model, rig.data, realisation, rig.foot_reader
-    controller = walk_controller(description, gait, controller_config, settings)
+    controller = walk_controller(description, gait, controller_config, settings, calibration)
     controller.reset(data.time)
     if frame_callback is not None and hasattr(frame_callback, "bind_foot_reader"):
         frame_callback.bind_foot_reader(foot_reader)
@@ -300,21 +308,101 @@ def simulate_walk(
         profile=sampled.gap.name,
         components=_components(controller_config),
         gap=sampled.summary(),
+        calibration=calibration.summary() if calibration is not None else None,
         log=log,
     )
 
 
 def walk_controller(
-    description: ExoDescription, gait: Gait, controller_config: ControllerConfig, settings: WalkSettings
+    description: ExoDescription,
+    gait: Gait,
+    controller_config: ControllerConfig,
+    settings: WalkSettings,
+    calibration: StandingCalibration | None = None,
 ):
     """The walk's controller (:func:`~exostab.control.compiled.make_controller`, compiled unless
-    ``settings.compiled`` is False), built from the nominal ``description``; not yet reset."""
+    ``settings.compiled`` is False), built from the nominal ``description`` and the standing
+    ``calibration`` if any; not yet reset."""
     # The gait's own COP sets (or checks) the COP filter's window: computed on the nominal model,
     # which is all the controller knows, and only when there is a filter to set.
     nominal_cop = _nominal_cop(gait, description) if controller_config.cop_filter else None
     return make_controller(
-        gait, description, controller_config, nominal_cop=nominal_cop, compiled=settings.compiled
+        gait,
+        description,
+        controller_config,
+        nominal_cop=nominal_cop,
+        compiled=settings.compiled,
+        calibration=calibration,
     )
+
+
+STAND_TIME = 3.0
+"""[s] the robot stands still before a calibrated walk (chosen: the PD-held stance of the paper
+gait's start pose still drifts by a few mm of COP after 1.5 s on the ``ideal`` profile, and by
+≈ 1 mm after 3 s)."""
+STAND_KEPT = 1.0
+"""[s] the last part of the stand whose readings the calibration averages."""
+
+
+def walk_calibration(
+    description: ExoDescription,
+    gait: Gait,
+    realisation: SampledGap,
+    settings: WalkSettings | None = None,
+    plant: ExoDescription | None = None,
+) -> StandingCalibration:
+    """The standing calibration before a walk: the realised robot's stand
+    (:func:`standing_readings`) against the same stand of the nominal robot on the ``ideal``
+    profile (what a robot exactly as modelled reads there)."""
+    nominal = sample_gap(load_reality_gap("ideal"), 0)
+    reference = calibrate_standing(standing_readings(description, gait, nominal, settings), description)
+    readings = standing_readings(description, gait, realisation, settings, plant)
+    return calibrate_standing(readings, description, reference)
+
+
+def standing_readings(
+    description: ExoDescription,
+    gait: Gait,
+    realisation: SampledGap,
+    settings: WalkSettings | None = None,
+    plant: ExoDescription | None = None,
+    duration: float = STAND_TIME,
+    kept: float = STAND_KEPT,
+) -> list[SensorReading]:
+    """The readings of the realised robot standing still on the walk's flat start zone before a
+    walk: the walk's model, sensors (the same biases) and command delay, in the gait's start
+    configuration at rest (both soles down), its joints held by the model's joint PD for
+    ``duration`` [s]; the readings of the last ``kept`` [s] (copies). Pushes are not applied."""
+    settings = settings or WalkSettings()
+    if not 0.0 < kept <= duration:
+        raise ConfigError(f"kept: expected 0 < kept <= duration ({duration} s), got {kept}")
+    rig = walk_rig(description, gait, realisation, settings, plant)
+    rig.pushes = ()
+    rig.data.qvel[:] = 0.0
+    mujoco.mj_forward(rig.model, rig.data)
+    rig.foot_reader.capture(rig.data)
+    held = qpos_from_coordinates(gait.initial_x)[7:]
+    joints = description.joints
+    kp = np.array([j.kp for j in joints])
+    kd = np.array([j.kd for j in joints])
+    limit = np.array([j.torque_limit for j in joints])
+    ticks = int(round(duration / rig.control_period))
+    first_kept = ticks - int(round(kept / rig.control_period))
+    readings: list[SensorReading] = []
+    tick = 0
+
+    def hold(reading: SensorReading) -> np.ndarray:
+        return np.clip(kp * (held - reading.joint_positions) - kd * reading.joint_velocities, -limit, limit)
+
+    def keep(reading: SensorReading) -> bool:
+        nonlocal tick
+        if tick >= first_kept:
+            readings.append(reading.copy())
+        tick += 1
+        return False
+
+    run_closed_loop(rig, hold, keep, ticks)
+    return readings
 
 
 def walk_time_limit(gait: Gait, settings: WalkSettings) -> float:
