@@ -91,7 +91,8 @@ def test_calibrated_kernel_gives_the_reference_torques():
     rng = np.random.default_rng(5)
     calibration = StandingCalibration(
         imu_bias={
-            imu.name: Rotation.from_rotvec(rng.uniform(-0.01, 0.01, 3)).as_matrix() for imu in description.imus
+            imu.name: Rotation.from_rotvec(rng.uniform(-0.01, 0.01, 3)).as_matrix()
+            for imu in description.imus
         },
         com_offset=np.array([-0.02, 0.01]),
         com_height=0.86,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -183,3 +185,28 @@ def test_fall_rule_names_each_way_of_falling(description, gait):
 
     reason, _ = judged(WalkSettings(fall_height=-math.inf), pitch_forward)
     assert reason.startswith("pelvis tilted over 35 deg, sagittal plane (roll +0, pitch +40 deg)")
+
+
+def test_shipped_terrain_probe_profiles_change_only_what_they_say():
+    folder = Path(__file__).resolve().parents[1] / "configs" / "reality_gap"
+    terrain, hardware = load_reality_gap("terrain"), load_reality_gap("hardware")
+    for name, base, changed in (
+        ("terrain_tiles_0.1", terrain, {"tile_size": 0.1}),
+        ("terrain_tiles_1.0", terrain, {"tile_size": 1.0}),
+        ("hardware_tilts_only", hardware, {"height_std": 0.0, "height_max": 0.0}),
+        ("hardware_heights_only", hardware, {"tilt_max_deg": 0.0}),
+    ):
+        gap = load_reality_gap(folder / f"{name}.toml")
+        assert gap.terrain == replace(base.terrain, **changed), name
+        for effect in ("flexibility", "mass", "contact", "sensors", "delay"):
+            assert getattr(gap, effect) == getattr(base, effect), (name, effect)
+    flat = load_reality_gap(folder / "hardware_flat_calibrated.toml")
+    assert not flat.terrain.enabled and not flat.mass.enabled
+    assert flat.sensors == replace(hardware.sensors, imu_orientation_bias_max=0.0)
+    no_mass = load_reality_gap(folder / "hardware_flat_no_mass.toml")
+    assert not no_mass.terrain.enabled and not no_mass.mass.enabled and no_mass.sensors == hardware.sensors
+    no_bias = load_reality_gap(folder / "hardware_flat_no_imu_bias.toml")
+    assert not no_bias.terrain.enabled and no_bias.mass == hardware.mass
+    assert no_bias.sensors == flat.sensors
+    for effect in ("flexibility", "contact", "delay"):
+        assert getattr(flat, effect) == getattr(hardware, effect), effect
