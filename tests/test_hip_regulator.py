@@ -17,7 +17,13 @@ from exostab.model.rotations import rpy_from_rotation
 
 def test_components_parse():
     # 'on' is the hip regulator; the foot placement is chosen by name only.
-    others = {"foot_placement": False, "posture_trim": False, "feedforward": False, "swing_reach": False}
+    others = {
+        "foot_placement": False,
+        "posture_trim": False,
+        "feedforward": False,
+        "swing_reach": False,
+        "standing_calibration": False,
+    }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())
     assert parse_hip_components("hip_roll") == {"hip_roll": True, "hip_pitch": False, **others}
