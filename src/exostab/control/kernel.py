@@ -490,7 +490,9 @@ def controller_tick(
     scale = 0.0 if held else 1.0 / durations[stance]
     # Swing reach: past τ = 1 the swing leg's joints go on at their τ = 1 velocities.
     reach = held and params[P_SWING_REACH] > 0.0
-    swing_mask = table_view(floats, ints, T_SWING_MASK)[0, stance]
+    # The mask is read only when reaching (a table view per tick costs the fast path ≈ 0.1 µs;
+    # ``durations`` stands in, same type, never read).
+    swing_mask = table_view(floats, ints, T_SWING_MASK)[0, stance] if reach else durations
     powers_all = work[WORK_POWERS:]
     for j in range(powers_all.size):
         powers_all[j] = tau ** float(j)
