@@ -42,7 +42,7 @@ from exostab.control.sensors import SensorReading
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.load_cells import LoadCellArray
-from exostab.model.rotations import rpy_from_rotation
+from exostab.model.rotations import rotation_from_rpy, rpy_from_rotation
 
 LEAN_LIMIT = math.radians(3.0)
 """Largest calibrated lean [rad] per axis (the posture trim's limit; chosen, not tuned)."""
@@ -92,15 +92,6 @@ def _mean_rotation(quats: np.ndarray) -> np.ndarray:
     return quat_to_matrix(mean / np.linalg.norm(mean))
 
 
-def _yaw(rotation: np.ndarray) -> float:
-    return math.atan2(rotation[1, 0], rotation[0, 0])
-
-
-def _rz(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def calibrate_standing(
     readings: Sequence[SensorReading],
     description: ExoDescription,
@@ -131,8 +122,8 @@ def calibrate_standing(
         true_in_level = rotation_pelvis_in_level @ rotation_imu_in_pelvis
         measured = _mean_rotation(np.array([r.imus[imu.name].quat for r in readings]))
         # measured = Rz(ψ) · true_in_level · B, B small: ψ from the reading, then B.
-        heading = _yaw(measured @ true_in_level.T)
-        imu_bias[imu.name] = true_in_level.T @ _rz(heading).T @ measured
+        heading = rpy_from_rotation(measured @ true_in_level.T)[2]
+        imu_bias[imu.name] = true_in_level.T @ rotation_from_rpy((0.0, 0.0, heading)).T @ measured
 
     # COP of both soles (load cells, mean over the readings) against the model COM, level frame.
     moment, load = np.zeros(2), 0.0
@@ -156,8 +147,8 @@ def calibrate_standing(
     com = rotation_pelvis_in_level @ (kinematics.com_in_pelvis(rotations, positions) - origin)
     offset_level = moment / load - com[:2]
     # Into the pelvis's heading axes (the right sole is turned by its toe-out).
-    pelvis_heading = _yaw(rotation_pelvis_in_level)
-    offset = _rz(-pelvis_heading)[:2, :2] @ offset_level
+    pelvis_heading = rpy_from_rotation(rotation_pelvis_in_level)[2]
+    offset = rotation_from_rpy((0.0, 0.0, -pelvis_heading))[:2, :2] @ offset_level
     weight_ratio = load / weight
     if reference is not None:
         imu_bias = {name: bias @ reference.imu_bias[name].T for name, bias in imu_bias.items()}

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.gait_references import LegRotations, OrientationReference, orientation_reference
+from exostab.control.leg_kinematics import LegKinematics
 from exostab.errors import ConfigError
 from exostab.gait.bezier import bernstein_to_monomial, bezier_derivative_coefficients
 from exostab.gait.gait_file import Gait
@@ -82,12 +83,9 @@ class GaitTrajectory:
         self._swing_up: dict[str, Polynomial] = {}
         self.references: dict[str, OrientationReference] = {}
         self._legs = LegRotations(description)
-        # Per stance leg, the swing leg's joints (their names carry the other side's prefix).
+        # Per stance leg, the swing leg's joints (the other leg's pelvis → foot chain).
         self.swing_joints = {
-            side: np.array(
-                [k for k, name in enumerate(description.joint_names) if name.startswith(side.other.prefix)],
-                dtype=np.int64,
-            )
+            side: np.array(LegKinematics(description, side.other).joint_indices, dtype=np.int64)
             for side in SIDES
         }
         for domain in gait.domains:

@@ -23,6 +23,7 @@ import numpy as np
 from exostab.control.compiled import make_controller
 from exostab.control.controller import COMPONENTS, ControllerConfig
 from exostab.control.hip_regulator import HIP_COMPONENTS
+from exostab.control.pose_hold import PoseHoldConfig, PoseHoldController
 from exostab.control.sensors import ImuReading, SensorReading
 from exostab.control.standing_calibration import StandingCalibration, calibrate_standing
 from exostab.errors import ConfigError
@@ -354,10 +355,27 @@ def walk_calibration(
     """The standing calibration before a walk: the realised robot's stand
     (:func:`standing_readings`) against the same stand of the nominal robot on the ``ideal``
     profile (what a robot exactly as modelled reads there)."""
-    nominal = sample_gap(load_reality_gap("ideal"), 0)
-    reference = calibrate_standing(standing_readings(description, gait, nominal, settings), description)
+    settings = settings or WalkSettings()
+    # The nominal stand depends only on the model, the start pose and the loop's timing: run it
+    # once per process for each (a campaign calibrates every walk against the same one).
+    key = (
+        description.content_hash(),
+        gait.initial_x.tobytes(),
+        settings.control_period,
+        settings.initial_sink,
+    )
+    reference = _NOMINAL_STANDS.get(key)
+    if reference is None:
+        nominal = sample_gap(load_reality_gap("ideal"), 0)
+        reference = calibrate_standing(standing_readings(description, gait, nominal, settings), description)
+        _NOMINAL_STANDS[key] = reference
     readings = standing_readings(description, gait, realisation, settings, plant)
     return calibrate_standing(readings, description, reference)
+
+
+_NOMINAL_STANDS: dict[tuple, StandingCalibration] = {}
+""":func:`walk_calibration`'s nominal stands, per (model hash, start state, control period,
+initial sink)."""
 
 
 def standing_readings(
@@ -381,18 +399,17 @@ def standing_readings(
     rig.data.qvel[:] = 0.0
     mujoco.mj_forward(rig.model, rig.data)
     rig.foot_reader.capture(rig.data)
-    held = qpos_from_coordinates(gait.initial_x)[7:]
-    joints = description.joints
-    kp = np.array([j.kp for j in joints])
-    kd = np.array([j.kd for j in joints])
-    limit = np.array([j.torque_limit for j in joints])
+    # Joint PD on every joint at the start pose (a pose hold with both ankle components off).
+    hold = PoseHoldController(
+        description,
+        qpos_from_coordinates(gait.initial_x)[7:],
+        np.zeros(3),
+        PoseHoldConfig(stance=gait.domains[0].stance),
+    )
     ticks = int(round(duration / rig.control_period))
     first_kept = ticks - int(round(kept / rig.control_period))
     readings: list[SensorReading] = []
     tick = 0
-
-    def hold(reading: SensorReading) -> np.ndarray:
-        return np.clip(kp * (held - reading.joint_positions) - kd * reading.joint_velocities, -limit, limit)
 
     def keep(reading: SensorReading) -> bool:
         nonlocal tick
@@ -401,7 +418,7 @@ def standing_readings(
         tick += 1
         return False
 
-    run_closed_loop(rig, hold, keep, ticks)
+    run_closed_loop(rig, lambda reading: hold.step(reading, rig.control_period).torques, keep, ticks)
     return readings
 
 
