@@ -75,7 +75,9 @@ def parse_seeds(text: str) -> list[int]:
     return [int(seed) for seed in text.split(",")]
 
 
-def _walk(arguments: tuple) -> tuple[str, str, int, int, str, float]:
+def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float]:
+    """One walk: (gait, variant, seed, profile, steps) → (gait, variant name, seed, steps walked,
+    fall reason, wall time [s]); −1 steps when it cannot run."""
     gait_name, variant, seed, profile, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     description = load_description("atalante_loaded")
@@ -119,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     reasons: dict[tuple[str, str, int], str] = {}
     start = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for done, (gait, name, seed, walked, reason, _wall) in enumerate(pool.map(_walk, jobs), start=1):
+        for done, (gait, name, seed, walked, reason, _wall) in enumerate(pool.map(walk_job, jobs), start=1):
             steps[gait, name, seed] = walked
             reasons[gait, name, seed] = reason
             print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
