@@ -188,6 +188,8 @@ def check(build: GaitBuild) -> dict:
         "step_width_m": achieved["step_width"],
         "step_duration_s": [domain.step_duration for domain in gait.domains],
         "max_abs_pelvis_roll_rad": roll,
+        "impact_vertical_speed_mps": [i.value for i in report.items if i.name == "impact_vertical_speed"],
+        "impact_impulse_Ns": [i.value for i in report.items if i.name == "impact_impulse"],
         "cop_x_in_sole_range_m": [float(cop[:, 0].min()), float(cop[:, 0].max())],
         "cop_y_in_sole_range_m": [float(cop[:, 1].min()), float(cop[:, 1].max())],
         "cop_inside_sole_box": cop_inside_sole,

@@ -68,8 +68,9 @@ def gait_configs() -> dict[str, set[str]]:
     return configs
 
 
-def build(name: str, relaxed: set[str], out: Path, exostab: str) -> tuple[Path | None, bool]:
-    """Write the config, solve it unless up to date, check it: (gait file or None, check passed)."""
+def build(name: str, relaxed: set[str], out: Path, exostab: str) -> tuple[Path | None, dict]:
+    """Write the config, solve it unless up to date, check it: (gait file or None, the check's
+    summary, :func:`build_gaits.check`)."""
     config = out / f"{name}.toml"
     text = config_text(relaxed)
     if not config.is_file() or config.read_text() != text:
@@ -89,8 +90,8 @@ def build(name: str, relaxed: set[str], out: Path, exostab: str) -> tuple[Path |
     else:
         optimize(gait, exostab)
     if not gait.gait.is_file():
-        return None, False
-    return gait.gait, bool(check(gait)["passed"])
+        return None, {}
+    return gait.gait, check(gait)
 
 
 def plot(rows: list[dict], path: Path, title: str) -> None:
@@ -146,13 +147,13 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     gaits: dict[str, Path] = {}
-    checks: dict[str, bool] = {}
+    checks: dict[str, dict] = {}
     for name, relaxed in configs.items():
-        path, passed = build(name, relaxed, args.out, exostab)
+        path, checked = build(name, relaxed, args.out, exostab)
         if path is None:
             print(f"[{name}] did not converge: not walked", file=sys.stderr)
             continue
-        gaits[name], checks[name] = path, passed
+        gaits[name], checks[name] = path, checked
     jobs = [
         (str(gaits[g]), variant, seed, args.profile, args.steps)
         for g in gaits
@@ -168,16 +169,23 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"profile {args.profile}, seeds {args.seeds}, {args.steps} steps, {time.perf_counter() - start:.0f} s"
     )
-    print(f"{'gait':<20} {'relaxed limits':<34} {'check':>5} {'variant':<14} {'all steps':>9} {'median':>7}")
+    print(
+        f"{'gait':<20} {'relaxed limits':<34} {'check':>5} {'roll[deg]':>9} {'strike[m/s]':>11} "
+        f"{'impulse[N·s]':>12} {'variant':<14} {'all steps':>9} {'median':>7}"
+    )
     rows = []
     for gait in gaits:
         relaxed = ",".join(limit for limit in LIMITS if limit in configs[gait]) or "-"
         for name in names:
             walked = np.array([steps[gait, name, seed] for seed in seeds])
+            checked = checks[gait]
             row = {
                 "gait": gait,
                 "relaxed": sorted(configs[gait]),
-                "check_passed": checks[gait],
+                "check_passed": bool(checked["passed"]),
+                "max_abs_pelvis_roll_deg": float(np.degrees(checked["max_abs_pelvis_roll_rad"])),
+                "impact_vertical_speed_mps": min(checked["impact_vertical_speed_mps"]),
+                "impact_impulse_Ns": max(checked["impact_impulse_Ns"]),
                 "variant": name,
                 "success_rate": float(np.mean(walked >= args.steps)),
                 "steps_median": float(np.median(walked)),
@@ -185,8 +193,10 @@ def main(argv: list[str] | None = None) -> int:
             }
             rows.append(row)
             print(
-                f"{gait:<20} {relaxed:<34} {'ok' if checks[gait] else 'FAIL':>5} {name:<14} "
-                f"{row['success_rate']:>9.0%} {row['steps_median']:>7.1f}"
+                f"{gait:<20} {relaxed:<34} {'ok' if row['check_passed'] else 'FAIL':>5} "
+                f"{row['max_abs_pelvis_roll_deg']:>9.1f} {row['impact_vertical_speed_mps']:>11.2f} "
+                f"{row['impact_impulse_Ns']:>12.1f} {name:<14} {row['success_rate']:>9.0%} "
+                f"{row['steps_median']:>7.1f}"
             )
     figure = args.out / "comfort_robustness.png"
     plot(rows, figure, f"{Path(args.profile).stem}, seeds {args.seeds}, {args.steps} steps")
