@@ -210,3 +210,10 @@ def test_shipped_terrain_probe_profiles_change_only_what_they_say():
     assert no_bias.sensors == flat.sensors
     for effect in ("flexibility", "contact", "delay"):
         assert getattr(flat, effect) == getattr(hardware, effect), effect
+    effects = ("flexibility", "mass", "contact", "sensors", "delay")
+    for added in effects:
+        gap = load_reality_gap(folder / f"terrain_plus_{added}.toml")
+        assert gap.terrain == terrain.terrain and getattr(gap, added) == getattr(hardware, added), added
+        for effect in effects:
+            if effect != added:
+                assert getattr(gap, effect) == getattr(terrain, effect), (added, effect)
