@@ -250,6 +250,14 @@ def print_table(rows: list[dict]) -> None:
         )
 
 
+def exostab_command() -> str:
+    """The ``exostab`` script of this interpreter's environment, else the one on PATH."""
+    exostab = str(Path(sys.executable).with_name("exostab"))
+    if not Path(exostab).is_file():
+        exostab = shutil.which("exostab") or sys.exit("exostab: command not found (activate the venv)")
+    return exostab
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -261,9 +269,7 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", default=None, help="gait names to build (default: all)")
     parser.add_argument("--force", action="store_true", help="re-optimise even if the config is unchanged")
     args = parser.parse_args()
-    exostab = str(Path(sys.executable).with_name("exostab"))
-    if not Path(exostab).is_file():
-        exostab = shutil.which("exostab") or sys.exit("exostab: command not found (activate the venv)")
+    exostab = exostab_command()
     args.out.mkdir(parents=True, exist_ok=True)
     configs = sorted(args.configs.glob("*.toml"))
     if args.only:

@@ -24,13 +24,12 @@ import concurrent.futures
 import json
 import os
 import re
-import shutil
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from build_gaits import REPO, GaitBuild, check, is_up_to_date, optimize
+from build_gaits import REPO, GaitBuild, check, exostab_command, is_up_to_date, optimize
 from hip_stabilization import parse_seeds, parse_variant, walk_job
 
 LIMITS: dict[str, tuple[str, str, str]] = {
@@ -100,8 +99,8 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    variants = sorted({row["variant"] for row in rows}, key=[row["variant"] for row in rows].index)
-    gaits = sorted({row["gait"] for row in rows}, key=[row["gait"] for row in rows].index)
+    variants = list(dict.fromkeys(row["variant"] for row in rows))
+    gaits = list(dict.fromkeys(row["gait"] for row in rows))
     figure, axes = plt.subplots(figsize=(9, 4.5))
     width = 0.8 / len(variants)
     for k, variant in enumerate(variants):
@@ -141,9 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         if unknown:
             raise SystemExit(f"--only: unknown gait {unknown[0]!r} (expected one of {', '.join(configs)})")
         configs = {name: configs[name] for name in args.only.split(",")}
-    exostab = str(Path(sys.executable).with_name("exostab"))
-    if not Path(exostab).is_file():
-        exostab = shutil.which("exostab") or sys.exit("exostab: command not found (activate the venv)")
+    exostab = exostab_command()
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     gaits: dict[str, Path] = {}

@@ -138,7 +138,7 @@ def calibrate_standing(
         point = rotation_pelvis_in_level @ (positions[body] + rotations[body] @ point_in_foot - origin)
         moment += fz * point[:2]
         load += fz
-    weight = kinematics.total_mass * 9.81
+    weight = kinematics.total_mass * description.gravity
     if load < MIN_STANDING_LOAD * weight:
         raise ConfigError(
             f"standing calibration: the soles carry {load:.0f} N, expected at least "
