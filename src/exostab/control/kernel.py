@@ -55,7 +55,9 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_FF_TAU,
     T_FEEDFORWARD,
     T_SWING_MASK,
-) = range(29)
+) = (np.int64(k) for k in range(29))
+# np.int64, not int: numba types a global int as a literal and compiles table_view once per
+# table number (25 times, about 6 s of the first call); int64 globals share one compile.
 N_TABLES = 29
 # Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
 # ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each; the length L
@@ -280,7 +282,11 @@ def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
     axes = table_view(floats, ints, T_CHAIN_AXIS)[side]
     mounts = table_view(floats, ints, T_IMU_MOUNTS)
     a, b, c, d = matrices[0], matrices[1], matrices[2], matrices[3]
-    a[:, :] = mounts[0]
+    # Copies are loops, not slice assignments, in this module: numba's slice assignment compiles
+    # its shape-mismatch message (string formatting, about 3 s of the first call).
+    for i in range(3):
+        for j in range(3):
+            a[i, j] = mounts[0, i, j]
     q0 = offsets[OFF_Q]
     for k in range(length):
         _matmul3(a, fixed[side * length + k], b)
@@ -443,7 +449,8 @@ def controller_tick(
     if check:
         if not _fast_check(buffer, offsets, n, params, floats, ints, has_last, last, dt, matrices):
             return TICK_NEEDS_SLOW_PATH
-        last[:] = buffer
+        for k in range(buffer.size):  # a loop: see _imu_encoder_cos
+            last[k] = buffer[k]
     durations = table_view(floats, ints, T_DURATIONS)[0, 0]
     ankle_index = ints[I_ANKLE_INDEX : I_ANKLE_INDEX + 4].reshape((2, 2))
     hip_index = ints[I_HIP_INDEX : I_HIP_INDEX + 4].reshape((2, 2))
