@@ -2,23 +2,28 @@
 regulator and the H-LIP foot placement, on one reality-gap profile and one or more gaits.
 
     python benchmarks/hip_stabilization.py [--profile hardware] [--seeds 0:50] [--steps 100]
-        [--gaits default] [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--workers 2] [--json]
+        [--gaits default] [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--torso SCALE:X:Y]
+        [--workers 2] [--json]
 
 Each variant is ``ankle components / hip components`` with optional controller overrides, e.g.
 ``placement=on/foot_placement/placement_gain=0.5`` (``a:b`` for a tuple, e.g.
-``placement_max_offset=0:0.12``; a word stays a string, e.g. ``com_velocity=kinematic``).
+``placement_max_offset=0:0.12``; true/false are booleans; another word stays a string, e.g.
+``com_velocity=kinematic``).
 Defaults: ankle only, ankle + hip regulator, ankle + hip regulator + foot placement. Prints,
 per gait and variant, the share of seeds that walk every step, median and min steps, and per
 seed whether the variant walked fewer steps than the first (ankle-only) variant (a
 regression); the last line is one JSON object with every
 walk's steps (``--json``). A walk that cannot run (missing gait, a gait the controller refuses)
-counts −1 steps and its reason is kept.
+counts −1 steps and its reason is kept. ``--torso 1.1:-30:0`` sets every seed's torso mass
+factor and COM offset [mm] (pelvis frame: x forward, y left) instead of sampling them; the seed's
+other draws (terrain, contact, ...) stay: which torso errors cost, one at a time.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import dataclasses
 import json
 import os
 import sys
@@ -42,7 +47,9 @@ DEFAULT_VARIANTS = (
 )
 
 
-def _number_or_word(value: str) -> float | str:
+def _number_or_word(value: str) -> bool | float | str:
+    if value in ("true", "false"):
+        return value == "true"
     try:
         return float(value)
     except ValueError:
@@ -75,19 +82,36 @@ def parse_seeds(text: str) -> list[int]:
     return [int(seed) for seed in text.split(",")]
 
 
+def parse_torso(text: str) -> tuple[float, float, float]:
+    """'SCALE:X:Y' (mass factor, COM offset x and y [mm], pelvis frame) → (scale, x [m], y [m])."""
+    try:
+        scale, x, y = (float(value) for value in text.split(":"))
+    except ValueError:
+        raise SystemExit(f"--torso: expected SCALE:X_MM:Y_MM (e.g. 1.1:-30:0), got {text!r}") from None
+    if not scale > 0.0:
+        raise SystemExit(f"--torso: the mass factor must be positive, got {scale}")
+    return scale, x / 1000.0, y / 1000.0
+
+
 def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float]:
-    """One walk: (gait, variant, seed, profile, steps) → (gait, variant name, seed, steps walked,
-    fall reason, wall time [s]); −1 steps when it cannot run."""
-    gait_name, variant, seed, profile, steps = arguments
+    """One walk: (gait, variant, seed, profile, steps[, torso]) → (gait, variant name, seed, steps
+    walked, fall reason, wall time [s]); −1 steps when it cannot run. ``torso`` (scale, x, y)
+    sets the realisation's torso mass factor and COM offset [m] instead of the sampled ones
+    (the rest of the seed's draws, e.g. its terrain, stay)."""
+    gait_name, variant, seed, profile, steps, *torso = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     description = load_description("atalante_loaded")
     path = gait_path(gait_name)
     try:
         gait = load_gait(path, description.joint_names)
         config = ControllerConfig.from_components(ankle, hips, **overrides)
-        result = simulate_walk(
-            description, gait, config, sample_gap(load_reality_gap(profile), seed), WalkSettings(steps=steps)
-        )
+        realisation = sample_gap(load_reality_gap(profile), seed)
+        if torso and torso[0] is not None:
+            scale, x, y = torso[0]
+            realisation = dataclasses.replace(
+                realisation, torso_mass_scale=scale, torso_com_offset=(x, y, 0.0)
+            )
+        result = simulate_walk(description, gait, config, realisation, WalkSettings(steps=steps))
     except (ExostabError, OSError) as error:
         # A gait that is missing, or that the controller refuses (e.g. its COP needs a window
         # beyond the sole): reported as not run, the other walks go on.
@@ -104,15 +128,23 @@ def main(argv: list[str] | None = None) -> int:
         "--gaits", default="default", help="comma list of gait files or shipped names (default, paper)"
     )
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
+    parser.add_argument(
+        "--torso",
+        help="SCALE:X_MM:Y_MM: set every seed's torso mass factor and COM offset (pelvis frame) "
+        "instead of sampling them (the profile's mass gap must be on)",
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    torso = parse_torso(args.torso) if args.torso else None
+    if torso is not None and not load_reality_gap(args.profile).mass.enabled:
+        raise SystemExit(f"--torso: the profile {args.profile!r} has no mass gap (its [mass] is off)")
     variants = args.variant or list(DEFAULT_VARIANTS)
     names = [parse_variant(variant)[0] for variant in variants]
     seeds = parse_seeds(args.seeds)
     gaits = args.gaits.split(",")
     jobs = [
-        (gait, variant, seed, args.profile, args.steps)
+        (gait, variant, seed, args.profile, args.steps, torso)
         for gait in gaits
         for seed in seeds
         for variant in variants
@@ -127,8 +159,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     rows = []
+    torso_text = f", torso {args.torso} (mass factor:x mm:y mm)" if torso is not None else ""
     print(
-        f"profile {args.profile}, seeds {args.seeds}, {args.steps} steps, {time.perf_counter() - start:.0f} s"
+        f"profile {args.profile}{torso_text}, seeds {args.seeds}, {args.steps} steps, "
+        f"{time.perf_counter() - start:.0f} s"
     )
     print(f"{'gait':<28} {'variant':<24} {'all steps':>9} {'median':>7} {'min':>4} {'worse than first':>17}")
     for gait in gaits:
@@ -155,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{row['steps_min']:>4} {len(worse):>17}"
             )
     if args.json:
-        print(json.dumps({"profile": args.profile, "seeds": seeds, "steps": args.steps, "rows": rows}))
+        payload = {"profile": args.profile, "torso": args.torso, "seeds": seeds, "steps": args.steps}
+        print(json.dumps({**payload, "rows": rows}))
     return 0
 
 
