@@ -1,0 +1,66 @@
+"""benchmarks/hip_stabilization.py's inputs: variants, and the torso set instead of sampled."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import pytest
+
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+
+ROOT = Path(__file__).resolve().parents[1]
+TERRAIN_PLUS_MASS = str(ROOT / "configs" / "reality_gap" / "terrain_plus_mass.toml")
+
+
+@pytest.fixture(scope="module")
+def benchmark():
+    with pytest.MonkeyPatch.context() as patch:
+        patch.syspath_prepend(str(ROOT / "benchmarks"))
+        yield importlib.import_module("hip_stabilization")
+
+
+def test_variant_overrides_are_numbers_tuples_booleans_or_words(benchmark):
+    name, ankle, hips, overrides = benchmark.parse_variant(
+        "x=on/standing_calibration/calibration_lean=false,placement_max_offset=0.08:0,com_velocity=kinematic,trim_gain=0.5"
+    )
+    assert (name, ankle, hips) == ("x", "on", "standing_calibration")
+    assert overrides == {
+        "calibration_lean": False,
+        "placement_max_offset": (0.08, 0.0),
+        "com_velocity": "kinematic",
+        "trim_gain": 0.5,
+    }
+
+
+def test_torso_is_read_in_millimetres_and_bad_text_is_refused(benchmark):
+    assert benchmark.parse_torso("1.1:-30:12.5") == pytest.approx((1.1, -0.03, 0.0125))
+    for bad in ("1.1:-30", "heavy:0:0", "0:0:0"):
+        with pytest.raises(SystemExit, match="--torso"):
+            benchmark.parse_torso(bad)
+
+
+def test_a_set_torso_replaces_the_draw_and_keeps_the_seeds_terrain(benchmark, monkeypatch):
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(description, gait, config, realisation, settings):
+        seen.append(realisation)
+        raise Stop
+
+    monkeypatch.setattr(benchmark, "simulate_walk", capture)
+    job = ("default", "reach=on/swing_reach", 400, TERRAIN_PLUS_MASS, 1)
+    for torso in (None, (1.1, -0.03, 0.0)):
+        with pytest.raises(Stop):
+            benchmark.walk_job((*job, torso))
+    sampled = sample_gap(load_reality_gap(TERRAIN_PLUS_MASS), 400)
+    assert seen[0] == sampled
+    assert (seen[1].torso_mass_scale, seen[1].torso_com_offset) == (1.1, (-0.03, 0.0, 0.0))
+    assert seen[1].terrain == sampled.terrain and seen[1].contact == sampled.contact
+
+
+def test_a_torso_on_a_profile_without_mass_gap_is_refused(benchmark):
+    with pytest.raises(SystemExit, match="no mass gap"):
+        benchmark.main(["--profile", "terrain", "--torso", "1.1:0:0", "--seeds", "0:1"])
