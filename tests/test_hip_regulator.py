@@ -23,6 +23,7 @@ def test_components_parse():
         "feedforward": False,
         "swing_reach": False,
         "standing_calibration": False,
+        "calibration_shift": False,
     }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())
@@ -34,6 +35,9 @@ def test_components_parse():
     assert canonical_hips("hip_roll,hip_pitch,foot_placement") == "hip_roll,hip_pitch,foot_placement"
     with pytest.raises(ConfigError, match="hips: unknown component 'knee'"):
         parse_hip_components("hip_roll,knee")
+    assert parse_hip_components("standing_calibration,calibration_shift")["calibration_shift"]
+    with pytest.raises(ConfigError, match="calibration_shift needs standing_calibration"):
+        parse_hip_components("swing_reach,calibration_shift")
 
 
 @pytest.mark.parametrize("stance", ["right", "left"])
@@ -122,3 +126,34 @@ def test_default_controller_ignores_the_hips_and_on_moves_only_hip_torques(descr
         for j in ("Frontal", "Sagittal")
     }
     assert changed.size and set(changed.tolist()) <= hips
+
+
+@pytest.mark.parametrize("roll_on", [False, True])
+def test_leg_roll_moves_both_soles_sideways_by_the_hip_height_times_the_turn(description, gait, roll_on):
+    """The standing calibration's shift: ``leg_roll`` θ turns both legs about the pelvis x axis, so
+    both soles move by ≈ L θ towards +y in the pelvis frame (L: hip height above the soles), on
+    top of the regulator's own offsets, which it leaves as they are."""
+    from exostab.control.hip_regulator import hip_height_above_soles
+    from exostab.control.leg_kinematics import LegKinematics
+
+    regulator = HipRegulator(description, roll=roll_on, pitch=False)
+    joints = GaitTrajectory(gait, description).setpoint("right", 0.5).joint_positions
+    height = hip_height_above_soles(description)
+    assert 0.8 < height < 1.1  # ATALANTE's legs
+    theta = 0.012 / height  # a 12 mm COM offset to the left
+    plain = regulator.correction("right", 0.5, 0.01, 0.0)
+    shifted = regulator.correction("right", 0.5, 0.01, 0.0, leg_roll=theta)
+    for side in ("left", "right"):
+        legs = LegKinematics(description, side)
+        moved = (
+            legs.pose(regulator.apply(joints, shifted)).sole - legs.pose(regulator.apply(joints, plain)).sole
+        )
+        assert moved[1] == pytest.approx(0.012, rel=0.1)
+        assert abs(moved[0]) < 1e-3
+    if roll_on:
+        frontal = {description.joint_names.index(f"{p}FrontalHipJoint") for p in ("Left", "Right")}
+        base = dict(zip(plain.indices, plain.offsets, strict=True))
+        for index, offset in zip(shifted.indices, shifted.offsets, strict=True):
+            assert index in frontal and offset != base[index]
+    else:
+        assert plain.indices == () and len(shifted.indices) == 2

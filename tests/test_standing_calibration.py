@@ -86,7 +86,16 @@ def test_no_standing_readings_is_a_config_error():
         calibrate_standing([], description)
 
 
-def test_calibrated_kernel_gives_the_reference_torques():
+@pytest.mark.parametrize(
+    "hips, overrides",
+    [
+        ("standing_calibration", {"calibration_lean": True}),
+        ("standing_calibration", {"calibration_shift": True}),
+        ("hip_roll,hip_pitch,standing_calibration", {"calibration_shift": True}),
+    ],
+    ids=["lean", "shift", "shift+hips"],
+)
+def test_calibrated_kernel_gives_the_reference_torques(hips, overrides):
     description, gait = shipped_model()
     rng = np.random.default_rng(5)
     calibration = StandingCalibration(
@@ -100,7 +109,7 @@ def test_calibrated_kernel_gives_the_reference_torques():
         weight_ratio=1.0,
         samples=1,
     )
-    config = ControllerConfig.from_components("on", "standing_calibration", calibration_lean=True)
+    config = ControllerConfig.from_components("on", hips, **overrides)
     reference = AnkleCompensationController(gait, description, config, calibration=calibration)
     compiled = CompiledController(gait, description, config, calibration=calibration)
     plain = AnkleCompensationController(gait, description, config)

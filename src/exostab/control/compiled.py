@@ -120,6 +120,7 @@ class CompiledController:
             (kernel.P_COS_IMU_ENCODER, math.cos(0.9 * faults.imu_encoder_angle)),
             (kernel.P_FEEDFORWARD, config.feedforward),
             (kernel.P_SWING_REACH, config.swing_reach),
+            (kernel.P_LEG_ROLL_SHIFT, reference.leg_roll_shift),
         ):
             params[index] = value
         tables |= {

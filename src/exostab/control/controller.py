@@ -38,7 +38,7 @@ from exostab.control.com_estimator import ComEstimator
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
 from exostab.control.foot_placement import HlipPlacement
-from exostab.control.hip_regulator import HipRegulator, parse_hip_components
+from exostab.control.hip_regulator import HipRegulator, hip_height_above_soles, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.leg_kinematics import SwingLegIK
 from exostab.control.pelvis_loop import PelvisImu
@@ -108,7 +108,11 @@ class ControllerConfig:
     :class:`~exostab.control.standing_calibration.StandingCalibration` (the controller itself
     only applies one it is given: it reads its IMUs through the measured biases, and with
     calibration_lean also leans the desired pelvis by the measured COM offset, which walked fewer
-    steps, see docs/control.md). All off by default.
+    steps, see docs/control.md; with calibration_shift it steps under the measured lateral COM
+    offset Δy instead: both legs turn about the pelvis x axis by θ = Δy / L, L the hips' height
+    above the soles at zero joint angles, through the hip frontal joints (θ ramped in over the
+    first step, θ·τ; :meth:`~exostab.control.hip_regulator.HipRegulator.correction`'s
+    ``leg_roll``). Without a calibration both do nothing. All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -140,6 +144,7 @@ class ControllerConfig:
     swing_reach: bool = False
     standing_calibration: bool = False
     calibration_lean: bool = False
+    calibration_shift: bool = False
     trim_gain: float = 0.5
     trim_limit: float = math.radians(3.0)
     faults: FaultConfig = field(default_factory=FaultConfig)
@@ -252,6 +257,10 @@ class AnkleCompensationController:
                 self.kinematics[side].correct_imu_bias(calibration.imu_bias[f"{side}_tibia_imu"])
             if self.config.calibration_lean:
                 self.trajectory.lean(*calibration.lean_rpy)
+        self.leg_roll_shift = 0.0
+        """[rad] θ of ``calibration_shift`` (0 without it or without a calibration)."""
+        if calibration is not None and self.config.calibration_shift:
+            self.leg_roll_shift = float(calibration.com_offset[1]) / hip_height_above_soles(description)
         self.hips = HipRegulator(
             description,
             self.config.hip_roll,
@@ -518,12 +527,17 @@ class AnkleCompensationController:
                 self.trim.update(stance, phase, reading.load_cells[stance], self._cells[stance])
             trim = np.array([self.trim.roll, self.trim.pitch, 0.0])
             pelvis_target = np.asarray(pelvis_target, dtype=float) + trim
-        if self.hips.enabled:
-            rpy, _ = self._pelvis_state(reading)
-            error_roll = math.remainder(float(pelvis_target[0] - rpy[0]), math.tau)
-            error_pitch = math.remainder(float(pelvis_target[1] - rpy[1]), math.tau)
+        if self.hips.enabled or self.leg_roll_shift != 0.0:
+            error_roll = error_pitch = 0.0
+            if self.hips.enabled:
+                rpy, _ = self._pelvis_state(reading)
+                error_roll = math.remainder(float(pelvis_target[0] - rpy[0]), math.tau)
+                error_pitch = math.remainder(float(pelvis_target[1] - rpy[1]), math.tau)
+            # The calibration's shift comes in over the first step (the walk starts with both
+            # soles down, where a sudden leg turn would push the pelvis sideways at once).
+            leg_roll = self.leg_roll_shift * (min(max(phase, 0.0), 1.0) if self.steps == 0 else 1.0)
             q_desired = self.hips.apply(
-                q_desired, self.hips.correction(self.stance, phase, error_roll, error_pitch)
+                q_desired, self.hips.correction(self.stance, phase, error_roll, error_pitch, leg_roll)
             )
         torques = self.kp * (q_desired - reading.joint_positions) + self.kd * (
             v_desired - reading.joint_velocities

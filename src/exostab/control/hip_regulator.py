@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.gait_references import LegRotations
+from exostab.control.leg_kinematics import LegKinematics
 from exostab.control.selection import select_components
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
@@ -46,6 +47,7 @@ HIP_COMPONENTS = (
     "feedforward",
     "swing_reach",
     "standing_calibration",
+    "calibration_shift",
 )
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
@@ -54,7 +56,9 @@ hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placeme
 (:mod:`exostab.control.feedforward`) and the swing leg's reach for a floor lower than planned
 past the step's end (:meth:`exostab.control.trajectory.GaitTrajectory.setpoint`); and a standing
 calibration of the IMU biases and the COM before the walk
-(:mod:`exostab.control.standing_calibration`; the walk runner stands the robot and measures)."""
+(:mod:`exostab.control.standing_calibration`; the walk runner stands the robot and measures),
+and, with it, stepping under the measured lateral COM offset (``calibration_shift``: both legs
+turned through the hips, :meth:`HipRegulator.correction`'s ``leg_roll``)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50
@@ -68,6 +72,11 @@ def parse_hip_components(components: str) -> dict[str, bool]:
     """'on' (:data:`HIPS_ON`), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` →
     {name: chosen}."""
     chosen = select_components(components, HIP_COMPONENTS, "hips", on=HIPS_ON)
+    if "calibration_shift" in chosen and "standing_calibration" not in chosen:
+        raise ConfigError(
+            "hips: calibration_shift needs standing_calibration (it steps under the COM offset "
+            "the standing calibration measures)"
+        )
     return {name: name in chosen for name in HIP_COMPONENTS}
 
 
@@ -78,6 +87,18 @@ def canonical_hips(components: str) -> str:
     if tuple(chosen) == HIPS_ON:
         return "on"
     return ",".join(chosen) or "off"
+
+
+def hip_height_above_soles(description: ExoDescription) -> float:
+    """[m] The frontal hip joints' mean height above their soles at zero joint angles (the
+    lever of a leg turn about the pelvis x axis: the sole moves sideways by it times the turn)."""
+    heights = []
+    for side in SIDES:
+        legs = LegKinematics(description, side)
+        pose = legs.pose(np.zeros(len(description.joint_names)))
+        frontal = legs.joint_indices.index(description.joint_names.index(f"{side.prefix}FrontalHipJoint"))
+        heights.append(float(pose.origins[frontal][2] - pose.sole[2]))
+    return float(np.mean(heights))
 
 
 @dataclass(frozen=True)
@@ -142,9 +163,13 @@ class HipRegulator:
         """Any correction is on."""
         return self.roll or self.pitch
 
-    def correction(self, stance: str, phase: float, error_roll: float, error_pitch: float) -> HipCorrection:
+    def correction(
+        self, stance: str, phase: float, error_roll: float, error_pitch: float, leg_roll: float = 0.0
+    ) -> HipCorrection:
         """Offsets for the four hip joints at step phase τ = ``phase`` given the pelvis errors
-        (desired − measured, [rad])."""
+        (desired − measured, [rad]); ``leg_roll`` [rad] turns both legs about the pelvis x axis
+        besides (+: the soles towards +y; the standing calibration's shift), whether the roll
+        regulator is on or not."""
         weight_stance = min(max(phase, 0.0), 1.0)
         indices, offsets = [], []
         for side in SIDES:
@@ -152,13 +177,16 @@ class HipRegulator:
             # Stance: leg turns by −k e (the pelvis by +k e); swing: leg by +k e.
             sign = -1.0 if is_stance else 1.0
             weight = weight_stance if is_stance else 1.0 - weight_stance
-            for on, gain, error, index, rate in (
-                (self.roll, self.gains[0], error_roll, self._index[side][0], self._rate[side][0]),
-                (self.pitch, self.gains[1], error_pitch, self._index[side][1], self._rate[side][1]),
+            for axis, on, gain, error in (
+                (0, self.roll, self.gains[0], error_roll),
+                (1, self.pitch, self.gains[1], error_pitch),
             ):
-                if on:
+                index, rate = self._index[side][axis], self._rate[side][axis]
+                shift = leg_roll if axis == 0 else 0.0
+                if on or shift != 0.0:
                     indices.append(index)
-                    offsets.append(sign * weight * gain * error / rate)
+                    offset = sign * weight * gain * error / rate if on else 0.0
+                    offsets.append(offset + shift / rate if shift != 0.0 else offset)
         return HipCorrection(tuple(indices), tuple(offsets))
 
     def apply(self, joint_targets: np.ndarray, correction: HipCorrection) -> np.ndarray:

@@ -103,8 +103,9 @@ N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
     P_COS_IMU_ENCODER,
     P_FEEDFORWARD,
     P_SWING_REACH,
-) = range(32)
-N_PARAMS = 32
+    P_LEG_ROLL_SHIFT,
+) = range(33)
+N_PARAMS = 33
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -550,22 +551,33 @@ def controller_tick(
         _rpy(rot, rpy, 0)
         np.dot(rot_imu, buffer[pelvis + 4 : pelvis + 7], omega)
 
-    # Hip regulator (HipRegulator.correction + apply) on the joint targets.
-    if hip_roll or hip_pitch:
+    # Hip regulator (HipRegulator.correction + apply) on the joint targets, with the standing
+    # calibration's leg turn (the reference's leg_roll: θ·τ during the first step, then θ).
+    shift = params[P_LEG_ROLL_SHIFT]
+    if hip_roll or hip_pitch or shift != 0.0:
         hip_rate = table_view(floats, ints, T_HIP_RATE)[0]
         hip_range = table_view(floats, ints, T_HIP_RANGE)
-        error_roll = _remainder_tau(work[rpy_d0] - rpy[0])
-        error_pitch = _remainder_tau(work[rpy_d0 + 1] - rpy[1])
+        error_roll = error_pitch = 0.0
+        if hip_roll or hip_pitch:
+            error_roll = _remainder_tau(work[rpy_d0] - rpy[0])
+            error_pitch = _remainder_tau(work[rpy_d0 + 1] - rpy[1])
         weight_stance = min(max(phase, 0.0), 1.0)
+        leg_roll = shift * (weight_stance if state[S_STEPS] == 0.0 else 1.0)
         for side in range(2):
             is_stance = side == stance
             sign = -1.0 if is_stance else 1.0
             weight = weight_stance if is_stance else 1.0 - weight_stance
             for axis in range(2):
-                if params[P_HIP_ROLL + axis] > 0.0:
+                on = params[P_HIP_ROLL + axis] > 0.0
+                extra = leg_roll if axis == 0 else 0.0
+                if on or extra != 0.0:
                     error = error_roll if axis == 0 else error_pitch
                     index = hip_index[side, axis]
-                    offset = sign * weight * params[P_HIP_ROLL_GAIN + axis] * error / hip_rate[side, axis]
+                    offset = 0.0
+                    if on:
+                        offset = sign * weight * params[P_HIP_ROLL_GAIN + axis] * error / hip_rate[side, axis]
+                    if extra != 0.0:
+                        offset = offset + extra / hip_rate[side, axis]
                     qd[index] = min(
                         max(qd[index] + offset, hip_range[side, axis, 0]), hip_range[side, axis, 1]
                     )

@@ -18,7 +18,10 @@ desired pelvis roll and pitch so that the COM goes back over the gait's: a lean 
 ankles moves the COM by h δ (h the COM height above the soles; +pitch towards +x, +roll towards
 −y, as in :mod:`exostab.control.posture_trim`), so pitch = −Δx / h and roll = +Δy / h, in the
 pelvis's heading axes, clipped to ``limit``. That lean walked fewer steps than no lean on the
-mass-error profile (docs/control.md), so it is off unless asked for.
+mass-error profile (docs/control.md), so it is off unless asked for. With ``calibration_shift``
+the controller steps under the lateral offset instead: both legs turn about the pelvis x axis by
+Δy / L through the hips (:class:`~exostab.control.hip_regulator.HipRegulator`), which walked
+more steps on the hardware profile (docs/control.md); also off unless asked for.
 
 Both readings are relative to the same stand of the nominal robot (``reference``), which
 removes what the procedure itself gets wrong: a soft contact sinks unevenly under the COP and
