@@ -91,7 +91,9 @@ def test_no_standing_readings_is_a_config_error():
     [
         ("standing_calibration", {"calibration_lean": True}),
         ("standing_calibration", {"calibration_shift": True}),
-        ("hip_roll,hip_pitch,standing_calibration", {"calibration_shift": True}),
+        pytest.param(
+            "hip_roll,hip_pitch,standing_calibration", {"calibration_shift": True}, marks=pytest.mark.slow
+        ),
     ],
     ids=["lean", "shift", "shift+hips"],
 )
