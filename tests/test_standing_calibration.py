@@ -91,11 +91,12 @@ def test_no_standing_readings_is_a_config_error():
     [
         ("standing_calibration", {"calibration_lean": True}),
         ("standing_calibration", {"calibration_shift": True}),
+        ("standing_calibration", {"calibration_shift": True, "calibration_lean": True}),
         pytest.param(
             "hip_roll,hip_pitch,standing_calibration", {"calibration_shift": True}, marks=pytest.mark.slow
         ),
     ],
-    ids=["lean", "shift", "shift+hips"],
+    ids=["lean", "shift", "shift+lean", "shift+hips"],
 )
 def test_calibrated_kernel_gives_the_reference_torques(hips, overrides):
     description, gait = shipped_model()

@@ -112,7 +112,8 @@ class ControllerConfig:
     offset Δy instead: both legs turn about the pelvis x axis by θ = Δy / L, L the hips' height
     above the soles at zero joint angles, through the hip frontal joints (θ ramped in over the
     first step, θ·τ; :meth:`~exostab.control.hip_regulator.HipRegulator.correction`'s
-    ``leg_roll``). Without a calibration both do nothing. All off by default.
+    ``leg_roll``); with both, the lean keeps its pitch only. Without a calibration both do
+    nothing. All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -256,7 +257,10 @@ class AnkleCompensationController:
             for side in SIDES:
                 self.kinematics[side].correct_imu_bias(calibration.imu_bias[f"{side}_tibia_imu"])
             if self.config.calibration_lean:
-                self.trajectory.lean(*calibration.lean_rpy)
+                roll, pitch = calibration.lean_rpy
+                # With the shift, the feet go under the lateral offset: a roll lean too would
+                # correct it twice.
+                self.trajectory.lean(0.0 if self.config.calibration_shift else roll, pitch)
         self.leg_roll_shift = 0.0
         """[rad] θ of ``calibration_shift`` (0 without it or without a calibration)."""
         if calibration is not None and self.config.calibration_shift:
