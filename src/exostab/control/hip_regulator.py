@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.gait_references import LegRotations
-from exostab.control.leg_kinematics import LegKinematics
 from exostab.control.selection import select_components
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
@@ -92,13 +91,13 @@ def canonical_hips(components: str) -> str:
 def hip_height_above_soles(description: ExoDescription) -> float:
     """[m] The frontal hip joints' mean height above their soles at zero joint angles (the
     lever of a leg turn about the pelvis x axis: the sole moves sideways by it times the turn)."""
-    heights = []
-    for side in SIDES:
-        legs = LegKinematics(description, side)
-        pose = legs.pose(np.zeros(len(description.joint_names)))
-        frontal = legs.joint_indices.index(description.joint_names.index(f"{side.prefix}FrontalHipJoint"))
-        heights.append(float(pose.origins[frontal][2] - pose.sole[2]))
-    return float(np.mean(heights))
+    # The joints sit at their bodies' origins; the soles are standing_height() below the root.
+    hips = [
+        description.transform_body_to_root_at_zero(body.name)[2, 3]
+        for body in description.bodies
+        if body.joint is not None and body.joint.name in {f"{side.prefix}FrontalHipJoint" for side in SIDES}
+    ]
+    return description.standing_height() + float(np.mean(hips))
 
 
 @dataclass(frozen=True)
@@ -186,7 +185,7 @@ class HipRegulator:
                 if on or shift != 0.0:
                     indices.append(index)
                     offset = sign * weight * gain * error / rate if on else 0.0
-                    offsets.append(offset + shift / rate if shift != 0.0 else offset)
+                    offsets.append(offset + shift / rate)
         return HipCorrection(tuple(indices), tuple(offsets))
 
     def apply(self, joint_targets: np.ndarray, correction: HipCorrection) -> np.ndarray:

@@ -576,8 +576,7 @@ def controller_tick(
                     offset = 0.0
                     if on:
                         offset = sign * weight * params[P_HIP_ROLL_GAIN + axis] * error / hip_rate[side, axis]
-                    if extra != 0.0:
-                        offset = offset + extra / hip_rate[side, axis]
+                    offset = offset + extra / hip_rate[side, axis]
                     qd[index] = min(
                         max(qd[index] + offset, hip_range[side, axis, 0]), hip_range[side, axis, 1]
                     )
