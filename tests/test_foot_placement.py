@@ -13,6 +13,7 @@ from exostab.control.controller import AnkleCompensationController, ControllerCo
 from exostab.control.foot_placement import HlipPlacement, hlip_gains
 from exostab.control.leg_kinematics import LegKinematics, SwingLegIK
 from exostab.control.trajectory import GaitTrajectory
+from exostab.errors import ConfigError
 from exostab.model.mjcf import actuated_addresses
 from exostab.model.rotations import quat_wxyz_from_rpy
 
@@ -121,6 +122,19 @@ def test_offset_is_zero_on_the_gait_and_follows_the_error(description, gait):
     # Offsets are clipped.
     position, velocity = placement.reference.at("right", 0.5)
     assert np.abs(placement.offset("right", 0.5, position + 1.0, velocity)).max() == pytest.approx(0.08)
+
+
+def test_deadband_ignores_errors_within_it_and_acts_on_the_excess(description, gait):
+    trajectory = GaitTrajectory(gait, description)
+    placement = HlipPlacement(trajectory, description, gain=0.5, deadband=0.02)
+    position, velocity = placement.reference.at("left", 0.4)
+    # 1.5 cm ahead and 1.5 cm to the right: both inside the band, no offset.
+    assert np.abs(placement.offset("left", 0.4, position + [0.015, -0.015, 0.0], velocity)).max() == 0.0
+    # 5 cm ahead, 3 cm to the right: the excess (3 cm, 1 cm) times the gain, signs kept.
+    offset = placement.offset("left", 0.4, position + [0.05, -0.03, 0.0], velocity)
+    assert offset == pytest.approx([0.015, -0.005])
+    with pytest.raises(ConfigError, match="placement_deadband"):
+        HlipPlacement(trajectory, description, deadband=-0.01)
 
 
 def test_toe_out_walking_axes_make_both_stances_mirror_images(description, gait):

@@ -89,12 +89,13 @@ class ControllerConfig:
     transient), not tuned. start_stance: stance leg of the first step. hip_roll, hip_pitch,
     hip_roll_gain, hip_pitch_gain: the hip regulator on the pelvis orientation
     (:mod:`exostab.control.hip_regulator`, off by default so the paper's controller is unchanged).
-    foot_placement, placement_gain, placement_max_offset, placement_ramp: the H-LIP foot placement
-    (:mod:`exostab.control.foot_placement`, off by default). placement_gain: fraction of the
-    deadbeat gain, 0.25, tuned (the only tuned value here) on the ``ideal`` profile seed 0 and
-    the ``hardware`` profile seeds 0–7 (20 steps) among {0.25, 0.5, 1}: at 1 the step-to-step
-    offsets grow on the nominal ideal walk (the stance leg's stiff PD already corrects what the
-    LIP law assumes only a step can); 0.5 walked fewer hardware steps (median 3 vs 9.5).
+    foot_placement, placement_gain, placement_max_offset, placement_ramp, placement_deadband [m]:
+    the H-LIP foot placement (:mod:`exostab.control.foot_placement`, off by default; deadband 0).
+    placement_gain: fraction of the deadbeat gain, 0.25, tuned (the only tuned value here) on
+    the ``ideal`` profile seed 0 and the ``hardware`` profile seeds 0–7 (20 steps) among
+    {0.25, 0.5, 1}: at 1 the step-to-step offsets grow on the nominal ideal walk (the stance
+    leg's stiff PD already corrects what the LIP law assumes only a step can); 0.5 walked fewer
+    hardware steps (median 3 vs 9.5).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -138,6 +139,7 @@ class ControllerConfig:
     placement_gain: float = 0.25
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
     placement_ramp: float = 0.5
+    placement_deadband: float = 0.0
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -280,6 +282,7 @@ class AnkleCompensationController:
                 self.config.placement_gain,
                 self.config.placement_max_offset,
                 self.config.placement_ramp,
+                self.config.placement_deadband,
             )
             self.com_estimator = ComEstimator(
                 description,

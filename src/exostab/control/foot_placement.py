@@ -123,7 +123,11 @@ class HlipPlacement:
 
     gain: fraction of the deadbeat gain (1 = H-LIP's deadbeat); max_offset [m]: (along, across)
     clip; ramp: τ over which the offset is blended into the swing leg (and out of the stance
-    leg after the impact).
+    leg after the impact); deadband [m]: per axis, the part of the law's error
+    ``(x − x*) + K_v (v − v*)`` within ±deadband is ignored and only the excess is acted on
+    (0: the law as published). A deadband leaves the walk alone where the error is the
+    estimate's own (the model-based COM misses the reality gap's mass error by ≈ 2 cm on
+    ``hardware``) and still steps against a push, whose velocity error exceeds it within a tick.
     """
 
     def __init__(
@@ -133,6 +137,7 @@ class HlipPlacement:
         gain: float = 1.0,
         max_offset: tuple[float, float] = (0.08, 0.05),
         ramp: float = 0.5,
+        deadband: float = 0.0,
     ) -> None:
         if gain < 0:
             raise ConfigError(f"placement_gain: expected >= 0, got {gain}")
@@ -140,6 +145,8 @@ class HlipPlacement:
             raise ConfigError(f"placement_ramp: expected 0 < ramp <= 1, got {ramp}")
         if min(max_offset) < 0:
             raise ConfigError(f"placement_max_offset: expected non-negative values, got {max_offset}")
+        if not deadband >= 0:
+            raise ConfigError(f"placement_deadband: expected >= 0 [m], got {deadband}")
         self.reference = ComReference(trajectory, description)
         z0 = float(np.mean([position[:, 2].mean() for position in self.reference.position.values()]))
         duration = float(np.mean(list(trajectory.step_duration.values())))
@@ -147,6 +154,7 @@ class HlipPlacement:
         self.gain = gain
         self.max_offset = np.asarray(max_offset, dtype=float)
         self.ramp = ramp
+        self.deadband = float(deadband)
         self._durations = dict(trajectory.step_duration)
 
     def walking_axes_in_sole(self, stance: str) -> np.ndarray:
@@ -179,6 +187,8 @@ class HlipPlacement:
         error = (position[:2] - reference_position[:2]) + self.gains.velocity_gain * (
             velocity[:2] - reference_velocity[:2]
         )
+        if self.deadband > 0.0:
+            error = np.sign(error) * np.maximum(np.abs(error) - self.deadband, 0.0)
         return np.clip(self.gain * error, -self.max_offset, self.max_offset)
 
     def swing_weight(self, tau: float) -> float:
