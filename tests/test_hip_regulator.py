@@ -24,6 +24,7 @@ def test_components_parse():
         "swing_reach": False,
         "standing_calibration": False,
         "calibration_shift": False,
+        "phase_lock": False,
     }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())

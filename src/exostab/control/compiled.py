@@ -52,9 +52,10 @@ class CompiledController:
             # The kernel's own copies (numba freezes a module's globals into its disk cache).
             raise ConfigError("controller: the kernel's singularity thresholds differ from the controller's")
         reference = AnkleCompensationController(gait, description, config, nominal_cop, calibration)
-        if reference.config.foot_placement or reference.config.posture_trim:
+        if not_compiled(reference.config):
             raise ConfigError(
-                "controller: foot_placement and posture_trim are not compiled; use the reference controller"
+                "controller: foot_placement, posture_trim and phase_lock are not compiled; "
+                "use the reference controller"
             )
         self.reference = reference
         self.config = reference.config
@@ -379,6 +380,12 @@ def _pack(tables: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(floats), ints
 
 
+def not_compiled(config: ControllerConfig) -> bool:
+    """Whether ``config`` uses a component the kernel does not cover: the foot placement, the
+    posture trim or the phase lock (these run the reference controller)."""
+    return bool(config.foot_placement or config.posture_trim or config.phase_lock)
+
+
 def make_controller(
     gait: Gait,
     description: ExoDescription,
@@ -388,8 +395,8 @@ def make_controller(
     calibration: StandingCalibration | None = None,
 ) -> CompiledController | AnkleCompensationController:
     """The compiled controller, or the reference when ``compiled`` is False or the
-    configuration uses what the kernel does not cover (foot placement, posture trim)."""
+    configuration uses what the kernel does not cover (:func:`not_compiled`)."""
     config = config or ControllerConfig()
-    if compiled and not (config.foot_placement or config.posture_trim):
+    if compiled and not not_compiled(config):
         return CompiledController(gait, description, config, nominal_cop, calibration)
     return AnkleCompensationController(gait, description, config, nominal_cop, calibration)

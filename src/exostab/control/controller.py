@@ -37,11 +37,12 @@ from exostab.control.ankle_kinematics import SwingFootIK
 from exostab.control.com_estimator import ComEstimator
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
-from exostab.control.foot_placement import HlipPlacement
+from exostab.control.foot_placement import ComReference, HlipPlacement
 from exostab.control.hip_regulator import HipRegulator, hip_height_above_soles, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.leg_kinematics import SwingLegIK
 from exostab.control.pelvis_loop import PelvisImu
+from exostab.control.phase_lock import PhaseLock, PhaseLockGains
 from exostab.control.posture_trim import PostureTrim, nominal_cop_table
 from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorReading
@@ -140,6 +141,10 @@ class ControllerConfig:
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
     placement_ramp: float = 0.5
     placement_deadband: float = 0.0
+    phase_lock: bool = False
+    phase_lock_gain: float = 1.0
+    phase_lock_bias_time: float = 2.0
+    phase_lock_rate: tuple[float, float] = (0.5, 2.0)
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -296,6 +301,18 @@ class AnkleCompensationController:
             self._legs = {side: self.leg_ik[side].kinematics for side in SIDES}
             self._leg_joints = {side: np.array(self._legs[side].joint_indices) for side in SIDES}
         self.feedforward = TorqueFeedforward.from_gait(gait, description) if self.config.feedforward else None
+        self.phase_lock: PhaseLock | None = None
+        if self.config.phase_lock:
+            if self.placement is not None:
+                reference = self.placement.reference
+            else:
+                reference = ComReference(self.trajectory, description)
+            gains = PhaseLockGains(
+                self.config.phase_lock_gain,
+                self.config.phase_lock_bias_time,
+                tuple(self.config.phase_lock_rate),
+            )
+            self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None
         if self.config.posture_trim:
             nominal, height = nominal_cop_table(gait, description)
@@ -321,6 +338,8 @@ class AnkleCompensationController:
         self._stance_offset = np.zeros(5)
         self.placement_offset = np.zeros(2)
         self._landing_shift = np.zeros(3)
+        if self.phase_lock is not None:
+            self.phase_lock.reset()
         if self.placement is not None:
             self.com_estimator.reset()
         if self.trim is not None:
@@ -524,6 +543,23 @@ class AnkleCompensationController:
                 self._landing_shift = self.placement.landing_shift(self.stance, nominal, landed)
         setpoint = self.trajectory.setpoint(self.stance, phase, reach=self.config.swing_reach)
         q_desired, v_desired = setpoint.joint_positions, setpoint.joint_velocities
+        if self.phase_lock is not None:
+            if mode is Mode.SAFE:
+                self.phase_lock.hold(time)
+            else:
+                rate, shift = self.phase_lock.update(
+                    time,
+                    self.stance,
+                    self.swing,
+                    phase,
+                    reading.joint_positions,
+                    q_desired,
+                    reading.imus["pelvis_imu"].quat,
+                    duration,
+                )
+                # The next tick's τ has advanced by rate·dt/T; the gait's velocities by the rate.
+                self.step_start -= shift
+                v_desired = v_desired * rate
         placement_converged = True
         if self.placement is not None:
             q_desired, placement_converged = self._place_swing_foot(reading, phase, q_desired, v_desired)

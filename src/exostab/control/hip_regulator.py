@@ -47,6 +47,7 @@ HIP_COMPONENTS = (
     "swing_reach",
     "standing_calibration",
     "calibration_shift",
+    "phase_lock",
 )
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
@@ -57,7 +58,9 @@ past the step's end (:meth:`exostab.control.trajectory.GaitTrajectory.setpoint`)
 calibration of the IMU biases and the COM before the walk
 (:mod:`exostab.control.standing_calibration`; the walk runner stands the robot and measures),
 and, with it, stepping under the measured lateral COM offset (``calibration_shift``: both legs
-turned through the hips, :meth:`HipRegulator.correction`'s ``leg_roll``)."""
+turned through the hips, :meth:`HipRegulator.correction`'s ``leg_roll``); and the step's phase
+clock locked to the COM's progress over the stance foot (``phase_lock``,
+:mod:`exostab.control.phase_lock`)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50

@@ -1,0 +1,117 @@
+"""The step's phase clock locked to the COM's progress over the stance foot (issue 11).
+
+The paper commands its gait "as a function of time": τ = (t − t_step) / T. After a push the
+body is ahead of or behind that schedule, and the joint PD and the stance ankle's pelvis loop
+drive it back onto the schedule. On the ``ideal`` profile a 31 N·s forward push in early stance
+is reversed this way: the stance ankle pitches the whole body back, the COM ends the step
+moving backward, the next step lands where the schedule puts it, too far ahead, and the robot
+falls backward a step later with the stance COP held at the heel edge (``exostab`` walk logs,
+docs/control.md "The phase clock").
+
+HZD practice parametrises the outputs by a *state-based* phase instead (e.g. the hip's
+progress over the stance foot; E. R. Westervelt, J. W. Grizzle, C. Chevallereau, J. H. Choi,
+B. Morris, *Feedback Control of Dynamic Bipedal Robot Locomotion*, CRC Press 2007), which
+makes the gait wait for a slow body and hurry for a fast one. Here the clock stays a clock
+(the kernel's time-based tables, the impact detector's τ windows and the feedforward all read
+τ), and its rate is pulled towards the state:
+
+    τ_state = x*⁻¹(x̂),   e = τ_state − τ − b,   r = clip(1 + k T e, r_min, r_max),
+
+where x̂ is the estimated COM position along the walking direction relative to the stance sole
+(:class:`~exostab.control.com_estimator.ComEstimator`, the swing leg taken at the gait's posture
+as in the foot placement), x*(τ) the gait's own (monotone over a step: ``ComReference``), T the
+step duration, k [1/s] the gain and b a slow average of τ_state − τ (time constant
+``bias_time``), which removes the estimate's own offset on a robot whose masses differ from the
+model's (≈ 2 cm of COM on ``hardware``: 0.17 of a step's τ). The desired joint velocities are
+scaled by r. The clock moves by shifting the step's start time, so τ is continuous.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from exostab.control.com_estimator import ComEstimator
+from exostab.control.foot_placement import ComReference
+from exostab.control.leg_kinematics import LegKinematics
+from exostab.errors import ConfigError
+from exostab.model.description import ExoDescription
+from exostab.model.side import SIDES
+
+
+@dataclass(frozen=True)
+class PhaseLockGains:
+    """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max)."""
+
+    gain: float = 1.0
+    bias_time: float = 2.0
+    rate: tuple[float, float] = (0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        if not self.gain >= 0:
+            raise ConfigError(f"phase_lock_gain: expected >= 0 [1/s], got {self.gain}")
+        if not self.bias_time > 0:
+            raise ConfigError(f"phase_lock_bias_time: expected > 0 [s], got {self.bias_time}")
+        low, high = self.rate
+        if not 0 < low <= 1.0 <= high:
+            raise ConfigError(f"phase_lock_rate: expected 0 < low <= 1 <= high, got {self.rate}")
+
+
+class PhaseLock:
+    """The phase clock's rate at each tick (module docstring); :meth:`reset` at a walk's start."""
+
+    def __init__(self, reference: ComReference, description: ExoDescription, gains: PhaseLockGains) -> None:
+        self.reference = reference
+        self.gains = gains
+        self._estimator = ComEstimator(description, axes="stance_heading", heading_offset=reference.toe_out)
+        self._leg_joints = {side: np.array(LegKinematics(description, side).joint_indices) for side in SIDES}
+        self.reset()
+
+    def reset(self) -> None:
+        self.rate = 1.0
+        """The last rate [-]."""
+        self.error = 0.0
+        """The last τ_state − τ − b [-]."""
+        self.difference = 0.0
+        """The last τ_state − τ [-]."""
+        self._bias: float | None = None
+        self._last_time: float | None = None
+
+    def state_phase(self, stance: str, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray) -> float:
+        """τ at which the gait's COM is where the estimate puts it (clamped to [0, 1])."""
+        x = float(self._estimator.position(joint_positions, quat_pelvis_imu, stance)[0])
+        return float(np.interp(x, self.reference.position[stance][:, 0], self.reference.tau))
+
+    def update(
+        self,
+        time: float,
+        stance: str,
+        swing: str,
+        phase: float,
+        joint_positions: np.ndarray,
+        q_desired: np.ndarray,
+        quat_pelvis_imu: np.ndarray,
+        duration: float,
+    ) -> tuple[float, float]:
+        """(rate r [-], how far [s] to move the step's start back so that the next tick's τ has
+        advanced by r·dt/T). ``joint_positions`` [rad] as measured; the swing leg's are replaced
+        by ``q_desired``'s (the gait's posture), so the clock does not chase its own swing leg."""
+        joints = joint_positions.copy()
+        joints[self._leg_joints[swing]] = q_desired[self._leg_joints[swing]]
+        difference = self.state_phase(stance, joints, quat_pelvis_imu) - min(max(phase, 0.0), 1.0)
+        self.difference = difference
+        dt = 0.0 if self._last_time is None else max(time - self._last_time, 0.0)
+        self._last_time = time
+        if self._bias is None:
+            self._bias = difference
+        else:
+            self._bias += dt / (self.gains.bias_time + dt) * (difference - self._bias)
+        self.error = difference - self._bias
+        low, high = self.gains.rate
+        self.rate = min(max(1.0 + self.gains.gain * duration * self.error, low), high)
+        return self.rate, (self.rate - 1.0) * dt
+
+    def hold(self, time: float) -> None:
+        """A tick without a phase (the fault model's safe state): only the clock's time moves."""
+        self._last_time = time

@@ -1,0 +1,83 @@
+"""The phase clock locked to the COM's progress (control/phase_lock.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from walk_recordings import recorded_readings, shipped_model
+
+from exostab.control.compiled import make_controller, not_compiled
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.phase_lock import PhaseLockGains
+from exostab.control.trajectory import GaitTrajectory
+from exostab.errors import ConfigError
+from exostab.experiments.lateral_push import DIRECTIONS
+from exostab.sim.push import Push
+from exostab.sim.reality_gap import load_reality_gap, sample_gap
+from exostab.sim.walker import WalkSettings, simulate_walk
+
+
+@pytest.mark.parametrize(
+    ("gains", "field"),
+    [
+        ({"gain": -1.0}, "phase_lock_gain"),
+        ({"bias_time": 0.0}, "phase_lock_bias_time"),
+        ({"rate": (1.2, 2.0)}, "phase_lock_rate"),
+        ({"rate": (0.5, 0.9)}, "phase_lock_rate"),
+    ],
+)
+def test_bad_gains_are_refused_with_the_field_named(gains, field):
+    with pytest.raises(ConfigError, match=field):
+        PhaseLockGains(**gains)
+
+
+def test_state_phase_follows_the_clock_on_a_nominal_walk():
+    # Gain 0: the clock is the plain time-based one, and the state phase is only measured.
+    description, gait = shipped_model()
+    controller = AnkleCompensationController(
+        gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=0.0)
+    )
+    differences = []
+    for reading in recorded_readings("ideal", 0):
+        controller.step(reading)
+        differences.append(controller.phase_lock.difference)
+    differences = np.abs(differences)
+    # 0.08 of a step ≈ 1 cm of COM: the pelvis and the legs' tracking errors of the ideal walk.
+    assert differences.max() < 0.08
+    assert differences.mean() < 0.03
+
+
+def test_zero_gain_is_the_controller_without_it_to_the_bit():
+    description, gait = shipped_model()
+    plain = AnkleCompensationController(gait, description, ControllerConfig())
+    locked = AnkleCompensationController(
+        gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=0.0)
+    )
+    for reading in recorded_readings("hardware", 1):
+        assert np.array_equal(plain.step(reading).torques, locked.step(reading).torques)
+
+
+def test_phase_lock_runs_the_reference_controller():
+    description, gait = shipped_model()
+    config = ControllerConfig(phase_lock=True)
+    assert not_compiled(config)
+    assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
+
+
+def test_nominal_walk_keeps_the_clock_and_a_forward_push_speeds_it():
+    description, gait = shipped_model()
+    config = ControllerConfig.from_components("on", "phase_lock")
+    ideal = sample_gap(load_reality_gap("ideal"), 0)
+    nominal = simulate_walk(description, gait, config, ideal, WalkSettings(steps=3, log=True))
+    assert nominal.steps_walked == 3 and not nominal.fell
+    planned = GaitTrajectory(gait, description).step_duration
+    # Undisturbed, the clock runs at the gait's own rate (steps within 3 % of the plan).
+    for step in nominal.steps:
+        assert abs(step.duration - planned[step.stance]) < 0.03 * planned[step.stance]
+    # A forward push early in the second step: the COM is ahead of the gait, so that step ends
+    # sooner than the plain controller's.
+    push = Push(peak_force=250.0, direction=DIRECTIONS["forward"], start=1.1, duration=0.2)
+    settings = WalkSettings(steps=3, pushes=(push,))
+    locked = simulate_walk(description, gait, config, ideal, settings)
+    plain = simulate_walk(description, gait, ControllerConfig(), ideal, settings)
+    assert locked.steps[1].duration < plain.steps[1].duration - 0.05
