@@ -97,6 +97,10 @@ class ControllerConfig:
     {0.25, 0.5, 1}: at 1 the step-to-step offsets grow on the nominal ideal walk (the stance
     leg's stiff PD already corrects what the LIP law assumes only a step can); 0.5 walked fewer
     hardware steps (median 3 vs 9.5).
+    phase_lock, phase_lock_gain [1/s], phase_lock_bias_time [s], phase_lock_rate (low, high): the
+    step's phase clock pulled towards the COM's progress over the stance sole
+    (:mod:`exostab.control.phase_lock`, off by default; gain 1.0 chosen among {1, 2, 5} on
+    ``hardware`` seeds 300–319 and pushes of push seed 1, docs/control.md "The phase clock").
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
