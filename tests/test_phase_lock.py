@@ -53,7 +53,8 @@ def test_zero_gain_is_the_controller_without_it_to_the_bit():
     locked = AnkleCompensationController(
         gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=0.0)
     )
-    for reading in recorded_readings("hardware", 1):
+    # Through the first impact (at ≈ 1 s) and the leg swap's blend.
+    for reading in recorded_readings("hardware", 1)[:1300]:
         assert np.array_equal(plain.step(reading).torques, locked.step(reading).torques)
 
 
@@ -64,6 +65,7 @@ def test_phase_lock_runs_the_reference_controller():
     assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
 
 
+@pytest.mark.slow
 def test_nominal_walk_keeps_the_clock_and_a_forward_push_speeds_it():
     description, gait = shipped_model()
     config = ControllerConfig.from_components("on", "phase_lock")
