@@ -90,7 +90,8 @@ def test_no_standing_readings_is_a_config_error():
     "hips, overrides",
     [
         ("standing_calibration", {"calibration_lean": True}),
-        ("standing_calibration", {"calibration_shift": True}),
+        # The shift's path is in the fast run through shift+lean (the lean keeps its pitch only).
+        pytest.param("standing_calibration", {"calibration_shift": True}, marks=pytest.mark.slow),
         ("standing_calibration", {"calibration_shift": True, "calibration_lean": True}),
         pytest.param(
             "hip_roll,hip_pitch,standing_calibration", {"calibration_shift": True}, marks=pytest.mark.slow
