@@ -24,6 +24,8 @@ from exostab.sim.walker import WalkSettings, simulate_walk
         ({"bias_time": 0.0}, "phase_lock_bias_time"),
         ({"rate": (1.2, 2.0)}, "phase_lock_rate"),
         ({"rate": (0.5, 0.9)}, "phase_lock_rate"),
+        ({"deadband": -0.1}, "phase_lock_deadband"),
+        ({"deadband": 1.0}, "phase_lock_deadband"),
     ],
 )
 def test_bad_gains_are_refused_with_the_field_named(gains, field):
@@ -56,6 +58,27 @@ def test_zero_gain_is_the_controller_without_it_to_the_bit():
     # Through the first impact (at ≈ 1 s) and the leg swap's blend.
     for reading in recorded_readings("hardware", 1)[:1300]:
         assert np.array_equal(plain.step(reading).torques, locked.step(reading).torques)
+
+
+def test_a_band_wider_than_the_error_leaves_the_clock_alone():
+    # At gain 5 with no band the clock moves within the first step (the same readings); a band
+    # of 0.5 of a step holds every error of a nominal walk (< 0.08, above), so the rate stays 1.
+    description, gait = shipped_model()
+    readings = recorded_readings("hardware", 1)[:1300]
+    plain = AnkleCompensationController(gait, description, ControllerConfig())
+    banded = AnkleCompensationController(
+        gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0, phase_lock_deadband=0.5)
+    )
+    unbanded = AnkleCompensationController(
+        gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0)
+    )
+    moved = False
+    for reading in readings:
+        reference = plain.step(reading).torques
+        assert np.array_equal(reference, banded.step(reading).torques)
+        assert banded.phase_lock.rate == 1.0
+        moved |= not np.array_equal(reference, unbanded.step(reading).torques)
+    assert moved
 
 
 def test_phase_lock_runs_the_reference_controller():

@@ -97,10 +97,11 @@ class ControllerConfig:
     {0.25, 0.5, 1}: at 1 the step-to-step offsets grow on the nominal ideal walk (the stance
     leg's stiff PD already corrects what the LIP law assumes only a step can); 0.5 walked fewer
     hardware steps (median 3 vs 9.5).
-    phase_lock, phase_lock_gain [1/s], phase_lock_bias_time [s], phase_lock_rate (low, high): the
-    step's phase clock pulled towards the COM's progress over the stance sole
-    (:mod:`exostab.control.phase_lock`, off by default; gain 1.0 chosen among {1, 2, 5} on
-    ``hardware`` seeds 300–319 and pushes of push seed 1, docs/control.md "The phase clock").
+    phase_lock, phase_lock_gain [1/s], phase_lock_bias_time [s], phase_lock_rate (low, high),
+    phase_lock_deadband [τ]: the step's phase clock pulled towards the COM's progress over the
+    stance sole (:mod:`exostab.control.phase_lock`, off by default; gain 1.0 chosen among
+    {1, 2, 5} on ``hardware`` seeds 300–319 and pushes of push seed 1, docs/control.md "The
+    phase clock"; deadband 0, the plain law).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -149,6 +150,7 @@ class ControllerConfig:
     phase_lock_gain: float = 1.0
     phase_lock_bias_time: float = 2.0
     phase_lock_rate: tuple[float, float] = (0.5, 2.0)
+    phase_lock_deadband: float = 0.0
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -315,6 +317,7 @@ class AnkleCompensationController:
                 self.config.phase_lock_gain,
                 self.config.phase_lock_bias_time,
                 tuple(self.config.phase_lock_rate),
+                self.config.phase_lock_deadband,
             )
             self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None

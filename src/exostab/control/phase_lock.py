@@ -17,6 +17,9 @@ makes the gait wait for a slow body and hurry for a fast one. Here the clock sta
 
     τ_state = x*⁻¹(x̂),   e = τ_state − τ − b,   r = clip(1 + k T e, r_min, r_max),
 
+(``deadband`` d > 0 replaces e by sign(e)·max(|e| − d, 0): the clock then moves only when the
+state is far off the schedule, as after a push, and not on the estimate's noise),
+
 where x̂ is the estimated COM position along the walking direction relative to the stance sole
 (:class:`~exostab.control.com_estimator.ComEstimator`, the swing leg taken at the gait's posture
 as in the foot placement), x*(τ) the gait's own (monotone over a step: ``ComReference``), T the
@@ -28,6 +31,7 @@ scaled by r. The clock moves by shifting the step's start time, so τ is continu
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,11 +46,13 @@ from exostab.model.side import SIDES
 
 @dataclass(frozen=True)
 class PhaseLockGains:
-    """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max)."""
+    """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max);
+    deadband [-, of a step's τ]: only the error beyond it moves the clock (0: the plain law)."""
 
     gain: float = 1.0
     bias_time: float = 2.0
     rate: tuple[float, float] = (0.5, 2.0)
+    deadband: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.gain >= 0:
@@ -56,6 +62,8 @@ class PhaseLockGains:
         low, high = self.rate
         if not 0 < low <= 1.0 <= high:
             raise ConfigError(f"phase_lock_rate: expected 0 < low <= 1 <= high, got {self.rate}")
+        if not 0 <= self.deadband < 1:
+            raise ConfigError(f"phase_lock_deadband: expected 0 <= deadband < 1 [τ], got {self.deadband}")
 
 
 class PhaseLock:
@@ -107,7 +115,10 @@ class PhaseLock:
             self._bias = difference
         else:
             self._bias += dt / (self.gains.bias_time + dt) * (difference - self._bias)
-        self.error = difference - self._bias
+        error = difference - self._bias
+        # A deadband of 0 leaves the error as it is (the same floats as without the band).
+        band = self.gains.deadband
+        self.error = error if band == 0.0 else math.copysign(max(abs(error) - band, 0.0), error)
         low, high = self.gains.rate
         self.rate = min(max(1.0 + self.gains.gain * duration * self.error, low), high)
         return self.rate, (self.rate - 1.0) * dt
