@@ -3,6 +3,9 @@ balance pose, built once per session."""
 
 from __future__ import annotations
 
+import importlib
+from pathlib import Path
+
 import pytest
 
 from exostab.experiments.balance_pose import BalancePose, solve_balance_pose
@@ -33,3 +36,12 @@ def balance_pose(description) -> BalancePose:
     """The static one-leg balance pose (paper Fig. 8) of the default description: an NLP solve,
     shared by the balance-pose tests and the single-support rigs."""
     return solve_balance_pose(description)
+
+
+@pytest.fixture(scope="module")
+def benchmark(request):
+    """The script ``benchmarks/<BENCHMARK>.py`` of the requesting test module (its ``BENCHMARK``
+    name), imported with ``benchmarks/`` on ``sys.path`` (the scripts import each other)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "benchmarks"))
+        yield importlib.import_module(request.module.BENCHMARK)

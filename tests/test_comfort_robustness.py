@@ -4,7 +4,6 @@ shipped gait's config, to the paper-reproduction gait's value."""
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
 from pathlib import Path
 
@@ -15,11 +14,8 @@ from exostab.gait.settings import load_gait_config
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def benchmark():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.syspath_prepend(str(ROOT / "benchmarks"))
-        yield importlib.import_module("comfort_robustness")
+BENCHMARK = "comfort_robustness"
+"""benchmarks/comfort_robustness.py, imported by the ``benchmark`` fixture (conftest.py)."""
 
 
 def _settings(text: str, tmp_path: Path, name: str) -> dict:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 import pytest
@@ -13,11 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 TERRAIN_PLUS_MASS = str(ROOT / "configs" / "reality_gap" / "terrain_plus_mass.toml")
 
 
-@pytest.fixture(scope="module")
-def benchmark():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.syspath_prepend(str(ROOT / "benchmarks"))
-        yield importlib.import_module("hip_stabilization")
+BENCHMARK = "hip_stabilization"
+"""benchmarks/hip_stabilization.py, imported by the ``benchmark`` fixture (conftest.py)."""
 
 
 def test_variant_overrides_are_numbers_tuples_booleans_or_words(benchmark):

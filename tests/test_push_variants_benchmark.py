@@ -3,19 +3,10 @@ before any walk starts."""
 
 from __future__ import annotations
 
-import importlib
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def benchmark():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.syspath_prepend(str(ROOT / "benchmarks"))
-        yield importlib.import_module("push_variants")
+BENCHMARK = "push_variants"
+"""benchmarks/push_variants.py, imported by the ``benchmark`` fixture (conftest.py)."""
 
 
 @pytest.mark.parametrize(
