@@ -34,6 +34,7 @@ CONFIGS = {
     "ankle on + hip regulator": ("on", "on"),
     "ankle on + feedforward": ("on", "feedforward"),
     "ankle on + swing reach": ("on", "swing_reach"),
+    "ankle on + phase lock": ("on", "phase_lock"),
 }
 
 
@@ -85,6 +86,25 @@ def test_recorded_walks_give_the_reference_torques(profile, label):
     worst, mismatches = _compare(reference, compiled, readings)
     assert worst <= 1e-9, f"{profile}, {label}: torques differ by {worst:.3g} N·m"
     assert mismatches == 0
+
+
+def test_phase_lock_at_a_high_gain_gives_the_reference_torques():
+    # Gain 5 and a band: the clock's shift and the velocity scaling are large and switch on and
+    # off; with the reach and the feedforward, on the hardware walk (the COM estimate off the
+    # model's by the flex and the mass error).
+    description, gait = _model()
+    config = ControllerConfig.from_components(
+        "on", "phase_lock,swing_reach,feedforward", phase_lock_gain=5.0, phase_lock_deadband=0.05
+    )
+    reference = AnkleCompensationController(gait, description, config)
+    compiled = CompiledController(gait, description, config)
+    rates = []
+    for reading in _recorded("hardware"):
+        a, b = reference.step(reading), compiled.step(reading)
+        assert np.array_equal(a.torques, b.torques)
+        assert a.status.phase == b.status.phase
+        rates.append(reference.phase_lock.rate)
+    assert min(rates) < 0.99 and max(rates) > 1.01  # the clock did move both ways
 
 
 def test_late_landings_give_the_reference_torques():
@@ -162,14 +182,21 @@ def test_random_readings_give_the_reference_torques(readings, label):
     assert mismatches == 0
 
 
-@pytest.mark.parametrize("profile", ["ideal", pytest.param("hardware", marks=pytest.mark.slow)])
-def test_closed_loop_walk_is_the_reference_walk(profile):
+@pytest.mark.parametrize(
+    ("profile", "hips"),
+    [
+        ("ideal", "off"),
+        pytest.param("hardware", "off", marks=pytest.mark.slow),
+        pytest.param("hardware", "phase_lock", marks=pytest.mark.slow),
+    ],
+)
+def test_closed_loop_walk_is_the_reference_walk(profile, hips):
     description, gait = _model()
     walks = [
         simulate_walk(
             description,
             gait,
-            ControllerConfig(),
+            ControllerConfig.from_components("on", hips),
             sample_gap(load_reality_gap(profile), 2),
             WalkSettings(steps=2, log=True, compiled=compiled),
         )

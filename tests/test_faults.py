@@ -130,9 +130,19 @@ def test_a_lasting_fault_reaches_the_safe_state_and_the_controller_recovers():
         assert phases[left + 1] > phases[left - 1]
 
 
-def test_compiled_and_reference_agree_through_faults_and_the_safe_state():
+@pytest.mark.parametrize(
+    "config",
+    [
+        None,
+        # The phase lock's hold in the safe state and its bias through the faults (gain 5: the
+        # clock moves enough that a missed hold would show).
+        pytest.param(ControllerConfig(phase_lock=True, phase_lock_gain=5.0), marks=pytest.mark.slow),
+    ],
+    ids=["default", "phase lock"],
+)
+def test_compiled_and_reference_agree_through_faults_and_the_safe_state(config):
     readings = _recorded("hardware")
-    reference, compiled = _controllers()
+    reference, compiled = _controllers(config)
     for controller in (reference, compiled):
         controller.reset(readings[0].time)
     rng = np.random.default_rng(5)

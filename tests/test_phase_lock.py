@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from walk_recordings import recorded_readings, shipped_model
 
-from exostab.control.compiled import make_controller, not_compiled
+from exostab.control.compiled import CompiledController, make_controller, not_compiled
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.phase_lock import PhaseLockGains
 from exostab.control.trajectory import GaitTrajectory
@@ -81,11 +81,12 @@ def test_a_band_wider_than_the_error_leaves_the_clock_alone():
     assert moved
 
 
-def test_phase_lock_runs_the_reference_controller():
+def test_phase_lock_is_compiled():
+    # The kernel's torques against the reference's: tests/test_compiled_controller.py.
     description, gait = shipped_model()
     config = ControllerConfig(phase_lock=True)
-    assert not_compiled(config)
-    assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
+    assert not not_compiled(config)
+    assert isinstance(make_controller(gait, description, config), CompiledController)
 
 
 @pytest.mark.slow

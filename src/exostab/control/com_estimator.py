@@ -96,7 +96,14 @@ class BodyKinematics:
 
     def com_in_pelvis(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
         """Whole-body COM [m] in the pelvis frame from :meth:`poses`."""
-        coms = positions + np.einsum("nij,nj->ni", rotations, self.coms_in_body)
+        c = self.coms_in_body
+        # Each body's rotation @ its COM, summed in a fixed order, (0 + 2) + 1: numpy's einsum
+        # summed so on the machines measured (two SIMD lanes), but its order is the CPU's choice,
+        # and the compiled phase lock writes this sum out (exostab.control.kernel).
+        rotated = (rotations[:, :, 0] * c[:, None, 0] + rotations[:, :, 2] * c[:, None, 2]) + (
+            rotations[:, :, 1] * c[:, None, 1]
+        )
+        coms = positions + rotated
         return self.masses @ coms / self.total_mass
 
 

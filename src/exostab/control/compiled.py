@@ -11,6 +11,7 @@ normal mode, goes through the monitor in Python first (it is rare, and a fault i
 path), then the kernel runs on the clean copy and the safe state's hold is blended in here, in
 the reference's order of operations. The H-LIP foot placement and the posture trim are not
 compiled: :func:`make_controller` returns the reference for a configuration that uses either.
+The phase lock is compiled.
 
 For a loop that must not allocate, :meth:`CompiledController.tick` writes the torques into
 :attr:`~CompiledController.torques` and the status into plain attributes instead of building a
@@ -20,12 +21,14 @@ For a loop that must not allocate, :meth:`CompiledController.tick` writes the to
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from exostab.control import cop_filter, kernel, pelvis_loop
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.fault_monitor import USED_IMUS, Mode
+from exostab.control.phase_lock import PhaseLock
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorLayout, SensorReading
 from exostab.control.standing_calibration import StandingCalibration
 from exostab.errors import ConfigError
@@ -54,8 +57,7 @@ class CompiledController:
         reference = AnkleCompensationController(gait, description, config, nominal_cop, calibration)
         if not_compiled(reference.config):
             raise ConfigError(
-                "controller: foot_placement, posture_trim and phase_lock are not compiled; "
-                "use the reference controller"
+                "controller: foot_placement and posture_trim are not compiled; use the reference controller"
             )
         self.reference = reference
         self.config = reference.config
@@ -171,7 +173,27 @@ class CompiledController:
                 [chains._pelvis_mount_t, *(chains._tibia_mount[side] for side in SIDES)]
             ),
         }
+        lock = reference.phase_lock
+        bodies = _phase_lock_tables(lock, n) if lock is not None else _no_phase_lock_tables(n)
+        tables |= bodies.tables
+        if lock is not None:
+            gains = lock.gains
+            for index, value in (
+                (kernel.P_PHASE_LOCK, 1.0),
+                (kernel.P_LOCK_GAIN, gains.gain),
+                (kernel.P_LOCK_BIAS_TIME, gains.bias_time),
+                (kernel.P_LOCK_RATE_LOW, gains.rate[0]),
+                (kernel.P_LOCK_RATE_HIGH, gains.rate[1]),
+                (kernel.P_LOCK_DEADBAND, gains.deadband),
+                (kernel.P_TOTAL_MASS, lock._estimator.kinematics.total_mass),
+            ):
+                params[index] = value
         self._floats, self._ints = _pack(tables)
+        self._ints[kernel.I_BODY_COUNT] = bodies.count
+        self._ints[kernel.I_BODY_PARENT : kernel.I_BODY_PARENT + bodies.count] = bodies.parents
+        self._ints[kernel.I_BODY_JOINT : kernel.I_BODY_JOINT + bodies.count] = bodies.joints
+        self._ints[kernel.I_FOOT_BODY : kernel.I_FOOT_BODY + 2] = bodies.feet
+        self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH)
         self._ints[kernel.I_ANKLE_INDEX : kernel.I_ANKLE_INDEX + 4] = [
             index for g in geometry for index in (g.index_sagittal, g.index_henke)
         ]
@@ -216,6 +238,7 @@ class CompiledController:
         self._state[kernel.S_SWITCH_TIME] = -math.inf
         self._state[kernel.S_STEPS] = 0
         self._state[kernel.S_IMPACT_OFF :] = 0.0
+        self._state[kernel.S_LOCK_RATE] = 1.0
         self.monitor.reset(time)
         self.faults = ()
 
@@ -254,6 +277,7 @@ class CompiledController:
             self.monitor.last is not None,
             dt,
             self._last.buffer,
+            self._lock_work,
         )
 
     def tick(self, reading: SensorReading, dt: float | None = None) -> None:
@@ -380,10 +404,78 @@ def _pack(tables: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(floats), ints
 
 
+@dataclass(frozen=True)
+class _BodyTables:
+    """The phase lock's tables (kernel ``T_BODY_*`` … ``T_LEG_MASK``) and integer rows."""
+
+    tables: dict[int, np.ndarray]
+    count: int
+    parents: list[int]
+    joints: list[int]
+    feet: list[int]
+
+
+def _phase_lock_tables(lock: PhaseLock, n: int) -> _BodyTables:
+    """The reference phase lock's body kinematics, COM estimator and gait COM as tables."""
+    estimator = lock._estimator
+    kinematics = estimator.kinematics
+    links = kinematics._bodies
+    count = len(links) + 1
+    if count > kernel.MAX_BODIES:
+        raise ConfigError(
+            f"controller: the phase lock's kernel holds at most {kernel.MAX_BODIES} bodies, got {count}"
+        )
+    leg_mask = np.zeros((2, n))
+    for k, side in enumerate(SIDES):
+        leg_mask[k, lock._leg_joints[side]] = 1.0
+    reference = lock.reference
+    tables = {
+        kernel.T_BODY_FIXED: np.array([link[1] for link in links]),
+        kernel.T_BODY_OFFSET: np.array([link[2] for link in links])[None],
+        kernel.T_BODY_SKEW: np.array([link[3] for link in links]),
+        kernel.T_BODY_SKEW2: np.array([link[4] for link in links]),
+        kernel.T_BODY_MASS: kinematics.masses,
+        kernel.T_BODY_COM: kinematics.coms_in_body[None],
+        kernel.T_SOLE: np.array([estimator._feet[side][1] for side in SIDES])[None],
+        kernel.T_LOCK_IMU: estimator._rotation_imu_in_pelvis,
+        kernel.T_LOCK_X: np.array([reference.position[side][:, 0] for side in SIDES])[None],
+        kernel.T_LOCK_TAU: reference.tau,
+        kernel.T_TOE_OUT: np.array([estimator.heading_offset.get(side, 0.0) for side in SIDES]),
+        kernel.T_LEG_MASK: leg_mask[None],
+    }
+    parents = [0] + [link[0] for link in links]
+    joints = [-1] + [-1 if link[5] is None else link[5] for link in links]
+    feet = [estimator._feet[side][0] for side in SIDES]
+    return _BodyTables(tables, count, parents, joints, feet)
+
+
+def _no_phase_lock_tables(n: int) -> _BodyTables:
+    """Placeholders of the phase lock's tables (never read when it is off; the packing needs
+    arrays)."""
+    tables = {
+        table: np.zeros(shape)
+        for table, shape in (
+            (kernel.T_BODY_FIXED, (1, 3, 3)),
+            (kernel.T_BODY_OFFSET, (1, 1, 3)),
+            (kernel.T_BODY_SKEW, (1, 3, 3)),
+            (kernel.T_BODY_SKEW2, (1, 3, 3)),
+            (kernel.T_BODY_MASS, (1, 1, 1)),
+            (kernel.T_BODY_COM, (1, 1, 3)),
+            (kernel.T_SOLE, (1, 2, 3)),
+            (kernel.T_LOCK_IMU, (1, 3, 3)),
+            (kernel.T_LOCK_X, (1, 2, 2)),
+            (kernel.T_LOCK_TAU, (1, 1, 2)),
+            (kernel.T_TOE_OUT, (1, 1, 2)),
+            (kernel.T_LEG_MASK, (1, 2, n)),
+        )
+    }
+    return _BodyTables(tables, 1, [0], [-1], [0, 0])
+
+
 def not_compiled(config: ControllerConfig) -> bool:
-    """Whether ``config`` uses a component the kernel does not cover: the foot placement, the
-    posture trim or the phase lock (these run the reference controller)."""
-    return bool(config.foot_placement or config.posture_trim or config.phase_lock)
+    """Whether ``config`` uses a component the kernel does not cover: the foot placement or the
+    posture trim (these run the reference controller)."""
+    return bool(config.foot_placement or config.posture_trim)
 
 
 def make_controller(

@@ -8,7 +8,8 @@ readable controller stays the reference: tests replay recorded walks through bot
 equal torques to 1e-9 N·m. What the kernel leaves to Python: a reading that fails the
 fault check's fast path (the reference's slow path cleans it, then the kernel runs on the
 clean copy), the H-LIP foot placement and the posture trim (a controller with either runs the
-reference).
+reference). The phase lock is compiled: its COM estimate is the reference's forward kinematics
+(:class:`~exostab.control.com_estimator.BodyKinematics`) in the reference's operations and order.
 
 numba compiles on first call and caches the machine code on disk (:mod:`exostab.jit`); without
 numba installed the same functions run as plain Python, correct but slow.
@@ -55,10 +56,27 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_FF_TAU,
     T_FEEDFORWARD,
     T_SWING_MASK,
-) = (np.int64(k) for k in range(29))
+    # The phase lock (PhaseLock): every body's fixed rotation (nb - 1, 3, 3), offset (1, nb - 1,
+    # 3), joint-axis skews (nb - 1, 3, 3) ×2, masses (1, 1, nb), COMs (1, nb, 3); the stance
+    # soles in their feet (1, 2, 3); the COM estimator's pelvis-IMU mount (1, 3, 3); the
+    # gait's COM x over a step per stance (1, 2, m) and its τ (1, 1, m); the toe-outs (1, 1, 2);
+    # per swing side, 1.0 at that leg's joints (1, 2, n).
+    T_BODY_FIXED,
+    T_BODY_OFFSET,
+    T_BODY_SKEW,
+    T_BODY_SKEW2,
+    T_BODY_MASS,
+    T_BODY_COM,
+    T_SOLE,
+    T_LOCK_IMU,
+    T_LOCK_X,
+    T_LOCK_TAU,
+    T_TOE_OUT,
+    T_LEG_MASK,
+) = (np.int64(k) for k in range(41))
 # np.int64, not int: numba types a global int as a literal and compiles table_view once per
 # table number (25 times, about 6 s of the first call); int64 globals share one compile.
-N_TABLES = 29
+N_TABLES = 41
 # Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
 # ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each; the length L
 # of the pelvis → tibia chains, then their joint indices (left, then right, MAX_CHAIN each).
@@ -67,7 +85,14 @@ I_HIP_INDEX = I_ANKLE_INDEX + 4
 I_CHAIN_LENGTH = I_HIP_INDEX + 4
 I_CHAIN_INDEX = I_CHAIN_LENGTH + 1
 MAX_CHAIN = 8
-N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
+# The phase lock's bodies: their count nb, then each body's parent and joint index (-1: none),
+# MAX_BODIES each; then the two feet's body indices (left, right).
+I_BODY_COUNT = I_CHAIN_INDEX + 2 * MAX_CHAIN
+I_BODY_PARENT = I_BODY_COUNT + 1
+MAX_BODIES = 32
+I_BODY_JOINT = I_BODY_PARENT + MAX_BODIES
+I_FOOT_BODY = I_BODY_JOINT + MAX_BODIES
+N_INTS = I_FOOT_BODY + 2
 # Indices into ``params``.
 (
     P_SWING_IK,
@@ -104,16 +129,28 @@ N_INTS = I_CHAIN_INDEX + 2 * MAX_CHAIN
     P_FEEDFORWARD,
     P_SWING_REACH,
     P_LEG_ROLL_SHIFT,
-) = range(33)
-N_PARAMS = 33
+    # The phase lock (PhaseLockGains) and the bodies' total mass [kg].
+    P_PHASE_LOCK,
+    P_LOCK_GAIN,
+    P_LOCK_BIAS_TIME,
+    P_LOCK_RATE_LOW,
+    P_LOCK_RATE_HIGH,
+    P_LOCK_DEADBAND,
+    P_TOTAL_MASS,
+) = range(40)
+N_PARAMS = 40
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
-# state), and the load cells the impact sum ignores (left 0-3, right 0-3; 1.0 = ignored).
+# state), and the load cells the impact sum ignores (left 0-3, right 0-3; 1.0 = ignored); then
+# the phase lock's (PhaseLock): whether it has a bias, the bias, whether it has a last time,
+# that time [s], and its last rate, error and difference (reported, not read).
 S_STANCE, S_STEP_START, S_SWITCH_TIME, S_STEPS, S_IK = 0, 1, 2, 3, 4
 S_IMPACT_OFF = 8
 S_EXCLUDED = 9
-N_STATE = 17
+S_LOCK_HAS_BIAS, S_LOCK_BIAS, S_LOCK_HAS_LAST, S_LOCK_LAST_TIME = 17, 18, 19, 20
+S_LOCK_RATE, S_LOCK_ERROR, S_LOCK_DIFFERENCE = 21, 22, 23
+N_STATE = 24
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -131,6 +168,9 @@ WORK_SCRATCH = 49
 """Floats of ``work`` after the setpoint (2n + 8) that a tick uses for its intermediate values;
 the torque feedforward's n values follow them (so a tick needs 3n + 8 + WORK_SCRATCH floats
 below :data:`WORK_POWERS`)."""
+LOCK_SCRATCH = 60
+"""Floats of the phase lock's scratch ``lock_work`` beyond its bodies' poses and COMs (15 per body) and
+the n joints: five 3×3 matrices and five 3-vectors."""
 COP_SINGULAR = 1e-12
 """exostab.control.cop_filter.SINGULAR (a copy: numba freezes globals into its disk cache;
 CompiledController checks that they agree)."""
@@ -406,6 +446,105 @@ def _cop_filter(t_sa, t_h, force, cop, axes, rows, clipped, moments, out):
 
 
 @njit
+def _phase_lock(
+    buffer, offsets, floats, ints, params, state, q, qd, stance, phase, duration, time, lock_work
+):
+    """PhaseLock.update (its module docstring): returns the rate r and updates the bias, the
+    last time and the reported values in ``state``; the caller moves the step's start back by
+    (r - 1)·dt and scales the joint velocities by r. ``duration`` [s]: the step's, as the
+    reference reads it (before a leg swap at this tick)."""
+    n = q.size
+    nb = ints[I_BODY_COUNT]
+    swing = 1 - stance
+    rotations = lock_work[: 9 * nb].reshape((nb, 3, 3))
+    positions = lock_work[9 * nb : 12 * nb].reshape((nb, 3))
+    positions_com = lock_work[12 * nb : 15 * nb].reshape((nb, 3))
+    joints = lock_work[15 * nb : 15 * nb + n]
+    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
+    m_parent, m_axis = rest[0:9].reshape((3, 3)), rest[9:18].reshape((3, 3))
+    m_imu, m_pelvis, m_sole = (
+        rest[18:27].reshape((3, 3)),
+        rest[27:36].reshape((3, 3)),
+        rest[36:45].reshape((3, 3)),
+    )
+    v_tmp, com, offset_in_pelvis, offset = rest[45:48], rest[48:51], rest[51:54], rest[54:57]
+    # The measured joints, the swing leg's at the gait's posture (it does not chase its own leg).
+    leg_mask = table_view(floats, ints, T_LEG_MASK)[0, swing]
+    for k in range(n):
+        joints[k] = qd[k] if leg_mask[k] > 0.0 else q[k]
+    # BodyKinematics.poses
+    fixed = table_view(floats, ints, T_BODY_FIXED)
+    body_offset = table_view(floats, ints, T_BODY_OFFSET)[0]
+    skew = table_view(floats, ints, T_BODY_SKEW)
+    skew2 = table_view(floats, ints, T_BODY_SKEW2)
+    for i in range(3):
+        for j in range(3):
+            rotations[0, i, j] = 1.0 if i == j else 0.0
+        positions[0, i] = 0.0
+    for k in range(1, nb):
+        parent = ints[I_BODY_PARENT + k]
+        joint = ints[I_BODY_JOINT + k]
+        if joint >= 0:
+            np.dot(rotations[parent], fixed[k - 1], m_parent)
+            _axis_rotation(skew[k - 1], skew2[k - 1], joints[joint], m_axis)
+            np.dot(m_parent, m_axis, rotations[k])
+        else:
+            np.dot(rotations[parent], fixed[k - 1], rotations[k])
+        np.dot(rotations[parent], body_offset[k - 1], v_tmp)
+        for i in range(3):
+            positions[k, i] = positions[parent, i] + v_tmp[i]
+    # BodyKinematics.com_in_pelvis, minus the stance sole (ComEstimator._offset_in_pelvis).
+    masses = table_view(floats, ints, T_BODY_MASS)[0, 0]
+    coms_in_body = table_view(floats, ints, T_BODY_COM)[0]
+    total = params[P_TOTAL_MASS]
+    coms = positions_com[:nb]
+    for b in range(nb):
+        c = coms_in_body[b]
+        r = rotations[b]
+        for i in range(3):
+            # numpy's einsum("nij,nj->ni") sums its three products as (0 + 2) + 1 (two SIMD lanes).
+            coms[b, i] = positions[b, i] + ((r[i, 0] * c[0] + r[i, 2] * c[2]) + r[i, 1] * c[1])
+    np.dot(masses, coms, com)
+    for i in range(3):
+        com[i] = com[i] / total
+    foot = ints[I_FOOT_BODY + stance]
+    np.dot(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
+    for i in range(3):
+        offset_in_pelvis[i] = com[i] - (positions[foot, i] + v_tmp[i])
+    # ComEstimator._position_and_heading, axes "stance_heading", then PhaseLock.state_phase.
+    _quat_to_matrix(buffer, offsets[OFF_PELVIS], m_imu)
+    np.dot(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
+    np.dot(m_pelvis, offset_in_pelvis, offset)
+    np.dot(m_pelvis, rotations[foot], m_sole)
+    yaw = math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
+    x = math.cos(-yaw) * offset[0] - math.sin(-yaw) * offset[1]
+    tau_state = np.interp(
+        x, table_view(floats, ints, T_LOCK_X)[0, stance], table_view(floats, ints, T_LOCK_TAU)[0, 0]
+    )
+    difference = tau_state - min(max(phase, 0.0), 1.0)
+    dt = 0.0 if state[S_LOCK_HAS_LAST] == 0.0 else max(time - state[S_LOCK_LAST_TIME], 0.0)
+    state[S_LOCK_HAS_LAST] = 1.0
+    state[S_LOCK_LAST_TIME] = time
+    if state[S_LOCK_HAS_BIAS] == 0.0:
+        state[S_LOCK_HAS_BIAS] = 1.0
+        state[S_LOCK_BIAS] = difference
+    else:
+        bias = state[S_LOCK_BIAS]
+        state[S_LOCK_BIAS] = bias + dt / (params[P_LOCK_BIAS_TIME] + dt) * (difference - bias)
+    error = difference - state[S_LOCK_BIAS]
+    band = params[P_LOCK_DEADBAND]
+    if band != 0.0:
+        error = math.copysign(max(abs(error) - band, 0.0), error)
+    rate = min(
+        max(1.0 + params[P_LOCK_GAIN] * duration * error, params[P_LOCK_RATE_LOW]), params[P_LOCK_RATE_HIGH]
+    )
+    state[S_LOCK_RATE] = rate
+    state[S_LOCK_ERROR] = error
+    state[S_LOCK_DIFFERENCE] = difference
+    return rate, (rate - 1.0) * dt
+
+
+@njit
 def table_view(floats, ints, table):
     """Table number ``table`` of the packed arrays as a (d0, d1, d2) C-contiguous view."""
     k = 4 * table
@@ -429,6 +568,7 @@ def controller_tick(
     has_last,
     dt,
     last,
+    lock_work,
 ):
     """One tick; returns :data:`TICK_OK`, or :data:`TICK_NEEDS_SLOW_PATH` (nothing changed)
     when ``check`` is true and the reading fails the fault check's fast path (``has_last``:
@@ -439,7 +579,8 @@ def controller_tick(
     index 0 left, 1 right); state (:data:`N_STATE`,) in/out; work (:data:`WORK_POWERS` + d + 1,)
     and matrices (4, 3, 3): scratch; torques (n,), requested (n,: before the final guard and
     clip) and status (:data:`N_STATUS`,): out; last:
-    receives a copy of ``buffer`` when it passes the check (the last valid reading).
+    receives a copy of ``buffer`` when it passes the check (the last valid reading);
+    lock_work: the phase lock's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats).
     Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
     same rounding); elsewhere the scalar operations are the reference's, in its order.
     """
@@ -460,7 +601,8 @@ def controller_tick(
     v = buffer[v0 : v0 + n]
     time = buffer[0]
     stance = int(state[S_STANCE])
-    phase = (time - state[S_STEP_START]) / durations[stance]
+    duration = durations[stance]  # the step's before a leg swap at this tick (the reference's)
+    phase = (time - state[S_STEP_START]) / duration
     swing = 1 - stance
     cells_swing = offsets[OFF_CELLS_LEFT + swing]
     excluded = state[S_EXCLUDED + 4 * swing : S_EXCLUDED + 4 * swing + 4]
@@ -529,6 +671,18 @@ def controller_tick(
         for k in range(n):
             if swing_mask[k] > 0.0:
                 qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
+    if params[P_PHASE_LOCK] > 0.0:
+        if not check and state[S_IMPACT_OFF] > 0.0:
+            # The safe state (PhaseLock.hold): only the clock's time moves.
+            state[S_LOCK_HAS_LAST] = 1.0
+            state[S_LOCK_LAST_TIME] = time
+        else:
+            rate, lock_shift = _phase_lock(
+                buffer, offsets, floats, ints, params, state, q, qd, stance, phase, duration, time, lock_work
+            )
+            state[S_STEP_START] -= lock_shift
+            for k in range(n):
+                vd[k] = vd[k] * rate
     rpy_d0, rate_d0, up0 = 2 * n, 2 * n + 3, 2 * n + 6
     base = 2 * n + 8
     rpy, omega = work[base : base + 3], work[base + 3 : base + 6]
