@@ -286,6 +286,7 @@ def main() -> None:
         ("ankle on", "off"),
         ("ankle on + hip regulator", "on"),
         ("ankle on + feedforward", "feedforward"),
+        ("ankle on + reach + phase lock", "swing_reach,phase_lock"),
         ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
     ):
         config = ControllerConfig.from_components("on", hips)
