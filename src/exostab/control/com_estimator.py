@@ -39,6 +39,20 @@ from exostab.control.ankle_kinematics import skew
 from exostab.model.description import ExoDescription, quat_to_matrix
 
 
+def times3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for 3 × 3 matrices, each entry summed in a fixed order, (0 + 1) + 2.
+
+    BLAS (numpy's ``@``) picks its kernel, and so its rounding, by CPU; a fixed order gives the
+    same floats on every machine and lets the compiled kernel (exostab.control.kernel) do the
+    same products with no BLAS call (one call costs ≈ 0.1 µs, the product 0.01)."""
+    return (a[:, 0:1] * b[0:1, :] + a[:, 1:2] * b[1:2, :]) + a[:, 2:3] * b[2:3, :]
+
+
+def apply3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a @ v`` for a 3 × 3 matrix and a 3-vector, in :func:`times3`'s order."""
+    return (a[:, 0] * v[0] + a[:, 1] * v[1]) + a[:, 2] * v[2]
+
+
 @dataclass(frozen=True)
 class ComState:
     """COM relative to the stance sole origin, world axes: position [m], velocity [m/s]."""
@@ -84,14 +98,15 @@ class BodyKinematics:
         for k, (parent, fixed, offset, axis_skew, axis_skew_squared, joint) in enumerate(
             self._bodies, start=1
         ):
-            rotation = rotations[parent] @ fixed
+            rotation = times3(rotations[parent], fixed)
             if joint is not None:
                 angle = float(joint_positions[joint])
-                rotation = rotation @ (
-                    np.eye(3) + np.sin(angle) * axis_skew + (1 - np.cos(angle)) * axis_skew_squared
+                rotation = times3(
+                    rotation,
+                    np.eye(3) + np.sin(angle) * axis_skew + (1 - np.cos(angle)) * axis_skew_squared,
                 )
             rotations[k] = rotation
-            positions[k] = positions[parent] + rotations[parent] @ offset
+            positions[k] = positions[parent] + apply3(rotations[parent], offset)
         return rotations, positions
 
     def com_in_pelvis(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
@@ -154,18 +169,18 @@ class ComEstimator:
         """(COM − stance sole in the pelvis frame [m], the stance foot's rotation in the pelvis)."""
         rotations, positions = self.kinematics.poses(joint_positions)
         body, sole_in_foot = self._feet[stance]
-        sole = positions[body] + rotations[body] @ sole_in_foot
+        sole = positions[body] + apply3(rotations[body], sole_in_foot)
         return self.kinematics.com_in_pelvis(rotations, positions) - sole, rotations[body]
 
     def _position_and_heading(
         self, joint_positions: np.ndarray, quat_pelvis_imu: np.ndarray, stance: str
     ) -> tuple[np.ndarray, float]:
         offset_in_pelvis, rotation_foot = self._offset_in_pelvis(joint_positions, stance)
-        rotation_pelvis_in_world = quat_to_matrix(quat_pelvis_imu) @ self._rotation_imu_in_pelvis.T
-        offset = rotation_pelvis_in_world @ offset_in_pelvis
+        rotation_pelvis_in_world = times3(quat_to_matrix(quat_pelvis_imu), self._rotation_imu_in_pelvis.T)
+        offset = apply3(rotation_pelvis_in_world, offset_in_pelvis)
         if self.axes == "world":
             return offset, 0.0
-        rotation_sole_in_world = rotation_pelvis_in_world @ rotation_foot
+        rotation_sole_in_world = times3(rotation_pelvis_in_world, rotation_foot)
         yaw = float(np.arctan2(rotation_sole_in_world[1, 0], rotation_sole_in_world[0, 0]))
         yaw -= self.heading_offset.get(stance, 0.0)
         return _yawed(offset, -yaw), yaw

@@ -307,11 +307,18 @@ def _fast_check(buffer, offsets, n_joints, params, floats, ints, has_last, last,
 
 @njit
 def _matmul3(a, b, out):
-    # A plain 3 × 3 product: a check with a 10 % margin needs no BLAS rounding, and a BLAS call
-    # per product would cost more than the product.
+    # A plain 3 × 3 product, summed (0 + 1) + 2: com_estimator.times3's order (and no BLAS call,
+    # which would cost more than the product). ``out`` must not be ``a`` or ``b``.
     for i in range(3):
         for j in range(3):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+
+
+@njit
+def _matvec3(a, v, out):
+    # com_estimator.apply3's order.
+    for i in range(3):
+        out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
 
 
 @njit
@@ -485,12 +492,12 @@ def _phase_lock(
         parent = ints[I_BODY_PARENT + k]
         joint = ints[I_BODY_JOINT + k]
         if joint >= 0:
-            np.dot(rotations[parent], fixed[k - 1], m_parent)
+            _matmul3(rotations[parent], fixed[k - 1], m_parent)
             _axis_rotation(skew[k - 1], skew2[k - 1], joints[joint], m_axis)
-            np.dot(m_parent, m_axis, rotations[k])
+            _matmul3(m_parent, m_axis, rotations[k])
         else:
-            np.dot(rotations[parent], fixed[k - 1], rotations[k])
-        np.dot(rotations[parent], body_offset[k - 1], v_tmp)
+            _matmul3(rotations[parent], fixed[k - 1], rotations[k])
+        _matvec3(rotations[parent], body_offset[k - 1], v_tmp)
         for i in range(3):
             positions[k, i] = positions[parent, i] + v_tmp[i]
     # BodyKinematics.com_in_pelvis, minus the stance sole (ComEstimator._offset_in_pelvis).
@@ -508,14 +515,14 @@ def _phase_lock(
     for i in range(3):
         com[i] = com[i] / total
     foot = ints[I_FOOT_BODY + stance]
-    np.dot(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
+    _matvec3(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
     for i in range(3):
         offset_in_pelvis[i] = com[i] - (positions[foot, i] + v_tmp[i])
     # ComEstimator._position_and_heading, axes "stance_heading", then PhaseLock.state_phase.
     _quat_to_matrix(buffer, offsets[OFF_PELVIS], m_imu)
-    np.dot(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
-    np.dot(m_pelvis, offset_in_pelvis, offset)
-    np.dot(m_pelvis, rotations[foot], m_sole)
+    _matmul3(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
+    _matvec3(m_pelvis, offset_in_pelvis, offset)
+    _matmul3(m_pelvis, rotations[foot], m_sole)
     yaw = math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
     x = math.cos(-yaw) * offset[0] - math.sin(-yaw) * offset[1]
     tau_state = np.interp(
@@ -582,7 +589,9 @@ def controller_tick(
     receives a copy of ``buffer`` when it passes the check (the last valid reading);
     lock_work: the phase lock's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats).
     Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
-    same rounding); elsewhere the scalar operations are the reference's, in its order.
+    same rounding); where it uses com_estimator's fixed-order ``times3``/``apply3`` (the phase
+    lock's forward kinematics), plain loops in that order; elsewhere the scalar operations are
+    the reference's, in its order.
     """
     params = table_view(floats, ints, T_PARAMS)[0, 0]
     kp = table_view(floats, ints, T_KP)[0, 0]
