@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exostab.campaign.report import wilson_interval
 from exostab.control.controller import ControllerConfig
 from exostab.errors import ExostabError
 from exostab.gait.gait_file import load_gait
@@ -164,17 +165,24 @@ def main(argv: list[str] | None = None) -> int:
         f"profile {args.profile}{torso_text}, seeds {args.seeds}, {args.steps} steps, "
         f"{time.perf_counter() - start:.0f} s"
     )
-    print(f"{'gait':<28} {'variant':<24} {'all steps':>9} {'median':>7} {'min':>4} {'worse than first':>17}")
+    print(
+        f"{'gait':<28} {'variant':<24} {'all steps':>9} {'95 % CI':>11} {'median':>7} {'min':>4} "
+        f"{'worse than first':>17}"
+    )
     for gait in gaits:
         first = names[0]
         for name in names:
             walked = np.array([steps[gait, name, seed] for seed in seeds])
             baseline = np.array([steps[gait, first, seed] for seed in seeds])
             worse = [seed for seed, a, b in zip(seeds, walked, baseline, strict=True) if a < b]
+            # Seeds are chaotic (an ulp in the controller changes the steps walked on ~40 % of
+            # hardware seeds), so the rate is read with its binomial interval.
+            low, high = wilson_interval(int(np.sum(walked >= args.steps)), len(seeds))
             row = {
                 "gait": gait,
                 "variant": name,
                 "success_rate": float(np.mean(walked >= args.steps)),
+                "success_interval_95": [low, high],
                 "steps_median": float(np.median(walked)),
                 "steps_min": int(walked.min()),
                 "seeds_worse_than_first": worse,
@@ -185,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
             }
             rows.append(row)
             print(
-                f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} {row['steps_median']:>7.1f} "
+                f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} "
+                f"{f'{low:.0%}–{high:.0%}':>11} {row['steps_median']:>7.1f} "
                 f"{row['steps_min']:>4} {len(worse):>17}"
             )
     if args.json:
