@@ -95,11 +95,14 @@ def parse_torso(text: str) -> tuple[float, float, float]:
 
 
 def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float]:
-    """One walk: (gait, variant, seed, profile, steps[, torso]) → (gait, variant name, seed, steps
-    walked, fall reason, wall time [s]); −1 steps when it cannot run. ``torso`` (scale, x, y)
-    sets the realisation's torso mass factor and COM offset [m] instead of the sampled ones
-    (the rest of the seed's draws, e.g. its terrain, stay)."""
-    gait_name, variant, seed, profile, steps, *torso = arguments
+    """One walk: (gait, variant, seed, profile, steps[, torso[, sink_offset]]) → (gait, variant
+    name, seed, steps walked, fall reason, wall time [s]); −1 steps when it cannot run. ``torso``
+    (scale, x, y) sets the realisation's torso mass factor and COM offset [m] instead of the
+    sampled ones (the rest of the seed's draws, e.g. its terrain, stay); ``sink_offset`` [m]
+    lowers the start by that much more than the walker's default (the null check)."""
+    gait_name, variant, seed, profile, steps, *extra = arguments
+    torso = extra[:1]
+    sink_offset = extra[1] if len(extra) > 1 else 0.0
     name, ankle, hips, overrides = parse_variant(variant)
     description = load_description("atalante_loaded")
     path = gait_path(gait_name)
@@ -112,7 +115,10 @@ def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float]:
             realisation = dataclasses.replace(
                 realisation, torso_mass_scale=scale, torso_com_offset=(x, y, 0.0)
             )
-        result = simulate_walk(description, gait, config, realisation, WalkSettings(steps=steps))
+        settings = WalkSettings(steps=steps)
+        if sink_offset:
+            settings = dataclasses.replace(settings, initial_sink=settings.initial_sink + sink_offset)
+        result = simulate_walk(description, gait, config, realisation, settings)
     except (ExostabError, OSError) as error:
         # A gait that is missing, or that the controller refuses (e.g. its COP needs a window
         # beyond the sole): reported as not run, the other walks go on.
@@ -134,6 +140,14 @@ def main(argv: list[str] | None = None) -> int:
         help="SCALE:X_MM:Y_MM: set every seed's torso mass factor and COM offset (pelvis frame) "
         "instead of sampling them (the profile's mass gap must be on)",
     )
+    parser.add_argument(
+        "--null-check",
+        type=float,
+        metavar="NM",
+        help="also walk every seed with the start lowered NM nanometres more (a change of no "
+        "physical meaning) and report how many seeds then walk a different number of steps: the "
+        "noise floor of a per-seed comparison",
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
@@ -144,19 +158,28 @@ def main(argv: list[str] | None = None) -> int:
     names = [parse_variant(variant)[0] for variant in variants]
     seeds = parse_seeds(args.seeds)
     gaits = args.gaits.split(",")
+    if args.null_check is not None and not args.null_check > 0.0:
+        raise SystemExit(f"--null-check: expected a positive number of nanometres, got {args.null_check}")
+    offsets = [0.0] if args.null_check is None else [0.0, args.null_check * 1e-9]
     jobs = [
-        (gait, variant, seed, args.profile, args.steps, torso)
+        (gait, variant, seed, args.profile, args.steps, torso, offset)
         for gait in gaits
         for seed in seeds
         for variant in variants
+        for offset in offsets
     ]
     steps: dict[tuple[str, str, int], int] = {}
     reasons: dict[tuple[str, str, int], str] = {}
+    perturbed: dict[tuple[str, str, int], int] = {}
     start = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for done, (gait, name, seed, walked, reason, _wall) in enumerate(pool.map(walk_job, jobs), start=1):
-            steps[gait, name, seed] = walked
-            reasons[gait, name, seed] = reason
+        results = zip(jobs, pool.map(walk_job, jobs), strict=True)
+        for done, (job, (gait, name, seed, walked, reason, _wall)) in enumerate(results, start=1):
+            if job[-1]:
+                perturbed[gait, name, seed] = walked
+            else:
+                steps[gait, name, seed] = walked
+                reasons[gait, name, seed] = reason
             print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     rows = []
@@ -165,9 +188,10 @@ def main(argv: list[str] | None = None) -> int:
         f"profile {args.profile}{torso_text}, seeds {args.seeds}, {args.steps} steps, "
         f"{time.perf_counter() - start:.0f} s"
     )
+    null_title = f" {f'changed by {args.null_check:g} nm':>22}" if perturbed else ""
     print(
         f"{'gait':<28} {'variant':<24} {'all steps':>9} {'95 % CI':>11} {'median':>7} {'min':>4} "
-        f"{'worse than first':>17}"
+        f"{'worse than first':>17}{null_title}"
     )
     for gait in gaits:
         first = names[0]
@@ -191,14 +215,31 @@ def main(argv: list[str] | None = None) -> int:
                     str(seed): reasons[gait, name, seed] for seed in seeds if reasons[gait, name, seed]
                 },
             }
+            null_text = ""
+            if perturbed:
+                moved = np.array([perturbed[gait, name, seed] for seed in seeds])
+                changed = [seed for seed, a, b in zip(seeds, walked, moved, strict=True) if a != b]
+                row["null_check"] = {
+                    "sink_offset_nm": args.null_check,
+                    "seeds_changed": changed,
+                    "success_rate": float(np.mean(moved >= args.steps)),
+                    "steps": {str(seed): int(perturbed[gait, name, seed]) for seed in seeds},
+                }
+                null_text = f" {f'{len(changed)} ({np.mean(moved >= args.steps):.0%} all)':>22}"
             rows.append(row)
             print(
                 f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} "
                 f"{f'{low:.0%}–{high:.0%}':>11} {row['steps_median']:>7.1f} "
-                f"{row['steps_min']:>4} {len(worse):>17}"
+                f"{row['steps_min']:>4} {len(worse):>17}{null_text}"
             )
     if args.json:
-        payload = {"profile": args.profile, "torso": args.torso, "seeds": seeds, "steps": args.steps}
+        payload = {
+            "profile": args.profile,
+            "torso": args.torso,
+            "seeds": seeds,
+            "steps": args.steps,
+            "null_check_nm": args.null_check,
+        }
         print(json.dumps({**payload, "rows": rows}))
     return 0
 

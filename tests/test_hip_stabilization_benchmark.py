@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -60,3 +61,30 @@ def test_a_set_torso_replaces_the_draw_and_keeps_the_seeds_terrain(benchmark, mo
 def test_a_torso_on_a_profile_without_mass_gap_is_refused(benchmark):
     with pytest.raises(SystemExit, match="no mass gap"):
         benchmark.main(["--profile", "terrain", "--torso", "1.1:0:0", "--seeds", "0:1"])
+
+
+def test_the_null_check_lowers_the_start_by_nanometres_and_nothing_else(benchmark, monkeypatch):
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(description, gait, config, realisation, settings):
+        seen.append((realisation, settings))
+        raise Stop
+
+    monkeypatch.setattr(benchmark, "simulate_walk", capture)
+    job = ("default", "ankle=on/off", 400, TERRAIN_PLUS_MASS, 1, None)
+    for offset in (0.0, 1e-9):
+        with pytest.raises(Stop):
+            benchmark.walk_job((*job, offset))
+    (plain_gap, plain), (moved_gap, moved) = seen
+    assert moved_gap == plain_gap
+    assert moved.initial_sink - plain.initial_sink == pytest.approx(1e-9, rel=1e-6)
+    assert dataclasses.replace(moved, initial_sink=plain.initial_sink) == plain
+
+
+@pytest.mark.parametrize("bad", ["0", "-1"])
+def test_a_null_check_that_is_not_positive_is_refused(benchmark, bad):
+    with pytest.raises(SystemExit, match="--null-check"):
+        benchmark.main(["--profile", "ideal", "--seeds", "0:1", "--null-check", bad])
