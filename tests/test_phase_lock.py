@@ -107,3 +107,28 @@ def test_nominal_walk_keeps_the_clock_and_a_forward_push_speeds_it():
     locked = simulate_walk(description, gait, config, ideal, settings)
     plain = simulate_walk(description, gait, ControllerConfig(), ideal, settings)
     assert locked.steps[1].duration < plain.steps[1].duration - 0.05
+
+
+def test_the_kernel_interpolation_is_numpys_on_increasing_tables():
+    from exostab.control.kernel import interp_increasing
+
+    rng = np.random.default_rng(3)
+    for size in (2, 3, 401):
+        xp = np.cumsum(rng.uniform(1e-4, 1e-2, size)) - 0.13
+        fp = np.sort(rng.uniform(0.0, 1.0, size))
+        inside = rng.uniform(xp[0], xp[-1], 200)
+        for x in (*inside, *xp, xp[0] - 1e-3, xp[-1] + 1e-3, np.nextafter(xp[-1], 0.0)):
+            expected = np.interp(x, xp, fp)
+            assert interp_increasing(float(x), xp, fp) == expected
+    assert np.isnan(interp_increasing(float("nan"), xp, fp))
+
+
+def test_a_gait_whose_com_does_not_advance_is_refused():
+    from exostab.control.phase_lock import PhaseLock
+
+    description, gait = shipped_model()
+    controller = AnkleCompensationController(gait, description, ControllerConfig(phase_lock=True))
+    reference = controller.phase_lock.reference
+    reference.position = {side: position[::-1].copy() for side, position in reference.position.items()}
+    with pytest.raises(ConfigError, match="phase_lock: the gait's COM does not move forward"):
+        PhaseLock(reference, description, PhaseLockGains())

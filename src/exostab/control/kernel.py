@@ -315,6 +315,36 @@ def _matmul3(a, b, out):
 
 
 @njit
+def interp_increasing(x, xp, fp):
+    """``np.interp(x, xp, fp)`` for a scalar ``x`` and a strictly increasing ``xp``, in numpy's
+    operations and order (``arr_interp`` in numpy's ``compiled_base.c``): numba's own
+    ``np.interp`` costs ≈ 2 s of the first call's compile."""
+    n = xp.size
+    if math.isnan(x):
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x >= xp[n - 1]:  # beyond: the right value; on the last node: its value
+        return fp[n - 1]
+    low, high = 0, n - 1  # xp[low] <= x < xp[high]
+    while high - low > 1:
+        middle = (low + high) // 2
+        if xp[middle] <= x:
+            low = middle
+        else:
+            high = middle
+    if xp[low] == x:
+        return fp[low]
+    slope = (fp[low + 1] - fp[low]) / (xp[low + 1] - xp[low])
+    result = slope * (x - xp[low]) + fp[low]
+    if math.isnan(result):
+        result = slope * (x - xp[low + 1]) + fp[low + 1]
+        if math.isnan(result) and fp[low] == fp[low + 1]:
+            result = fp[low]
+    return result
+
+
+@njit
 def _matvec3(a, v, out):
     # com_estimator.apply3's order.
     for i in range(3):
@@ -525,7 +555,7 @@ def _phase_lock(
     _matmul3(m_pelvis, rotations[foot], m_sole)
     yaw = math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
     x = math.cos(-yaw) * offset[0] - math.sin(-yaw) * offset[1]
-    tau_state = np.interp(
+    tau_state = interp_increasing(
         x, table_view(floats, ints, T_LOCK_X)[0, stance], table_view(floats, ints, T_LOCK_TAU)[0, 0]
     )
     difference = tau_state - min(max(phase, 0.0), 1.0)

@@ -41,7 +41,7 @@ from exostab.control.foot_placement import ComReference
 from exostab.control.leg_kinematics import LegKinematics
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
-from exostab.model.side import SIDES
+from exostab.model.side import SIDES, Side
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,14 @@ class PhaseLock:
     """The phase clock's rate at each tick (module docstring); :meth:`reset` at a walk's start."""
 
     def __init__(self, reference: ComReference, description: ExoDescription, gains: PhaseLockGains) -> None:
+        for stance, position in reference.position.items():
+            # τ_state is x*⁻¹: defined only where the gait's COM moves forward over the whole step
+            # (the compiled kernel's interpolation assumes it too).
+            if not np.all(np.diff(position[:, 0]) > 0.0):
+                raise ConfigError(
+                    f"phase_lock: the gait's COM does not move forward monotonically over the "
+                    f"{Side.parse(stance).value} stance sole, so the state phase is undefined"
+                )
         self.reference = reference
         self.gains = gains
         self._estimator = ComEstimator(description, axes="stance_heading", heading_offset=reference.toe_out)
