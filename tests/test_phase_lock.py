@@ -77,7 +77,8 @@ def test_a_band_wider_than_the_error_leaves_the_clock_alone():
         reference = plain.step(reading).torques
         assert np.array_equal(reference, banded.step(reading).torques)
         assert banded.phase_lock.rate == 1.0
-        moved |= not np.array_equal(reference, unbanded.step(reading).torques)
+        if not moved:  # once it has moved, it has shown what it shows
+            moved = not np.array_equal(reference, unbanded.step(reading).torques)
     assert moved
 
 
