@@ -225,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
                     "success_rate": float(np.mean(moved >= args.steps)),
                     "steps": {str(seed): int(perturbed[gait, name, seed]) for seed in seeds},
                 }
-                null_text = f" {f'{len(changed)} ({np.mean(moved >= args.steps):.0%} all)':>22}"
+                still = row["null_check"]["success_rate"]
+                null_text = f" {f'{len(changed)} ({still:.0%} all)':>22}"
             rows.append(row)
             print(
                 f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} "

@@ -315,6 +315,13 @@ def _matmul3(a, b, out):
 
 
 @njit
+def _matvec3(a, v, out):
+    # com_estimator.apply3's order.
+    for i in range(3):
+        out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
+
+
+@njit
 def interp_increasing(x, xp, fp):
     """``np.interp(x, xp, fp)`` for a scalar ``x`` and a strictly increasing ``xp``, in numpy's
     operations and order (``arr_interp`` in numpy's ``compiled_base.c``): numba's own
@@ -342,13 +349,6 @@ def interp_increasing(x, xp, fp):
         if math.isnan(result) and fp[low] == fp[low + 1]:
             result = fp[low]
     return result
-
-
-@njit
-def _matvec3(a, v, out):
-    # com_estimator.apply3's order.
-    for i in range(3):
-        out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
 
 
 @njit
