@@ -187,6 +187,7 @@ def simulate_walk(
     frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     plant: ExoDescription | None = None,
     inject: Callable[[int, SensorReading], None] | None = None,
+    wrap_controller: Callable | None = None,
 ) -> WalkResult:
     """Walk ``gait`` with the controller in MuJoCo under one realised reality gap
     (``sample_gap(gap, seed)``, or a campaign's chosen values).
@@ -203,7 +204,11 @@ def simulate_walk(
     ``atalante_loaded`` walked by a ``patient`` user); the reality gap perturbs it. The
     controller keeps ``description``. ``inject(tick, reading)``: sensor-fault injection, called at
     every control tick (from 0) with the reading before the controller sees it, to corrupt it in
-    place (the sensor model rewrites every value at the next tick).
+    place (the sensor model rewrites every value at the next tick). ``wrap_controller(controller)``
+    returns the controller the walk runs instead (same interface: ``reset``, ``tick``,
+    ``torques``, ``impact``, ``steps``, ``stance``, ``faults``, ``desired_pelvis_rpy``,
+    ``status``): a probe of a law outside the controller, e.g. ``benchmarks/terrain_diagnosis.py``'s
+    heading loop, before it is built in.
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
     impact, ik_converged, cop_saturated, fault_mode (0 normal, 1 safe, 2 resuming), desired and
@@ -218,6 +223,8 @@ def simulate_walk(
     rig = walk_rig(description, gait, realisation, settings, plant)
     model, data, sampled, foot_reader = rig.model, rig.data, realisation, rig.foot_reader
     controller = walk_controller(description, gait, controller_config, settings, calibration)
+    if wrap_controller is not None:
+        controller = wrap_controller(controller)
     controller.reset(data.time)
     if frame_callback is not None and hasattr(frame_callback, "bind_foot_reader"):
         frame_callback.bind_foot_reader(foot_reader)
