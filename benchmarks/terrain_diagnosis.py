@@ -14,6 +14,9 @@ Per heading gain (a comma list; 0 is the controller as shipped), over the seeds:
   heading change [deg] from the first to the last stride (the yaw at two consecutive impacts
   averaged, which removes the gait's own step-to-step yaw swing);
 - falls whose last completed step lasted more than 1.25 nominal step durations;
+- where each walk ended relative to the tiles: it fell on them, it left them sideways (a landing
+  sole's centre beyond the strip's width) or past their far end before it fell or finished
+  (the rest of that walk is on flat floor), or it walked every step on them;
 - every single-support phase (τ in 0.2–0.8) binned by the stance sole's true roll, signed so that
   negative is "outer edge down": the share of ticks at which the COP filter saturated and the
   measured COP's outward offset [mm] (load cells, sole frame).
@@ -132,8 +135,10 @@ def walk_job(arguments: tuple) -> dict:
     realisation = sample_gap(load_reality_gap(profile), seed)
     cells = np.array([cell.pos for cell in description.foot("left").load_cells])
     sole_rpy: list[np.ndarray] = []
+    sole_xy: list[np.ndarray] = []
 
     def record(model, data) -> None:
+        sole_xy.append(np.array([data.site(f"{side}_sole").xpos[:2] for side in ("right", "left")]))
         sole_rpy.append(
             np.array(
                 [
@@ -157,6 +162,7 @@ def walk_job(arguments: tuple) -> dict:
     qpos, stance, phase, saturated = log["qpos"], log["stance"], log["phase"], log["cop_saturated"]
     impacts = np.flatnonzero(log["impact"])
     rpys = np.array(sole_rpy)
+    left_at, left_how = _left_tiles(realisation, np.array(sole_xy), impacts, stance)
     yaw = np.degrees(2.0 * np.arctan2(qpos[impacts, 6], qpos[impacts, 3]))
     nominal = float(np.mean(list(gait_step_durations(gait))))
     stances = []
@@ -189,9 +195,30 @@ def walk_job(arguments: tuple) -> dict:
         "y_last": float(qpos[impacts[-1], 1]) if len(impacts) else 0.0,
         "yaw_drift_deg": float(yaw[-2:].mean() - yaw[:2].mean()) if len(impacts) >= 4 else math.nan,
         "last_step_long": bool(result.fell and durations and durations[-1] > 1.25 * nominal),
+        "left_tiles_at_step": left_at,
+        "left_tiles": left_how,
         "stances": stances,
         "wall_time": result.wall_time,
     }
+
+
+def _left_tiles(realisation, sole_xy: np.ndarray, impacts: np.ndarray, stance: np.ndarray):
+    """(step, how): the first step (1-based impact count) whose landing sole's centre is off the
+    tiled area ("side": beyond its width; "end": past its far end), or (None, "") if every
+    landing was on it (or the profile has no tiles)."""
+    tiles = realisation.terrain.tiles if realisation.terrain else ()
+    if not tiles:
+        return None, ""
+    x_end = max(tile.x + tile.size_x / 2 for tile in tiles)
+    y_low = min(tile.y - tile.size_y / 2 for tile in tiles)
+    y_high = max(tile.y + tile.size_y / 2 for tile in tiles)
+    for count, tick in enumerate(impacts, start=1):
+        x, y = sole_xy[tick, int(stance[tick])]  # the landing foot is the new stance foot
+        if not y_low <= y <= y_high:
+            return count, "side"
+        if x > x_end:
+            return count, "end"
+    return None, ""
 
 
 def gait_step_durations(gait) -> tuple[float, ...]:
@@ -228,6 +255,15 @@ def summarise(rows: list[dict], steps: int) -> dict:
         else math.nan,
         "falls": len(fell),
         "falls_after_long_step": sum(row["last_step_long"] for row in fell),
+        # Where each walk ended relative to the tiles: it fell before leaving them, it left
+        # them sideways or past their end (what happened after is on flat floor), or it walked
+        # every step on them.
+        "fell_on_tiles": sum(row["steps"] < steps and row["left_tiles_at_step"] is None for row in rows),
+        "left_tiles_side": sum(row["left_tiles"] == "side" for row in rows),
+        "left_tiles_end": sum(row["left_tiles"] == "end" for row in rows),
+        "all_steps_on_tiles": sum(
+            row["steps"] >= steps and row["left_tiles_at_step"] is None for row in rows
+        ),
         "roll_bins": bins,
     }
 
@@ -277,6 +313,14 @@ def main(argv: list[str] | None = None) -> int:
             f"| {s['median_steps']:12g} | "
             f"{s['finished_median_abs_y']:25.2f} | {s['finished_median_abs_yaw_drift_deg']:24.1f} | "
             f"{s['falls_after_long_step']} of {s['falls']}"
+        )
+    print(
+        "heading gain | fell on the tiles | left them sideways | left them past their end | all steps on them"
+    )
+    for gain, s in summaries.items():
+        print(
+            f"{gain:12g} | {s['fell_on_tiles']:17d} | {s['left_tiles_side']:18d} | {s['left_tiles_end']:24d} "
+            f"| {s['all_steps_on_tiles']:d}"
         )
     print("mid-stance by stance-sole roll | stances | COP filter saturated | COP outward [mm]")
     for gain, s in summaries.items():

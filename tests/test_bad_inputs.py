@@ -145,6 +145,8 @@ PROFILE_FILES = {
     "delay_a_string": '[delay]\ncontrol_delay_ticks_range = "one"\n',
     "terrain_1e6_m": "[terrain]\nenabled = true\nlength = 1e6\n",
     "terrain_tiny_tiles": "[terrain]\nenabled = true\nlength = 1000.0\ntile_size = 0.01\n",
+    "terrain_width_zero": "[terrain]\nenabled = true\nwidth = 0.0\n",
+    "terrain_wide_tiny_tiles": "[terrain]\nenabled = true\nwidth = 500.0\ntile_size = 0.05\n",
     "noise_nan": "[sensors]\nencoder_noise = nan\n",
     "friction_negative": "[contact]\nfriction_range = [-1.0, 1.0]\n",
     "effect_a_number": "delay = 5\n",

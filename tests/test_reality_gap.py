@@ -424,6 +424,19 @@ def test_random_tiles_cover_the_strip_after_a_flat_start():
     assert tilts.max() <= np.deg2rad(1.0) and tilts.max() > np.deg2rad(0.5)
 
 
+def test_a_profile_sets_the_tiled_strips_width_and_the_default_keeps_the_draw(tmp_path):
+    hardware = sample_gap(load_reality_gap("hardware"), 7).terrain.tiles
+    same = tmp_path / "same.toml"
+    same.write_text('base = "hardware"\n[terrain]\nwidth = 1.2\n')
+    assert sample_gap(load_reality_gap(str(same)), 7).terrain.tiles == hardware
+    wide = tmp_path / "wide.toml"
+    wide.write_text('base = "hardware"\n[terrain]\nwidth = 3.0\n')
+    tiles = sample_gap(load_reality_gap(str(wide)), 7).terrain.tiles
+    assert len(tiles) == len(hardware) // 5 * 12  # 12 columns of 0.25 m instead of 5
+    assert min(t.y - t.size_y / 2 for t in tiles) == pytest.approx(-1.5)
+    assert max(t.y + t.size_y / 2 for t in tiles) == pytest.approx(1.5)
+
+
 def test_soles_rest_on_a_tile(description, pose):
     # Taller than the ≈ 4 mm the soles sink into MuJoCo's soft contact when standing.
     height = 0.02

@@ -172,7 +172,8 @@ class TerrainGap:
     std ``height_std`` clipped to [0, height_max], roll and pitch each uniform in ±tilt_max_deg
     [deg], square tiles of ``tile_size`` [m]; tiles cover ``length`` [m] of the walking strip
     after a flat start zone of ``flat_start`` [m] (x ∈ [−0.3, 0.3] by default: the robot starts on
-    the flat floor).
+    the flat floor), over ``width`` [m] centred on the walking line (beyond it the floor is flat
+    at height 0; a walk that drifts sideways off a narrow strip leaves the terrain).
 
     Defaults (the ``hardware`` profile):
 
@@ -190,6 +191,7 @@ class TerrainGap:
     tile_size: float = 0.25
     length: float = 6.0
     flat_start: float = 0.6
+    width: float = 1.2
 
 
 @dataclass(frozen=True)
@@ -382,6 +384,7 @@ _POSITIVE = {
     "stiffness_hip_frontal",
     "stiffness_ankle",
     "tile_size",
+    "width",
     "torso_mass_scale_range",
     "solref_timeconst_range",
     "friction_range",
@@ -390,9 +393,6 @@ _POSITIVE = {
 
 # [min, max] ranges of whole numbers (override_dataclass reads any pair as floats).
 _INTEGER_RANGES = {"control_delay_ticks_range"}
-
-TERRAIN_WIDTH = 1.2
-"""Width [m] of the tiled strip (:func:`~exostab.model.sim_options.random_tiles`' default)."""
 
 MAX_TILES = 100_000
 """Most terrain tiles a profile may ask for (each is a MuJoCo geom): 1 km of the default
@@ -419,6 +419,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "tile_size": (0.01, 10.0),
     "length": (0.0, 1000.0),
     "flat_start": (0.0, 1000.0),
+    "width": (0.0, 1000.0),
     # sensors: noises and biases far beyond any real sensor still run.
     "encoder_noise": (0.0, 0.1),
     "encoder_velocity_noise": (0.0, 10.0),
@@ -449,12 +450,12 @@ def _override(effect: Any, table: Any, section: str) -> Any:
         changed = dataclasses.replace(changed, **{key: (int(value[0]), int(value[1]))})
     if isinstance(changed, TerrainGap):
         tiles = math.ceil(max(changed.length - changed.flat_start, 0.0) / changed.tile_size) * math.ceil(
-            TERRAIN_WIDTH / changed.tile_size
+            changed.width / changed.tile_size
         )
         if tiles > MAX_TILES:
             raise ConfigError(
-                f"{section}.tile_size: expected at most {MAX_TILES} tiles over length {changed.length:g} m, "
-                f"got {tiles} tiles of {changed.tile_size:g} m"
+                f"{section}.tile_size: expected at most {MAX_TILES} tiles over length {changed.length:g} m "
+                f"and width {changed.width:g} m, got {tiles} tiles of {changed.tile_size:g} m"
             )
     return changed
 

@@ -159,6 +159,7 @@ def sample_gap(gap: RealityGap, seed: int) -> SampledGap:
         terrain = random_tiles(
             _rng(seed, _STREAM_TERRAIN),
             length=t.length,
+            width=t.width,
             tile_size=t.tile_size,
             height_std=t.height_std,
             height_max=t.height_max,
