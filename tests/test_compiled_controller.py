@@ -35,6 +35,7 @@ CONFIGS = {
     "ankle on + feedforward": ("on", "feedforward"),
     "ankle on + swing reach": ("on", "swing_reach"),
     "ankle on + phase lock": ("on", "phase_lock"),
+    "ankle on + heading": ("on", "heading"),
 }
 
 

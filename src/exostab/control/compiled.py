@@ -188,6 +188,14 @@ class CompiledController:
                 (kernel.P_TOTAL_MASS, lock._estimator.kinematics.total_mass),
             ):
                 params[index] = value
+        heading = reference.heading
+        if heading is not None:
+            params[kernel.P_HEADING] = 1.0
+            params[kernel.P_HEADING_GAIN] = heading.gain
+            params[kernel.P_HEADING_MAX] = heading.max_offset
+            params[kernel.P_YAW_RANGE : kernel.P_YAW_RANGE + 4] = [
+                bound for side in SIDES for bound in heading.range[side]
+            ]
         self._floats, self._ints = _pack(tables)
         self._ints[kernel.I_BODY_COUNT] = bodies.count
         self._ints[kernel.I_BODY_PARENT : kernel.I_BODY_PARENT + bodies.count] = bodies.parents
@@ -200,6 +208,8 @@ class CompiledController:
         self._ints[kernel.I_HIP_INDEX : kernel.I_HIP_INDEX + 4] = [
             index for side in SIDES for index in hips._index[side]
         ]
+        if heading is not None:
+            self._ints[kernel.I_YAW_INDEX : kernel.I_YAW_INDEX + 2] = [heading.index[side] for side in SIDES]
         self._ints[kernel.I_CHAIN_LENGTH] = lengths.pop()
         for k, side in enumerate(SIDES):
             indices = chains.joint_indices[side]

@@ -38,6 +38,7 @@ from exostab.control.com_estimator import ComEstimator
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
 from exostab.control.foot_placement import ComReference, HlipPlacement
+from exostab.control.heading import HeadingLoop
 from exostab.control.hip_regulator import HipRegulator, hip_height_above_soles, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
 from exostab.control.leg_kinematics import SwingLegIK
@@ -120,7 +121,8 @@ class ControllerConfig:
     above the soles at zero joint angles, through the hip frontal joints (θ ramped in over the
     first step, θ·τ; :meth:`~exostab.control.hip_regulator.HipRegulator.correction`'s
     ``leg_roll``); with both, the lean keeps its pitch only. Without a calibration both do
-    nothing. All off by default.
+    nothing. heading, heading_gain [rad/rad], heading_max_offset [rad]: the heading loop
+    through the hip yaw joints (:mod:`exostab.control.heading`). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -161,6 +163,9 @@ class ControllerConfig:
     calibration_shift: bool = False
     trim_gain: float = 0.5
     trim_limit: float = math.radians(3.0)
+    heading: bool = False
+    heading_gain: float = 0.25
+    heading_max_offset: float = math.radians(8.0)
     faults: FaultConfig = field(default_factory=FaultConfig)
 
     @classmethod
@@ -325,6 +330,9 @@ class AnkleCompensationController:
             nominal, height = nominal_cop_table(gait, description)
             self.trim = PostureTrim(nominal, height, self.config.trim_gain, self.config.trim_limit)
             self._cells = {side: LoadCellArray.from_foot(description.foot(side)) for side in SIDES}
+        self.heading: HeadingLoop | None = None
+        if self.config.heading:
+            self.heading = HeadingLoop(description, self.config.heading_gain, self.config.heading_max_offset)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -351,6 +359,8 @@ class AnkleCompensationController:
             self.com_estimator.reset()
         if self.trim is not None:
             self.trim.reset()
+        if self.heading is not None:
+            self.heading.reset()
 
     @property
     def swing(self) -> str:
@@ -543,6 +553,8 @@ class AnkleCompensationController:
             )
             # The leg that landed keeps its placement offset and fades it out.
             self._stance_offset, self._swing_offset = self._swing_offset, np.zeros(5)
+            if self.heading is not None:
+                self.heading.end_step()
             if self.placement is not None:
                 nominal = self.trajectory.setpoint(self.stance, 0.0).joint_positions
                 landed = nominal.copy()
@@ -589,6 +601,10 @@ class AnkleCompensationController:
             q_desired = self.hips.apply(
                 q_desired, self.hips.correction(self.stance, phase, error_roll, error_pitch, leg_roll)
             )
+        if self.heading is not None:
+            rpy, _ = self._pelvis_state(reading)
+            self.heading.update(float(rpy[2]), float(setpoint.pelvis_rpy[2]))
+            q_desired = self.heading.apply(q_desired, self.stance, phase)
         torques = self.kp * (q_desired - reading.joint_positions) + self.kd * (
             v_desired - reading.joint_velocities
         )

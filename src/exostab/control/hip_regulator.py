@@ -48,6 +48,7 @@ HIP_COMPONENTS = (
     "standing_calibration",
     "calibration_shift",
     "phase_lock",
+    "heading",
 )
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
@@ -60,7 +61,8 @@ calibration of the IMU biases and the COM before the walk
 and, with it, stepping under the measured lateral COM offset (``calibration_shift``: both legs
 turned through the hips, :meth:`HipRegulator.correction`'s ``leg_roll``); and the step's phase
 clock locked to the COM's progress over the stance foot (``phase_lock``,
-:mod:`exostab.control.phase_lock`)."""
+:mod:`exostab.control.phase_lock`); and the heading loop through the hip yaw joints
+(``heading``, :mod:`exostab.control.heading`)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50

@@ -92,7 +92,9 @@ I_BODY_PARENT = I_BODY_COUNT + 1
 MAX_BODIES = 32
 I_BODY_JOINT = I_BODY_PARENT + MAX_BODIES
 I_FOOT_BODY = I_BODY_JOINT + MAX_BODIES
-N_INTS = I_FOOT_BODY + 2
+# The heading loop's hip yaw joints (left, right).
+I_YAW_INDEX = I_FOOT_BODY + 2
+N_INTS = I_YAW_INDEX + 2
 # Indices into ``params``.
 (
     P_SWING_IK,
@@ -137,20 +139,32 @@ N_INTS = I_FOOT_BODY + 2
     P_LOCK_RATE_HIGH,
     P_LOCK_DEADBAND,
     P_TOTAL_MASS,
-) = range(40)
-N_PARAMS = 40
+    # The heading loop (HeadingLoop): on, gain, max offset [rad], then the hip yaw joints'
+    # ranges (left low, left high, right low, right high).
+    P_HEADING,
+    P_HEADING_GAIN,
+    P_HEADING_MAX,
+    P_YAW_RANGE,
+) = range(44)
+N_PARAMS = 47  # P_YAW_RANGE holds 4
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
 # state), and the load cells the impact sum ignores (left 0-3, right 0-3; 1.0 = ignored); then
 # the phase lock's (PhaseLock): whether it has a bias, the bias, whether it has a last time,
-# that time [s], and its last rate, error and difference (reported, not read).
+# that time [s], and its last rate, error and difference (reported, not read); then the heading
+# loop's (HeadingLoop): whether it has its reference, the reference [rad], this step's error sum
+# and tick count, how many step means it has (at most 2), the last and the previous step mean,
+# the command and the held offset [rad].
 S_STANCE, S_STEP_START, S_SWITCH_TIME, S_STEPS, S_IK = 0, 1, 2, 3, 4
 S_IMPACT_OFF = 8
 S_EXCLUDED = 9
 S_LOCK_HAS_BIAS, S_LOCK_BIAS, S_LOCK_HAS_LAST, S_LOCK_LAST_TIME = 17, 18, 19, 20
 S_LOCK_RATE, S_LOCK_ERROR, S_LOCK_DIFFERENCE = 21, 22, 23
-N_STATE = 24
+S_HEADING_HAS_REF, S_HEADING_REF, S_HEADING_SUM, S_HEADING_COUNT = 24, 25, 26, 27
+S_HEADING_MEANS, S_HEADING_MEAN_LAST, S_HEADING_MEAN_PREV = 28, 29, 30
+S_HEADING_COMMAND, S_HEADING_HELD = 31, 32
+N_STATE = 33
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -671,6 +685,19 @@ def controller_tick(
         phase = 0.0
         state[S_IK + 2 * swing] = q[ankle_index[swing, 0]]
         state[S_IK + 2 * swing + 1] = q[ankle_index[swing, 1]]
+        if params[P_HEADING] > 0.0:
+            # HeadingLoop.end_step.
+            state[S_HEADING_HELD] = state[S_HEADING_COMMAND]
+            mean = state[S_HEADING_SUM] / max(state[S_HEADING_COUNT], 1.0)
+            state[S_HEADING_MEAN_PREV] = state[S_HEADING_MEAN_LAST]
+            state[S_HEADING_MEAN_LAST] = mean
+            state[S_HEADING_MEANS] = min(state[S_HEADING_MEANS] + 1.0, 2.0)
+            state[S_HEADING_SUM] = 0.0
+            state[S_HEADING_COUNT] = 0.0
+            if state[S_HEADING_MEANS] == 2.0:
+                stride = 0.5 * (state[S_HEADING_MEAN_LAST] + state[S_HEADING_MEAN_PREV])
+                limit = params[P_HEADING_MAX]
+                state[S_HEADING_COMMAND] = min(max(-params[P_HEADING_GAIN] * stride, -limit), limit)
 
     # Setpoint (GaitTrajectory.setpoint) into work[0 : 2n + 8]: q_d, v_d, rpy_d, rpy rate_d,
     # swing up; each polynomial as the reference evaluates it (monomials @ τ powers).
@@ -737,7 +764,8 @@ def controller_tick(
     # Pelvis state (PelvisImu.state), for the hips and the pelvis loop.
     hip_roll, hip_pitch = params[P_HIP_ROLL] > 0.0, params[P_HIP_PITCH] > 0.0
     pelvis_loop = params[P_PELVIS_LOOP] > 0.0
-    if pelvis_loop or hip_roll or hip_pitch:
+    heading = params[P_HEADING] > 0.0
+    if pelvis_loop or hip_roll or hip_pitch or heading:
         pelvis = offsets[OFF_PELVIS]
         _quat_to_matrix(buffer, pelvis, rot_imu)
         np.dot(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
@@ -773,6 +801,25 @@ def controller_tick(
                     qd[index] = min(
                         max(qd[index] + offset, hip_range[side, axis, 0]), hip_range[side, axis, 1]
                     )
+
+    # Heading loop (HeadingLoop.update + apply) on the hip yaw targets.
+    if heading:
+        yaw, desired_yaw = rpy[2], work[rpy_d0 + 2]
+        if state[S_HEADING_HAS_REF] == 0.0:
+            state[S_HEADING_REF] = yaw - desired_yaw
+            state[S_HEADING_HAS_REF] = 1.0
+        state[S_HEADING_SUM] += _remainder_tau(yaw - desired_yaw - state[S_HEADING_REF])
+        state[S_HEADING_COUNT] += 1.0
+        blend = _smoothstep(phase)
+        for side in range(2):
+            if side == stance:
+                offset = state[S_HEADING_HELD] * (1.0 - blend)
+            else:
+                offset = state[S_HEADING_COMMAND] * blend
+            index = ints[I_YAW_INDEX + side]
+            qd[index] = min(
+                max(qd[index] + offset, params[P_YAW_RANGE + 2 * side]), params[P_YAW_RANGE + 2 * side + 1]
+            )
 
     for k in range(n):
         torques[k] = kp[k] * (qd[k] - q[k]) + kd[k] * (vd[k] - v[k])
