@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     steps: dict[tuple[str, str, int], int] = {}
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for done, (path, name, seed, walked, _reason, _wall) in enumerate(pool.map(walk_job, jobs), start=1):
+        for done, (path, name, seed, walked, *_) in enumerate(pool.map(walk_job, jobs), start=1):
             steps[Path(path).stem, name, seed] = walked
             print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)

@@ -12,7 +12,9 @@ Each variant is ``ankle components / hip components`` with optional controller o
 Defaults: ankle only, ankle + hip regulator, ankle + hip regulator + foot placement. Prints,
 per gait and variant, the share of seeds that walk every step, median and min steps, and per
 seed whether the variant walked fewer steps than the first (ankle-only) variant (a
-regression); the last line is one JSON object with every
+regression), how many walks walked every step with every landing on the tiles ("all on
+tiles") and how many left the tiles (a landing sole beyond the strip's width or past its end:
+the rest of that walk is on the flat floor); the last line is one JSON object with every
 walk's steps (``--json``). A walk that cannot run (missing gait, a gait the controller refuses)
 counts −1 steps and its reason is kept. ``--torso 1.1:-30:0`` sets every seed's torso mass
 factor and COM offset [mm] (pelvis frame: x forward, y left) instead of sampling them; the seed's
@@ -39,7 +41,7 @@ from exostab.gait.gait_file import load_gait
 from exostab.gait.library import gait_path
 from exostab.model.description import load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, simulate_walk
+from exostab.sim.walker import WalkSettings, first_landing_off_terrain, simulate_walk
 
 DEFAULT_VARIANTS = (
     "ankle=on/off",
@@ -94,9 +96,10 @@ def parse_torso(text: str) -> tuple[float, float, float]:
     return scale, x / 1000.0, y / 1000.0
 
 
-def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float]:
+def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float, str]:
     """One walk: (gait, variant, seed, profile, steps[, torso[, sink_offset]]) → (gait, variant
-    name, seed, steps walked, fall reason, wall time [s]); −1 steps when it cannot run. ``torso``
+    name, seed, steps walked, fall reason, wall time [s], off the tiles: "" if every landing was
+    on them, else "side" or "end" and the step, e.g. "side@23"); −1 steps when it cannot run. ``torso``
     (scale, x, y) sets the realisation's torso mass factor and COM offset [m] instead of the
     sampled ones (the rest of the seed's draws, e.g. its terrain, stay); ``sink_offset`` [m]
     lowers the start by that much more than the walker's default (the null check)."""
@@ -122,8 +125,10 @@ def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float]:
     except (ExostabError, OSError) as error:
         # A gait that is missing, or that the controller refuses (e.g. its COP needs a window
         # beyond the sole): reported as not run, the other walks go on.
-        return gait_name, name, seed, -1, f"not run: {error}", 0.0
-    return gait_name, name, seed, result.steps_walked, result.fall_reason, result.wall_time
+        return gait_name, name, seed, -1, f"not run: {error}", 0.0, ""
+    step, how = first_landing_off_terrain(realisation.terrain, result.steps)
+    off = f"{how}@{step}" if step is not None else ""
+    return gait_name, name, seed, result.steps_walked, result.fall_reason, result.wall_time, off
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -170,16 +175,18 @@ def main(argv: list[str] | None = None) -> int:
     ]
     steps: dict[tuple[str, str, int], int] = {}
     reasons: dict[tuple[str, str, int], str] = {}
+    off_tiles: dict[tuple[str, str, int], str] = {}
     perturbed: dict[tuple[str, str, int], int] = {}
     start = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
         results = zip(jobs, pool.map(walk_job, jobs), strict=True)
-        for done, (job, (gait, name, seed, walked, reason, _wall)) in enumerate(results, start=1):
+        for done, (job, (gait, name, seed, walked, reason, _wall, off)) in enumerate(results, start=1):
             if job[-1]:
                 perturbed[gait, name, seed] = walked
             else:
                 steps[gait, name, seed] = walked
                 reasons[gait, name, seed] = reason
+                off_tiles[gait, name, seed] = off
             print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     rows = []
@@ -191,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     null_title = f" {f'changed by {args.null_check:g} nm':>22}" if perturbed else ""
     print(
         f"{'gait':<28} {'variant':<24} {'all steps':>9} {'95 % CI':>11} {'median':>7} {'min':>4} "
-        f"{'worse than first':>17}{null_title}"
+        f"{'worse than first':>17} {'all on tiles':>12} {'left tiles':>10}{null_title}"
     )
     for gait in gaits:
         first = names[0]
@@ -202,6 +209,11 @@ def main(argv: list[str] | None = None) -> int:
             # Seeds are chaotic (an ulp in the controller changes the steps walked on ~40 % of
             # hardware seeds), so the rate is read with its binomial interval.
             low, high = wilson_interval(int(np.sum(walked >= args.steps)), len(seeds))
+            # A walk that leaves the tiles (sideways, or past their end) walks its remaining
+            # steps on the flat floor: "all on tiles" counts the walks that walked every step
+            # with every landing on them.
+            off = [off_tiles[gait, name, seed] for seed in seeds]
+            on_tiles = int(sum(w >= args.steps and not o for w, o in zip(walked, off, strict=True)))
             row = {
                 "gait": gait,
                 "variant": name,
@@ -210,6 +222,8 @@ def main(argv: list[str] | None = None) -> int:
                 "steps_median": float(np.median(walked)),
                 "steps_min": int(walked.min()),
                 "seeds_worse_than_first": worse,
+                "all_steps_on_tiles": on_tiles,
+                "left_tiles": {str(seed): o for seed, o in zip(seeds, off, strict=True) if o},
                 "steps": {str(seed): int(steps[gait, name, seed]) for seed in seeds},
                 "fall_reasons": {
                     str(seed): reasons[gait, name, seed] for seed in seeds if reasons[gait, name, seed]
@@ -231,7 +245,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} "
                 f"{f'{low:.0%}–{high:.0%}':>11} {row['steps_median']:>7.1f} "
-                f"{row['steps_min']:>4} {len(worse):>17}{null_text}"
+                f"{row['steps_min']:>4} {len(worse):>17} {on_tiles:>12} "
+                f"{sum(bool(o) for o in off):>10}{null_text}"
             )
     if args.json:
         payload = {

@@ -47,7 +47,7 @@ from exostab.gait.library import gait_path
 from exostab.model.description import load_description
 from exostab.model.rotations import rpy_from_rotation
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
-from exostab.sim.walker import WalkSettings, simulate_walk
+from exostab.sim.walker import WalkSettings, first_landing_off_terrain, simulate_walk
 
 HEADING_MAX_OFFSET = math.radians(8.0)
 ROLL_BINS = (
@@ -135,10 +135,8 @@ def walk_job(arguments: tuple) -> dict:
     realisation = sample_gap(load_reality_gap(profile), seed)
     cells = np.array([cell.pos for cell in description.foot("left").load_cells])
     sole_rpy: list[np.ndarray] = []
-    sole_xy: list[np.ndarray] = []
 
     def record(model, data) -> None:
-        sole_xy.append(np.array([data.site(f"{side}_sole").xpos[:2] for side in ("right", "left")]))
         sole_rpy.append(
             np.array(
                 [
@@ -162,7 +160,7 @@ def walk_job(arguments: tuple) -> dict:
     qpos, stance, phase, saturated = log["qpos"], log["stance"], log["phase"], log["cop_saturated"]
     impacts = np.flatnonzero(log["impact"])
     rpys = np.array(sole_rpy)
-    left_at, left_how = _left_tiles(realisation, np.array(sole_xy), impacts, stance)
+    left_at, left_how = first_landing_off_terrain(realisation.terrain, result.steps)
     yaw = np.degrees(2.0 * np.arctan2(qpos[impacts, 6], qpos[impacts, 3]))
     nominal = float(np.mean(list(gait_step_durations(gait))))
     stances = []
@@ -200,25 +198,6 @@ def walk_job(arguments: tuple) -> dict:
         "stances": stances,
         "wall_time": result.wall_time,
     }
-
-
-def _left_tiles(realisation, sole_xy: np.ndarray, impacts: np.ndarray, stance: np.ndarray):
-    """(step, how): the first step (1-based impact count) whose landing sole's centre is off the
-    tiled area ("side": beyond its width; "end": past its far end), or (None, "") if every
-    landing was on it (or the profile has no tiles)."""
-    tiles = realisation.terrain.tiles if realisation.terrain else ()
-    if not tiles:
-        return None, ""
-    x_end = max(tile.x + tile.size_x / 2 for tile in tiles)
-    y_low = min(tile.y - tile.size_y / 2 for tile in tiles)
-    y_high = max(tile.y + tile.size_y / 2 for tile in tiles)
-    for count, tick in enumerate(impacts, start=1):
-        x, y = sole_xy[tick, int(stance[tick])]  # the landing foot is the new stance foot
-        if not y_low <= y <= y_high:
-            return count, "side"
-        if x > x_end:
-            return count, "end"
-    return None, ""
 
 
 def gait_step_durations(gait) -> tuple[float, ...]:

@@ -25,6 +25,7 @@ def test_components_parse():
         "standing_calibration": False,
         "calibration_shift": False,
         "phase_lock": False,
+        "heading": False,
     }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())

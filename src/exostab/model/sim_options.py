@@ -99,6 +99,17 @@ class Terrain:
 
     tiles: tuple[Tile, ...] = ()
 
+    def extent(self) -> tuple[float, float, float, float] | None:
+        """(x_low, x_high, y_low, y_high) [m] of the tiles' bounding box, None without tiles."""
+        if not self.tiles:
+            return None
+        return (
+            min(tile.x - tile.size_x / 2 for tile in self.tiles),
+            max(tile.x + tile.size_x / 2 for tile in self.tiles),
+            min(tile.y - tile.size_y / 2 for tile in self.tiles),
+            max(tile.y + tile.size_y / 2 for tile in self.tiles),
+        )
+
 
 @dataclass(frozen=True)
 class ContactSettings:

@@ -14,7 +14,7 @@ import logging
 import math
 import sys
 import time as wallclock
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -35,6 +35,7 @@ from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.model.rotations import rpy_from_rotation
 from exostab.model.side import Side
+from exostab.model.sim_options import Terrain
 from exostab.sim.closed_loop import Rig, run_closed_loop
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.ground_contact import GroundContactCheck, first_touching
@@ -72,7 +73,8 @@ class WalkSettings:
 @dataclass(frozen=True)
 class StepRecord:
     """One completed step: index, stance side, duration [s], RMS pelvis roll/pitch tracking
-    error over the step [rad], swing-sole roll/pitch in the world at its impact [rad]."""
+    error over the step [rad], swing-sole roll/pitch in the world at its impact [rad], and where
+    that sole landed (its centre's world x, y [m] at the impact)."""
 
     index: int
     stance: str
@@ -81,6 +83,8 @@ class StepRecord:
     pelvis_pitch_rms: float
     impact_foot_roll: float
     impact_foot_pitch: float
+    landing_x: float = 0.0
+    landing_y: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -272,6 +276,8 @@ def simulate_walk(
                     pelvis_pitch_rms=float(np.sqrt(np.mean(step[:, 1] ** 2))),
                     impact_foot_roll=float(swing_rpy[0]),
                     impact_foot_pitch=float(swing_rpy[1]),
+                    landing_x=float(data.site_xpos[sole_sites[swing_before], 0]),
+                    landing_y=float(data.site_xpos[sole_sites[swing_before], 1]),
                 )
             )
             step_first = n_errors
@@ -319,6 +325,22 @@ def simulate_walk(
         calibration=calibration.summary() if calibration is not None else None,
         log=log,
     )
+
+
+def first_landing_off_terrain(terrain: Terrain | None, steps: Sequence[StepRecord]) -> tuple[int | None, str]:
+    """(step, how): the first step whose landing sole's centre is off the tiles' bounding box,
+    "side" (beyond their width) or "end" (past their far end), or (None, "") when every landing
+    was on them or there are no tiles. What a walk does after it is on the flat floor."""
+    extent = terrain.extent() if terrain is not None else None
+    if extent is None:
+        return None, ""
+    _, x_high, y_low, y_high = extent
+    for record in steps:
+        if not y_low <= record.landing_y <= y_high:
+            return record.index, "side"
+        if record.landing_x > x_high:
+            return record.index, "end"
+    return None, ""
 
 
 def walk_controller(
