@@ -99,7 +99,8 @@ def parse_torso(text: str) -> tuple[float, float, float]:
 def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float, str]:
     """One walk: (gait, variant, seed, profile, steps[, torso[, sink_offset]]) → (gait, variant
     name, seed, steps walked, fall reason, wall time [s], off the tiles: "" if every landing was
-    on them, else "side" or "end" and the step, e.g. "side@23"); −1 steps when it cannot run. ``torso``
+    on them, else "side" or "end" and the step, e.g. "side@23", "-" without tiles); −1 steps
+    when it cannot run. ``torso``
     (scale, x, y) sets the realisation's torso mass factor and COM offset [m] instead of the
     sampled ones (the rest of the seed's draws, e.g. its terrain, stay); ``sink_offset`` [m]
     lowers the start by that much more than the walker's default (the null check)."""
@@ -127,7 +128,7 @@ def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float, str]:
         # beyond the sole): reported as not run, the other walks go on.
         return gait_name, name, seed, -1, f"not run: {error}", 0.0, ""
     step, how = first_landing_off_terrain(realisation.terrain, result.steps)
-    off = f"{how}@{step}" if step is not None else ""
+    off = f"{how}@{step}" if step is not None else ("" if realisation.terrain else "-")
     return gait_name, name, seed, result.steps_walked, result.fall_reason, result.wall_time, off
 
 
@@ -213,7 +214,9 @@ def main(argv: list[str] | None = None) -> int:
             # steps on the flat floor: "all on tiles" counts the walks that walked every step
             # with every landing on them.
             off = [off_tiles[gait, name, seed] for seed in seeds]
+            tiled = any(o != "-" for o in off)
             on_tiles = int(sum(w >= args.steps and not o for w, o in zip(walked, off, strict=True)))
+            off = [o if o != "-" else "" for o in off]
             row = {
                 "gait": gait,
                 "variant": name,
@@ -222,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                 "steps_median": float(np.median(walked)),
                 "steps_min": int(walked.min()),
                 "seeds_worse_than_first": worse,
-                "all_steps_on_tiles": on_tiles,
+                "all_steps_on_tiles": on_tiles if tiled else None,
                 "left_tiles": {str(seed): o for seed, o in zip(seeds, off, strict=True) if o},
                 "steps": {str(seed): int(steps[gait, name, seed]) for seed in seeds},
                 "fall_reasons": {
@@ -245,8 +248,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} "
                 f"{f'{low:.0%}–{high:.0%}':>11} {row['steps_median']:>7.1f} "
-                f"{row['steps_min']:>4} {len(worse):>17} {on_tiles:>12} "
-                f"{sum(bool(o) for o in off):>10}{null_text}"
+                f"{row['steps_min']:>4} {len(worse):>17} {on_tiles if tiled else '–':>12} "
+                f"{sum(bool(o) for o in off) if tiled else '–':>10}{null_text}"
             )
     if args.json:
         payload = {
