@@ -14,7 +14,8 @@ per gait and variant, the share of seeds that walk every step, median and min st
 seed whether the variant walked fewer steps than the first (ankle-only) variant (a
 regression), how many walks walked every step with every landing on the tiles ("all on
 tiles") and how many left the tiles (a landing sole beyond the strip's width or past its end:
-the rest of that walk is on the flat floor); the last line is one JSON object with every
+the rest of that walk is on the flat floor), and the falls on the tiles per step walked on
+them (a walk that left them counts the steps before); the last line is one JSON object with every
 walk's steps (``--json``). A walk that cannot run (missing gait, a gait the controller refuses)
 counts −1 steps and its reason is kept. ``--torso 1.1:-30:0`` sets every seed's torso mass
 factor and COM offset [mm] (pelvis frame: x forward, y left) instead of sampling them; the seed's
@@ -199,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     null_title = f" {f'changed by {args.null_check:g} nm':>22}" if perturbed else ""
     print(
         f"{'gait':<28} {'variant':<24} {'all steps':>9} {'95 % CI':>11} {'median':>7} {'min':>4} "
-        f"{'worse than first':>17} {'all on tiles':>12} {'left tiles':>10}{null_title}"
+        f"{'worse than first':>17} {'all on tiles':>12} {'left tiles':>10} {'falls/step on tiles':>19}"
+        f"{null_title}"
     )
     for gait in gaits:
         first = names[0]
@@ -217,6 +219,13 @@ def main(argv: list[str] | None = None) -> int:
             tiled = any(o != "-" for o in off)
             on_tiles = int(sum(w >= args.steps and not o for w, o in zip(walked, off, strict=True)))
             off = [o if o != "-" else "" for o in off]
+            # Falls per step walked on the tiles (a walk that left them counts its steps before).
+            on_steps = [
+                min(int(w), int(o.split("@")[1]) - 1) if o else max(int(w), 0)
+                for w, o in zip(walked, off, strict=True)
+            ]
+            falls_on = sum(0 <= w < args.steps and not o for w, o in zip(walked, off, strict=True))
+            hazard = falls_on / sum(on_steps) if tiled and sum(on_steps) else None
             row = {
                 "gait": gait,
                 "variant": name,
@@ -226,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
                 "steps_min": int(walked.min()),
                 "seeds_worse_than_first": worse,
                 "all_steps_on_tiles": on_tiles if tiled else None,
+                "falls_per_step_on_tiles": hazard,
                 "left_tiles": {str(seed): o for seed, o in zip(seeds, off, strict=True) if o},
                 "steps": {str(seed): int(steps[gait, name, seed]) for seed in seeds},
                 "fall_reasons": {
@@ -249,7 +259,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{Path(gait).stem:<28} {name:<24} {row['success_rate']:>9.0%} "
                 f"{f'{low:.0%}–{high:.0%}':>11} {row['steps_median']:>7.1f} "
                 f"{row['steps_min']:>4} {len(worse):>17} {on_tiles if tiled else '–':>12} "
-                f"{sum(bool(o) for o in off) if tiled else '–':>10}{null_text}"
+                f"{sum(bool(o) for o in off) if tiled else '–':>10} "
+                f"{f'{hazard:.1%}' if hazard is not None else '–':>19}{null_text}"
             )
     if args.json:
         payload = {

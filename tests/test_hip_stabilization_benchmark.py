@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import pytest
@@ -88,3 +89,42 @@ def test_the_null_check_lowers_the_start_by_nanometres_and_nothing_else(benchmar
 def test_a_null_check_that_is_not_positive_is_refused(benchmark, bad):
     with pytest.raises(SystemExit, match="--null-check"):
         benchmark.main(["--profile", "ideal", "--seeds", "0:1", "--null-check", bad])
+
+
+def test_walks_that_leave_the_tiles_are_counted_and_their_steps_before_give_the_hazard(
+    benchmark, monkeypatch, capsys
+):
+    # Canned walks of 10 steps: seed 0 walks all on the tiles, 1 leaves them sideways at step 4
+    # and finishes, 2 falls on them after 5 steps.
+    canned = {0: (10, ""), 1: (10, "side@4"), 2: (5, "")}
+
+    def walk(job):
+        gait, variant, seed, *_ = job
+        steps, off = canned[seed]
+        return gait, variant.split("=")[0], seed, steps, "" if steps == 10 else "fell", 0.0, off
+
+    monkeypatch.setattr(benchmark, "walk_job", walk)
+    monkeypatch.setattr(benchmark.concurrent.futures, "ProcessPoolExecutor", _SerialPool)
+    benchmark.main(
+        ["--profile", "hardware", "--seeds", "0:3", "--steps", "10", "--variant", "a=on/off", "--json"]
+    )
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["rows"][0]
+    assert row["all_steps_on_tiles"] == 1 and row["left_tiles"] == {"1": "side@4"}
+    # One fall on the tiles over 10 + 3 + 5 steps walked on them.
+    assert row["falls_per_step_on_tiles"] == pytest.approx(1 / 18)
+
+
+class _SerialPool:
+    """ProcessPoolExecutor's map in this process (so that a monkeypatched job is the one run)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    def map(self, function, jobs):
+        return map(function, jobs)
