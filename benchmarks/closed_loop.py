@@ -15,8 +15,9 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--js
 - controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
   and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
-  with and without the hip regulator and with the torque feedforward (target p99 <= 20 µs),
-  and the reference with the H-LIP foot placement (not compiled);
+  with and without the hip regulator, with the torque feedforward, the reach and phase lock,
+  the heading loop, and every compiled hip part at once (target p99 <= 20 µs), and the
+  reference with the H-LIP foot placement (not compiled);
 - pieces: each piece of a tick timed alone (sensor read, controller, capture, contact check, the
   walker's fall rule, physics);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
@@ -287,6 +288,11 @@ def main() -> None:
         ("ankle on + hip regulator", "on"),
         ("ankle on + feedforward", "feedforward"),
         ("ankle on + reach + phase lock", "swing_reach,phase_lock"),
+        ("ankle on + reach + phase lock + heading", "swing_reach,phase_lock,heading"),
+        (
+            "ankle on + every compiled hip part",
+            "hip_roll,hip_pitch,feedforward,swing_reach,phase_lock,heading",
+        ),
         ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
     ):
         config = ControllerConfig.from_components("on", hips)
