@@ -5,6 +5,7 @@ model's noise statistics."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -32,6 +33,8 @@ from exostab.sim.reality_gap import (
 )
 
 EFFECTS = ("flexibility", "mass", "contact", "terrain", "sensors", "delay")
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -435,6 +438,19 @@ def test_a_profile_sets_the_tiled_strips_width_and_the_default_keeps_the_draw(tm
     assert len(tiles) == len(hardware) // 5 * 12  # 12 columns of 0.25 m instead of 5
     assert min(t.y - t.size_y / 2 for t in tiles) == pytest.approx(-1.5)
     assert max(t.y + t.size_y / 2 for t in tiles) == pytest.approx(1.5)
+
+
+def test_a_profile_shifts_the_tile_grid_sideways_and_a_negative_shift_is_allowed(tmp_path):
+    long_floor = sample_gap(load_reality_gap(str(ROOT / "configs/reality_gap/hardware_long_floor.toml")), 3)
+    shifted = sample_gap(
+        load_reality_gap(str(ROOT / "configs/reality_gap/hardware_long_floor_offset.toml")), 3
+    )
+    for a, b in zip(long_floor.terrain.tiles, shifted.terrain.tiles, strict=True):
+        assert (b.x, b.height, b.roll, b.pitch) == (a.x, a.height, a.roll, a.pitch)
+        assert b.y == pytest.approx(a.y + 0.125)
+    negative = tmp_path / "negative.toml"
+    negative.write_text('base = "hardware"\n[terrain]\noffset_y = -0.125\n')
+    assert load_reality_gap(str(negative)).terrain.offset_y == -0.125
 
 
 def test_soles_rest_on_a_tile(description, pose):

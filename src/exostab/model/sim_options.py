@@ -151,6 +151,7 @@ def random_tiles(
     tilt_max_deg: float = 1.0,
     start_x: float = -0.3,
     flat_start: float = 0.6,
+    offset_y: float = 0.0,
 ) -> Terrain:
     """Square tiles of random height and tilt covering the walking strip.
 
@@ -160,7 +161,8 @@ def random_tiles(
     last row/column may overhang the strip). Heights [m] are normal with mean height_max/2 and
     std ``height_std``, clipped to [0, height_max], so the terrain undulates around a few mm
     above the start zone; roll and pitch are independent and uniform in ±tilt_max_deg [deg].
-    A 1° tilt lifts a 0.25 m tile's edge by 2.2 mm above its centre.
+    A 1° tilt lifts a 0.25 m tile's edge by 2.2 mm above its centre. ``offset_y`` [m] shifts the
+    tile grid, and with it the strip, sideways; 0 puts a tile's centre on the walking line y = 0.
     """
     x0 = start_x + flat_start
     span_x, span_y = start_x + length - x0, width
@@ -170,7 +172,7 @@ def random_tiles(
     count_y = int(np.ceil(span_y / tile_size - 1e-9))
     xs = x0 + (np.arange(count_x) + 0.5) * tile_size
     # Centred in y so that y = 0 (the walking line) is symmetric.
-    ys = (np.arange(count_y) - (count_y - 1) / 2) * tile_size
+    ys = (np.arange(count_y) - (count_y - 1) / 2) * tile_size + offset_y
     count = count_x * count_y
     heights = np.clip(rng.normal(height_max / 2, height_std, count), 0.0, height_max)
     tilt_max = np.deg2rad(tilt_max_deg)

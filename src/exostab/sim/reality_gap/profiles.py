@@ -173,7 +173,9 @@ class TerrainGap:
     [deg], square tiles of ``tile_size`` [m]; tiles cover ``length`` [m] of the walking strip
     after a flat start zone of ``flat_start`` [m] (x ∈ [−0.3, 0.3] by default: the robot starts on
     the flat floor), over ``width`` [m] centred on the walking line (beyond it the floor is flat
-    at height 0; a walk that drifts sideways off a narrow strip leaves the terrain).
+    at height 0; a walk that drifts sideways off a narrow strip leaves the terrain), its grid
+    shifted sideways by ``offset_y`` [m] (0: a tile centred on the walking line, so a seam runs at
+    y = ±tile_size/2, under the soles of a gait whose feet are ≈ 0.145 m apart from it).
 
     Defaults (the ``hardware`` profile):
 
@@ -192,6 +194,7 @@ class TerrainGap:
     length: float = 6.0
     flat_start: float = 0.6
     width: float = 1.2
+    offset_y: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -379,7 +382,10 @@ _BUILTIN = {
 
 # --------------------------------------------------------------------------- TOML loading
 
-# Settings that must be > 0 (the rest must be ≥ 0).
+# Settings that may be negative.
+_SIGNED = {"offset_y"}
+
+# Settings that must be > 0 (the rest must be ≥ 0, unless signed).
 _POSITIVE = {
     "stiffness_hip_frontal",
     "stiffness_ankle",
@@ -420,6 +426,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "length": (0.0, 1000.0),
     "flat_start": (0.0, 1000.0),
     "width": (0.0, 1000.0),
+    "offset_y": (-10.0, 10.0),
     # sensors: noises and biases far beyond any real sensor still run.
     "encoder_noise": (0.0, 0.1),
     "encoder_velocity_noise": (0.0, 10.0),
@@ -438,7 +445,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
 
 
 def _override(effect: Any, table: Any, section: str) -> Any:
-    changed = override_dataclass(effect, table, section, positive=_POSITIVE, bounds=BOUNDS)
+    changed = override_dataclass(effect, table, section, signed=_SIGNED, positive=_POSITIVE, bounds=BOUNDS)
     if getattr(changed, "stiffness_scatter", 0.0) >= 1:
         raise ConfigError(
             f"{section}.stiffness_scatter: expected a number in [0, 1), got {changed.stiffness_scatter!r}"

@@ -160,6 +160,7 @@ def sample_gap(gap: RealityGap, seed: int) -> SampledGap:
             _rng(seed, _STREAM_TERRAIN),
             length=t.length,
             width=t.width,
+            offset_y=t.offset_y,
             tile_size=t.tile_size,
             height_std=t.height_std,
             height_max=t.height_max,
