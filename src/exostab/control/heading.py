@@ -38,14 +38,10 @@ import math
 
 import numpy as np
 
+from exostab.control.foot_placement import smoothstep
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription
 from exostab.model.side import SIDES
-
-
-def _smoothstep(x: float) -> float:
-    x = min(max(x, 0.0), 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 class HeadingLoop:
@@ -98,7 +94,7 @@ class HeadingLoop:
         """``joint_targets`` [rad] with the swing and stance hip yaw offsets at τ = ``phase``,
         clipped to the joint ranges."""
         targets = joint_targets.copy()
-        blend = _smoothstep(phase)
+        blend = smoothstep(phase)
         for side in SIDES:
             offset = self.held * (1.0 - blend) if side == stance else self.command * blend
             index = self.index[side]

@@ -171,7 +171,7 @@ def random_tiles(
     count_x = int(np.ceil(span_x / tile_size - 1e-9))
     count_y = int(np.ceil(span_y / tile_size - 1e-9))
     xs = x0 + (np.arange(count_x) + 0.5) * tile_size
-    # Centred in y so that y = 0 (the walking line) is symmetric.
+    # Centred in y so that y = 0 (the walking line) is symmetric, unless shifted by offset_y.
     ys = (np.arange(count_y) - (count_y - 1) / 2) * tile_size + offset_y
     count = count_x * count_y
     heights = np.clip(rng.normal(height_max / 2, height_std, count), 0.0, height_max)
