@@ -21,11 +21,8 @@ Per heading gain (a comma list; 0 is the controller as shipped), over the seeds:
   negative is "outer edge down": the share of ticks at which the COP filter saturated and the
   measured COP's outward offset [mm] (load cells, sole frame).
 
-The heading loop (``--heading-gain K``, a probe, not a controller component): at each impact the
-pelvis IMU's yaw error against the gait's, averaged over the last two steps, sets a swing hip
-yaw target offset −K·error (at most 8°), blended in over the swing with a smoothstep; the leg
-that lands keeps it and fades it out over its stance, so the pelvis turns to the foot's heading.
-It acts on the controller's unclipped torques (``kp`` times the offset) and clips them again.
+The heading loop (``--heading-gain K``): the controller's own ``heading`` component
+(:mod:`exostab.control.heading`) added to ``--hips`` with ``heading_gain = K``.
 The last line is one JSON object with every walk (``--json``).
 """
 
@@ -49,7 +46,6 @@ from exostab.model.rotations import rpy_from_rotation
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, first_landing_off_terrain, simulate_walk
 
-HEADING_MAX_OFFSET = math.radians(8.0)
 ROLL_BINS = (
     (-90.0, -1.0, "outer edge down ≥ 1°"),
     (-1.0, 1.0, "within ±1°"),
@@ -57,81 +53,15 @@ ROLL_BINS = (
 )
 
 
-def _yaw(quat: np.ndarray) -> float:
-    w, x, y, z = (float(v) for v in quat)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _smoothstep(phase: float) -> float:
-    t = min(max(phase, 0.0), 1.0)
-    return t * t * (3.0 - 2.0 * t)
-
-
-class HeadingProbe:
-    """A walking controller with a heading loop through the hip yaw joints added outside it."""
-
-    def __init__(self, inner, description, gain: float) -> None:
-        self.inner, self.gain = inner, gain
-        names = description.joint_names
-        self.index = {
-            side: names.index(f"{side.capitalize()}TransverseHipJoint") for side in ("left", "right")
-        }
-        self.kp = np.array([joint.kp for joint in description.joints])
-        self.limit = np.array([joint.torque_limit for joint in description.joints])
-        self.reference_yaw: float | None = None
-        self.error_sum, self.error_count, self.step_means = 0.0, 0, []
-        self.command = self.held = 0.0
-        self._torques = np.zeros(len(names))
-
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
-
-    def reset(self, time_now: float) -> None:
-        self.inner.reset(time_now)
-
-    @property
-    def torques(self) -> np.ndarray:
-        return self._torques
-
-    def tick(self, reading, dt) -> None:
-        inner = self.inner
-        inner.tick(reading, dt)
-        requested = getattr(inner, "requested", None)
-        if requested is None:  # the reference controller keeps it in its last command
-            requested = inner._command.requested
-        torques = np.array(requested, dtype=float)
-        # The IMU is mounted turned about z: the offset at the first tick is the mount's.
-        yaw, desired = _yaw(reading.imus["pelvis_imu"].quat), float(inner.desired_pelvis_rpy[2])
-        if self.reference_yaw is None:
-            self.reference_yaw = yaw - desired
-        error = _wrap(yaw - desired - self.reference_yaw)
-        if inner.impact:
-            self.held = self.command
-            self.step_means.append(self.error_sum / max(self.error_count, 1))
-            self.error_sum, self.error_count = 0.0, 0
-            if len(self.step_means) >= 2:
-                stride = 0.5 * (self.step_means[-1] + self.step_means[-2])
-                self.command = min(max(-self.gain * stride, -HEADING_MAX_OFFSET), HEADING_MAX_OFFSET)
-        self.error_sum += error
-        self.error_count += 1
-        stance = inner.stance
-        swing = "left" if stance == "right" else "right"
-        blend = _smoothstep(inner.phase)
-        torques[self.index[swing]] += self.kp[self.index[swing]] * self.command * blend
-        torques[self.index[stance]] += self.kp[self.index[stance]] * self.held * (1.0 - blend)
-        self._torques = np.clip(np.where(np.isfinite(torques), torques, 0.0), -self.limit, self.limit)
-
-
 def walk_job(arguments: tuple) -> dict:
     """One walk → its drift, last steps and per-stance rows."""
     profile, seed, steps, gait_name, hips, gain = arguments
     description = load_description("atalante_loaded")
     gait = load_gait(gait_path(gait_name), description.joint_names)
-    config = ControllerConfig.from_components("on", hips)
+    overrides = {}
+    if gain:
+        hips, overrides = ("heading" if hips == "off" else f"{hips},heading"), {"heading_gain": gain}
+    config = ControllerConfig.from_components("on", hips, **overrides)
     realisation = sample_gap(load_reality_gap(profile), seed)
     cells = np.array([cell.pos for cell in description.foot("left").load_cells])
     sole_rpy: list[np.ndarray] = []
@@ -146,7 +76,6 @@ def walk_job(arguments: tuple) -> dict:
             )
         )
 
-    wrap = (lambda controller: HeadingProbe(controller, description, gain)) if gain else None
     result = simulate_walk(
         description,
         gait,
@@ -154,7 +83,6 @@ def walk_job(arguments: tuple) -> dict:
         realisation,
         WalkSettings(steps=steps, log=True),
         frame_callback=record,
-        wrap_controller=wrap,
     )
     log = result.log
     qpos, stance, phase, saturated = log["qpos"], log["stance"], log["phase"], log["cop_saturated"]

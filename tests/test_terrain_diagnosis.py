@@ -4,6 +4,7 @@ summary."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from exostab.control.controller import ControllerConfig
 from exostab.gait.gait_file import load_gait
@@ -45,8 +46,8 @@ class _ZeroTorques:
         return np.zeros_like(self.inner.torques)
 
 
-def test_the_walk_runs_the_wrapped_controller_and_a_zero_gain_heading_probe_changes_nothing(benchmark):
-    description, plain = _walk()
+def test_the_walk_runs_the_wrapped_controller_and_a_pass_through_wrapper_changes_nothing():
+    _, plain = _walk()
     wrappers = []
 
     def zero(controller):
@@ -56,8 +57,8 @@ def test_the_walk_runs_the_wrapped_controller_and_a_zero_gain_heading_probe_chan
     _, limp = _walk(zero)
     assert wrappers and wrappers[0].ticks > 0
     assert limp.fell and not plain.fell  # the wrapper's (zero) torques are what the robot got
-    # The probe with gain 0 rebuilds the torques from the unclipped command: the same walk.
-    _, probed = _walk(lambda controller: benchmark.HeadingProbe(controller, description, 0.0))
+    # A wrapper that hands the controller back: the same walk.
+    _, probed = _walk(lambda controller: controller)
     assert (probed.steps_walked, probed.time, probed.pelvis_roll_rms) == (
         plain.steps_walked,
         plain.time,
@@ -120,3 +121,22 @@ def test_the_first_landing_off_the_tiles_is_found_sideways_or_past_their_end():
     assert first_landing_off_terrain(terrain, steps((0.5, 0.1), (1.5, 0.0))) == (2, "end")
     assert first_landing_off_terrain(None, steps((9.0, 9.0))) == (None, "")
     assert first_landing_off_terrain(Terrain(), steps((9.0, 9.0))) == (None, "")
+
+
+def test_a_heading_gain_walks_the_controllers_own_heading_loop(benchmark, monkeypatch):
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(description, gait, config, realisation, settings, frame_callback=None):
+        seen.append(config)
+        raise Stop
+
+    monkeypatch.setattr(benchmark, "simulate_walk", capture)
+    for hips, gain in (("swing_reach", 0.0), ("swing_reach", 0.1), ("off", 0.3)):
+        with pytest.raises(Stop):
+            benchmark.walk_job(("ideal", 0, 4, "paper", hips, gain))
+    assert not seen[0].heading
+    assert seen[1].heading and seen[1].swing_reach and seen[1].heading_gain == 0.1
+    assert seen[2].heading and not seen[2].swing_reach and seen[2].heading_gain == 0.3

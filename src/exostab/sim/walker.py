@@ -211,8 +211,8 @@ def simulate_walk(
     place (the sensor model rewrites every value at the next tick). ``wrap_controller(controller)``
     returns the controller the walk runs instead (same interface: ``reset``, ``tick``,
     ``torques``, ``impact``, ``steps``, ``stance``, ``faults``, ``desired_pelvis_rpy``,
-    ``status``): a probe of a law outside the controller, e.g. ``benchmarks/terrain_diagnosis.py``'s
-    heading loop, before it is built in.
+    ``status``): to observe the controller during a walk, or to probe a law from outside it
+    before it is built in.
     Log arrays (``settings.log``): time, qpos, qvel, joint positions/velocities as measured,
     IMU quaternions/gyros/accelerations, load cells, torques, stance (0 right, 1 left), phase,
     impact, ik_converged, cop_saturated, fault_mode (0 normal, 1 safe, 2 resuming), desired and
