@@ -27,9 +27,9 @@ walking, standing, and riding a Segway", ACC 2019, which turns Cassie by its swi
 Gains: k = 0.25, c_max = 8°. Chosen on ``ideal`` seed 0 with a 5° heading step (k = 0.5
 overshot, k = 1 oscillated by ±10–16° from step to step), in a throwaway script that applied
 this law from outside the controller (not in the repository). What it does on ``hardware_long_floor``
-(docs/control.md, "Off the tiles"): the heading holds (a median 27.5° of turn over 100 steps →
-1.7°) and the walks stay on the tiles, where they fall more often per step (2.6 → 5.0 %); k = 0.1
-was tried on a dev set and did not do better held out. Off by default.
+(docs/control.md, "Off the tiles"): the walks stay on the tiles (22 → 2 of 50 left the strip
+sideways over 100 steps), where they fall more often per step (2.6 → 5.0 %); k = 0.1 was tried
+on a dev set and did not do better held out. Off by default.
 """
 
 from __future__ import annotations
