@@ -159,8 +159,14 @@ def _ray_rows(
     if address:
         ray.init(address=address, runtime_env=runtime_env, logging_level=logging.WARNING)
     else:
+        # "local": a new instance even when another Ray cluster runs on this machine (without it
+        # ray.init joins that cluster, and refuses num_cpus there).
         ray.init(
-            num_cpus=workers, include_dashboard=False, runtime_env=runtime_env, logging_level=logging.WARNING
+            address="local",
+            num_cpus=workers,
+            include_dashboard=False,
+            runtime_env=runtime_env,
+            logging_level=logging.WARNING,
         )
     try:
         cpus = max(1, int(ray.cluster_resources().get("CPU", workers)))
