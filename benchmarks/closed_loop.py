@@ -16,8 +16,8 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--js
   and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
   with and without the hip regulator, with the torque feedforward, the reach and phase lock,
-  the heading loop, and every compiled hip part at once (target p99 <= 20 µs), and the
-  reference with the H-LIP foot placement (not compiled);
+  the heading loop, the H-LIP foot placement, the posture trim, and every hip part at once
+  (target p99 <= 20 µs);
 - pieces: each piece of a tick timed alone (sensor read, controller, capture, contact check, the
   walker's fall rule, physics);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
@@ -289,15 +289,16 @@ def main() -> None:
         ("ankle on + feedforward", "feedforward"),
         ("ankle on + reach + phase lock", "swing_reach,phase_lock"),
         ("ankle on + reach + phase lock + heading", "swing_reach,phase_lock,heading"),
-        (
-            "ankle on + every compiled hip part",
-            "hip_roll,hip_pitch,feedforward,swing_reach,phase_lock,heading",
-        ),
         ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
+        ("ankle on + posture trim", "posture_trim"),
+        (
+            "ankle on + every hip part",
+            "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading",
+        ),
     ):
         config = ControllerConfig.from_components("on", hips)
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))
-        for kind, cls in kinds if "foot_placement" not in hips else kinds[1:]:  # placement: not compiled
+        for kind, cls in kinds:
             p50, p99, own = tick_percentiles(
                 lambda cls=cls, config=config: cls(gait, description, config), readings, max(args.repeats, 3)
             )

@@ -9,6 +9,7 @@ not allocate per tick.
 
 from __future__ import annotations
 
+import functools
 import math
 import tracemalloc
 
@@ -21,6 +22,7 @@ from walk_recordings import recorded_readings, shipped_model
 from exostab.control.compiled import CompiledController, make_controller
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.sensors import SensorLayout, SensorReading
+from exostab.errors import ConfigError
 from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
@@ -36,7 +38,16 @@ CONFIGS = {
     "ankle on + swing reach": ("on", "swing_reach"),
     "ankle on + phase lock": ("on", "phase_lock"),
     "ankle on + heading": ("on", "heading"),
+    "ankle on + foot placement": ("on", "foot_placement"),
+    "ankle on + posture trim": ("on", "posture_trim"),
+    "every hip component": (
+        "on",
+        "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading",
+    ),
 }
+
+
+FAST_ROWS = (("hardware", "ankle on"), ("hardware", "every hip component"))
 
 
 def _model():
@@ -68,11 +79,11 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
 @pytest.mark.parametrize(
     ("profile", "label"),
     [
-        # Fast: the paper's controller, and with the feedforward, on the hardware walk (impacts,
-        # blends, flex, noise); every (profile, configuration) pair, the hip regulator's
-        # included, in the slow run.
+        # Fast: the paper's controller, and with every hip component at once, on the hardware
+        # walk (impacts, blends, flex, noise); every (profile, configuration) pair in the slow
+        # run.
         (profile, label)
-        if (profile, label) in (("hardware", "ankle on"), ("hardware", "ankle on + feedforward"))
+        if (profile, label) in FAST_ROWS
         else pytest.param(profile, label, marks=pytest.mark.slow)
         for profile in ("ideal", "hardware")
         for label in CONFIGS
@@ -87,6 +98,26 @@ def test_recorded_walks_give_the_reference_torques(profile, label):
     worst, mismatches = _compare(reference, compiled, readings)
     assert worst <= 1e-9, f"{profile}, {label}: torques differ by {worst:.3g} N·m"
     assert mismatches == 0
+
+
+@pytest.mark.slow
+def test_foot_placement_at_its_clips_and_deadband_gives_the_reference_torques():
+    # The deadbeat gain with tight clips (every tick clipped), then a deadband and a trim gain
+    # that reaches its limit within the walk: the branches the shipped gains rarely take.
+    description, gait = _model()
+    readings = _recorded("hardware")
+    for overrides in (
+        {"placement_gain": 1.0, "placement_max_offset": (0.02, 0.01)},
+        {"placement_gain": 1.0, "placement_deadband": 0.01, "trim_gain": 5.0},
+    ):
+        config = ControllerConfig.from_components("on", "foot_placement,posture_trim", **overrides)
+        reference = AnkleCompensationController(gait, description, config)
+        compiled = CompiledController(gait, description, config)
+        worst, mismatches = _compare(reference, compiled, readings)
+        assert worst <= 1e-9 and mismatches == 0, overrides
+        assert np.abs(reference.placement_offset).max() > 0.0
+    # The last configuration's trim reached its limit (hardware: a heavier user, biased IMUs).
+    assert max(abs(reference.trim.roll), abs(reference.trim.pitch)) == pytest.approx(config.trim_limit)
 
 
 def test_phase_lock_at_a_high_gain_gives_the_reference_torques():
@@ -169,13 +200,20 @@ def _readings(draw):
     return readings
 
 
-@settings(max_examples=25, deadline=None)
-@given(readings=_readings(), label=st.sampled_from(list(CONFIGS)))
-def test_random_readings_give_the_reference_torques(readings, label):
+@functools.cache
+def _pair(label: str) -> tuple[AnkleCompensationController, CompiledController]:
+    """The reference and the compiled controller of ``label``, built once (a build with the
+    foot placement or the posture trim takes ≈ 0.5 s); each example resets both."""
     description, gait = _model()
     config = ControllerConfig.from_components(*CONFIGS[label])
     reference = AnkleCompensationController(gait, description, config)
-    compiled = CompiledController(gait, description, config)
+    return reference, CompiledController(gait, description, config)
+
+
+@settings(max_examples=25, deadline=None)
+@given(readings=_readings(), label=st.sampled_from(list(CONFIGS)))
+def test_random_readings_give_the_reference_torques(readings, label):
+    reference, compiled = _pair(label)
     reference.reset(readings[0].time - 0.5)
     compiled.reset(readings[0].time - 0.5)
     worst, mismatches = _compare(reference, compiled, readings)
@@ -189,6 +227,7 @@ def test_random_readings_give_the_reference_torques(readings, label):
         ("ideal", "off"),
         pytest.param("hardware", "off", marks=pytest.mark.slow),
         pytest.param("hardware", "phase_lock", marks=pytest.mark.slow),
+        pytest.param("hardware", "foot_placement,posture_trim", marks=pytest.mark.slow),
     ],
 )
 def test_closed_loop_walk_is_the_reference_walk(profile, hips):
@@ -209,13 +248,15 @@ def test_closed_loop_walk_is_the_reference_walk(profile, hips):
     assert walks[0].pelvis_roll_rms == walks[1].pelvis_roll_rms
 
 
-def test_foot_placement_and_posture_trim_run_the_reference():
+def test_only_the_kinematic_com_velocity_runs_the_reference():
     description, gait = _model()
-    for hips in ("hip_roll,hip_pitch,foot_placement", "posture_trim"):
+    kinematic = ControllerConfig.from_components("on", "foot_placement", com_velocity="kinematic")
+    assert isinstance(make_controller(gait, description, kinematic), AnkleCompensationController)
+    with pytest.raises(ConfigError, match="kinematic"):
+        CompiledController(gait, description, kinematic)
+    for hips in ("feedforward", "hip_roll,hip_pitch,foot_placement", "posture_trim"):
         config = ControllerConfig.from_components("on", hips)
-        assert isinstance(make_controller(gait, description, config), AnkleCompensationController)
-    feedforward = ControllerConfig.from_components("on", "feedforward")
-    assert isinstance(make_controller(gait, description, feedforward), CompiledController)
+        assert isinstance(make_controller(gait, description, config), CompiledController)
     assert isinstance(make_controller(gait, description, ControllerConfig()), CompiledController)
     assert isinstance(
         make_controller(gait, description, ControllerConfig(), compiled=False), AnkleCompensationController

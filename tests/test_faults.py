@@ -137,8 +137,14 @@ def test_a_lasting_fault_reaches_the_safe_state_and_the_controller_recovers():
         # The phase lock's hold in the safe state and its bias through the faults (gain 5: the
         # clock moves enough that a missed hold would show).
         pytest.param(ControllerConfig(phase_lock=True, phase_lock_gain=5.0), marks=pytest.mark.slow),
+        # The foot placement (its COM velocity filter, IK warm start) and the posture trim
+        # (its COP sums, which read the cleaned load cells) through the faults and the safe state.
+        pytest.param(
+            ControllerConfig(foot_placement=True, placement_gain=1.0, posture_trim=True),
+            marks=pytest.mark.slow,
+        ),
     ],
-    ids=["default", "phase lock"],
+    ids=["default", "phase lock", "placement + trim"],
 )
 def test_compiled_and_reference_agree_through_faults_and_the_safe_state(config):
     readings = _recorded("hardware")

@@ -8,10 +8,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from exostab.control import kernel
 from exostab.control.com_estimator import ComEstimator
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.foot_placement import HlipPlacement, hlip_gains
-from exostab.control.leg_kinematics import LegKinematics, SwingLegIK
+from exostab.control.leg_kinematics import LegKinematics, SwingLegIK, solve_linear
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
 from exostab.model.mjcf import actuated_addresses
@@ -85,6 +86,25 @@ def _lip_step(state: np.ndarray, step: float, lam: float, duration: float) -> np
     position, velocity = state[0] - step, state[1]
     c, s = math.cosh(lam * duration), math.sinh(lam * duration)
     return np.array([c * position + s / lam * velocity, lam * s * position + c * velocity])
+
+
+def test_the_fixed_order_solve_is_a_solve_and_the_kernel_runs_the_same_floats():
+    # leg_kinematics.solve_linear replaces np.linalg.solve (whose rounding is LAPACK's choice);
+    # the kernel's copy must give the same bits, pivoting and a singular system included.
+    rng = np.random.default_rng(3)
+    systems = [(rng.normal(size=(5, 5)), rng.normal(size=5)) for _ in range(50)]
+    pivoting = np.eye(5)[[1, 0, 3, 2, 4]] + 1e-3 * rng.normal(size=(5, 5))  # small diagonal
+    systems.append((pivoting, rng.normal(size=5)))
+    for matrix, rhs in systems:
+        x = solve_linear(matrix, rhs)
+        np.testing.assert_allclose(x, np.linalg.solve(matrix, rhs), rtol=1e-9, atol=1e-12)
+        out = np.zeros(5)
+        assert kernel.solve_linear(matrix, rhs, np.zeros((5, 5)), out)
+        assert np.array_equal(out, x)
+    singular = np.ones((5, 5))
+    singular[:, 0] = 0.0
+    assert solve_linear(singular, np.ones(5)) is None
+    assert not kernel.solve_linear(singular, np.ones(5), np.zeros((5, 5)), np.zeros(5))
 
 
 def test_hlip_gain_is_deadbeat_on_the_lip():

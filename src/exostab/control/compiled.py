@@ -9,9 +9,10 @@ The kernel's fast check passes only readings that certainly pass every rule of t
 monitor (:mod:`exostab.control.fault_monitor`); any other reading, and every tick outside the
 normal mode, goes through the monitor in Python first (it is rare, and a fault is not a hot
 path), then the kernel runs on the clean copy and the safe state's hold is blended in here, in
-the reference's order of operations. The H-LIP foot placement and the posture trim are not
-compiled: :func:`make_controller` returns the reference for a configuration that uses either.
-The phase lock is compiled.
+the reference's order of operations. Every component is compiled, the phase lock, the
+H-LIP foot placement (its swing-leg IK included) and the posture trim too, except the foot
+placement with the ``kinematic`` COM velocity: :func:`make_controller` returns the reference
+for that configuration.
 
 For a loop that must not allocate, :meth:`CompiledController.tick` writes the torques into
 :attr:`~CompiledController.torques` and the status into plain attributes instead of building a
@@ -26,9 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control import cop_filter, kernel, pelvis_loop
+from exostab.control.com_estimator import ComEstimator
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.fault_monitor import USED_IMUS, Mode
-from exostab.control.phase_lock import PhaseLock
+from exostab.control.foot_placement import ComReference
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorLayout, SensorReading
 from exostab.control.standing_calibration import StandingCalibration
 from exostab.errors import ConfigError
@@ -41,7 +43,7 @@ from exostab.model.side import SIDES
 class CompiledController:
     """:class:`~exostab.control.controller.AnkleCompensationController` compiled (module
     docstring); same arguments. Raises :class:`~exostab.errors.ConfigError` for a configuration
-    with foot placement (use :func:`make_controller`)."""
+    the kernel does not cover (:func:`not_compiled`; use :func:`make_controller`)."""
 
     def __init__(
         self,
@@ -57,7 +59,8 @@ class CompiledController:
         reference = AnkleCompensationController(gait, description, config, nominal_cop, calibration)
         if not_compiled(reference.config):
             raise ConfigError(
-                "controller: foot_placement and posture_trim are not compiled; use the reference controller"
+                "controller: the foot placement with com_velocity 'kinematic' is not compiled; use the "
+                "reference controller"
             )
         self.reference = reference
         self.config = reference.config
@@ -174,8 +177,41 @@ class CompiledController:
             ),
         }
         lock = reference.phase_lock
-        bodies = _phase_lock_tables(lock, n) if lock is not None else _no_phase_lock_tables(n)
+        placement = reference.placement
+        if lock is not None:
+            bodies = _body_tables(lock._estimator, lock._leg_joints, lock.reference, n)
+        elif placement is not None:
+            bodies = _body_tables(reference.com_estimator, reference._leg_joints, placement.reference, n)
+        else:
+            bodies = _no_body_tables(n)
         tables |= bodies.tables
+        legs = _placement_tables(reference, n)
+        tables |= legs.tables
+        trim = reference.trim
+        tables |= _trim_tables(reference)
+        if placement is not None:
+            for index, value in (
+                (kernel.P_PLACEMENT, 1.0),
+                (kernel.P_PLACE_GAIN, placement.gain),
+                (kernel.P_PLACE_MAX_ALONG, placement.max_offset[0]),
+                (kernel.P_PLACE_MAX_ACROSS, placement.max_offset[1]),
+                (kernel.P_PLACE_RAMP, placement.ramp),
+                (kernel.P_PLACE_DEADBAND, placement.deadband),
+                (kernel.P_PLACE_VELOCITY_GAIN, placement.gains.velocity_gain),
+                (kernel.P_COM_TIME_CONSTANT, reference.com_estimator.time_constant),
+                (kernel.P_LEG_IK_TOLERANCE, reference.leg_ik["left"].tolerance),
+                (kernel.P_LEG_IK_MAX_ITERATIONS, reference.leg_ik["left"].max_iterations),
+            ):
+                params[index] = value
+        if trim is not None:
+            for index, value in (
+                (kernel.P_TRIM, 1.0),
+                (kernel.P_TRIM_GAIN, trim.gain),
+                (kernel.P_TRIM_LIMIT, trim.limit),
+                (kernel.P_TRIM_HEIGHT, trim.height),
+                (kernel.P_TRIM_MIN_FORCE, trim.min_normal_force),
+            ):
+                params[index] = value
         if lock is not None:
             gains = lock.gains
             for index, value in (
@@ -185,9 +221,11 @@ class CompiledController:
                 (kernel.P_LOCK_RATE_LOW, gains.rate[0]),
                 (kernel.P_LOCK_RATE_HIGH, gains.rate[1]),
                 (kernel.P_LOCK_DEADBAND, gains.deadband),
-                (kernel.P_TOTAL_MASS, lock._estimator.kinematics.total_mass),
             ):
                 params[index] = value
+        if lock is not None or placement is not None:
+            estimator = lock._estimator if lock is not None else reference.com_estimator
+            params[kernel.P_TOTAL_MASS] = estimator.kinematics.total_mass
         heading = reference.heading
         if heading is not None:
             params[kernel.P_HEADING] = 1.0
@@ -201,7 +239,15 @@ class CompiledController:
         self._ints[kernel.I_BODY_PARENT : kernel.I_BODY_PARENT + bodies.count] = bodies.parents
         self._ints[kernel.I_BODY_JOINT : kernel.I_BODY_JOINT + bodies.count] = bodies.joints
         self._ints[kernel.I_FOOT_BODY : kernel.I_FOOT_BODY + 2] = bodies.feet
-        self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH)
+        self._ints[kernel.I_LEG_LENGTH] = legs.length
+        for k in range(2):
+            start = kernel.I_LEG_JOINT + k * kernel.MAX_LEG
+            self._ints[start : start + legs.length] = legs.chain_joints[k]
+            self._ints[kernel.I_LEG_IK + 5 * k : kernel.I_LEG_IK + 5 * k + 5] = legs.ik_joints[k]
+            self._ints[kernel.I_LEG_COLUMN + 5 * k : kernel.I_LEG_COLUMN + 5 * k + 5] = legs.ik_columns[k]
+        if n > kernel.MAX_PLACE_JOINTS:
+            raise ConfigError(f"controller: the kernel holds at most {kernel.MAX_PLACE_JOINTS} joints")
+        self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH + kernel.PLACE_SCRATCH)
         self._ints[kernel.I_ANKLE_INDEX : kernel.I_ANKLE_INDEX + 4] = [
             index for g in geometry for index in (g.index_sagittal, g.index_henke)
         ]
@@ -425,20 +471,21 @@ class _BodyTables:
     feet: list[int]
 
 
-def _phase_lock_tables(lock: PhaseLock, n: int) -> _BodyTables:
-    """The reference phase lock's body kinematics, COM estimator and gait COM as tables."""
-    estimator = lock._estimator
+def _body_tables(
+    estimator: ComEstimator, leg_joints: dict[str, np.ndarray], reference: ComReference, n: int
+) -> _BodyTables:
+    """The COM estimator's body kinematics (the phase lock's or the foot placement's: the
+    same), the legs' joints and the gait's COM as tables."""
     kinematics = estimator.kinematics
     links = kinematics._bodies
     count = len(links) + 1
     if count > kernel.MAX_BODIES:
         raise ConfigError(
-            f"controller: the phase lock's kernel holds at most {kernel.MAX_BODIES} bodies, got {count}"
+            f"controller: the COM estimate's kernel holds at most {kernel.MAX_BODIES} bodies, got {count}"
         )
     leg_mask = np.zeros((2, n))
     for k, side in enumerate(SIDES):
-        leg_mask[k, lock._leg_joints[side]] = 1.0
-    reference = lock.reference
+        leg_mask[k, leg_joints[side]] = 1.0
     tables = {
         kernel.T_BODY_FIXED: np.array([link[1] for link in links]),
         kernel.T_BODY_OFFSET: np.array([link[2] for link in links])[None],
@@ -459,9 +506,9 @@ def _phase_lock_tables(lock: PhaseLock, n: int) -> _BodyTables:
     return _BodyTables(tables, count, parents, joints, feet)
 
 
-def _no_phase_lock_tables(n: int) -> _BodyTables:
-    """Placeholders of the phase lock's tables (never read when it is off; the packing needs
-    arrays)."""
+def _no_body_tables(n: int) -> _BodyTables:
+    """Placeholders of the COM estimate's tables (never read when neither the phase lock nor
+    the foot placement is on; the packing needs arrays)."""
     tables = {
         table: np.zeros(shape)
         for table, shape in (
@@ -482,10 +529,100 @@ def _no_phase_lock_tables(n: int) -> _BodyTables:
     return _BodyTables(tables, 1, [0], [-1], [0, 0])
 
 
+@dataclass(frozen=True)
+class _LegTables:
+    """The foot placement's tables (kernel ``T_LEG_*`` … ``T_SOLE_IN_WALK``) and integer rows:
+    the chain length and, per leg (SIDES order), the chain's joints and the IK's five joints
+    and their places in the chain."""
+
+    tables: dict[int, np.ndarray]
+    length: int
+    chain_joints: list[list[int]]
+    ik_joints: list[list[int]]
+    ik_columns: list[list[int]]
+
+
+def _placement_tables(reference: AnkleCompensationController, n: int) -> _LegTables:
+    """The reference's foot placement (legs, IK, gait COM) as tables; placeholders without it."""
+    placement = reference.placement
+    if placement is None:
+        shapes = {
+            kernel.T_LEG_FIXED: (1, 3, 3),
+            kernel.T_LEG_OFFSET: (1, 1, 3),
+            kernel.T_LEG_AXIS: (1, 1, 3),
+            kernel.T_LEG_SKEW: (1, 3, 3),
+            kernel.T_LEG_SKEW2: (1, 3, 3),
+            kernel.T_LEG_SOLE: (1, 2, 3),
+            kernel.T_LEG_RANGE: (2, 5, 2),
+            kernel.T_PLACE_POSITION: (2, 2, 3),
+            kernel.T_PLACE_VELOCITY: (2, 2, 3),
+            kernel.T_WALK_IN_SOLE: (2, 3, 3),
+            kernel.T_SOLE_IN_WALK: (2, 3, 3),
+        }
+        return _LegTables(
+            {table: np.zeros(shape) for table, shape in shapes.items()},
+            0,
+            [[], []],
+            [[0] * 5] * 2,
+            [[0] * 5] * 2,
+        )
+    legs = [reference.leg_ik[side] for side in SIDES]
+    chains = [leg.kinematics._chain for leg in legs]
+    lengths = {len(chain) for chain in chains}
+    if len(lengths) != 1 or max(lengths) > kernel.MAX_LEG:
+        raise ConfigError(
+            f"controller: the legs' chains must have the same length <= {kernel.MAX_LEG}, got "
+            f"{[len(chain) for chain in chains]}"
+        )
+    if len({(leg.tolerance, leg.max_iterations) for leg in legs}) != 1:
+        raise ConfigError("controller: the two swing-leg IKs' tolerances differ")
+    tables = {
+        kernel.T_LEG_FIXED: np.array([link[1] for chain in chains for link in chain]),
+        kernel.T_LEG_OFFSET: np.array([[link[0] for link in chain] for chain in chains]),
+        kernel.T_LEG_AXIS: np.array([[link[2] for link in chain] for chain in chains]),
+        kernel.T_LEG_SKEW: np.array([link[3] for chain in chains for link in chain]),
+        kernel.T_LEG_SKEW2: np.array([link[4] for chain in chains for link in chain]),
+        kernel.T_LEG_SOLE: np.array([leg.kinematics.sole_in_foot for leg in legs])[None],
+        kernel.T_LEG_RANGE: np.array([np.stack((leg.lower, leg.upper), axis=1) for leg in legs]),
+        kernel.T_PLACE_POSITION: np.array([placement.reference.position[side] for side in SIDES]),
+        kernel.T_PLACE_VELOCITY: np.array([placement.reference.velocity[side] for side in SIDES]),
+        kernel.T_WALK_IN_SOLE: np.array([reference._walking_in_sole[side] for side in SIDES]),
+        kernel.T_SOLE_IN_WALK: np.array([placement.reference.toe_out_rotation(side) for side in SIDES]),
+    }
+    return _LegTables(
+        tables,
+        lengths.pop(),
+        [[link[5] for link in chain] for chain in chains],
+        [[int(i) for i in leg.indices] for leg in legs],
+        [[int(c) for c in leg._columns] for leg in legs],
+    )
+
+
+def _trim_tables(reference: AnkleCompensationController) -> dict[int, np.ndarray]:
+    """The reference's posture trim (the nominal COP over τ, the cells) as tables; placeholders
+    without it."""
+    trim = reference.trim
+    if trim is None:
+        return {
+            kernel.T_TRIM_TAU: np.array([0.0, 1.0]),
+            kernel.T_TRIM_COP: np.zeros((2, 2)),
+            kernel.T_TRIM_CELLS: np.zeros((2, 4, 3)),
+        }
+    tau = trim.nominal.tau
+    if not np.all(np.diff(tau) > 0.0):
+        # The kernel's interpolation assumes it (np.interp does not need it).
+        raise ConfigError("posture_trim: the nominal COP table's τ is not strictly increasing")
+    return {
+        kernel.T_TRIM_TAU: tau,
+        kernel.T_TRIM_COP: np.ascontiguousarray(trim.nominal.cop.T),
+        kernel.T_TRIM_CELLS: np.array([reference._cells[side].position_cells_in_sole for side in SIDES]),
+    }
+
+
 def not_compiled(config: ControllerConfig) -> bool:
-    """Whether ``config`` uses a component the kernel does not cover: the foot placement or the
-    posture trim (these run the reference controller)."""
-    return bool(config.foot_placement or config.posture_trim)
+    """Whether ``config`` uses what the kernel does not cover: the foot placement with the
+    ``kinematic`` COM velocity (it runs the reference controller)."""
+    return bool(config.foot_placement and config.com_velocity == "kinematic")
 
 
 def make_controller(

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exostab.control.ankle_kinematics import SwingFootIK
-from exostab.control.com_estimator import ComEstimator
+from exostab.control.com_estimator import ComEstimator, apply3, times3
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
 from exostab.control.foot_placement import ComReference, HlipPlacement
@@ -467,13 +467,15 @@ class AnkleCompensationController:
         # taken at the gait's posture (stance sole flat), so sensor noise does not move the leg.
         stance_pose = self._legs[self.stance].pose(q_desired)
         swing_pose = self._legs[self.swing].pose(q_desired)
-        shift = (stance_pose.rotation_foot @ self._walking_in_sole[self.stance]) @ np.array(
-            [weight * offset[0], weight * offset[1], 0.0]
+        # (Products in com_estimator's fixed order, as the compiled kernel does them.)
+        shift = apply3(
+            times3(stance_pose.rotation_foot, self._walking_in_sole[self.stance]),
+            np.array([weight * offset[0], weight * offset[1], 0.0]),
         )
         # Tilt to keep: the gait's own swing-foot tilt at this posture (exact, so a zero offset
         # leaves the joints untouched).
         up_in_pelvis = stance_pose.rotation_foot[:, 2]
-        target_up = (swing_pose.rotation_foot.T @ up_in_pelvis)[:2]
+        target_up = apply3(swing_pose.rotation_foot.T, up_in_pelvis)[:2]
         result = swing_ik.solve(
             q_desired,
             swing_pose.sole + shift,

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exostab.control.com_estimator import BodyKinematics
+from exostab.control.com_estimator import BodyKinematics, apply3
 from exostab.control.leg_kinematics import LegKinematics
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
@@ -100,8 +100,13 @@ class ComReference:
         its toe-out, sole flat) at ``joint_positions``."""
         rotations, positions = self._body.poses(joint_positions)
         pose = self._legs[stance].pose(joint_positions)
-        in_sole = pose.rotation_foot.T @ (self._body.com_in_pelvis(rotations, positions) - pose.sole)
-        return rotation_from_rpy((0.0, 0.0, self.toe_out.get(stance, 0.0))) @ in_sole
+        # apply3: com_estimator's fixed order (as the compiled kernel computes it).
+        in_sole = apply3(pose.rotation_foot.T, self._body.com_in_pelvis(rotations, positions) - pose.sole)
+        return apply3(self.toe_out_rotation(stance), in_sole)
+
+    def toe_out_rotation(self, stance: str) -> np.ndarray:
+        """Rotation from the stance sole frame to the walking axes (about z by the toe-out)."""
+        return rotation_from_rpy((0.0, 0.0, self.toe_out.get(stance, 0.0)))
 
     def at(self, stance: str, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), velocity (3,)) at τ (clamped to [0, 1])."""

@@ -7,9 +7,12 @@ the reading as the flat buffer of a :class:`~exostab.control.sensors.SensorLayou
 readable controller stays the reference: tests replay recorded walks through both and require
 equal torques to 1e-9 N·m. What the kernel leaves to Python: a reading that fails the
 fault check's fast path (the reference's slow path cleans it, then the kernel runs on the
-clean copy), the H-LIP foot placement and the posture trim (a controller with either runs the
-reference). The phase lock is compiled: its COM estimate is the reference's forward kinematics
-(:class:`~exostab.control.com_estimator.BodyKinematics`) in the reference's operations and order.
+clean copy), and the foot placement with the ``kinematic`` COM velocity (that configuration
+runs the reference). The phase lock and the foot placement are compiled: their COM estimate is the
+reference's forward kinematics (:class:`~exostab.control.com_estimator.BodyKinematics`), and the
+swing-leg IK the reference's (:class:`~exostab.control.leg_kinematics.SwingLegIK`, its 5 × 5
+solve :func:`~exostab.control.leg_kinematics.solve_linear`), in the reference's operations and
+order; the posture trim too.
 
 numba compiles on first call and caches the machine code on disk (:mod:`exostab.jit`); without
 numba installed the same functions run as plain Python, correct but slow.
@@ -73,10 +76,30 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_LOCK_TAU,
     T_TOE_OUT,
     T_LEG_MASK,
-) = (np.int64(k) for k in range(41))
+    # The foot placement (HlipPlacement, SwingLegIK): each leg's chain (LegKinematics), fixed
+    # rotations (2L, 3, 3), offsets (2, L, 3), axes (2, L, 3), axis skews (2L, 3, 3) ×2, and
+    # sole in foot (1, 2, 3); the IK joints' ranges (2, 5, 2); the gait's COM position and
+    # velocity over τ per stance (2, m, 3) ×2; per stance, walking axes → sole (2, 3, 3) and sole
+    # → walking axes (2, 3, 3). The posture trim (PostureTrim): the nominal COP's τ (1, 1, k)
+    # and (x, y) (1, 2, k), and each foot's cell positions in its sole (2, 4, 3).
+    T_LEG_FIXED,
+    T_LEG_OFFSET,
+    T_LEG_AXIS,
+    T_LEG_SKEW,
+    T_LEG_SKEW2,
+    T_LEG_SOLE,
+    T_LEG_RANGE,
+    T_PLACE_POSITION,
+    T_PLACE_VELOCITY,
+    T_WALK_IN_SOLE,
+    T_SOLE_IN_WALK,
+    T_TRIM_TAU,
+    T_TRIM_COP,
+    T_TRIM_CELLS,
+) = (np.int64(k) for k in range(55))
 # np.int64, not int: numba types a global int as a literal and compiles table_view once per
 # table number (25 times, about 6 s of the first call); int64 globals share one compile.
-N_TABLES = 41
+N_TABLES = 55
 # Integer tables, after the 4 × N_TABLES descriptors (offset, shape) in the packed int array:
 # ankle (sagittal, Henke) and hip (frontal, sagittal) joint indices, (2, 2) each; the length L
 # of the pelvis → tibia chains, then their joint indices (left, then right, MAX_CHAIN each).
@@ -94,7 +117,14 @@ I_BODY_JOINT = I_BODY_PARENT + MAX_BODIES
 I_FOOT_BODY = I_BODY_JOINT + MAX_BODIES
 # The heading loop's hip yaw joints (left, right).
 I_YAW_INDEX = I_FOOT_BODY + 2
-N_INTS = I_YAW_INDEX + 2
+# The foot placement's legs: the chain length L, each leg's chain joint indices (MAX_LEG
+# each), the swing-leg IK's five joints (model indices, 5 per leg) and their places in the chain.
+I_LEG_LENGTH = I_YAW_INDEX + 2
+I_LEG_JOINT = I_LEG_LENGTH + 1
+MAX_LEG = 8
+I_LEG_IK = I_LEG_JOINT + 2 * MAX_LEG
+I_LEG_COLUMN = I_LEG_IK + 10
+N_INTS = I_LEG_COLUMN + 10
 # Indices into ``params``.
 (
     P_SWING_IK,
@@ -146,7 +176,28 @@ N_INTS = I_YAW_INDEX + 2
     P_HEADING_MAX,
     P_YAW_RANGE,
 ) = range(44)
-N_PARAMS = 47  # P_YAW_RANGE holds 4
+# The foot placement (HlipPlacement): on, gain, max offset (along, across) [m], ramp [τ],
+# deadband [m], the deadbeat gain's velocity term [s]; the COM velocity filter's time constant
+# [s]; the swing-leg IK's tolerance and iteration bound. The posture trim (PostureTrim): on,
+# gain, limit [rad], COM height [m], min normal force [N].
+(
+    P_PLACEMENT,
+    P_PLACE_GAIN,
+    P_PLACE_MAX_ALONG,
+    P_PLACE_MAX_ACROSS,
+    P_PLACE_RAMP,
+    P_PLACE_DEADBAND,
+    P_PLACE_VELOCITY_GAIN,
+    P_COM_TIME_CONSTANT,
+    P_LEG_IK_TOLERANCE,
+    P_LEG_IK_MAX_ITERATIONS,
+    P_TRIM,
+    P_TRIM_GAIN,
+    P_TRIM_LIMIT,
+    P_TRIM_HEIGHT,
+    P_TRIM_MIN_FORCE,
+) = range(47, 62)
+N_PARAMS = 62
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -164,7 +215,16 @@ S_LOCK_RATE, S_LOCK_ERROR, S_LOCK_DIFFERENCE = 21, 22, 23
 S_HEADING_HAS_REF, S_HEADING_REF, S_HEADING_SUM, S_HEADING_COUNT = 24, 25, 26, 27
 S_HEADING_MEANS, S_HEADING_MEAN_LAST, S_HEADING_MEAN_PREV = 28, 29, 30
 S_HEADING_COMMAND, S_HEADING_HELD = 31, 32
-N_STATE = 33
+# The foot placement's: the swing and the stance leg's IK offsets (5 each) [rad], the landing
+# shift (3) [m], the last Δu (2) [m]; the COM estimator's (ComEstimator, "difference"): whether
+# it has a last tick, its time [s], position (3) [m] and stance, the filtered velocity (3)
+# [m/s] and the last heading [rad]. The posture trim's: roll, pitch [rad], this step's COP
+# error sum (2) [m] and count, the last step's mean error (2) [m], whether it has one.
+S_PLACE_SWING, S_PLACE_STANCE, S_PLACE_SHIFT, S_PLACE_OFFSET = 33, 38, 43, 46
+S_COM_HAS_LAST, S_COM_LAST_TIME, S_COM_LAST_POSITION, S_COM_LAST_STANCE = 48, 49, 50, 53
+S_COM_VELOCITY, S_COM_HEADING = 54, 57
+S_TRIM_ROLL, S_TRIM_PITCH, S_TRIM_SUM, S_TRIM_COUNT, S_TRIM_LAST, S_TRIM_HAS_LAST = 58, 59, 60, 62, 63, 65
+N_STATE = 66
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -185,6 +245,19 @@ below :data:`WORK_POWERS`)."""
 LOCK_SCRATCH = 60
 """Floats of the phase lock's scratch ``lock_work`` beyond its bodies' poses and COMs (15 per body) and
 the n joints: five 3×3 matrices and five 3-vectors."""
+# ``lock_work`` holds PLACE_SCRATCH floats after the phase lock's for the foot placement
+# (n <= MAX_PLACE_JOINTS).
+MAX_PLACE_JOINTS = 64
+# The foot placement's slots in its scratch: a leg pose (rotation, sole, the chain's axes and
+# origins, 21 of scratch) ×3, vectors, a 3×3, the IK's system (residual, Jacobian, the
+# elimination's copy, the step), two joint vectors.
+PLACE_POSE = 12 + 6 * MAX_LEG + 21
+PLACE_VECTORS = 3 * PLACE_POSE
+PLACE_MATRIX = PLACE_VECTORS + 20
+PLACE_SYSTEM = PLACE_MATRIX + 9
+PLACE_JOINTS = PLACE_SYSTEM + 60
+PLACE_JOINTS2 = PLACE_JOINTS + MAX_PLACE_JOINTS
+PLACE_SCRATCH = PLACE_JOINTS2 + MAX_PLACE_JOINTS
 COP_SINGULAR = 1e-12
 """exostab.control.cop_filter.SINGULAR (a copy: numba freezes globals into its disk cache;
 CompiledController checks that they agree)."""
@@ -497,33 +570,9 @@ def _cop_filter(t_sa, t_h, force, cop, axes, rows, clipped, moments, out):
 
 
 @njit
-def _phase_lock(
-    buffer, offsets, floats, ints, params, state, q, qd, stance, phase, duration, time, lock_work
-):
-    """PhaseLock.update (its module docstring): returns the rate r and updates the bias, the
-    last time and the reported values in ``state``; the caller moves the step's start back by
-    (r - 1)·dt and scales the joint velocities by r. ``duration`` [s]: the step's, as the
-    reference reads it (before a leg swap at this tick)."""
-    n = q.size
+def _body_poses(joints, floats, ints, rotations, positions, m_parent, m_axis, v_tmp):
+    """BodyKinematics.poses at ``joints``: every body's rotation and position in the pelvis."""
     nb = ints[I_BODY_COUNT]
-    swing = 1 - stance
-    rotations = lock_work[: 9 * nb].reshape((nb, 3, 3))
-    positions = lock_work[9 * nb : 12 * nb].reshape((nb, 3))
-    positions_com = lock_work[12 * nb : 15 * nb].reshape((nb, 3))
-    joints = lock_work[15 * nb : 15 * nb + n]
-    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
-    m_parent, m_axis = rest[0:9].reshape((3, 3)), rest[9:18].reshape((3, 3))
-    m_imu, m_pelvis, m_sole = (
-        rest[18:27].reshape((3, 3)),
-        rest[27:36].reshape((3, 3)),
-        rest[36:45].reshape((3, 3)),
-    )
-    v_tmp, com, offset_in_pelvis, offset = rest[45:48], rest[48:51], rest[51:54], rest[54:57]
-    # The measured joints, the swing leg's at the gait's posture (it does not chase its own leg).
-    leg_mask = table_view(floats, ints, T_LEG_MASK)[0, swing]
-    for k in range(n):
-        joints[k] = qd[k] if leg_mask[k] > 0.0 else q[k]
-    # BodyKinematics.poses
     fixed = table_view(floats, ints, T_BODY_FIXED)
     body_offset = table_view(floats, ints, T_BODY_OFFSET)[0]
     skew = table_view(floats, ints, T_BODY_SKEW)
@@ -544,30 +593,78 @@ def _phase_lock(
         _matvec3(rotations[parent], body_offset[k - 1], v_tmp)
         for i in range(3):
             positions[k, i] = positions[parent, i] + v_tmp[i]
-    # BodyKinematics.com_in_pelvis, minus the stance sole (ComEstimator._offset_in_pelvis).
+
+
+@njit
+def _com_in_pelvis(floats, ints, params, rotations, positions, coms, com):
+    """BodyKinematics.com_in_pelvis from :func:`_body_poses` into ``com`` (3,)."""
+    nb = ints[I_BODY_COUNT]
     masses = table_view(floats, ints, T_BODY_MASS)[0, 0]
     coms_in_body = table_view(floats, ints, T_BODY_COM)[0]
     total = params[P_TOTAL_MASS]
-    coms = positions_com[:nb]
     for b in range(nb):
         c = coms_in_body[b]
         r = rotations[b]
         for i in range(3):
             # numpy's einsum("nij,nj->ni") sums its three products as (0 + 2) + 1 (two SIMD lanes).
             coms[b, i] = positions[b, i] + ((r[i, 0] * c[0] + r[i, 2] * c[2]) + r[i, 1] * c[1])
-    np.dot(masses, coms, com)
+    np.dot(masses, coms[:nb], com)
     for i in range(3):
         com[i] = com[i] / total
+
+
+@njit
+def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, lock_work):
+    """ComEstimator._position_and_heading (axes "stance_heading") on the measured joints with
+    the swing leg's at the gait's posture ``qd`` (it does not chase its own leg): writes the COM
+    − stance sole offset in world axes into ``lock_work``'s ``offset`` slot and returns the
+    stance sole's yaw less its toe-out [rad]."""
+    n = q.size
+    nb = ints[I_BODY_COUNT]
+    swing = 1 - stance
+    rotations = lock_work[: 9 * nb].reshape((nb, 3, 3))
+    positions = lock_work[9 * nb : 12 * nb].reshape((nb, 3))
+    positions_com = lock_work[12 * nb : 15 * nb].reshape((nb, 3))
+    joints = lock_work[15 * nb : 15 * nb + n]
+    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
+    m_parent, m_axis = rest[0:9].reshape((3, 3)), rest[9:18].reshape((3, 3))
+    m_imu, m_pelvis, m_sole = (
+        rest[18:27].reshape((3, 3)),
+        rest[27:36].reshape((3, 3)),
+        rest[36:45].reshape((3, 3)),
+    )
+    v_tmp, com, offset_in_pelvis, offset = rest[45:48], rest[48:51], rest[51:54], rest[54:57]
+    leg_mask = table_view(floats, ints, T_LEG_MASK)[0, swing]
+    for k in range(n):
+        joints[k] = qd[k] if leg_mask[k] > 0.0 else q[k]
+    _body_poses(joints, floats, ints, rotations, positions, m_parent, m_axis, v_tmp)
+    # BodyKinematics.com_in_pelvis, minus the stance sole (ComEstimator._offset_in_pelvis).
+    _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
     foot = ints[I_FOOT_BODY + stance]
     _matvec3(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
     for i in range(3):
         offset_in_pelvis[i] = com[i] - (positions[foot, i] + v_tmp[i])
-    # ComEstimator._position_and_heading, axes "stance_heading", then PhaseLock.state_phase.
     _quat_to_matrix(buffer, offsets[OFF_PELVIS], m_imu)
     _matmul3(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
     _matvec3(m_pelvis, offset_in_pelvis, offset)
     _matmul3(m_pelvis, rotations[foot], m_sole)
-    yaw = math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
+    return math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
+
+
+@njit
+def _com_offset_slot(lock_work, nb, n):
+    """The ``offset`` (3,) that :func:`_com_over_stance` writes."""
+    start = 15 * nb + n + 54
+    return lock_work[start : start + 3]
+
+
+@njit
+def _phase_lock(floats, ints, params, state, stance, phase, duration, time, offset, yaw):
+    """PhaseLock.update (its module docstring) from :func:`_com_over_stance`'s ``offset`` and
+    ``yaw``: returns the rate r and updates the bias, the last time and the reported values in
+    ``state``; the caller moves the step's start back by (r - 1)·dt and scales the joint
+    velocities by r. ``duration`` [s]: the step's, as the reference reads it (before a leg swap
+    at this tick)."""
     x = math.cos(-yaw) * offset[0] - math.sin(-yaw) * offset[1]
     tau_state = interp_increasing(
         x, table_view(floats, ints, T_LOCK_X)[0, stance], table_view(floats, ints, T_LOCK_TAU)[0, 0]
@@ -593,6 +690,319 @@ def _phase_lock(
     state[S_LOCK_ERROR] = error
     state[S_LOCK_DIFFERENCE] = difference
     return rate, (rate - 1.0) * dt
+
+
+@njit
+def _clip(x, low, high):
+    # np.clip's result, NaN kept (np.minimum(np.maximum(x, low), high)).
+    if x < low:
+        return low
+    if x > high:
+        return high
+    return x
+
+
+@njit
+def _leg_tables(floats, ints):
+    """The legs' chain tables, viewed once per tick (a view costs ≈ 0.1 µs)."""
+    return (
+        table_view(floats, ints, T_LEG_FIXED),
+        table_view(floats, ints, T_LEG_OFFSET),
+        table_view(floats, ints, T_LEG_AXIS),
+        table_view(floats, ints, T_LEG_SKEW),
+        table_view(floats, ints, T_LEG_SKEW2),
+        table_view(floats, ints, T_LEG_SOLE)[0],
+    )
+
+
+@njit
+def _leg_pose(legs, ints, side, joints, pose):
+    """LegKinematics.pose of leg ``side`` at ``joints`` into ``pose``: rotation (9), sole (3),
+    then the chain's axes (3 each) and origins (3 each), and 21 floats of scratch; ``legs``:
+    :func:`_leg_tables`."""
+    length = ints[I_LEG_LENGTH]
+    fixed, offsets, axes, skew, skew2, soles = legs
+    offsets, axes = offsets[side], axes[side]
+    rotation = pose[0:9].reshape((3, 3))
+    sole = pose[9:12]
+    axes_out = pose[12 : 12 + 3 * length].reshape((length, 3))
+    origins = pose[12 + 3 * length : 12 + 6 * length].reshape((length, 3))
+    scratch = pose[12 + 6 * length : 12 + 6 * length + 21]
+    m_fixed, m_axis, v_tmp = scratch[0:9].reshape((3, 3)), scratch[9:18].reshape((3, 3)), scratch[18:21]
+    for i in range(3):
+        for j in range(3):
+            rotation[i, j] = 1.0 if i == j else 0.0
+        sole[i] = 0.0  # the running position until the end
+    for k in range(length):
+        _matvec3(rotation, offsets[k], v_tmp)
+        for i in range(3):
+            sole[i] = sole[i] + v_tmp[i]
+        _matmul3(rotation, fixed[side * length + k], m_fixed)
+        _matvec3(m_fixed, axes[k], axes_out[k])
+        for i in range(3):
+            origins[k, i] = sole[i]
+        link = side * length + k
+        _axis_rotation(skew[link], skew2[link], joints[ints[I_LEG_JOINT + side * MAX_LEG + k]], m_axis)
+        _matmul3(m_fixed, m_axis, rotation)
+    _matvec3(rotation, soles[side], v_tmp)
+    for i in range(3):
+        sole[i] = sole[i] + v_tmp[i]
+
+
+@njit
+def _leg_residual(legs, ints, side, joints, target, up, target_up, pose, residual, jacobian):
+    """SwingLegIK.residual: ``residual`` (5,) and ``jacobian`` (5, 5) at ``joints``."""
+    _leg_pose(legs, ints, side, joints, pose)
+    length = ints[I_LEG_LENGTH]
+    rotation = pose[0:9].reshape((3, 3))
+    sole = pose[9:12]
+    axes = pose[12 : 12 + 3 * length].reshape((length, 3))
+    origins = pose[12 + 3 * length : 12 + 6 * length].reshape((length, 3))
+    for i in range(3):
+        residual[i] = sole[i] - target[i]
+    for i in range(2):
+        # (Rᵀ u)[i] in apply3's order.
+        residual[3 + i] = (
+            (rotation[0, i] * up[0] + rotation[1, i] * up[1]) + rotation[2, i] * up[2]
+        ) - target_up[i]
+    for j in range(5):
+        c = ints[I_LEG_COLUMN + 5 * side + j]
+        a0, a1, a2 = axes[c, 0], axes[c, 1], axes[c, 2]
+        d0, d1, d2 = sole[0] - origins[c, 0], sole[1] - origins[c, 1], sole[2] - origins[c, 2]
+        jacobian[0, j] = a1 * d2 - a2 * d1
+        jacobian[1, j] = a2 * d0 - a0 * d2
+        jacobian[2, j] = a0 * d1 - a1 * d0
+        c0 = up[1] * a2 - up[2] * a1
+        c1 = up[2] * a0 - up[0] * a2
+        c2 = up[0] * a1 - up[1] * a0
+        for i in range(2):
+            jacobian[3 + i, j] = (rotation[0, i] * c0 + rotation[1, i] * c1) + rotation[2, i] * c2
+
+
+@njit
+def _max_abs(values):
+    # np.abs(values).max(), NaN propagated.
+    worst = 0.0
+    for k in range(values.size):
+        if math.isnan(values[k]):
+            return values[k]
+        worst = max(worst, abs(values[k]))
+    return worst
+
+
+@njit
+def solve_linear(matrix, rhs, a, x):
+    """leg_kinematics.solve_linear into ``x`` (``a``: the elimination's copy of ``matrix``);
+    False when a pivot is exactly zero."""
+    n = x.size
+    for i in range(n):
+        x[i] = rhs[i]
+        for j in range(n):
+            a[i, j] = matrix[i, j]
+    for k in range(n):
+        pivot, best = k, abs(a[k, k])
+        if not math.isnan(best):
+            for i in range(k + 1, n):
+                value = abs(a[i, k])
+                if math.isnan(value):
+                    pivot = i
+                    break
+                if value > best:
+                    pivot, best = i, value
+        if a[pivot, k] == 0.0:
+            return False
+        if pivot != k:
+            for j in range(n):
+                a[k, j], a[pivot, j] = a[pivot, j], a[k, j]
+            x[k], x[pivot] = x[pivot], x[k]
+        for i in range(k + 1, n):
+            factor = a[i, k] / a[k, k]
+            for j in range(k + 1, n):
+                a[i, j] = a[i, j] - factor * a[k, j]
+            x[i] = x[i] - factor * x[k]
+    for i in range(n - 1, -1, -1):
+        total = x[i]
+        for j in range(i + 1, n):
+            total = total - a[i, j] * x[j]
+        x[i] = total / a[i, i]
+    return True
+
+
+@njit
+def _com_in_stance_sole(floats, ints, params, stance, joints, lock_work, place, out):
+    """ComReference.com_in_stance_sole: the COM − ``stance`` sole [m] in walking axes at
+    ``joints``, into ``out``."""
+    n = joints.size
+    nb = ints[I_BODY_COUNT]
+    rotations = lock_work[: 9 * nb].reshape((nb, 3, 3))
+    positions = lock_work[9 * nb : 12 * nb].reshape((nb, 3))
+    positions_com = lock_work[12 * nb : 15 * nb].reshape((nb, 3))
+    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
+    m_parent, m_axis = rest[0:9].reshape((3, 3)), rest[9:18].reshape((3, 3))
+    v_tmp, com, in_sole = rest[45:48], rest[48:51], rest[51:54]
+    _body_poses(joints, floats, ints, rotations, positions, m_parent, m_axis, v_tmp)
+    _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
+    pose = place[0:PLACE_POSE]
+    _leg_pose(_leg_tables(floats, ints), ints, stance, joints, pose)
+    rotation = pose[0:9].reshape((3, 3))
+    for i in range(3):
+        v_tmp[i] = com[i] - pose[9 + i]
+    for i in range(3):
+        in_sole[i] = (rotation[0, i] * v_tmp[0] + rotation[1, i] * v_tmp[1]) + rotation[2, i] * v_tmp[2]
+    _matvec3(table_view(floats, ints, T_SOLE_IN_WALK)[stance], in_sole, out)
+
+
+@njit
+def _landing_shift(floats, ints, params, state, stance, qd, lock_work, place):
+    """At an impact: HlipPlacement.landing_shift of the new ``stance`` leg landed with its IK
+    offset, from the gait's posture at τ = 0 (``qd``), into ``state``."""
+    n = qd.size
+    landed = place[PLACE_JOINTS2 : PLACE_JOINTS2 + n]
+    for k in range(n):
+        landed[k] = qd[k]
+    for j in range(5):
+        index = ints[I_LEG_IK + 5 * stance + j]
+        landed[index] = landed[index] + state[S_PLACE_STANCE + j]
+    shifted = place[PLACE_VECTORS : PLACE_VECTORS + 3]
+    nominal = place[PLACE_VECTORS + 3 : PLACE_VECTORS + 6]
+    _com_in_stance_sole(floats, ints, params, stance, landed, lock_work, place, shifted)
+    _com_in_stance_sole(floats, ints, params, stance, qd, lock_work, place, nominal)
+    for i in range(3):
+        state[S_PLACE_SHIFT + i] = shifted[i] - nominal[i]
+
+
+@njit
+def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durations, offset, yaw, place):
+    """ComEstimator.update ("difference"), HlipPlacement.offset and the controller's
+    ``_place_swing_foot`` on the joint targets ``qd`` (in place); ``offset`` and ``yaw``: from
+    :func:`_com_over_stance`. Returns whether the swing-leg IK converged."""
+    n = qd.size
+    swing = 1 - stance
+    # ComEstimator: the position in the stance heading axes, the filtered difference velocity.
+    c, s_ = math.cos(-yaw), math.sin(-yaw)
+    p0, p1, p2 = c * offset[0] - s_ * offset[1], s_ * offset[0] + c * offset[1], offset[2]
+    if state[S_COM_HAS_LAST] > 0.0 and state[S_COM_LAST_STANCE] != stance:
+        # New stance frame: the velocity carried over into its axes.
+        turn = state[S_COM_HEADING] - yaw
+        ct, st = math.cos(turn), math.sin(turn)
+        w0, w1 = state[S_COM_VELOCITY], state[S_COM_VELOCITY + 1]
+        state[S_COM_VELOCITY] = ct * w0 - st * w1
+        state[S_COM_VELOCITY + 1] = st * w0 + ct * w1
+    elif state[S_COM_HAS_LAST] > 0.0 and time > state[S_COM_LAST_TIME]:
+        dt = time - state[S_COM_LAST_TIME]
+        blend = dt / (params[P_COM_TIME_CONSTANT] + dt)
+        for i, value in ((0, p0), (1, p1), (2, p2)):
+            raw = (value - state[S_COM_LAST_POSITION + i]) / dt
+            velocity = state[S_COM_VELOCITY + i]
+            state[S_COM_VELOCITY + i] = velocity + blend * (raw - velocity)
+    state[S_COM_HAS_LAST] = 1.0
+    state[S_COM_LAST_TIME] = time
+    state[S_COM_LAST_POSITION], state[S_COM_LAST_POSITION + 1], state[S_COM_LAST_POSITION + 2] = p0, p1, p2
+    state[S_COM_LAST_STANCE] = stance
+    state[S_COM_HEADING] = yaw
+    # HlipPlacement.offset: the law against the gait's COM, moved by the fading landing shift.
+    positions = table_view(floats, ints, T_PLACE_POSITION)[stance]
+    velocities = table_view(floats, ints, T_PLACE_VELOCITY)[stance]
+    samples = positions.shape[0]
+    x = min(max(phase, 0.0), 1.0) * (samples - 1)
+    k = min(int(x), samples - 2)
+    w = x - k
+    ramp = params[P_PLACE_RAMP]
+    weight = 1.0 - _smoothstep(phase / ramp)
+    ramp_x = phase / ramp
+    rate = 0.0 if not 0.0 < ramp_x < 1.0 else -6.0 * ramp_x * (1.0 - ramp_x) / ramp
+    rate = rate / durations[stance]
+    gain, deadband = params[P_PLACE_GAIN], params[P_PLACE_DEADBAND]
+    position_now = (p0, p1)
+    for axis in range(2):
+        reference_position = (1 - w) * positions[k, axis] + w * positions[k + 1, axis]
+        reference_velocity = (1 - w) * velocities[k, axis] + w * velocities[k + 1, axis]
+        reference_position = reference_position + weight * state[S_PLACE_SHIFT + axis]
+        reference_velocity = reference_velocity + rate * state[S_PLACE_SHIFT + axis]
+        error = (position_now[axis] - reference_position) + params[P_PLACE_VELOCITY_GAIN] * (
+            state[S_COM_VELOCITY + axis] - reference_velocity
+        )
+        if deadband > 0.0:
+            sign = 1.0 if error > 0.0 else (-1.0 if error < 0.0 else error)
+            error = sign * max(abs(error) - deadband, 0.0)
+        limit = params[P_PLACE_MAX_ALONG + axis]
+        state[S_PLACE_OFFSET + axis] = _clip(gain * error, -limit, limit)
+    # _place_swing_foot: the poses at the gait's posture, before the targets move.
+    pose_stance = place[PLACE_POSE : 2 * PLACE_POSE]
+    pose_swing = place[2 * PLACE_POSE : 3 * PLACE_POSE]
+    swing_weight = _smoothstep(phase / ramp)
+    converged = True
+    if swing_weight > 0.0:
+        legs = _leg_tables(floats, ints)
+        _leg_pose(legs, ints, stance, qd, pose_stance)
+        _leg_pose(legs, ints, swing, qd, pose_swing)
+        r_stance = pose_stance[0:9].reshape((3, 3))
+        r_swing = pose_swing[0:9].reshape((3, 3))
+        vectors = place[PLACE_VECTORS : PLACE_VECTORS + 20]
+        shift, target, up, target_up, step_in = (
+            vectors[0:3],
+            vectors[3:6],
+            vectors[6:9],
+            vectors[9:11],
+            vectors[11:14],
+        )
+        m_walk = place[PLACE_MATRIX : PLACE_MATRIX + 9].reshape((3, 3))
+        _matmul3(r_stance, table_view(floats, ints, T_WALK_IN_SOLE)[stance], m_walk)
+        step_in[0] = swing_weight * state[S_PLACE_OFFSET]
+        step_in[1] = swing_weight * state[S_PLACE_OFFSET + 1]
+        step_in[2] = 0.0
+        _matvec3(m_walk, step_in, shift)
+        for i in range(3):
+            up[i] = r_stance[i, 2]
+            target[i] = pose_swing[9 + i] + shift[i]
+        for i in range(2):
+            target_up[i] = (r_swing[0, i] * up[0] + r_swing[1, i] * up[1]) + r_swing[2, i] * up[2]
+        # SwingLegIK.solve from the last solution's offset.
+        joints = place[PLACE_JOINTS : PLACE_JOINTS + n]
+        for j in range(n):
+            joints[j] = qd[j]
+        ik = ints[I_LEG_IK + 5 * swing : I_LEG_IK + 5 * swing + 5]
+        for j in range(5):
+            joints[ik[j]] = qd[ik[j]] + state[S_PLACE_SWING + j]
+        system = place[PLACE_SYSTEM : PLACE_SYSTEM + 70]
+        residual, jacobian = system[0:5], system[5:30].reshape((5, 5))
+        a, step = system[30:55].reshape((5, 5)), system[55:60]
+        pose = place[0:PLACE_POSE]
+        _leg_residual(legs, ints, swing, joints, target, up, target_up, pose, residual, jacobian)
+        tolerance = params[P_LEG_IK_TOLERANCE]
+        iterations = 0
+        while _max_abs(residual) > tolerance and iterations < params[P_LEG_IK_MAX_ITERATIONS]:
+            if not solve_linear(jacobian, residual, a, step):
+                break
+            for j in range(5):
+                joints[ik[j]] = joints[ik[j]] - step[j]
+            iterations += 1
+            _leg_residual(legs, ints, swing, joints, target, up, target_up, pose, residual, jacobian)
+        error = _max_abs(residual)
+        ranges = table_view(floats, ints, T_LEG_RANGE)[swing]
+        inside = True
+        for j in range(5):
+            value = joints[ik[j]]
+            if not (value >= ranges[j, 0] and value <= ranges[j, 1]):
+                inside = False
+        converged = error <= tolerance and inside
+        for j in range(5):
+            value = _clip(joints[ik[j]], ranges[j, 0], ranges[j, 1])
+            state[S_PLACE_SWING + j] = value - qd[ik[j]]
+            joints[ik[j]] = value
+    else:
+        for j in range(5):
+            state[S_PLACE_SWING + j] = 0.0
+    # The targets: the stance leg's fading landing offset, the swing leg's IK solution.
+    stance_ik = ints[I_LEG_IK + 5 * stance : I_LEG_IK + 5 * stance + 5]
+    for j in range(5):
+        qd[stance_ik[j]] = qd[stance_ik[j]] + weight * state[S_PLACE_STANCE + j]
+    if swing_weight > 0.0:
+        joints = place[PLACE_JOINTS : PLACE_JOINTS + n]
+        swing_ik = ints[I_LEG_IK + 5 * swing : I_LEG_IK + 5 * swing + 5]
+        for j in range(5):
+            qd[swing_ik[j]] = joints[swing_ik[j]]
+    return converged
 
 
 @njit
@@ -669,6 +1079,8 @@ def controller_tick(
         for cell in range(4):
             if excluded[cell] == 0.0:
                 swing_force += buffer[cells_swing + 3 * cell + 2]
+    placement = params[P_PLACEMENT] > 0.0
+    trim = params[P_TRIM] > 0.0
     if (not check and state[S_IMPACT_OFF] > 0.0) or phase < params[P_IMPACT_MIN_PHASE]:
         impact = False
     elif phase >= params[P_IMPACT_MAX_PHASE]:
@@ -685,6 +1097,29 @@ def controller_tick(
         phase = 0.0
         state[S_IK + 2 * swing] = q[ankle_index[swing, 0]]
         state[S_IK + 2 * swing + 1] = q[ankle_index[swing, 1]]
+        if placement:
+            # The leg that landed keeps its placement offset and fades it out.
+            for j in range(5):
+                state[S_PLACE_STANCE + j] = state[S_PLACE_SWING + j]
+                state[S_PLACE_SWING + j] = 0.0
+        if trim:
+            # PostureTrim.end_step.
+            count = state[S_TRIM_COUNT]
+            if count > 0.0:
+                error0, error1 = state[S_TRIM_SUM] / count, state[S_TRIM_SUM + 1] / count
+                if state[S_TRIM_HAS_LAST] > 0.0:
+                    mean0 = 0.5 * (error0 + state[S_TRIM_LAST])
+                    mean1 = 0.5 * (error1 + state[S_TRIM_LAST + 1])
+                else:
+                    mean0, mean1 = error0, error1
+                state[S_TRIM_LAST], state[S_TRIM_LAST + 1] = error0, error1
+                state[S_TRIM_HAS_LAST] = 1.0
+                gain, height, limit = params[P_TRIM_GAIN], params[P_TRIM_HEIGHT], params[P_TRIM_LIMIT]
+                state[S_TRIM_PITCH] = min(max(state[S_TRIM_PITCH] + gain * mean0 / height, -limit), limit)
+                state[S_TRIM_ROLL] = min(max(state[S_TRIM_ROLL] - gain * mean1 / height, -limit), limit)
+            state[S_TRIM_SUM] = 0.0
+            state[S_TRIM_SUM + 1] = 0.0
+            state[S_TRIM_COUNT] = 0.0
         if params[P_HEADING] > 0.0:
             # HeadingLoop.end_step.
             state[S_HEADING_HELD] = state[S_HEADING_COMMAND]
@@ -737,19 +1172,56 @@ def controller_tick(
         for k in range(n):
             if swing_mask[k] > 0.0:
                 qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
-    if params[P_PHASE_LOCK] > 0.0:
-        if not check and state[S_IMPACT_OFF] > 0.0:
+    place = lock_work[15 * ints[I_BODY_COUNT] + n + LOCK_SCRATCH :]
+    if placement and impact:
+        _landing_shift(floats, ints, params, state, stance, qd, lock_work, place)
+    safe = not check and state[S_IMPACT_OFF] > 0.0
+    lock = params[P_PHASE_LOCK] > 0.0
+    yaw = 0.0
+    com_offset = _com_offset_slot(lock_work, ints[I_BODY_COUNT], n)
+    if placement or (lock and not safe):
+        # One estimate for both: the reference's phase lock and placement compute the same.
+        yaw = _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, lock_work)
+    if lock:
+        if safe:
             # The safe state (PhaseLock.hold): only the clock's time moves.
             state[S_LOCK_HAS_LAST] = 1.0
             state[S_LOCK_LAST_TIME] = time
         else:
             rate, lock_shift = _phase_lock(
-                buffer, offsets, floats, ints, params, state, q, qd, stance, phase, duration, time, lock_work
+                floats, ints, params, state, stance, phase, duration, time, com_offset, yaw
             )
             state[S_STEP_START] -= lock_shift
             for k in range(n):
                 vd[k] = vd[k] * rate
+    placement_converged = True
+    if placement:
+        placement_converged = _foot_placement(
+            floats, ints, params, state, stance, phase, time, qd, durations, com_offset, yaw, place
+        )
+    # The posture trim (PostureTrim.update) and the pelvis target it leans.
+    if trim and time - state[S_SWITCH_TIME] >= params[P_BLEND_TIME]:
+        cells = offsets[OFF_CELLS_LEFT + stance]
+        n0, n1, n2, n3 = buffer[cells + 2], buffer[cells + 5], buffer[cells + 8], buffer[cells + 11]
+        total = ((n0 + n1) + n2) + n3
+        if total >= params[P_TRIM_MIN_FORCE]:
+            at = table_view(floats, ints, T_TRIM_CELLS)[stance]
+            x = ((n0 * at[0, 0] + n1 * at[1, 0]) + n2 * at[2, 0]) + n3 * at[3, 0]
+            y = ((n0 * at[0, 1] + n1 * at[1, 1]) + n2 * at[2, 1]) + n3 * at[3, 1]
+            trim_tau = table_view(floats, ints, T_TRIM_TAU)[0, 0]
+            trim_cop = table_view(floats, ints, T_TRIM_COP)[0]
+            x_nominal = interp_increasing(phase, trim_tau, trim_cop[0])
+            y_nominal = interp_increasing(phase, trim_tau, trim_cop[1])
+            if stance == 0:  # a left stance mirrors y
+                y_nominal = -y_nominal
+            state[S_TRIM_SUM] += x_nominal - x / total
+            state[S_TRIM_SUM + 1] += y_nominal - y / total
+            state[S_TRIM_COUNT] += 1.0
     rpy_d0, rate_d0, up0 = 2 * n, 2 * n + 3, 2 * n + 6
+    target_roll, target_pitch = work[rpy_d0], work[rpy_d0 + 1]
+    if trim:
+        target_roll = target_roll + state[S_TRIM_ROLL]
+        target_pitch = target_pitch + state[S_TRIM_PITCH]
     base = 2 * n + 8
     rpy, omega = work[base : base + 3], work[base + 3 : base + 6]
     result, residual = work[base + 6 : base + 10], work[base + 10 : base + 16]
@@ -780,8 +1252,8 @@ def controller_tick(
         hip_range = table_view(floats, ints, T_HIP_RANGE)
         error_roll = error_pitch = 0.0
         if hip_roll or hip_pitch:
-            error_roll = _remainder_tau(work[rpy_d0] - rpy[0])
-            error_pitch = _remainder_tau(work[rpy_d0 + 1] - rpy[1])
+            error_roll = _remainder_tau(target_roll - rpy[0])
+            error_pitch = _remainder_tau(target_pitch - rpy[1])
         weight_stance = min(max(phase, 0.0), 1.0)
         leg_roll = shift * (weight_stance if state[S_STEPS] == 0.0 else 1.0)
         for side in range(2):
@@ -890,8 +1362,8 @@ def controller_tick(
                         np.dot(body, axis_henke[side], axis_a)
                         # pelvis_loop_correction
                         yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
-                        e0 = work[rpy_d0] - rpy[0]
-                        e1 = work[rpy_d0 + 1] - rpy[1]
+                        e0 = target_roll - rpy[0]
+                        e1 = target_pitch - rpy[1]
                         r0, r1 = work[rate_d0], work[rate_d0 + 1]
                         err0 = yaw_c * e0 - yaw_s * e1
                         err1 = yaw_s * e0 + yaw_c * e1
@@ -977,7 +1449,7 @@ def controller_tick(
         torques[k] = min(max(value, -torque_limit[k]), torque_limit[k])
     status[ST_PHASE] = phase
     status[ST_IMPACT] = 1.0 if impact else 0.0
-    status[ST_CONVERGED] = 1.0 if converged else 0.0
+    status[ST_CONVERGED] = 1.0 if converged and placement_converged else 0.0
     status[ST_ITERATIONS] = iterations
     status[ST_SATURATED] = 1.0 if saturated else 0.0
     status[ST_RPY] = work[rpy_d0]

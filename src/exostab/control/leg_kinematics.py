@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import skew
+from exostab.control.com_estimator import apply3, times3
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.side import Side
 
@@ -86,16 +87,18 @@ class LegKinematics:
         position = np.zeros(3)
         axes = np.empty((len(self._chain), 3))
         origins = np.empty((len(self._chain), 3))
+        # Products in com_estimator's fixed order (times3/apply3), not BLAS: the same floats on
+        # every CPU, and the compiled kernel (exostab.control.kernel) does them as plain loops.
         for k, (offset, fixed, axis, axis_skew, axis_skew_squared, index) in enumerate(self._chain):
-            position = position + rotation @ offset
-            rotation = rotation @ fixed
-            axes[k] = rotation @ axis
+            position = position + apply3(rotation, offset)
+            rotation = times3(rotation, fixed)
+            axes[k] = apply3(rotation, axis)
             origins[k] = position
             angle = float(joint_positions[index])
-            rotation = rotation @ (
-                np.eye(3) + np.sin(angle) * axis_skew + (1.0 - np.cos(angle)) * axis_skew_squared
+            rotation = times3(
+                rotation, np.eye(3) + np.sin(angle) * axis_skew + (1.0 - np.cos(angle)) * axis_skew_squared
             )
-        return LegPose(position + rotation @ self.sole_in_foot, rotation, axes, origins)
+        return LegPose(position + apply3(rotation, self.sole_in_foot), rotation, axes, origins)
 
 
 @dataclass(frozen=True)
@@ -145,12 +148,16 @@ class SwingLegIK:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(residual (5,), Jacobian (5, 5)) at ``joint_positions`` (see the module docstring)."""
         pose = self.kinematics.pose(joint_positions)
-        up_in_foot = pose.rotation_foot.T @ up_in_pelvis
+        rotation_t = pose.rotation_foot.T
+        up_in_foot = apply3(rotation_t, up_in_pelvis)
         residual = np.concatenate((pose.sole - target_sole, up_in_foot[:2] - target_up))
         axes = pose.axes[self._columns]
         position_rows = np.cross(axes, pose.sole - pose.origins[self._columns]).T
-        # d(Rᵀ u)/dq_j = −Rᵀ [a_j]× u = Rᵀ (u × a_j).
-        tilt_rows = (pose.rotation_foot.T @ np.cross(up_in_pelvis, axes).T)[:2]
+        # d(Rᵀ u)/dq_j = −Rᵀ [a_j]× u = Rᵀ (u × a_j), each column in apply3's order.
+        crosses = np.cross(up_in_pelvis, axes)
+        tilt_rows = (rotation_t[:2, 0:1] * crosses[:, 0] + rotation_t[:2, 1:2] * crosses[:, 1]) + rotation_t[
+            :2, 2:3
+        ] * crosses[:, 2]
         return residual, np.vstack((position_rows, tilt_rows))
 
     def solve(
@@ -172,9 +179,8 @@ class SwingLegIK:
         residual, jacobian = self.residual(q, target_sole, up_in_pelvis, target_up)
         iterations = 0
         while np.abs(residual).max() > self.tolerance and iterations < self.max_iterations:
-            try:
-                step = np.linalg.solve(jacobian, residual)
-            except np.linalg.LinAlgError:
+            step = solve_linear(jacobian, residual)
+            if step is None:
                 break
             q[self.indices] -= step
             iterations += 1
@@ -183,3 +189,33 @@ class SwingLegIK:
         inside = bool(np.all((q[self.indices] >= self.lower) & (q[self.indices] <= self.upper)))
         q[self.indices] = np.clip(q[self.indices], self.lower, self.upper)
         return LegIKResult(q, error <= self.tolerance and inside, iterations, error)
+
+
+def solve_linear(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """x with ``matrix @ x = rhs`` for a small square system, by Gaussian elimination with
+    partial pivoting (the first largest pivot) in a fixed order of operations; None when a
+    pivot is exactly zero (singular).
+
+    Instead of ``np.linalg.solve``: LAPACK's rounding depends on the build and CPU, and the
+    compiled kernel (exostab.control.kernel) runs the same eliminations as plain loops, so the
+    two agree to the bit."""
+    a = np.array(matrix, dtype=float)
+    x = np.array(rhs, dtype=float)
+    n = x.size
+    for k in range(n):
+        pivot = k + int(np.argmax(np.abs(a[k:, k])))
+        if a[pivot, k] == 0.0:
+            return None
+        if pivot != k:
+            a[[k, pivot]] = a[[pivot, k]]
+            x[[k, pivot]] = x[[pivot, k]]
+        for i in range(k + 1, n):
+            factor = a[i, k] / a[k, k]
+            a[i, k + 1 :] -= factor * a[k, k + 1 :]
+            x[i] -= factor * x[k]
+    for i in range(n - 1, -1, -1):
+        total = x[i]
+        for j in range(i + 1, n):
+            total -= a[i, j] * x[j]
+        x[i] = total / a[i, i]
+    return x

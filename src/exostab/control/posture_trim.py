@@ -100,12 +100,22 @@ class PostureTrim:
     def update(self, stance: str, phase: float, corner_forces: np.ndarray, cells: LoadCellArray) -> None:
         """Add one tick's COP error: ``corner_forces`` (4, 3) [N] of the stance foot's ``cells``
         in its sole frame."""
-        measured = cells.center_of_pressure(corner_forces, self.min_normal_force)
-        if not np.isfinite(measured[0]):
+        normal = corner_forces[:, 2]
+        total = ((normal[0] + normal[1]) + normal[2]) + normal[3]
+        if not total >= self.min_normal_force:
             return
+        # LoadCellArray.center_of_pressure with its sums in a fixed order (numpy's matrix
+        # product picks its own by CPU; the compiled kernel sums in this one).
+        positions = cells.position_cells_in_sole
+        x = ((normal[0] * positions[0, 0] + normal[1] * positions[1, 0]) + normal[2] * positions[2, 0]) + (
+            normal[3] * positions[3, 0]
+        )
+        y = ((normal[0] * positions[0, 1] + normal[1] * positions[1, 1]) + normal[2] * positions[2, 1]) + (
+            normal[3] * positions[3, 1]
+        )
         x_nominal, y_nominal = self.nominal.at(stance, phase)
-        self._sum[0] += x_nominal - float(measured[0])
-        self._sum[1] += y_nominal - float(measured[1])
+        self._sum[0] += x_nominal - float(x / total)
+        self._sum[1] += y_nominal - float(y / total)
         self._count += 1
 
     def end_step(self) -> None:
