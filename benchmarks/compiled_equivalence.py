@@ -1,9 +1,11 @@
 """The compiled controller against the reference beyond the tests: other gaits, users, profiles.
 
-Run: python benchmarks/compiled_equivalence.py [--steps N] [--seed S] [--json]
+Run: python benchmarks/compiled_equivalence.py [--steps N] [--seed S] [--hips H1;H2;...] [--json]
 For the shipped gait and every held-out gait in results/gaits/*.json (built by
 ``python benchmarks/build_gaits.py``; missing ones are reported), for the ideal and hardware
-profiles, with and without the hip regulator: the same walk with ``WalkSettings(compiled=True)``
+profiles, with each ``--hips`` selection (default ``off;on``: without and with the hip
+regulator; ``all`` stands for every hip component at once, the foot placement and the posture
+trim included): the same walk with ``WalkSettings(compiled=True)``
 and ``compiled=False`` (equal iff the torque and qpos logs are bit-equal), and the reference
 walk's readings replayed through both controllers (max |Δτ| [N·m]). Also a patient-sized plant
 (50 kg / 1.60 m) walking the shipped gait. A configuration both controllers refuse (e.g. a gait
@@ -34,6 +36,9 @@ GAITS_DIR = Path(__file__).resolve().parent.parent / "results" / "gaits"
 HELD_OUT = ("two_domain", "frost_like", "fast", "long_step", "slow", "narrow", "short_step")
 
 
+ALL_HIPS = "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading"
+
+
 def compare(description, gait, config, profile: str, seed: int, steps: int, plant=None) -> dict:
     walks = [
         simulate_walk(
@@ -62,6 +67,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3)
     parser.add_argument("--seed", type=int, default=4)
+    parser.add_argument(
+        "--hips",
+        default="off;on",
+        help="';'-separated --hips selections to compare (all: every hip component at once)",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     description = load_description()
@@ -77,14 +87,14 @@ def main() -> None:
     for name, path, patient in cases:
         plant = patient_description(patient) if patient is not None else None
         for profile in ("ideal", "hardware"):
-            for hips in ("off", "on"):
+            for hips in args.hips.split(";"):
                 row = {"gait": name, "profile": profile, "hips": hips}
                 try:
                     gait = load_gait(path, description.joint_names)
                     row |= compare(
                         description,
                         gait,
-                        ControllerConfig.from_components("on", hips),
+                        ControllerConfig.from_components("on", ALL_HIPS if hips == "all" else hips),
                         profile,
                         args.seed,
                         args.steps,
