@@ -246,16 +246,18 @@ LOCK_SCRATCH = 60
 """Floats of the phase lock's scratch ``lock_work`` beyond its bodies' poses and COMs (15 per body) and
 the n joints: five 3×3 matrices and five 3-vectors."""
 # ``lock_work`` holds PLACE_SCRATCH floats after the phase lock's for the foot placement
-# (n <= MAX_PLACE_JOINTS).
+# (n <= MAX_PLACE_JOINTS), viewed once per tick (a reshape costs ≈ 80 ms of the first call's
+# compile per call site): four slots of three 3×3 matrices (a leg pose's rotation and two of
+# its scratch; the fourth: the walking-axes product), three leg poses' vectors (the sole, a
+# scratch vector, then the chain's axes and origins, MAX_LEG each), the IK's Jacobian and its
+# elimination copy, 30 floats of vectors, two joint vectors.
 MAX_PLACE_JOINTS = 64
-# The foot placement's slots in its scratch: a leg pose (rotation, sole, the chain's axes and
-# origins, 21 of scratch) ×3, vectors, a 3×3, the IK's system (residual, Jacobian, the
-# elimination's copy, the step), two joint vectors.
-PLACE_POSE = 12 + 6 * MAX_LEG + 21
-PLACE_VECTORS = 3 * PLACE_POSE
-PLACE_MATRIX = PLACE_VECTORS + 20
-PLACE_SYSTEM = PLACE_MATRIX + 9
-PLACE_JOINTS = PLACE_SYSTEM + 60
+POSE_VECTORS = 2 + 2 * MAX_LEG
+PLACE_MATS = 0
+PLACE_POSES = PLACE_MATS + 4 * 27
+PLACE_SYSTEM = PLACE_POSES + 3 * POSE_VECTORS * 3
+PLACE_VECTORS = PLACE_SYSTEM + 50
+PLACE_JOINTS = PLACE_VECTORS + 30
 PLACE_JOINTS2 = PLACE_JOINTS + MAX_PLACE_JOINTS
 PLACE_SCRATCH = PLACE_JOINTS2 + MAX_PLACE_JOINTS
 COP_SINGULAR = 1e-12
@@ -614,26 +616,16 @@ def _com_in_pelvis(floats, ints, params, rotations, positions, coms, com):
 
 
 @njit
-def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, lock_work):
+def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body):
     """ComEstimator._position_and_heading (axes "stance_heading") on the measured joints with
     the swing leg's at the gait's posture ``qd`` (it does not chase its own leg): writes the COM
-    − stance sole offset in world axes into ``lock_work``'s ``offset`` slot and returns the
-    stance sole's yaw less its toe-out [rad]."""
+    − stance sole offset in world axes into ``body``'s offset vector and returns the stance
+    sole's yaw less its toe-out [rad]. ``body``: the views of :func:`_body_views`."""
     n = q.size
-    nb = ints[I_BODY_COUNT]
+    rotations, positions, positions_com, joints, mats, vectors = body
     swing = 1 - stance
-    rotations = lock_work[: 9 * nb].reshape((nb, 3, 3))
-    positions = lock_work[9 * nb : 12 * nb].reshape((nb, 3))
-    positions_com = lock_work[12 * nb : 15 * nb].reshape((nb, 3))
-    joints = lock_work[15 * nb : 15 * nb + n]
-    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
-    m_parent, m_axis = rest[0:9].reshape((3, 3)), rest[9:18].reshape((3, 3))
-    m_imu, m_pelvis, m_sole = (
-        rest[18:27].reshape((3, 3)),
-        rest[27:36].reshape((3, 3)),
-        rest[36:45].reshape((3, 3)),
-    )
-    v_tmp, com, offset_in_pelvis, offset = rest[45:48], rest[48:51], rest[51:54], rest[54:57]
+    m_parent, m_axis, m_imu, m_pelvis, m_sole = mats[0], mats[1], mats[2], mats[3], mats[4]
+    v_tmp, com, offset_in_pelvis, offset = vectors[0], vectors[1], vectors[2], vectors[3]
     leg_mask = table_view(floats, ints, T_LEG_MASK)[0, swing]
     for k in range(n):
         joints[k] = qd[k] if leg_mask[k] > 0.0 else q[k]
@@ -652,10 +644,19 @@ def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, lock_
 
 
 @njit
-def _com_offset_slot(lock_work, nb, n):
-    """The ``offset`` (3,) that :func:`_com_over_stance` writes."""
-    start = 15 * nb + n + 54
-    return lock_work[start : start + 3]
+def _body_views(lock_work, nb, n):
+    """The COM estimate's views on ``lock_work``: every body's rotation (nb, 3, 3), position and
+    COM (nb, 3), a joint vector (n,), five 3×3 matrices and four 3-vectors (the last: the COM
+    offset that :func:`_com_over_stance` writes)."""
+    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
+    return (
+        lock_work[: 9 * nb].reshape((nb, 3, 3)),
+        lock_work[9 * nb : 12 * nb].reshape((nb, 3)),
+        lock_work[12 * nb : 15 * nb].reshape((nb, 3)),
+        lock_work[15 * nb : 15 * nb + n],
+        rest[0:45].reshape((5, 3, 3)),
+        rest[45:57].reshape((4, 3)),
+    )
 
 
 @njit
@@ -716,19 +717,16 @@ def _leg_tables(floats, ints):
 
 
 @njit
-def _leg_pose(legs, ints, side, joints, pose):
-    """LegKinematics.pose of leg ``side`` at ``joints`` into ``pose``: rotation (9), sole (3),
-    then the chain's axes (3 each) and origins (3 each), and 21 floats of scratch; ``legs``:
-    :func:`_leg_tables`."""
+def _leg_pose(legs, ints, side, joints, mats, vectors):
+    """LegKinematics.pose of leg ``side`` at ``joints``: the foot's rotation into ``mats[0]``
+    (``mats[1:3]``: scratch), the sole into ``vectors[0]`` (``vectors[1]``: scratch), the
+    chain's axes into ``vectors[2 + k]`` and origins into ``vectors[2 + MAX_LEG + k]``;
+    ``legs``: :func:`_leg_tables`."""
     length = ints[I_LEG_LENGTH]
     fixed, offsets, axes, skew, skew2, soles = legs
     offsets, axes = offsets[side], axes[side]
-    rotation = pose[0:9].reshape((3, 3))
-    sole = pose[9:12]
-    axes_out = pose[12 : 12 + 3 * length].reshape((length, 3))
-    origins = pose[12 + 3 * length : 12 + 6 * length].reshape((length, 3))
-    scratch = pose[12 + 6 * length : 12 + 6 * length + 21]
-    m_fixed, m_axis, v_tmp = scratch[0:9].reshape((3, 3)), scratch[9:18].reshape((3, 3)), scratch[18:21]
+    rotation, m_fixed, m_axis = mats[0], mats[1], mats[2]
+    sole, v_tmp = vectors[0], vectors[1]
     for i in range(3):
         for j in range(3):
             rotation[i, j] = 1.0 if i == j else 0.0
@@ -738,9 +736,9 @@ def _leg_pose(legs, ints, side, joints, pose):
         for i in range(3):
             sole[i] = sole[i] + v_tmp[i]
         _matmul3(rotation, fixed[side * length + k], m_fixed)
-        _matvec3(m_fixed, axes[k], axes_out[k])
+        _matvec3(m_fixed, axes[k], vectors[2 + k])
         for i in range(3):
-            origins[k, i] = sole[i]
+            vectors[2 + MAX_LEG + k, i] = sole[i]
         link = side * length + k
         _axis_rotation(skew[link], skew2[link], joints[ints[I_LEG_JOINT + side * MAX_LEG + k]], m_axis)
         _matmul3(m_fixed, m_axis, rotation)
@@ -750,14 +748,11 @@ def _leg_pose(legs, ints, side, joints, pose):
 
 
 @njit
-def _leg_residual(legs, ints, side, joints, target, up, target_up, pose, residual, jacobian):
-    """SwingLegIK.residual: ``residual`` (5,) and ``jacobian`` (5, 5) at ``joints``."""
-    _leg_pose(legs, ints, side, joints, pose)
-    length = ints[I_LEG_LENGTH]
-    rotation = pose[0:9].reshape((3, 3))
-    sole = pose[9:12]
-    axes = pose[12 : 12 + 3 * length].reshape((length, 3))
-    origins = pose[12 + 3 * length : 12 + 6 * length].reshape((length, 3))
+def _leg_residual(legs, ints, side, joints, target, up, target_up, mats, vectors, residual, jacobian):
+    """SwingLegIK.residual: ``residual`` (5,) and ``jacobian`` (5, 5) at ``joints`` (``mats``,
+    ``vectors``: a pose's, :func:`_leg_pose`)."""
+    _leg_pose(legs, ints, side, joints, mats, vectors)
+    rotation, sole = mats[0], vectors[0]
     for i in range(3):
         residual[i] = sole[i] - target[i]
     for i in range(2):
@@ -767,8 +762,9 @@ def _leg_residual(legs, ints, side, joints, target, up, target_up, pose, residua
         ) - target_up[i]
     for j in range(5):
         c = ints[I_LEG_COLUMN + 5 * side + j]
-        a0, a1, a2 = axes[c, 0], axes[c, 1], axes[c, 2]
-        d0, d1, d2 = sole[0] - origins[c, 0], sole[1] - origins[c, 1], sole[2] - origins[c, 2]
+        axis, origin = vectors[2 + c], vectors[2 + MAX_LEG + c]
+        a0, a1, a2 = axis[0], axis[1], axis[2]
+        d0, d1, d2 = sole[0] - origin[0], sole[1] - origin[1], sole[2] - origin[2]
         jacobian[0, j] = a1 * d2 - a2 * d1
         jacobian[1, j] = a2 * d0 - a0 * d2
         jacobian[2, j] = a0 * d1 - a1 * d0
@@ -829,31 +825,24 @@ def solve_linear(matrix, rhs, a, x):
 
 
 @njit
-def _com_in_stance_sole(floats, ints, params, stance, joints, lock_work, place, out):
+def _com_in_stance_sole(floats, ints, params, stance, joints, body, legs, mats, vectors, out):
     """ComReference.com_in_stance_sole: the COM − ``stance`` sole [m] in walking axes at
-    ``joints``, into ``out``."""
-    n = joints.size
-    nb = ints[I_BODY_COUNT]
-    rotations = lock_work[: 9 * nb].reshape((nb, 3, 3))
-    positions = lock_work[9 * nb : 12 * nb].reshape((nb, 3))
-    positions_com = lock_work[12 * nb : 15 * nb].reshape((nb, 3))
-    rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
-    m_parent, m_axis = rest[0:9].reshape((3, 3)), rest[9:18].reshape((3, 3))
-    v_tmp, com, in_sole = rest[45:48], rest[48:51], rest[51:54]
-    _body_poses(joints, floats, ints, rotations, positions, m_parent, m_axis, v_tmp)
+    ``joints``, into ``out`` (``body``: :func:`_body_views`; ``mats``, ``vectors``: a pose's)."""
+    rotations, positions, positions_com, _, body_mats, body_vectors = body
+    v_tmp, com, in_sole = body_vectors[0], body_vectors[1], body_vectors[2]
+    _body_poses(joints, floats, ints, rotations, positions, body_mats[0], body_mats[1], v_tmp)
     _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
-    pose = place[0:PLACE_POSE]
-    _leg_pose(_leg_tables(floats, ints), ints, stance, joints, pose)
-    rotation = pose[0:9].reshape((3, 3))
+    _leg_pose(legs, ints, stance, joints, mats, vectors)
+    rotation, sole = mats[0], vectors[0]
     for i in range(3):
-        v_tmp[i] = com[i] - pose[9 + i]
+        v_tmp[i] = com[i] - sole[i]
     for i in range(3):
         in_sole[i] = (rotation[0, i] * v_tmp[0] + rotation[1, i] * v_tmp[1]) + rotation[2, i] * v_tmp[2]
     _matvec3(table_view(floats, ints, T_SOLE_IN_WALK)[stance], in_sole, out)
 
 
 @njit
-def _landing_shift(floats, ints, params, state, stance, qd, lock_work, place):
+def _landing_shift(floats, ints, params, state, stance, qd, body, place, mats, poses):
     """At an impact: HlipPlacement.landing_shift of the new ``stance`` leg landed with its IK
     offset, from the gait's posture at τ = 0 (``qd``), into ``state``."""
     n = qd.size
@@ -865,17 +854,32 @@ def _landing_shift(floats, ints, params, state, stance, qd, lock_work, place):
         landed[index] = landed[index] + state[S_PLACE_STANCE + j]
     shifted = place[PLACE_VECTORS : PLACE_VECTORS + 3]
     nominal = place[PLACE_VECTORS + 3 : PLACE_VECTORS + 6]
-    _com_in_stance_sole(floats, ints, params, stance, landed, lock_work, place, shifted)
-    _com_in_stance_sole(floats, ints, params, stance, qd, lock_work, place, nominal)
+    legs = _leg_tables(floats, ints)
+    _com_in_stance_sole(floats, ints, params, stance, landed, body, legs, mats[0], poses[0], shifted)
+    _com_in_stance_sole(floats, ints, params, stance, qd, body, legs, mats[0], poses[0], nominal)
     for i in range(3):
         state[S_PLACE_SHIFT + i] = shifted[i] - nominal[i]
 
 
 @njit
-def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durations, offset, yaw, place):
+def _place_views(place):
+    """The foot placement's views on its scratch ``place``: (4, 3, 3, 3) matrices, (3,
+    POSE_VECTORS, 3) pose vectors, the IK's (2, 5, 5) system (see PLACE_SCRATCH)."""
+    return (
+        place[PLACE_MATS:PLACE_POSES].reshape((4, 3, 3, 3)),
+        place[PLACE_POSES:PLACE_SYSTEM].reshape((3, POSE_VECTORS, 3)),
+        place[PLACE_SYSTEM:PLACE_VECTORS].reshape((2, 5, 5)),
+    )
+
+
+@njit
+def _foot_placement(
+    floats, ints, params, state, stance, phase, time, qd, durations, offset, yaw, place, mats, poses, system
+):
     """ComEstimator.update ("difference"), HlipPlacement.offset and the controller's
     ``_place_swing_foot`` on the joint targets ``qd`` (in place); ``offset`` and ``yaw``: from
-    :func:`_com_over_stance`. Returns whether the swing-leg IK converged."""
+    :func:`_com_over_stance`; ``mats``, ``poses``, ``system``: the views of
+    :func:`_place_views`. Returns whether the swing-leg IK converged."""
     n = qd.size
     swing = 1 - stance
     # ComEstimator: the position in the stance heading axes, the filtered difference velocity.
@@ -928,17 +932,14 @@ def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durati
         limit = params[P_PLACE_MAX_ALONG + axis]
         state[S_PLACE_OFFSET + axis] = _clip(gain * error, -limit, limit)
     # _place_swing_foot: the poses at the gait's posture, before the targets move.
-    pose_stance = place[PLACE_POSE : 2 * PLACE_POSE]
-    pose_swing = place[2 * PLACE_POSE : 3 * PLACE_POSE]
     swing_weight = _smoothstep(phase / ramp)
     converged = True
     if swing_weight > 0.0:
         legs = _leg_tables(floats, ints)
-        _leg_pose(legs, ints, stance, qd, pose_stance)
-        _leg_pose(legs, ints, swing, qd, pose_swing)
-        r_stance = pose_stance[0:9].reshape((3, 3))
-        r_swing = pose_swing[0:9].reshape((3, 3))
-        vectors = place[PLACE_VECTORS : PLACE_VECTORS + 20]
+        _leg_pose(legs, ints, stance, qd, mats[1], poses[1])
+        _leg_pose(legs, ints, swing, qd, mats[2], poses[2])
+        r_stance, r_swing, swing_sole = mats[1, 0], mats[2, 0], poses[2, 0]
+        vectors = place[PLACE_VECTORS : PLACE_VECTORS + 30]
         shift, target, up, target_up, step_in = (
             vectors[0:3],
             vectors[3:6],
@@ -946,7 +947,7 @@ def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durati
             vectors[9:11],
             vectors[11:14],
         )
-        m_walk = place[PLACE_MATRIX : PLACE_MATRIX + 9].reshape((3, 3))
+        m_walk = mats[3, 0]
         _matmul3(r_stance, table_view(floats, ints, T_WALK_IN_SOLE)[stance], m_walk)
         step_in[0] = swing_weight * state[S_PLACE_OFFSET]
         step_in[1] = swing_weight * state[S_PLACE_OFFSET + 1]
@@ -954,7 +955,7 @@ def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durati
         _matvec3(m_walk, step_in, shift)
         for i in range(3):
             up[i] = r_stance[i, 2]
-            target[i] = pose_swing[9 + i] + shift[i]
+            target[i] = swing_sole[i] + shift[i]
         for i in range(2):
             target_up[i] = (r_swing[0, i] * up[0] + r_swing[1, i] * up[1]) + r_swing[2, i] * up[2]
         # SwingLegIK.solve from the last solution's offset.
@@ -964,11 +965,8 @@ def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durati
         ik = ints[I_LEG_IK + 5 * swing : I_LEG_IK + 5 * swing + 5]
         for j in range(5):
             joints[ik[j]] = qd[ik[j]] + state[S_PLACE_SWING + j]
-        system = place[PLACE_SYSTEM : PLACE_SYSTEM + 70]
-        residual, jacobian = system[0:5], system[5:30].reshape((5, 5))
-        a, step = system[30:55].reshape((5, 5)), system[55:60]
-        pose = place[0:PLACE_POSE]
-        _leg_residual(legs, ints, swing, joints, target, up, target_up, pose, residual, jacobian)
+        residual, step, jacobian, a = vectors[14:19], vectors[19:24], system[0], system[1]
+        _leg_residual(legs, ints, swing, joints, target, up, target_up, mats[0], poses[0], residual, jacobian)
         tolerance = params[P_LEG_IK_TOLERANCE]
         iterations = 0
         while _max_abs(residual) > tolerance and iterations < params[P_LEG_IK_MAX_ITERATIONS]:
@@ -977,7 +975,9 @@ def _foot_placement(floats, ints, params, state, stance, phase, time, qd, durati
             for j in range(5):
                 joints[ik[j]] = joints[ik[j]] - step[j]
             iterations += 1
-            _leg_residual(legs, ints, swing, joints, target, up, target_up, pose, residual, jacobian)
+            _leg_residual(
+                legs, ints, swing, joints, target, up, target_up, mats[0], poses[0], residual, jacobian
+            )
         error = _max_abs(residual)
         ranges = table_view(floats, ints, T_LEG_RANGE)[swing]
         inside = True
@@ -1172,16 +1172,20 @@ def controller_tick(
         for k in range(n):
             if swing_mask[k] > 0.0:
                 qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
-    place = lock_work[15 * ints[I_BODY_COUNT] + n + LOCK_SCRATCH :]
-    if placement and impact:
-        _landing_shift(floats, ints, params, state, stance, qd, lock_work, place)
     safe = not check and state[S_IMPACT_OFF] > 0.0
     lock = params[P_PHASE_LOCK] > 0.0
     yaw = 0.0
-    com_offset = _com_offset_slot(lock_work, ints[I_BODY_COUNT], n)
-    if placement or (lock and not safe):
-        # One estimate for both: the reference's phase lock and placement compute the same.
-        yaw = _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, lock_work)
+    if placement or lock:
+        body = _body_views(lock_work, ints[I_BODY_COUNT], n)
+        com_offset = body[5][3]
+        if placement:
+            place = lock_work[15 * ints[I_BODY_COUNT] + n + LOCK_SCRATCH :]
+            place_mats, place_poses, place_system = _place_views(place)
+            if impact:
+                _landing_shift(floats, ints, params, state, stance, qd, body, place, place_mats, place_poses)
+        if placement or not safe:
+            # One estimate for both: the reference's phase lock and placement compute the same.
+            yaw = _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
     if lock:
         if safe:
             # The safe state (PhaseLock.hold): only the clock's time moves.
@@ -1197,7 +1201,21 @@ def controller_tick(
     placement_converged = True
     if placement:
         placement_converged = _foot_placement(
-            floats, ints, params, state, stance, phase, time, qd, durations, com_offset, yaw, place
+            floats,
+            ints,
+            params,
+            state,
+            stance,
+            phase,
+            time,
+            qd,
+            durations,
+            com_offset,
+            yaw,
+            place,
+            place_mats,
+            place_poses,
+            place_system,
         )
     # The posture trim (PostureTrim.update) and the pelvis target it leans.
     if trim and time - state[S_SWITCH_TIME] >= params[P_BLEND_TIME]:
