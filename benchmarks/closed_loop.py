@@ -207,7 +207,8 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
     controller.tick(replay_reading)
     c = controller
     args = (replay, c._offsets, c._floats, c._ints, c._state, c._work, c._matrices)
-    args += (c.torques, c.requested, c._status, True, True, 0.001, c._last.buffer, c._lock_work)
+    args += (c.torques, c.requested, c._status, True, True, 0.001, c._last.buffer)
+    args += (c._lock_work, c._place_work)
     pieces = {
         "sensor read (in place)": lambda: sensors.read(model, data, plant, reader, out=reading),
         "controller tick (wrapper + kernel; incl. 1 buffer copy)": wrapper_tick,

@@ -44,10 +44,18 @@ CONFIGS = {
         "on",
         "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading",
     ),
+    "every hip component but the placement": (
+        "on",
+        "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,phase_lock,heading",
+    ),
 }
+# The kernel is compiled without the foot placement's code for a controller without it (its own
+# specialisation compiles on first use, ≈ 25 s in a fresh clone): the fast run leaves it to the
+# slow run.
+WITH_PLACEMENT = tuple(label for label, (_, hips) in CONFIGS.items() if "foot_placement" in hips)
 
 
-FAST_ROWS = (("hardware", "ankle on"), ("hardware", "every hip component"))
+FAST_ROWS = (("hardware", "ankle on"), ("hardware", "every hip component but the placement"))
 
 
 def _model():
@@ -79,9 +87,9 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
 @pytest.mark.parametrize(
     ("profile", "label"),
     [
-        # Fast: the paper's controller, and with every hip component at once, on the hardware
-        # walk (impacts, blends, flex, noise); every (profile, configuration) pair in the slow
-        # run.
+        # Fast: the paper's controller, and with every hip component but the placement at once,
+        # on the hardware walk (impacts, blends, flex, noise); every (profile, configuration)
+        # pair in the slow run.
         (profile, label)
         if (profile, label) in FAST_ROWS
         else pytest.param(profile, label, marks=pytest.mark.slow)
@@ -210,15 +218,28 @@ def _pair(label: str) -> tuple[AnkleCompensationController, CompiledController]:
     return reference, CompiledController(gait, description, config)
 
 
-@settings(max_examples=25, deadline=None)
-@given(readings=_readings(), label=st.sampled_from(list(CONFIGS)))
-def test_random_readings_give_the_reference_torques(readings, label):
+def _random_readings_give_the_reference_torques(readings, label):
     reference, compiled = _pair(label)
     reference.reset(readings[0].time - 0.5)
     compiled.reset(readings[0].time - 0.5)
     worst, mismatches = _compare(reference, compiled, readings)
     assert worst <= 1e-9
     assert mismatches == 0
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    readings=_readings(), label=st.sampled_from([label for label in CONFIGS if label not in WITH_PLACEMENT])
+)
+def test_random_readings_give_the_reference_torques(readings, label):
+    _random_readings_give_the_reference_torques(readings, label)
+
+
+@pytest.mark.slow
+@settings(max_examples=15, deadline=None)
+@given(readings=_readings(), label=st.sampled_from(WITH_PLACEMENT))
+def test_random_readings_with_the_foot_placement_give_the_reference_torques(readings, label):
+    _random_readings_give_the_reference_torques(readings, label)
 
 
 @pytest.mark.parametrize(

@@ -247,7 +247,9 @@ class CompiledController:
             self._ints[kernel.I_LEG_COLUMN + 5 * k : kernel.I_LEG_COLUMN + 5 * k + 5] = legs.ik_columns[k]
         if n > kernel.MAX_PLACE_JOINTS:
             raise ConfigError(f"controller: the kernel holds at most {kernel.MAX_PLACE_JOINTS} joints")
-        self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH + kernel.PLACE_SCRATCH)
+        self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH)
+        # None without the placement: the kernel is then compiled without its code.
+        self._place_work = np.zeros(kernel.PLACE_SCRATCH) if placement is not None else None
         self._ints[kernel.I_ANKLE_INDEX : kernel.I_ANKLE_INDEX + 4] = [
             index for g in geometry for index in (g.index_sagittal, g.index_henke)
         ]
@@ -334,6 +336,7 @@ class CompiledController:
             dt,
             self._last.buffer,
             self._lock_work,
+            self._place_work,
         )
 
     def tick(self, reading: SensorReading, dt: float | None = None) -> None:

@@ -245,8 +245,8 @@ below :data:`WORK_POWERS`)."""
 LOCK_SCRATCH = 60
 """Floats of the phase lock's scratch ``lock_work`` beyond its bodies' poses and COMs (15 per body) and
 the n joints: five 3×3 matrices and five 3-vectors."""
-# ``lock_work`` holds PLACE_SCRATCH floats after the phase lock's for the foot placement
-# (n <= MAX_PLACE_JOINTS), viewed once per tick (a reshape costs ≈ 80 ms of the first call's
+# The foot placement's scratch ``place_work`` (PLACE_SCRATCH floats; n <= MAX_PLACE_JOINTS),
+# viewed once per tick (a reshape costs ≈ 80 ms of the first call's
 # compile per call site): four slots of three 3×3 matrices (a leg pose's rotation and two of
 # its scratch; the fourth: the walking-axes product), three leg poses' vectors (the sole, a
 # scratch vector, then the chain's axes and origins, MAX_LEG each), the IK's Jacobian and its
@@ -1030,6 +1030,7 @@ def controller_tick(
     dt,
     last,
     lock_work,
+    place_work,
 ):
     """One tick; returns :data:`TICK_OK`, or :data:`TICK_NEEDS_SLOW_PATH` (nothing changed)
     when ``check`` is true and the reading fails the fault check's fast path (``has_last``:
@@ -1041,7 +1042,10 @@ def controller_tick(
     and matrices (4, 3, 3): scratch; torques (n,), requested (n,: before the final guard and
     clip) and status (:data:`N_STATUS`,): out; last:
     receives a copy of ``buffer`` when it passes the check (the last valid reading);
-    lock_work: the phase lock's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats).
+    lock_work: the COM estimate's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats);
+    place_work: the foot placement's (:data:`PLACE_SCRATCH` floats), or None when it is off:
+    numba then compiles this function without the placement's code (≈ 7 s less of the first
+    call for a controller without it; the placement's specialisation compiles on its first use).
     Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
     same rounding); where it uses com_estimator's fixed-order ``times3``/``apply3`` (the phase
     lock's forward kinematics), plain loops in that order; elsewhere the scalar operations are
@@ -1178,11 +1182,10 @@ def controller_tick(
     if placement or lock:
         body = _body_views(lock_work, ints[I_BODY_COUNT], n)
         com_offset = body[5][3]
-        if placement:
-            place = lock_work[15 * ints[I_BODY_COUNT] + n + LOCK_SCRATCH :]
-            place_mats, place_poses, place_system = _place_views(place)
-            if impact:
-                _landing_shift(floats, ints, params, state, stance, qd, body, place, place_mats, place_poses)
+        # ``place_work is not None``: pruned at compile time when it is None (the placement off).
+        if place_work is not None and placement and impact:
+            place_mats, place_poses, place_system = _place_views(place_work)
+            _landing_shift(floats, ints, params, state, stance, qd, body, place_work, place_mats, place_poses)
         if placement or not safe:
             # One estimate for both: the reference's phase lock and placement compute the same.
             yaw = _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
@@ -1199,7 +1202,8 @@ def controller_tick(
             for k in range(n):
                 vd[k] = vd[k] * rate
     placement_converged = True
-    if placement:
+    if place_work is not None and placement:
+        place_mats, place_poses, place_system = _place_views(place_work)
         placement_converged = _foot_placement(
             floats,
             ints,
@@ -1212,7 +1216,7 @@ def controller_tick(
             durations,
             com_offset,
             yaw,
-            place,
+            place_work,
             place_mats,
             place_poses,
             place_system,
