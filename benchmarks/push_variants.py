@@ -3,15 +3,19 @@ half-fall impulse per direction and variant.
 
     python benchmarks/push_variants.py [--pushes 8] [--push-seed 1] [--max-peak 300]
         [--directions left,right,forward,backward] [--profile ideal] [--steps 10]
-        [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--json]
+        [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--resamples 1000] [--json]
+    python benchmarks/push_variants.py --from-json RUN.json [--resamples 1000] [--json]
 
 The pushes are those of ``exostab experiment lateral-push``
 (:func:`exostab.experiments.lateral_push.plan_pushes`: 0.2 s half-sines, peak uniform in
 [0, ``--max-peak``] N, start uniform in [2, 6] s), the same for every variant; a walk survives when it walks
 ``--steps`` steps. Variants are written as in ``benchmarks/hip_stabilization.py``; the default
 compares the ankle controller, the hip regulator, and every hip component. Prints each
-direction's outcomes per variant (impulse in N·s, ``+`` walked on, ``x`` fell) and the half-fall
-impulse; the last line is one JSON object (``--json``).
+direction's outcomes per variant (impulse in N·s, ``+`` walked on, ``x`` fell), the half-fall
+impulse with its 95 % bootstrap interval over the pushes, and its ratio to the first variant's
+with the interval of the paired ratio
+(:func:`exostab.experiments.lateral_push.half_fall_intervals`); the last line is one JSON
+object (``--json``), which ``--from-json`` summarises again without walking.
 
 The half-fall impulse cannot exceed the largest impulse tried (a 0.2 s half-sine of peak F
 carries 0.4·F/π N·s: 38 N·s at the default 300 N), so a ratio against the ankle controller's
@@ -29,7 +33,14 @@ import sys
 
 from hip_stabilization import DEFAULT_VARIANTS, parse_variant
 
-from exostab.experiments.lateral_push import DIRECTIONS, PushTrial, half_fall_impulse, plan_pushes, push_trial
+from exostab.experiments.lateral_push import (
+    DIRECTIONS,
+    PushTrial,
+    half_fall_impulse,
+    half_fall_intervals,
+    plan_pushes,
+    push_trial,
+)
 
 
 def _walk(arguments: tuple) -> PushTrial:
@@ -51,8 +62,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
+    parser.add_argument("--from-json", help="summarise the JSON line of an earlier run instead of walking")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.resamples < 1:
+        parser.error(f"--resamples: expected at least 1, got {args.resamples}")
+    if args.from_json:
+        return summarise(*load_run(args.from_json, parser), args.resamples, args.json)
     if not args.max_peak > 0:
         parser.error(f"--max-peak: expected a positive force [N], got {args.max_peak}")
     if args.pushes < 1:
@@ -71,41 +88,90 @@ def main(argv: list[str] | None = None) -> int:
             trials.append(trial)
             print(f"\r{len(trials)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
+    header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
+    header |= {"max_peak": args.max_peak, "steps": args.steps}
+    names = [parse_variant(variant)[0] for variant in variants]
+    return summarise(header, directions, names, trials, args.resamples, args.json)
+
+
+def load_run(
+    path: str, parser: argparse.ArgumentParser
+) -> tuple[dict, list[str], list[str], list[PushTrial]]:
+    """(header, directions, variant names, trials) of an earlier run's JSON line."""
+    try:
+        with open(path, encoding="utf-8") as stream:
+            lines = [line for line in stream if line.startswith("{")]
+        run = json.loads(lines[-1])
+        header = {key: run[key] for key in ("profile", "pushes", "push_seed", "max_peak")}
+        header["steps"] = run.get("steps", 10)
+        directions, names, trials = [], [], []
+        for row in run["rows"]:
+            direction, name = str(row["direction"]), str(row["variant"])
+            directions += [direction] if direction not in directions else []
+            names += [name] if name not in names else []
+            for trial in row["trials"]:
+                impulse, start, fell = float(trial["impulse"]), float(trial["start"]), bool(trial["fell"])
+                trials.append(PushTrial(direction, name, impulse, start, -1, fell))
+    except (OSError, IndexError, KeyError, TypeError, ValueError) as error:
+        parser.error(
+            f"--from-json: expected the JSON line of a push_variants.py --json run in {path} ({error})"
+        )
+    return header, directions, names, trials
+
+
+def summarise(
+    header: dict,
+    directions: list[str],
+    names: list[str],
+    trials: list[PushTrial],
+    resamples: int,
+    as_json: bool,
+) -> int:
+    """Print the table (and the JSON line) of a run's trials."""
     rows = []
     print(
-        f"profile {args.profile}, {args.pushes} pushes per direction (push seed {args.push_seed}, "
-        f"peak up to {args.max_peak:.0f} N), {args.steps} steps"
+        f"profile {header['profile']}, {header['pushes']} pushes per direction (push seed "
+        f"{header['push_seed']}, peak up to {header['max_peak']:.0f} N), {header['steps']} steps; "
+        f"95 % intervals over {resamples} resamples of the pushes, ratios to {names[0]}"
     )
     for direction in directions:
-        for variant in variants:
-            name = parse_variant(variant)[0]
-            group = sorted(
+        groups = {
+            name: sorted(
                 (t for t in trials if t.direction == direction and t.variant == name), key=lambda t: t.impulse
             )
+            for name in names
+        }
+        # The same pushes, in the same order, for every variant (their plan is shared).
+        order = {name: sorted(group, key=lambda t: (t.start, t.impulse)) for name, group in groups.items()}
+        intervals = half_fall_intervals(order, names[0], resamples)
+        base = half_fall_impulse(groups[names[0]])
+        for name, group in groups.items():
             half = half_fall_impulse(group)
+            interval = intervals[name]
             outcomes = " ".join(f"{t.impulse:.0f}{'x' if t.fell else '+'}" for t in group)
-            print(f"{direction:<9} {name:<24} half-fall {half:>6.1f} N·s   {outcomes}")
+            print(
+                f"{direction:<9} {name:<24} half-fall {half:>6.1f} N·s "
+                f"({interval.impulse[0]:.1f}–{interval.impulse[1]:.1f})  ratio {half / base:>5.2f} "
+                f"({interval.ratio[0]:.2f}–{interval.ratio[1]:.2f})   {outcomes}"
+            )
             rows.append(
                 {
                     "direction": direction,
                     "variant": name,
                     "half_fall_impulse": half if math.isfinite(half) else None,
+                    "interval": [_finite(v) for v in interval.impulse],
+                    "ratio": half / base if math.isfinite(half / base) else None,
+                    "ratio_interval": [_finite(v) for v in interval.ratio],
                     "trials": [{"impulse": t.impulse, "start": t.start, "fell": t.fell} for t in group],
                 }
             )
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "profile": args.profile,
-                    "pushes": args.pushes,
-                    "push_seed": args.push_seed,
-                    "max_peak": args.max_peak,
-                    "rows": rows,
-                }
-            )
-        )
+    if as_json:
+        print(json.dumps({**header, "resamples": resamples, "rows": rows}))
     return 0
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 if __name__ == "__main__":

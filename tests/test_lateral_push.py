@@ -10,6 +10,7 @@ from exostab.experiments.lateral_push import (
     DIRECTIONS,
     PushTrial,
     half_fall_impulse,
+    half_fall_intervals,
     plan_pushes,
     run_push_trials,
     summarize_trials,
@@ -26,6 +27,21 @@ def test_half_fall_impulse():
     assert half_fall_impulse([_trial(1, False), _trial(2, True), _trial(3, False), _trial(4, True)]) == 1.5
     assert math.isinf(half_fall_impulse([_trial(1, False), _trial(5, False)]))
     assert half_fall_impulse([_trial(0.5, True)]) == 0.5
+
+
+def test_half_fall_intervals_bracket_the_estimate_and_pair_the_variants():
+    pushes = [float(k) for k in range(1, 25)]
+    ankle = [_trial(impulse, impulse > 10.0) for impulse in pushes]
+    # Survives up to 20 N·s on the same pushes; one survival above its threshold (noise).
+    hips = [_trial(impulse, impulse > 20.0 and impulse != 22.0) for impulse in pushes]
+    intervals = half_fall_intervals({"ankle": ankle, "hips": hips}, "ankle", resamples=300)
+    assert intervals["ankle"].ratio == (1.0, 1.0)
+    low, high = intervals["hips"].impulse
+    assert low <= half_fall_impulse(hips) <= high
+    assert intervals["hips"].ratio[0] > 1.0  # every resample: the hips hold more
+    assert intervals == half_fall_intervals({"ankle": ankle, "hips": hips}, "ankle", resamples=300)
+    with pytest.raises(ValueError, match="same pushes"):
+        half_fall_intervals({"ankle": ankle, "hips": hips[:-1]}, "ankle")
 
 
 def test_pushes_are_seeded_and_point_where_named():

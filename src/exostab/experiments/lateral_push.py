@@ -149,6 +149,55 @@ def half_fall_impulse(trials: Sequence[PushTrial]) -> float:
     return 0.5 * (impulses[best - 1] + impulses[best])
 
 
+@dataclass(frozen=True)
+class HalfFallInterval:
+    """Bootstrap percentile intervals [N·s] of a variant's half-fall impulse and [-] of its
+    ratio to the reference variant's, over resamples of the pushes (paired: each resample
+    draws the same pushes for every variant). inf where a resample has no fall."""
+
+    impulse: tuple[float, float]
+    ratio: tuple[float, float]
+
+
+def half_fall_intervals(
+    trials: dict[str, Sequence[PushTrial]],
+    reference: str,
+    resamples: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> dict[str, HalfFallInterval]:
+    """Per variant, the :class:`HalfFallInterval` of its :func:`half_fall_impulse` against
+    ``reference``'s. ``trials[variant]``: the same pushes in the same order for every variant
+    (one direction). A threshold fitted to a dozen pushes moves by several N·s when one push
+    is swapped for another (pushes of equal impulse at different phases of the step differ), so
+    a ratio between variants needs an interval before it is read."""
+    counts = {len(group) for group in trials.values()}
+    if len(counts) != 1 or reference not in trials:
+        raise ValueError("trials: expected the same pushes for every variant, the reference among them")
+    count = counts.pop()
+    rng = np.random.default_rng(seed)
+    draws = {variant: [] for variant in trials}
+    for _ in range(resamples):
+        picked = rng.integers(0, count, count)
+        for variant, group in trials.items():
+            draws[variant].append(half_fall_impulse([group[k] for k in picked]))
+    low, high = (1.0 - level) / 2.0, (1.0 + level) / 2.0
+    base = np.array(draws[reference])
+    intervals = {}
+    for variant, values in draws.items():
+        values = np.array(values)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = values / base
+        ratio = ratio[~np.isnan(ratio)]  # inf / inf
+        intervals[variant] = HalfFallInterval(_percentiles(values, low, high), _percentiles(ratio, low, high))
+    return intervals
+
+
+def _percentiles(values: np.ndarray, low: float, high: float) -> tuple[float, float]:
+    # The nearest draws outward, not interpolated (an interpolation between inf and inf is nan).
+    return float(np.quantile(values, low, method="lower")), float(np.quantile(values, high, method="higher"))
+
+
 def summarize_trials(trials: Sequence[PushTrial]) -> list[dict]:
     """Per (direction, variant): trials, survival rate, half-fall impulse [N·s]."""
     rows = []
