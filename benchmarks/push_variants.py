@@ -12,8 +12,8 @@ The pushes are those of ``exostab experiment lateral-push``
 ``--steps`` steps. Variants are written as in ``benchmarks/hip_stabilization.py``; the default
 compares the ankle controller, the hip regulator, and every hip component. Prints each
 direction's outcomes per variant (impulse in N·s, ``+`` walked on, ``x`` fell), the half-fall
-impulse with its 95 % bootstrap interval over the pushes, and its ratio to the first variant's
-with the interval of the paired ratio
+impulse (the threshold; then the logistic fit's 50 % point) with its 95 % bootstrap interval
+over the pushes, and its ratio to the first variant's with the interval of the paired ratio
 (:func:`exostab.experiments.lateral_push.half_fall_intervals`); the last line is one JSON
 object (``--json``), which ``--from-json`` summarises again without walking.
 
@@ -38,6 +38,7 @@ from exostab.experiments.lateral_push import (
     PushTrial,
     half_fall_impulse,
     half_fall_intervals,
+    half_fall_logistic,
     plan_pushes,
     push_trial,
 )
@@ -132,7 +133,9 @@ def summarise(
     print(
         f"profile {header['profile']}, {header['pushes']} pushes per direction (push seed "
         f"{header['push_seed']}, peak up to {header['max_peak']:.0f} N), {header['steps']} steps; "
-        f"95 % intervals over {resamples} resamples of the pushes, ratios to {names[0]}"
+        f"95 % intervals over {resamples} resamples of the pushes, ratios to {names[0]}\n"
+        f"{'direction':<9} {'variant':<20} {'threshold [N·s] (interval) ×ratio (interval)':<45} "
+        f"{'logistic 50 % [N·s] (interval) ×ratio (interval)':<45} outcomes"
     )
     for direction in directions:
         groups = {
@@ -143,28 +146,29 @@ def summarise(
         }
         # The same pushes, in the same order, for every variant (their plan is shared).
         order = {name: sorted(group, key=lambda t: (t.start, t.impulse)) for name, group in groups.items()}
-        intervals = half_fall_intervals(order, names[0], resamples)
-        base = half_fall_impulse(groups[names[0]])
-        for name, group in groups.items():
-            half = half_fall_impulse(group)
-            interval = intervals[name]
-            outcomes = " ".join(f"{t.impulse:.0f}{'x' if t.fell else '+'}" for t in group)
-            print(
-                f"{direction:<9} {name:<24} half-fall {half:>6.1f} N·s "
-                f"({interval.impulse[0]:.1f}–{interval.impulse[1]:.1f})  ratio {half / base:>5.2f} "
-                f"({interval.ratio[0]:.2f}–{interval.ratio[1]:.2f})   {outcomes}"
-            )
-            rows.append(
-                {
-                    "direction": direction,
-                    "variant": name,
-                    "half_fall_impulse": half if math.isfinite(half) else None,
-                    "interval": [_finite(v) for v in interval.impulse],
-                    "ratio": half / base if math.isfinite(half / base) else None,
-                    "ratio_interval": [_finite(v) for v in interval.ratio],
-                    "trials": [{"impulse": t.impulse, "start": t.start, "fell": t.fell} for t in group],
+        row = {name: {"direction": direction, "variant": name} for name in names}
+        text = {name: "" for name in names}
+        for key, estimator in (("half_fall_impulse", half_fall_impulse), ("logistic", half_fall_logistic)):
+            intervals = half_fall_intervals(order, names[0], resamples, estimator=estimator)
+            base = estimator(groups[names[0]])
+            for name, group in groups.items():
+                half, interval = estimator(group), intervals[name]
+                ratio = half / base
+                text[name] += (
+                    f"{half:>6.1f} ({interval.impulse[0]:.1f}–{interval.impulse[1]:.1f}) ×{ratio:.2f} "
+                    f"({interval.ratio[0]:.2f}–{interval.ratio[1]:.2f})  "
+                )
+                row[name] |= {
+                    key: _finite(half),
+                    f"{key}_interval": [_finite(v) for v in interval.impulse],
+                    f"{key}_ratio": _finite(ratio),
+                    f"{key}_ratio_interval": [_finite(v) for v in interval.ratio],
                 }
-            )
+        for name, group in groups.items():
+            outcomes = " ".join(f"{t.impulse:.0f}{'x' if t.fell else '+'}" for t in group)
+            print(f"{direction:<9} {name:<20} {text[name]} {outcomes}")
+            trials_out = [{"impulse": t.impulse, "start": t.start, "fell": t.fell} for t in group]
+            rows.append(row[name] | {"trials": trials_out})
     if as_json:
         print(json.dumps({**header, "resamples": resamples, "rows": rows}))
     return 0

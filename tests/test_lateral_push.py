@@ -11,6 +11,7 @@ from exostab.experiments.lateral_push import (
     PushTrial,
     half_fall_impulse,
     half_fall_intervals,
+    half_fall_logistic,
     plan_pushes,
     run_push_trials,
     summarize_trials,
@@ -42,6 +43,17 @@ def test_half_fall_intervals_bracket_the_estimate_and_pair_the_variants():
     assert intervals == half_fall_intervals({"ankle": ankle, "hips": hips}, "ankle", resamples=300)
     with pytest.raises(ValueError, match="same pushes"):
         half_fall_intervals({"ankle": ankle, "hips": hips[:-1]}, "ankle")
+
+
+def test_logistic_half_fall_is_the_boundary_of_separable_outcomes_and_smooth_otherwise():
+    separable = [_trial(float(k), k > 10) for k in range(1, 21)]
+    assert 10.0 < half_fall_logistic(separable) < 11.0
+    # One survival above the boundary moves the 50 % point up a little, not to the next gap.
+    noisy = [_trial(float(k), k > 10 and k != 13) for k in range(1, 21)]
+    assert half_fall_logistic(separable) < half_fall_logistic(noisy) < 13.0
+    assert math.isinf(half_fall_logistic([_trial(1, False), _trial(5, False)]))
+    assert math.isinf(half_fall_logistic([_trial(1, True), _trial(5, False)]))  # falls likelier below
+    assert half_fall_logistic([_trial(2, True), _trial(5, True)]) == 2.0
 
 
 def test_pushes_are_seeded_and_point_where_named():

@@ -149,6 +149,40 @@ def half_fall_impulse(trials: Sequence[PushTrial]) -> float:
     return 0.5 * (impulses[best - 1] + impulses[best])
 
 
+def half_fall_logistic(trials: Sequence[PushTrial], ridge: float = 1e-3) -> float:
+    """The impulse [N·s] at which the fitted probability of a fall is one half: a logistic
+    regression of the outcome on the impulse, P(fall) = 1 / (1 + exp(−(a + b·J))), by Newton's
+    method on the log-likelihood with a small ridge on (a, b) in standardised units (so that
+    separable outcomes, every fall above every survival, give the boundary instead of an
+    infinite slope). inf when no push topples the robot or the fit's slope is not positive (no
+    impulse makes falls likelier); the smallest impulse when every push does.
+
+    Unlike :func:`half_fall_impulse` (a threshold), every push moves the estimate a little, so
+    one push swapped for another moves it less; both estimate the issue's "impulse at which half
+    of the walks fall"."""
+    impulses = np.array([t.impulse for t in trials], dtype=float)
+    fell = np.array([t.fell for t in trials], dtype=float)
+    if not fell.any():
+        return math.inf
+    if fell.all():
+        return float(impulses.min())
+    mean, scale = impulses.mean(), impulses.std() or 1.0
+    x = np.column_stack((np.ones_like(impulses), (impulses - mean) / scale))
+    theta = np.zeros(2)
+    for _ in range(100):
+        p = 1.0 / (1.0 + np.exp(-(x @ theta)))
+        gradient = x.T @ (fell - p) - ridge * theta
+        hessian = (x.T * (p * (1.0 - p))) @ x + ridge * np.eye(2)
+        step = np.linalg.solve(hessian, gradient)
+        theta = theta + step
+        if np.abs(step).max() < 1e-10:
+            break
+    a, b = theta
+    if not b > 0.0:
+        return math.inf
+    return float(mean - a / b * scale)
+
+
 @dataclass(frozen=True)
 class HalfFallInterval:
     """Bootstrap percentile intervals [N·s] of a variant's half-fall impulse and [-] of its
@@ -165,12 +199,14 @@ def half_fall_intervals(
     resamples: int = 1000,
     level: float = 0.95,
     seed: int = 0,
+    estimator: Callable[[Sequence[PushTrial]], float] = half_fall_impulse,
 ) -> dict[str, HalfFallInterval]:
-    """Per variant, the :class:`HalfFallInterval` of its :func:`half_fall_impulse` against
-    ``reference``'s. ``trials[variant]``: the same pushes in the same order for every variant
-    (one direction). A threshold fitted to a dozen pushes moves by several N·s when one push
-    is swapped for another (pushes of equal impulse at different phases of the step differ), so
-    a ratio between variants needs an interval before it is read."""
+    """Per variant, the :class:`HalfFallInterval` of its ``estimator`` (:func:`half_fall_impulse`
+    or :func:`half_fall_logistic`) against ``reference``'s. ``trials[variant]``: the same pushes
+    in the same order for every variant (one direction). A threshold fitted to a dozen pushes
+    moves by several N·s when one push is swapped for another (pushes of equal impulse at
+    different phases of the step differ), so a ratio between variants needs an interval before
+    it is read."""
     counts = {len(group) for group in trials.values()}
     if len(counts) != 1 or reference not in trials:
         raise ValueError("trials: expected the same pushes for every variant, the reference among them")
@@ -180,7 +216,7 @@ def half_fall_intervals(
     for _ in range(resamples):
         picked = rng.integers(0, count, count)
         for variant, group in trials.items():
-            draws[variant].append(half_fall_impulse([group[k] for k in picked]))
+            draws[variant].append(estimator([group[k] for k in picked]))
     low, high = (1.0 - level) / 2.0, (1.0 + level) / 2.0
     base = np.array(draws[reference])
     intervals = {}
