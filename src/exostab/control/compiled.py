@@ -245,8 +245,10 @@ class CompiledController:
             self._ints[start : start + legs.length] = legs.chain_joints[k]
             self._ints[kernel.I_LEG_IK + 5 * k : kernel.I_LEG_IK + 5 * k + 5] = legs.ik_joints[k]
             self._ints[kernel.I_LEG_COLUMN + 5 * k : kernel.I_LEG_COLUMN + 5 * k + 5] = legs.ik_columns[k]
-        if n > kernel.MAX_PLACE_JOINTS:
-            raise ConfigError(f"controller: the kernel holds at most {kernel.MAX_PLACE_JOINTS} joints")
+        if placement is not None and n > kernel.MAX_PLACE_JOINTS:
+            raise ConfigError(
+                f"controller: the kernel's foot placement holds at most {kernel.MAX_PLACE_JOINTS} joints"
+            )
         self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH)
         # None without the placement: the kernel is then compiled without its code.
         self._place_work = np.zeros(kernel.PLACE_SCRATCH) if placement is not None else None
