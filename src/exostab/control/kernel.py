@@ -2,7 +2,7 @@
 
 :func:`controller_tick` is :meth:`exostab.control.controller.AnkleCompensationController.step`
 line for line, with the gait's polynomials, the ankle geometry, the COP windows and the hip
-regulator's rates as precomputed tables (:class:`exostab.control.compiled.KernelTables`) and
+regulator's rates as precomputed tables (packed by :class:`exostab.control.compiled.CompiledController`) and
 the reading as the flat buffer of a :class:`~exostab.control.sensors.SensorLayout`. The
 readable controller stays the reference: tests replay recorded walks through both and require
 equal torques to 1e-9 N·m. What the kernel leaves to Python: a reading that fails the
