@@ -72,3 +72,17 @@ def test_a_tiny_run_walks_both_variants_on_the_same_push():
     assert trials[0].impulse == trials[1].impulse and not any(t.fell for t in trials)
     rows = summarize_trials(trials)
     assert [r["survival"] for r in rows] == [1.0, 1.0]
+
+
+@pytest.mark.slow  # 16 pushed 6-step walks, half of them with the compiled foot placement
+def test_the_experiment_reports_the_logistic_ratio_with_its_interval(tmp_path):
+    from exostab.experiments.catalog import ExperimentContext, lateral_push
+    from exostab.model.description import load_description
+
+    outcome = lateral_push(ExperimentContext(load_description(), tmp_path, quick=True, workers=2))
+    intervals = outcome.metrics["logistic_ratio_intervals"]
+    assert set(intervals) == set(DIRECTIONS) == set(outcome.metrics["logistic_ratios"])
+    for direction, (low, high) in intervals.items():
+        ratio = outcome.metrics["logistic_ratios"][direction]
+        assert low <= high and (math.isinf(ratio) or low <= ratio <= high or ratio == 1.0), direction
+    assert "logistic 50 % point" in outcome.result

@@ -658,6 +658,8 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
     and the foot placement, what the experiment is about; ``--hips`` narrows it)."""
     from exostab.experiments.lateral_push import (
         ALL_HIPS,
+        half_fall_intervals,
+        half_fall_logistic,
         run_push_trials,
         summarize_trials,
         write_push_figure,
@@ -678,13 +680,28 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
     half = {(r["direction"], r["variant"]): r["half_fall_impulse"] for r in rows}
     directions = sorted({r["direction"] for r in rows})
 
-    def ratio(direction: str) -> float:
-        ankle, hips = half[(direction, "ankle only")], half[(direction, "ankle + hips")]
+    def ratio(ankle: float, hips: float) -> float:
         if math.isinf(ankle):
             return 1.0 if math.isinf(hips) else 0.0
         return math.inf if math.isinf(hips) else hips / ankle
 
-    ratios = {direction: ratio(direction) for direction in directions}
+    ratios = {d: ratio(half[(d, "ankle only")], half[(d, "ankle + hips")]) for d in directions}
+    # The logistic fit's 50 % point and the paired bootstrap interval of its ratio: a threshold
+    # over a dozen pushes moves by several N·s when one push is swapped for another.
+    logistic, logistic_interval = {}, {}
+    for direction in directions:
+        groups = {
+            variant: sorted(
+                (t for t in trials if t.direction == direction and t.variant == variant),
+                key=lambda t: (t.start, t.impulse),
+            )
+            for variant in ("ankle only", "ankle + hips")
+        }
+        logistic[direction] = ratio(
+            half_fall_logistic(groups["ankle only"]), half_fall_logistic(groups["ankle + hips"])
+        )
+        interval = half_fall_intervals(groups, "ankle only", estimator=half_fall_logistic)["ankle + hips"]
+        logistic_interval[direction] = interval.ratio
     # Rule (issue 11's target): the half-fall impulse with the hips at least twice the ankle-only
     # one in every direction; partly if it is at least as large in every direction.
     if all(r >= 2.0 for r in ratios.values()):
@@ -708,11 +725,21 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
             f"{count} pushes per direction (0–300 N, 0.2 s, at 2–6 s), {steps} steps, ideal profile: "
             "half-fall impulse with hips / ankle-only: "
             + ", ".join(f"{d} {ratios[d]:.2f}×" for d in directions)
+            + "; logistic 50 % point, with hips / ankle-only (95 % interval over the pushes): "
+            + ", ".join(
+                f"{d} {logistic[d]:.2f}× ({logistic_interval[d][0]:.2f}–{logistic_interval[d][1]:.2f})"
+                for d in directions
+            )
         ),
         verdict=verdict,
         verdict_rule="matches if the hips double the half-fall impulse in every direction; partly if they "
         "never lower it",
-        metrics={"rows": rows, "ratios": ratios},
+        metrics={
+            "rows": rows,
+            "ratios": ratios,
+            "logistic_ratios": logistic,
+            "logistic_ratio_intervals": {d: list(v) for d, v in logistic_interval.items()},
+        },
         figures=(str(figure),),
         lines=tuple(lines),
         command="exostab experiment lateral-push" + (" --quick" if context.quick else "") + f" --hips {hips}",

@@ -187,7 +187,8 @@ def half_fall_logistic(trials: Sequence[PushTrial], ridge: float = 1e-3) -> floa
 class HalfFallInterval:
     """Bootstrap percentile intervals [N·s] of a variant's half-fall impulse and [-] of its
     ratio to the reference variant's, over resamples of the pushes (paired: each resample
-    draws the same pushes for every variant). inf where a resample has no fall."""
+    draws the same pushes for every variant). inf where a resample has no fall (a ratio of 1
+    where neither variant falls in it)."""
 
     impulse: tuple[float, float]
     ratio: tuple[float, float]
@@ -224,7 +225,7 @@ def half_fall_intervals(
         values = np.array(values)
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = values / base
-        ratio = ratio[~np.isnan(ratio)]  # inf / inf
+        ratio[np.isnan(ratio)] = 1.0  # inf / inf: neither variant fell in that resample
         intervals[variant] = HalfFallInterval(_percentiles(values, low, high), _percentiles(ratio, low, high))
     return intervals
 
