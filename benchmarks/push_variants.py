@@ -144,12 +144,10 @@ def summarise(
             )
             for name in names
         }
-        # The same pushes, in the same order, for every variant (their plan is shared).
-        order = {name: sorted(group, key=lambda t: (t.start, t.impulse)) for name, group in groups.items()}
         row = {name: {"direction": direction, "variant": name} for name in names}
         text = {name: "" for name in names}
         for key, estimator in (("half_fall_impulse", half_fall_impulse), ("logistic", half_fall_logistic)):
-            intervals = half_fall_intervals(order, names[0], resamples, estimator=estimator)
+            intervals = half_fall_intervals(groups, names[0], resamples, estimator=estimator)
             base = estimator(groups[names[0]])
             for name, group in groups.items():
                 half, interval = estimator(group), intervals[name]

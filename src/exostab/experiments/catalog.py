@@ -691,10 +691,7 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
     logistic, logistic_interval = {}, {}
     for direction in directions:
         groups = {
-            variant: sorted(
-                (t for t in trials if t.direction == direction and t.variant == variant),
-                key=lambda t: (t.start, t.impulse),
-            )
+            variant: [t for t in trials if t.direction == direction and t.variant == variant]
             for variant in ("ankle only", "ankle + hips")
         }
         logistic[direction] = ratio(

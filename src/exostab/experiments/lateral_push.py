@@ -203,15 +203,17 @@ def half_fall_intervals(
     estimator: Callable[[Sequence[PushTrial]], float] = half_fall_impulse,
 ) -> dict[str, HalfFallInterval]:
     """Per variant, the :class:`HalfFallInterval` of its ``estimator`` (:func:`half_fall_impulse`
-    or :func:`half_fall_logistic`) against ``reference``'s. ``trials[variant]``: the same pushes
-    in the same order for every variant (one direction). A threshold fitted to a dozen pushes
+    or :func:`half_fall_logistic`) against ``reference``'s. ``trials[variant]``: one direction's
+    trials, the same pushes for every variant in any order (they are paired by start and
+    impulse here). A threshold fitted to a dozen pushes
     moves by several N·s when one push is swapped for another (pushes of equal impulse at
     different phases of the step differ), so a ratio between variants needs an interval before
     it is read."""
-    counts = {len(group) for group in trials.values()}
-    if len(counts) != 1 or reference not in trials:
+    trials = {variant: sorted(group, key=lambda t: (t.start, t.impulse)) for variant, group in trials.items()}
+    pushes = {tuple((t.start, t.impulse) for t in group) for group in trials.values()}
+    if len(pushes) != 1 or reference not in trials:
         raise ValueError("trials: expected the same pushes for every variant, the reference among them")
-    count = counts.pop()
+    count = len(pushes.pop())
     rng = np.random.default_rng(seed)
     draws = {variant: [] for variant in trials}
     for _ in range(resamples):
