@@ -37,7 +37,7 @@ from exostab.control.ankle_kinematics import SwingFootIK
 from exostab.control.com_estimator import ComEstimator, apply3, times3
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
-from exostab.control.foot_placement import ComReference, HlipPlacement
+from exostab.control.foot_placement import ComReference, HlipPlacement, smoothstep
 from exostab.control.heading import HeadingLoop
 from exostab.control.hip_regulator import HipRegulator, hip_height_above_soles, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
@@ -180,11 +180,6 @@ class ControllerConfig:
     def ankle_compensation(self) -> bool:
         """Any ankle component is on."""
         return self.swing_foot_ik or self.pelvis_loop or self.cop_filter
-
-
-def _smoothstep(x: float) -> float:
-    x = min(max(x, 0.0), 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 def cop_alpha_for_gait(alpha: float | None, nominal_cop: CopEnvelope | None) -> float:
@@ -618,7 +613,7 @@ class AnkleCompensationController:
         converged, iterations, saturated = True, 0, False
         if self.config.ankle_compensation:
             blend = (
-                _smoothstep((time - self.switch_time) / self.config.blend_time)
+                smoothstep((time - self.switch_time) / self.config.blend_time)
                 if self.config.blend_time > 0
                 else 1.0
             )

@@ -1085,7 +1085,8 @@ def controller_tick(
                 swing_force += buffer[cells_swing + 3 * cell + 2]
     placement = params[P_PLACEMENT] > 0.0
     trim = params[P_TRIM] > 0.0
-    if (not check and state[S_IMPACT_OFF] > 0.0) or phase < params[P_IMPACT_MIN_PHASE]:
+    safe = not check and state[S_IMPACT_OFF] > 0.0  # the fault model's safe state
+    if safe or phase < params[P_IMPACT_MIN_PHASE]:
         impact = False
     elif phase >= params[P_IMPACT_MAX_PHASE]:
         impact = True
@@ -1176,15 +1177,15 @@ def controller_tick(
         for k in range(n):
             if swing_mask[k] > 0.0:
                 qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
-    safe = not check and state[S_IMPACT_OFF] > 0.0
     lock = params[P_PHASE_LOCK] > 0.0
     yaw = 0.0
+    if place_work is not None:
+        place_mats, place_poses, place_system = _place_views(place_work)
     if placement or lock:
         body = _body_views(lock_work, ints[I_BODY_COUNT], n)
         com_offset = body[5][3]
         # ``place_work is not None``: pruned at compile time when it is None (the placement off).
         if place_work is not None and placement and impact:
-            place_mats, place_poses, place_system = _place_views(place_work)
             _landing_shift(floats, ints, params, state, stance, qd, body, place_work, place_mats, place_poses)
         if placement or not safe:
             # One estimate for both: the reference's phase lock and placement compute the same.
@@ -1203,7 +1204,6 @@ def controller_tick(
                 vd[k] = vd[k] * rate
     placement_converged = True
     if place_work is not None and placement:
-        place_mats, place_poses, place_system = _place_views(place_work)
         placement_converged = _foot_placement(
             floats,
             ints,
