@@ -1,6 +1,6 @@
 """Closed-loop speed against a minimal peer loop on the same model, in one run.
 
-Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--json]
+Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--loop-only] [--json]
 
 - peer: a plain Python joint-PD loop on the same MuJoCo model (same options, link collisions
   on): it tracks the gait's joints (precomputed per tick), switches the stance leg every step
@@ -234,6 +234,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--gait", default="default", help="a shipped gait's name (default, paper) or a file")
+    parser.add_argument("--loop-only", action="store_true", help="only the closed-loop rows (about 30 s)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     description = load_description()
@@ -282,6 +283,10 @@ def main() -> None:
             "steps": walk.steps_walked,
         }
 
+    if args.loop_only:
+        if args.json:
+            print(json.dumps(rows))
+        return
     readings = recorded_readings(description, gait, min(args.steps, 4))
     print(f"{'controller tick':34s} p50 [µs]  p99 [µs]  p99 own [µs]  (target p99 <= 20 µs, compiled)")
     for label, hips in (

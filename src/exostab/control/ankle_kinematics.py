@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from exostab.control.fixed_order import apply3, row_times3, times3
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.side import Side
 
@@ -103,31 +104,30 @@ class AnkleKinematics:
 
     def rotation_shank_from_imu(self, rotation_imu_to_world: np.ndarray) -> np.ndarray:
         """Shank-to-world rotation from the tibia IMU's orientation."""
-        return rotation_imu_to_world @ self._imu_to_shank
+        return times3(rotation_imu_to_world, self._imu_to_shank)
 
     def rotation_foot(
         self, rotation_shank_to_world: np.ndarray, q_sagittal: float, q_henke: float
     ) -> np.ndarray:
         """Foot (Henke body) to world rotation."""
-        mount = rotation_shank_to_world @ self.geometry.rotation_mount
-        return (
-            mount
-            @ axis_rotation(self._skew_sa, self._skew_sa2, q_sagittal)
-            @ axis_rotation(self._skew_h, self._skew_h2, q_henke)
+        mount = times3(rotation_shank_to_world, self.geometry.rotation_mount)
+        return times3(
+            times3(mount, axis_rotation(self._skew_sa, self._skew_sa2, q_sagittal)),
+            axis_rotation(self._skew_h, self._skew_h2, q_henke),
         )
 
     def axes_in_world(
         self, rotation_shank_to_world: np.ndarray, q_sagittal: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """World directions of the sagittal and Henke axes (the Henke axis at any q_ha)."""
-        mount = rotation_shank_to_world @ self.geometry.rotation_mount
-        sagittal_body = mount @ axis_rotation(self._skew_sa, self._skew_sa2, q_sagittal)
-        return mount @ self.geometry.axis_sagittal, sagittal_body @ self.geometry.axis_henke
+        mount = times3(rotation_shank_to_world, self.geometry.rotation_mount)
+        sagittal_body = times3(mount, axis_rotation(self._skew_sa, self._skew_sa2, q_sagittal))
+        return apply3(mount, self.geometry.axis_sagittal), apply3(sagittal_body, self.geometry.axis_henke)
 
     def flatness_row(self, rotation_shank_to_world: np.ndarray) -> tuple[float, float, float]:
         """Third row of R_shank · R_mount: all the flatness residual needs (computed once per
         tick; the Newton iterations then run on plain floats)."""
-        row = rotation_shank_to_world[2] @ self.geometry.rotation_mount
+        row = row_times3(rotation_shank_to_world[2], self.geometry.rotation_mount)
         return float(row[0]), float(row[1]), float(row[2])
 
     def flatness_residual(

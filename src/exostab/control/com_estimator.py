@@ -36,21 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import skew
+from exostab.control.fixed_order import apply3, times3
 from exostab.model.description import ExoDescription, quat_to_matrix
-
-
-def times3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for 3 × 3 matrices, each entry summed in a fixed order, (0 + 1) + 2.
-
-    BLAS (numpy's ``@``) picks its kernel, and so its rounding, by CPU; a fixed order gives the
-    same floats on every machine and lets the compiled kernel (exostab.control.kernel) do the
-    same products with no BLAS call (one call costs ≈ 0.1 µs, the product 0.01)."""
-    return (a[:, 0:1] * b[0:1, :] + a[:, 1:2] * b[1:2, :]) + a[:, 2:3] * b[2:3, :]
-
-
-def apply3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``a @ v`` for a 3 × 3 matrix and a 3-vector, in :func:`times3`'s order."""
-    return (a[:, 0] * v[0] + a[:, 1] * v[1]) + a[:, 2] * v[2]
 
 
 @dataclass(frozen=True)

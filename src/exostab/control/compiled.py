@@ -39,6 +39,10 @@ from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
 from exostab.model.side import SIDES
 
+_NORMAL = Mode.NORMAL
+_TICK_OK = kernel.TICK_OK
+_controller_tick = kernel.controller_tick
+
 
 class CompiledController:
     """:class:`~exostab.control.controller.AnkleCompensationController` compiled (module
@@ -282,6 +286,7 @@ class CompiledController:
         self._hold_positions = np.zeros(n)
         self._frozen_phase = 0.0
         self._status = np.zeros(kernel.N_STATUS)
+        self._desired_rpy = self._status[kernel.ST_RPY : kernel.ST_RPY + 3]
         self._state = np.zeros(kernel.N_STATE)
         self._layout: SensorLayout | None = None
         self._offsets = np.zeros(7, dtype=np.int64)
@@ -317,13 +322,9 @@ class CompiledController:
         self._offsets = np.array(offsets, dtype=np.int64)
         self._layout = layout
         self._last = SensorReading.on_buffer(layout)
-        if self.monitor.last is not None:
-            # A reading of another layout: its values cannot be compared with the last one's.
-            self.monitor.reset(self.monitor.last.time)
-
-    def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
-        return kernel.controller_tick(
-            buffer,
+        # The kernel's arguments before and after (check, has_last, dt), gathered once: the
+        # fast path then looks up no attribute per argument.
+        self._head = (
             self._offsets,
             self._floats,
             self._ints,
@@ -333,13 +334,15 @@ class CompiledController:
             self.torques,
             self.requested,
             self._status,
-            check,
-            self.monitor.last is not None,
-            dt,
-            self._last.buffer,
-            self._lock_work,
-            self._place_work,
         )
+        self._tail = (self._last.buffer, self._lock_work, self._place_work)
+        if self.monitor.last is not None:
+            # A reading of another layout: its values cannot be compared with the last one's.
+            self.monitor.reset(self.monitor.last.time)
+
+    def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
+        has_last = self.monitor.last is not None
+        return kernel.controller_tick(buffer, *self._head, check, has_last, dt, *self._tail)
 
     def tick(self, reading: SensorReading, dt: float | None = None) -> None:
         """One control tick (``dt`` [s]: the control period, None: the fault model's nominal
@@ -349,11 +352,13 @@ class CompiledController:
         monitor = self.monitor
         if dt is None:
             dt = self._period
+        low, high = self._dt_range
         if (
-            monitor.mode is Mode.NORMAL
+            monitor.mode is _NORMAL
             and monitor.clock_offset == 0.0  # the kernel reads the time stamp as it is
-            and self._dt_range[0] <= dt <= self._dt_range[1]
-            and self._run(reading.buffer, True, dt) == kernel.TICK_OK
+            and low <= dt <= high
+            and _controller_tick(reading.buffer, *self._head, True, monitor.last is not None, dt, *self._tail)
+            == _TICK_OK
         ):
             # The kernel checked the reading and copied it into the monitor's last reading.
             monitor.accept(self._last)
@@ -420,8 +425,9 @@ class CompiledController:
 
     @property
     def desired_pelvis_rpy(self) -> np.ndarray:
-        """The gait's pelvis (roll, pitch, yaw) [rad] at the last tick (a view)."""
-        return self._status[kernel.ST_RPY : kernel.ST_RPY + 3]
+        """The gait's pelvis (roll, pitch, yaw) [rad] at the last tick (a view, the same array
+        at every tick)."""
+        return self._desired_rpy
 
     def status(self) -> ControlStatus:
         """The last tick's status as the reference reports it."""

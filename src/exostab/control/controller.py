@@ -34,9 +34,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from exostab.control.ankle_kinematics import SwingFootIK
-from exostab.control.com_estimator import ComEstimator, apply3, times3
+from exostab.control.com_estimator import ComEstimator
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
+from exostab.control.fixed_order import apply3, times3
 from exostab.control.foot_placement import ComReference, HlipPlacement, smoothstep
 from exostab.control.heading import HeadingLoop
 from exostab.control.hip_regulator import HipRegulator, hip_height_above_soles, parse_hip_components

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import axis_rotation, skew
+from exostab.control.fixed_order import apply2, row_times3
 from exostab.model.description import ExoDescription, Foot
 from exostab.model.side import Side
 
@@ -89,7 +90,7 @@ class CopFilter:
 
     def _rows(self, force: np.ndarray, q_henke: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # Sagittal axis seen from the foot: the Henke rotation turns the foot relative to it.
-        sagittal = axis_rotation(self._skew_h, self._skew_h2, q_henke).T @ self._axis_sagittal
+        sagittal = row_times3(self._axis_sagittal, axis_rotation(self._skew_h, self._skew_h2, q_henke))
         fx, fy, fz = force
         z = self.z_sole
         rows, offsets = [], []
@@ -105,7 +106,7 @@ class CopFilter:
     ) -> tuple[float, float]:
         """Ankle torques [N·m] that balance ``force`` [N] (foot frame) applied at ``cop`` [m]."""
         rows, offsets, _ = self._rows(force, q_henke)
-        moments = rows @ np.asarray(cop) + offsets
+        moments = apply2(rows, np.asarray(cop, dtype=float)) + offsets
         return -float(moments[0]), -float(moments[1])
 
     def filter(
@@ -145,5 +146,5 @@ class CopFilter:
             min(max(cop[0], self.x_range[0]), self.x_range[1]),
             min(max(cop[1], self.y_range[0]), self.y_range[1]),
         )
-        moments = rows @ np.asarray(clipped) + offsets
+        moments = apply2(rows, np.asarray(clipped, dtype=float)) + offsets
         return CopFilterResult(-float(moments[0]), -float(moments[1]), True, commanded, clipped)

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exostab.control.com_estimator import BodyKinematics, apply3
+from exostab.control.com_estimator import BodyKinematics
+from exostab.control.fixed_order import apply3
 from exostab.control.leg_kinematics import LegKinematics
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError

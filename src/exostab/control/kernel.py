@@ -396,7 +396,7 @@ def _fast_check(buffer, offsets, n_joints, params, floats, ints, has_last, last,
 
 @njit
 def _matmul3(a, b, out):
-    # A plain 3 × 3 product, summed (0 + 1) + 2: com_estimator.times3's order (and no BLAS call,
+    # A plain 3 × 3 product, summed (0 + 1) + 2: fixed_order.times3's order (and no BLAS call,
     # which would cost more than the product). ``out`` must not be ``a`` or ``b``.
     for i in range(3):
         for j in range(3):
@@ -405,9 +405,27 @@ def _matmul3(a, b, out):
 
 @njit
 def _matvec3(a, v, out):
-    # com_estimator.apply3's order.
+    # fixed_order.apply3's order.
     for i in range(3):
         out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
+
+
+@njit
+def _row_times3(v, a, out):
+    # fixed_order.row_times3: v @ a (= a.T @ v), the rows of a weighted by v, summed (0 + 1) + 2.
+    for j in range(3):
+        out[j] = v[0] * a[0, j] + v[1] * a[1, j] + v[2] * a[2, j]
+
+
+@njit
+def _apply_rows(a, v, out):
+    # fixed_order.apply_rows: a @ v for an (r, d) matrix, each row summed left to right from its
+    # first product (add.accumulate's order).
+    for r in range(a.shape[0]):
+        acc = a[r, 0] * v[0]
+        for k in range(1, a.shape[1]):
+            acc += a[r, k] * v[k]
+        out[r] = acc
 
 
 @njit
@@ -565,7 +583,8 @@ def _cop_filter(t_sa, t_h, force, cop, axes, rows, clipped, moments, out):
         return
     clipped[0] = min(max(x, cop[0]), cop[1])
     clipped[1] = min(max(y, cop[2]), cop[3])
-    np.dot(rows, clipped, moments)
+    for k in range(2):
+        moments[k] = rows[k, 0] * clipped[0] + rows[k, 1] * clipped[1]  # fixed_order.apply2
     out[0] = -(moments[0] + offset_sa)
     out[1] = -(moments[1] + offset_h)
     out[2] = 1.0
@@ -1046,10 +1065,10 @@ def controller_tick(
     place_work: the foot placement's (:data:`PLACE_SCRATCH` floats), or None when it is off:
     numba then compiles this function without the placement's code (≈ 7 s less of the first
     call for a controller without it; the placement's specialisation compiles on its first use).
-    Where the reference uses numpy's ``@`` this uses ``np.dot`` (the same BLAS calls, so the
-    same rounding); where it uses com_estimator's fixed-order ``times3``/``apply3`` (the phase
-    lock's forward kinematics), plain loops in that order; elsewhere the scalar operations are
-    the reference's, in its order.
+    Where the reference multiplies matrices per tick it uses :mod:`exostab.control.fixed_order`
+    (no BLAS), and this does the same sums in plain loops in that order; the one remaining
+    ``@`` (the phase lock's mass-weighted COM sum) is ``np.dot`` here (the same BLAS call, so
+    the same rounding); elsewhere the scalar operations are the reference's, in its order.
     """
     params = table_view(floats, ints, T_PARAMS)[0, 0]
     kp = table_view(floats, ints, T_KP)[0, 0]
@@ -1162,7 +1181,7 @@ def controller_tick(
     ):
         coefficients = table_view(floats, ints, table)[stance]
         out = work[out0 : out0 + rows]
-        np.dot(coefficients, powers_all[: coefficients.shape[1]], out)
+        _apply_rows(coefficients, powers_all, out)
         if scaled:
             reaching = reach and table == T_JOINT_RATES
             for r in range(rows):
@@ -1262,9 +1281,9 @@ def controller_tick(
     if pelvis_loop or hip_roll or hip_pitch or heading:
         pelvis = offsets[OFF_PELVIS]
         _quat_to_matrix(buffer, pelvis, rot_imu)
-        np.dot(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
+        _matmul3(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
         _rpy(rot, rpy, 0)
-        np.dot(rot_imu, buffer[pelvis + 4 : pelvis + 7], omega)
+        _matvec3(rot_imu, buffer[pelvis + 4 : pelvis + 7], omega)
 
     # Hip regulator (HipRegulator.correction + apply) on the joint targets, with the standing
     # calibration's leg turn (the reference's leg_roll: θ·τ during the first step, then θ).
@@ -1372,16 +1391,16 @@ def controller_tick(
                 if needs_shank and not shank_done:
                     # AnkleKinematics.rotation_shank_from_imu, once per side and tick.
                     _quat_to_matrix(buffer, offsets[OFF_IMU_LEFT + side], rot_imu)
-                    np.dot(rot_imu, imu_to_shank[side], shank)
+                    _matmul3(rot_imu, imu_to_shank[side], shank)
                     shank_done = True
                 if role_stance:
                     if pelvis_loop:
                         # AnkleKinematics.axes_in_world
-                        np.dot(shank, mount[side], rot)
+                        _matmul3(shank, mount[side], rot)
                         _axis_rotation(skew_sa[side], skew_sa2[side], q_sa, rot_imu)
-                        np.dot(rot, rot_imu, body)
-                        np.dot(rot, axis_sagittal[side], axis_s)
-                        np.dot(body, axis_henke[side], axis_a)
+                        _matmul3(rot, rot_imu, body)
+                        _matvec3(rot, axis_sagittal[side], axis_s)
+                        _matvec3(body, axis_henke[side], axis_a)
                         # pelvis_loop_correction
                         yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
                         e0 = target_roll - rpy[0]
@@ -1418,7 +1437,7 @@ def controller_tick(
                             force[axis] = acc
                         # The sagittal axis seen from the foot: R_h(q_h)ᵀ @ axis_sagittal.
                         _axis_rotation(cop_skew_h[side], cop_skew_h2[side], q_h, rot_imu)
-                        np.dot(rot_imu.T, axis_sagittal[side], cop_axes[0:3])
+                        _row_times3(axis_sagittal[side], rot_imu, cop_axes[0:3])
                         for i in range(3):
                             cop_axes[3 + i] = axis_henke[side, i]
                         _cop_filter(t_sa, t_h, force, cop[side], cop_axes, rows2, clipped, moments, cop_out)
@@ -1431,7 +1450,7 @@ def controller_tick(
                         converged_here, iterations_here = True, 0
                     else:
                         # AnkleKinematics.flatness_row, then SwingFootIK.solve.
-                        np.dot(shank[2], mount[side], row)
+                        _row_times3(shank[2], mount[side], row)
                         t0 = work[up0] if not is_stance else 0.0
                         t1 = work[up0 + 1] if not is_stance else 0.0
                         _swing_ik(

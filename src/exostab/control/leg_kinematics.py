@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import skew
-from exostab.control.com_estimator import apply3, times3
+from exostab.control.fixed_order import apply3, times3
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.side import Side
 

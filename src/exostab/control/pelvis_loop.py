@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from exostab.control.fixed_order import apply3, times3
 from exostab.control.sensors import ImuReading
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.rotations import rpy_from_rotation
@@ -37,8 +38,8 @@ class PelvisImu:
         """Pelvis (roll, pitch, yaw) [rad] and angular velocity in the world [rad/s]."""
         rotation_imu_to_world = quat_to_matrix(reading.quat)
         return (
-            rpy_from_rotation(rotation_imu_to_world @ self._rotation_imu_to_pelvis),
-            rotation_imu_to_world @ reading.gyro,
+            rpy_from_rotation(times3(rotation_imu_to_world, self._rotation_imu_to_pelvis)),
+            apply3(rotation_imu_to_world, np.asarray(reading.gyro, dtype=float)),
         )
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from exostab.control.fixed_order import apply_rows
 from exostab.control.gait_references import LegRotations, OrientationReference, orientation_reference
 from exostab.control.leg_kinematics import LegKinematics
 from exostab.errors import ConfigError
@@ -55,7 +56,7 @@ class Polynomial:
 
     def __call__(self, tau: float) -> np.ndarray:
         powers = tau ** np.arange(self.degree + 1)
-        return self.monomial @ powers
+        return apply_rows(self.monomial, powers)
 
     @classmethod
     def stack(cls, *polynomials: Polynomial) -> Polynomial:

@@ -10,9 +10,13 @@ so what they carry is the sum of the sole's contact forces: that is what is comp
 
 from __future__ import annotations
 
+import ctypes
+
 import mujoco
 import numpy as np
 
+from exostab.control.fixed_order import row_times3
+from exostab.errors import ExostabError
 from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.model.load_cells import LoadCellArray
@@ -38,11 +42,14 @@ class FootForceReader:
         )
         self._scratch = np.zeros((3, 3))
         # Views of the fixed-size site arrays of the last data read (MuJoCo builds a new array
-        # at every attribute access: ≈ 0.1–0.3 µs each, per tick). The contact and efc arrays
-        # live in the arena, at addresses and lengths that change every step: read each time.
+        # at every attribute access: ≈ 0.1–0.3 µs each, per tick), and of its contact array
+        # (:class:`ArenaContacts`; None until a state with contacts). efc_force lives in the
+        # arena after the contacts, at an address that moves with their number: read each time.
         self._data: mujoco.MjData | None = None
         self._site_xpos = np.zeros((0, 3))
         self._site_xmat = np.zeros((0, 9))
+        self._arena: ArenaContacts | None = None
+        self._ncon = 0
         self._contact_pairs = np.zeros((0, 2), dtype=np.int32)
 
     def capture(self, data: mujoco.MjData) -> None:
@@ -65,6 +72,8 @@ class FootForceReader:
         for a check of the same state that would otherwise fetch it again (e.g.
         :class:`~exostab.sim.walker.FallRule`); a view into MuJoCo's arena, so valid only until
         the next physics step."""
+        if self._arena is not None:
+            return self._arena.pairs[: self._ncon]
         return self._contact_pairs
 
     def sole_wrenches(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
@@ -83,13 +92,23 @@ class FootForceReader:
             out = np.zeros((len(self.sides), 6))
         if data is not self._data:
             self._data, self._site_xpos, self._site_xmat = data, data.site_xpos, data.site_xmat
-        contacts = data.contact  # ncon long
-        self._contact_pairs = contacts.geom
+            self._arena = None
+        ncon = self._ncon = data.ncon
+        arena = self._arena
+        if arena is None and ncon:
+            arena = self._arena = ArenaContacts(self._model, data)
+        if arena is None:
+            self._contact_pairs = data.contact.geom  # no contact yet: (0, 2)
+            out[:] = 0.0
+            return out
+        if ncon:
+            arena.verify(data)
         _elliptic_wrenches(
-            self._contact_pairs,
-            contacts.efc_address,
-            contacts.frame,
-            contacts.pos,
+            ncon,
+            arena.pairs,
+            arena.efc_address,
+            arena.frame,
+            arena.pos,
             data.efc_force,
             self._site_xpos,
             self._site_xmat,
@@ -129,8 +148,8 @@ class FootForceReader:
             force_in_world = force_on_geom2 * sign[:, None]
             lever = positions - data.site_xpos[self._site[side]]
             rotation_sole_in_world = data.site_xmat[self._site[side]].reshape(3, 3)
-            wrenches[k, :3] = rotation_sole_in_world.T @ force_in_world.sum(axis=0)
-            wrenches[k, 3:] = rotation_sole_in_world.T @ np.cross(lever, force_in_world).sum(axis=0)
+            wrenches[k, :3] = row_times3(force_in_world.sum(axis=0), rotation_sole_in_world)
+            wrenches[k, 3:] = row_times3(np.cross(lever, force_in_world).sum(axis=0), rotation_sole_in_world)
         return wrenches
 
     def sole_wrench(self, data: mujoco.MjData, side: str) -> tuple[np.ndarray, np.ndarray]:
@@ -145,15 +164,14 @@ class FootForceReader:
 
 @njit
 def _elliptic_wrenches(
-    pairs, efc_address, frame, pos, efc_force, site_xpos, site_xmat, geoms_and_sites, scratch, out
+    ncon, pairs, efc_address, frame, pos, efc_force, site_xpos, site_xmat, geoms_and_sites, scratch, out
 ):
     """FootForceReader.sole_wrenches for the elliptic cone, into ``out`` (n_feet, 6), from the
-    ``data.contact`` fields (ncon rows) and each foot's (sole geom, site) column of
-    ``geoms_and_sites``: the same operations in the same order as the numpy version (so
-    bit-equal)."""
+    first ``ncon`` rows of the contact fields (:class:`ArenaContacts`) and each foot's (sole
+    geom, site) column of ``geoms_and_sites``: the same operations in the same order as the
+    numpy version (so bit-equal)."""
     out[:] = 0.0
-    force, torque, local = scratch[0], scratch[1], scratch[2]
-    ncon = pairs.shape[0]
+    force, torque = scratch[0], scratch[1]
     for k in range(geoms_and_sites.shape[1]):
         geom, site = geoms_and_sites[0, k], geoms_and_sites[1, k]
         any_contact = False
@@ -182,8 +200,58 @@ def _elliptic_wrenches(
                 torque[2] += l0 * w1 - l1 * w0
         if not any_contact:
             continue
-        rotation = site_xmat[site].reshape((3, 3))
-        np.dot(rotation.T, force, local)
-        out[k, 0], out[k, 1], out[k, 2] = local[0], local[1], local[2]
-        np.dot(rotation.T, torque, local)
-        out[k, 3], out[k, 4], out[k, 5] = local[0], local[1], local[2]
+        # fixed_order.row_times3: R_sole_in_worldᵀ · f, the rows of R weighted by f.
+        r = site_xmat[site]
+        for j in range(3):
+            out[k, j] = force[0] * r[j] + force[1] * r[3 + j] + force[2] * r[6 + j]
+            out[k, 3 + j] = torque[0] * r[j] + torque[1] * r[3 + j] + torque[2] * r[6 + j]
+
+
+class ArenaContacts:
+    """Persistent views of ``data``'s contact array, valid for every step of that data.
+
+    ``data.contact`` builds a new list and each of its fields a new array at every access
+    (≈ 1.5 µs a tick for the four the wrenches need). MuJoCo writes the contacts of every step
+    from the start of ``data``'s arena, so one set of strided views (``capacity`` rows; only the
+    first ``data.ncon`` are the step's) serves the whole walk. The layout (stride, field offsets)
+    is read from the bindings' own arrays, not assumed; :meth:`verify` checks, every
+    :data:`VERIFY_EVERY` calls, that the array has not moved, and raises if it has (a MuJoCo
+    that allocates contacts elsewhere: the views would read stale memory)."""
+
+    VERIFY_EVERY = 64
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        contacts = data.contact
+        if not len(contacts):
+            raise ValueError("data: expected a state with contacts to read the contact layout from")
+        fields = {name: getattr(contacts, name) for name in ("geom", "efc_address", "frame", "pos")}
+        stride = fields["geom"].strides[0]
+        addresses = {name: array.__array_interface__["data"][0] for name, array in fields.items()}
+        self.address = addresses["geom"]
+        base = min(addresses.values())
+        # Rows that fit in the arena: an upper bound on ncon (only the first ncon rows are read).
+        self.capacity = max(1, int(model.narena) // stride)
+        raw = (ctypes.c_char * (self.capacity * stride)).from_address(base)
+
+        def view(name: str) -> np.ndarray:
+            array = fields[name]
+            shape = (self.capacity, *array.shape[1:])
+            return np.ndarray(shape, array.dtype, raw, addresses[name] - base, (stride, *array.strides[1:]))
+
+        self.pairs, self.efc_address, self.frame, self.pos = (view(name) for name in fields)
+        self._raw = raw
+        self._calls = 0
+
+    def verify(self, data: mujoco.MjData) -> None:
+        """Every :data:`VERIFY_EVERY` calls (with contacts), check that ``data``'s contact array
+        still starts where the views point."""
+        self._calls += 1
+        if self._calls % self.VERIFY_EVERY:
+            return
+        address = data.contact.geom.__array_interface__["data"][0]
+        if address != self.address:
+            raise ExostabError(
+                f"MuJoCo moved the contact array ({self.address:#x} -> {address:#x}): this MuJoCo "
+                f"{mujoco.__version__} does not write contacts from the arena's start, which the "
+                "foot-force reader's views assume"
+            )

@@ -112,6 +112,17 @@ class _Layout:
         # linear entries, the cell forces, the quaternion products (ni, 16), the quaternions.
         self.reading_layout = SensorLayout(nj, self.imu_names, tuple(self.sides))
         self.scratch = np.zeros(len(linear) + 12 * nf + 16 * ni + 4 * ni)
+        self.kernel_constants = (
+            self.addresses,
+            self.cell_map,
+            self.inverse_step,
+            settings.encoder_quantization,
+            nj,
+            ni,
+            self.scratch,
+            _HAMILTON_T,
+        )
+        """The read kernel's arguments that are this layout's (``_read_into``'s first eight)."""
         self.biases = {
             "gyro": {name: gyro_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)},
             "imu_orientation": {
@@ -242,21 +253,14 @@ class SensorModel:
                 row = 0
             self._next = row + 1
         _read_into(
+            *layout.kernel_constants,
             self._sensordata,
-            data.time,
-            layout.addresses,
             self._captured,
-            layout.cell_map,
             self._noise,
             self._rotation_batch,
+            data.time,
             row,
             enabled,
-            layout.inverse_step,
-            settings.encoder_quantization,
-            layout.reading_layout.joint_count,
-            len(layout.imu_names),
-            layout.scratch,
-            _HAMILTON_T,
             out.buffer,
         )
         return out
@@ -264,28 +268,31 @@ class SensorModel:
 
 @njit
 def _read_into(
-    sensordata,
-    time,
     addresses,
-    captured,
     cell_map,
-    noise,
-    rotations,
-    row,
-    enabled,
     inverse_step,
     step,
     n_joints,
     n_imus,
     scratch,
     hamilton_t,
+    sensordata,
+    captured,
+    noise,
+    rotations,
+    time,
+    row,
+    enabled,
     out,
 ):
-    """SensorModel.read's arithmetic (the same operations, in the same order, with the same BLAS
-    calls as the numpy version it replaced, so bit-equal) into the flat buffer ``out``: the
-    ``sensordata`` entries at ``addresses`` (the linear ones, then the quaternions), the load
-    cells from the ``captured`` sole wrenches, and when ``enabled`` the noise of batch row ``row``
-    (``noise``: additive, ``rotations``: each IMU's orientation error quaternion)."""
+    """SensorModel.read's arithmetic into the flat buffer ``out``: the ``sensordata`` entries at
+    ``addresses`` (the linear ones, then the quaternions), the load cells from the ``captured``
+    sole wrenches, and when ``enabled`` the noise of batch row ``row`` (``noise``: additive,
+    ``rotations``: each IMU's orientation error quaternion). The arguments up to ``hamilton_t``
+    are the layout's (:attr:`_Layout.kernel_constants`). The two matrix products (cells from the
+    wrenches, the error quaternion's Hamilton product) are summed left to right in plain loops
+    (:mod:`exostab.control.fixed_order`'s rule: the same floats on every machine, no BLAS call).
+    """
     n_linear = 2 * n_joints + 6 * n_imus
     n_cells = cell_map.shape[0]
     linear = scratch[:n_linear]
@@ -294,7 +301,11 @@ def _read_into(
     quats = scratch[n_linear + n_cells + 16 * n_imus : n_linear + n_cells + 20 * n_imus].reshape((n_imus, 4))
     for k in range(n_linear):
         linear[k] = sensordata[addresses[k]]
-    np.dot(cell_map, captured, cells)
+    for k in range(n_cells):
+        acc = cell_map[k, 0] * captured[0]
+        for j in range(1, captured.size):
+            acc += cell_map[k, j] * captured[j]
+        cells[k] = acc
     for i in range(n_imus):
         for a in range(4):
             quats[i, a] = sensordata[addresses[n_linear + 4 * i + a]]
@@ -310,7 +321,12 @@ def _read_into(
             for a in range(4):
                 for b in range(4):
                     products[i, 4 * a + b] = quats[i, a] * rotations[row, i, b]
-        np.dot(products, hamilton_t, quats)
+        for i in range(n_imus):
+            for c in range(4):
+                acc = products[i, 0] * hamilton_t[0, c]
+                for k in range(1, 16):
+                    acc += products[i, k] * hamilton_t[k, c]
+                quats[i, c] = acc
     out[0] = time
     for k in range(2 * n_joints):
         out[1 + k] = linear[k]
