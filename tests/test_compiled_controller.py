@@ -48,14 +48,21 @@ CONFIGS = {
         "on",
         "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,phase_lock,heading",
     ),
+    "every hip component but the COM estimate's users": (
+        "on",
+        "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,heading",
+    ),
 }
-# The kernel is compiled without the foot placement's code for a controller without it (its own
-# specialisation compiles on first use, ≈ 25 s in a fresh clone): the fast run leaves it to the
-# slow run.
-WITH_PLACEMENT = tuple(label for label, (_, hips) in CONFIGS.items() if "foot_placement" in hips)
+# The kernel is compiled without the foot placement's code for a controller without it, and
+# without the COM estimate's (the phase lock's and the placement's) for a controller with
+# neither; each other specialisation compiles on first use (≈ 20 s in a fresh clone): the fast
+# run leaves them to the slow run.
+WITH_COM = tuple(
+    label for label, (_, hips) in CONFIGS.items() if "foot_placement" in hips or "phase_lock" in hips
+)
 
 
-FAST_ROWS = (("hardware", "ankle on"), ("hardware", "every hip component but the placement"))
+FAST_ROWS = (("hardware", "ankle on"), ("hardware", "every hip component but the COM estimate's users"))
 
 
 def _model():
@@ -87,9 +94,9 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
 @pytest.mark.parametrize(
     ("profile", "label"),
     [
-        # Fast: the paper's controller, and with every hip component but the placement at once,
-        # on the hardware walk (impacts, blends, flex, noise); every (profile, configuration)
-        # pair in the slow run.
+        # Fast: the paper's controller, and with every hip component but the phase lock and the
+        # placement at once, on the hardware walk (impacts, blends, flex, noise); every
+        # (profile, configuration) pair in the slow run.
         (profile, label)
         if (profile, label) in FAST_ROWS
         else pytest.param(profile, label, marks=pytest.mark.slow)
@@ -128,6 +135,7 @@ def test_foot_placement_at_its_clips_and_deadband_gives_the_reference_torques():
     assert max(abs(reference.trim.roll), abs(reference.trim.pitch)) == pytest.approx(config.trim_limit)
 
 
+@pytest.mark.slow
 def test_phase_lock_at_a_high_gain_gives_the_reference_torques():
     # Gain 5 and a band: the clock's shift and the velocity scaling are large and switch on and
     # off; with the reach and the feedforward, on the hardware walk (the COM estimate off the
@@ -228,17 +236,15 @@ def _random_readings_give_the_reference_torques(readings, label):
 
 
 @settings(max_examples=25, deadline=None)
-@given(
-    readings=_readings(), label=st.sampled_from([label for label in CONFIGS if label not in WITH_PLACEMENT])
-)
+@given(readings=_readings(), label=st.sampled_from([label for label in CONFIGS if label not in WITH_COM]))
 def test_random_readings_give_the_reference_torques(readings, label):
     _random_readings_give_the_reference_torques(readings, label)
 
 
 @pytest.mark.slow
 @settings(max_examples=15, deadline=None)
-@given(readings=_readings(), label=st.sampled_from(WITH_PLACEMENT))
-def test_random_readings_with_the_foot_placement_give_the_reference_torques(readings, label):
+@given(readings=_readings(), label=st.sampled_from(WITH_COM))
+def test_random_readings_with_the_phase_lock_or_the_placement_give_the_reference_torques(readings, label):
     _random_readings_give_the_reference_torques(readings, label)
 
 

@@ -253,7 +253,13 @@ class CompiledController:
             raise ConfigError(
                 f"controller: the kernel's foot placement holds at most {kernel.MAX_PLACE_JOINTS} joints"
             )
-        self._lock_work = np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH)
+        # None without the phase lock and the placement (the COM estimate's only users): the
+        # kernel is then compiled without the estimate's code.
+        self._lock_work = (
+            np.zeros(15 * bodies.count + n + kernel.LOCK_SCRATCH)
+            if lock is not None or placement is not None
+            else None
+        )
         # None without the placement: the kernel is then compiled without its code.
         self._place_work = np.zeros(kernel.PLACE_SCRATCH) if placement is not None else None
         self._ints[kernel.I_ANKLE_INDEX : kernel.I_ANKLE_INDEX + 4] = [

@@ -1061,7 +1061,9 @@ def controller_tick(
     and matrices (4, 3, 3): scratch; torques (n,), requested (n,: before the final guard and
     clip) and status (:data:`N_STATUS`,): out; last:
     receives a copy of ``buffer`` when it passes the check (the last valid reading);
-    lock_work: the COM estimate's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats);
+    lock_work: the COM estimate's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats), or
+    None when neither the phase lock nor the placement is on (the estimate's code is then pruned
+    as the placement's is);
     place_work: the foot placement's (:data:`PLACE_SCRATCH` floats), or None when it is off:
     numba then compiles this function without the placement's code (≈ 7 s less of the first
     call for a controller without it; the placement's specialisation compiles on its first use).
@@ -1198,48 +1200,54 @@ def controller_tick(
                 qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
     lock = params[P_PHASE_LOCK] > 0.0
     yaw = 0.0
-    if place_work is not None:
-        place_mats, place_poses, place_system = _place_views(place_work)
-    if placement or lock:
-        body = _body_views(lock_work, ints[I_BODY_COUNT], n)
-        com_offset = body[5][3]
-        # ``place_work is not None``: pruned at compile time when it is None (the placement off).
-        if place_work is not None and placement and impact:
-            _landing_shift(floats, ints, params, state, stance, qd, body, place_work, place_mats, place_poses)
-        if placement or not safe:
-            # One estimate for both: the reference's phase lock and placement compute the same.
-            yaw = _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
-    if lock:
-        if safe:
-            # The safe state (PhaseLock.hold): only the clock's time moves.
-            state[S_LOCK_HAS_LAST] = 1.0
-            state[S_LOCK_LAST_TIME] = time
-        else:
-            rate, lock_shift = _phase_lock(
-                floats, ints, params, state, stance, phase, duration, time, com_offset, yaw
-            )
-            state[S_STEP_START] -= lock_shift
-            for k in range(n):
-                vd[k] = vd[k] * rate
     placement_converged = True
-    if place_work is not None and placement:
-        placement_converged = _foot_placement(
-            floats,
-            ints,
-            params,
-            state,
-            stance,
-            phase,
-            time,
-            qd,
-            durations,
-            com_offset,
-            yaw,
-            place_work,
-            place_mats,
-            place_poses,
-            place_system,
-        )
+    # ``lock_work is None``: neither the phase lock nor the placement is on; numba prunes this
+    # branch at compile time then (≈ 6 s less of the first call).
+    if lock_work is not None:
+        if place_work is not None:
+            place_mats, place_poses, place_system = _place_views(place_work)
+        if placement or lock:
+            body = _body_views(lock_work, ints[I_BODY_COUNT], n)
+            com_offset = body[5][3]
+            # ``place_work is not None``: pruned at compile time when it is None (the placement off).
+            if place_work is not None and placement and impact:
+                _landing_shift(
+                    floats, ints, params, state, stance, qd, body, place_work, place_mats, place_poses
+                )
+            if placement or not safe:
+                # One estimate for both: the reference's phase lock and placement compute the same.
+                yaw = _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
+        if lock:
+            if safe:
+                # The safe state (PhaseLock.hold): only the clock's time moves.
+                state[S_LOCK_HAS_LAST] = 1.0
+                state[S_LOCK_LAST_TIME] = time
+            else:
+                rate, lock_shift = _phase_lock(
+                    floats, ints, params, state, stance, phase, duration, time, com_offset, yaw
+                )
+                state[S_STEP_START] -= lock_shift
+                for k in range(n):
+                    vd[k] = vd[k] * rate
+        if place_work is not None and placement:
+            placement_converged = _foot_placement(
+                floats,
+                ints,
+                params,
+                state,
+                stance,
+                phase,
+                time,
+                qd,
+                durations,
+                com_offset,
+                yaw,
+                place_work,
+                place_mats,
+                place_poses,
+                place_system,
+            )
+
     # The posture trim (PostureTrim.update) and the pelvis target it leans.
     if trim and time - state[S_SWITCH_TIME] >= params[P_BLEND_TIME]:
         cells = offsets[OFF_CELLS_LEFT + stance]
