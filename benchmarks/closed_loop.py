@@ -18,6 +18,9 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--lo
   with and without the hip regulator, with the torque feedforward, the reach and phase lock,
   the heading loop, the H-LIP foot placement, the posture trim, and every hip part at once
   (target p99 <= 20 µs);
+- machine: a compiled spin of fixed cost calibrated to the every-hip-part tick's p50, timed the
+  same way: its p99 − p50 is what the machine adds to any call of that length (on this project's
+  2-core VM ≈ 10 µs to ≈ 1.5 % of 13 µs calls, a periodic interruption about every millisecond);
 - pieces: each piece of a tick timed alone (sensor read, controller, capture, contact check, the
   walker's fall rule, physics);
 - allocations: the loop's hot path (sensor read in place, compiled tick, command delay, contact
@@ -42,6 +45,7 @@ from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import gait_path
+from exostab.jit import njit
 from exostab.model.description import load_description
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
 from exostab.sim.closed_loop import run_closed_loop
@@ -126,6 +130,40 @@ def tick_percentiles(make_controller, readings, passes: int) -> tuple[float, flo
     best = durations[int(np.argmin(np.percentile(durations, 99, axis=1)))]
     own = durations.min(axis=0)
     return tuple(float(np.percentile(d, q) * 1e6) for d, q in ((best, 50), (best, 99), (own, 99)))
+
+
+@njit
+def _spin(n: int) -> float:
+    """A fixed amount of pure arithmetic (no memory traffic, the same every call)."""
+    total = 0.0
+    for i in range(n):
+        total += i * 1e-9
+    return total
+
+
+def machine_floor(target_us: float, calls: int = 4000, passes: int = 3) -> tuple[float, float, float]:
+    """What this machine adds to a call's wall time: a compiled spin calibrated to take
+    ``target_us`` [µs], timed ``calls`` times like a tick (best of ``passes`` by p99): (p50, p99
+    [µs], fraction of calls more than 8 µs over the p50). The spin's own cost is the same every
+    call, so its p99 − p50 is the machine's (interrupts, the host's scheduler), not the code's."""
+    _spin(10)
+    start = time.perf_counter()
+    _spin(100_000)
+    per_iteration = (time.perf_counter() - start) / 100_000
+    n = max(1, int(target_us * 1e-6 / per_iteration))
+    best = None
+    for _ in range(passes):
+        durations = np.empty(calls)
+        for k in range(calls):
+            start = time.perf_counter()
+            _spin(n)
+            durations[k] = time.perf_counter() - start
+        durations *= 1e6
+        p50, p99 = float(np.percentile(durations, 50)), float(np.percentile(durations, 99))
+        late = float((durations > p50 + 8.0).mean())
+        if best is None or p99 < best[1]:
+            best = (p50, p99, late)
+    return best
 
 
 def hot_path_allocations(description, gait, ticks: int = 1000) -> tuple[float, float]:
@@ -314,6 +352,14 @@ def main() -> None:
                 "p99_us": p99,
                 "p99_own_us": own,
             }
+    # The machine's share of a wall-clock p99: a spin of the every-hip-part tick's cost.
+    own_all = rows["tick_compiled_ankle_on_plus_every_hip_part"]["p50_us"]
+    floor = machine_floor(own_all)
+    print(
+        f"{'machine: a fixed spin of that p50':34s} {floor[0]:8.1f}  {floor[1]:8.1f}"
+        f"  ({100 * floor[2]:.1f} % of calls > 8 µs late)"
+    )
+    rows["machine_floor"] = {"p50_us": floor[0], "p99_us": floor[1], "late_fraction": floor[2]}
     print(f"{'pieces of a tick (each alone)':34s} µs per call")
     pieces = tick_pieces(description, gait)
     for name, value in pieces.items():

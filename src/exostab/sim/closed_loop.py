@@ -90,21 +90,25 @@ class ClosedLoop:
         self._ctrl = rig.data.ctrl
         # A delay of 0 ticks passes the command through: skip the call.
         self._delay = rig.delay if rig.delay is not None and rig.delay.ticks > 0 else None
+        # The per-tick calls' targets, looked up once (a tick is ≈ 40 µs; each lookup ≈ 0.03).
+        self._model, self._data = rig.model, rig.data
+        self._read = rig.sensors.read
+        self._read_args = (rig.model, rig.data, rig.plant, rig.foot_reader)
+        self._capture = rig.foot_reader.capture
 
     def sense(self) -> SensorReading:
         """``before_tick``, ``mj_step1`` and the sensor read of the next tick."""
-        rig = self.rig
         if self.before_tick is not None:
-            self.before_tick(rig.data)
-        mujoco.mj_step1(rig.model, rig.data)
-        self.reading = rig.sensors.read(rig.model, rig.data, rig.plant, rig.foot_reader, out=self.reading)
+            self.before_tick(self._data)
+        mujoco.mj_step1(self._model, self._data)
+        self.reading = self._read(*self._read_args, out=self.reading)
         return self.reading
 
     def actuate(self, torques: np.ndarray) -> None:
         """The tick's torques [N·m] through the delay, pushes and ``external``, ``mj_step2``, the
         remaining substeps, the sole wrenches captured."""
-        rig = self.rig
-        model, data, delay, pushes, external = rig.model, rig.data, self._delay, rig.pushes, self.external
+        model, data, delay, external = self._model, self._data, self._delay, self.external
+        pushes = self.rig.pushes  # read per tick: a caller may set pushes between ticks
         self._ctrl[:] = delay.push(torques) if delay is not None else torques
         if pushes:
             apply_pushes(model, data, pushes)
@@ -118,7 +122,7 @@ class ClosedLoop:
                 if external is not None:
                     external(data)
                 mujoco.mj_step(model, data)
-        rig.foot_reader.capture(data)
+        self._capture(data)
         self.ticks += 1
 
 
