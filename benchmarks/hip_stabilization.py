@@ -37,7 +37,7 @@ import numpy as np
 
 from exostab.campaign.report import wilson_interval
 from exostab.control.controller import ControllerConfig
-from exostab.errors import ExostabError
+from exostab.errors import ConfigError, ExostabError
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import gait_path
 from exostab.model.description import load_description
@@ -76,6 +76,17 @@ def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
                 tuple(float(v) for v in value.split(":")) if ":" in value else _number_or_word(value)
             )
     return name, parts[0], parts[1], overrides
+
+
+def check_variant(text: str) -> str:
+    """The variant's name, after building its controller configuration once: a bad component,
+    key or value stops the run here with one line, before any walk."""
+    name, ankle, hips, overrides = parse_variant(text)
+    try:
+        ControllerConfig.from_components(ankle, hips, **overrides)
+    except (ConfigError, TypeError, ValueError) as error:
+        raise SystemExit(f"--variant {text!r}: {error}") from None
+    return name
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -162,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     if torso is not None and not load_reality_gap(args.profile).mass.enabled:
         raise SystemExit(f"--torso: the profile {args.profile!r} has no mass gap (its [mass] is off)")
     variants = args.variant or list(DEFAULT_VARIANTS)
-    names = [parse_variant(variant)[0] for variant in variants]
+    names = [check_variant(variant) for variant in variants]
     seeds = parse_seeds(args.seeds)
     gaits = args.gaits.split(",")
     if args.null_check is not None and not args.null_check > 0.0:

@@ -31,7 +31,7 @@ import math
 import os
 import sys
 
-from hip_stabilization import DEFAULT_VARIANTS, parse_variant
+from hip_stabilization import DEFAULT_VARIANTS, check_variant, parse_variant
 
 from exostab.experiments.lateral_push import (
     DIRECTIONS,
@@ -76,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.pushes < 1:
         parser.error(f"--pushes: expected at least 1, got {args.pushes}")
     variants = args.variant or list(DEFAULT_VARIANTS)
+    names = [check_variant(variant) for variant in variants]
     directions = args.directions.split(",")
     jobs = [
         (direction, push, variant, args.profile, args.steps)
@@ -91,7 +92,6 @@ def main(argv: list[str] | None = None) -> int:
     print(file=sys.stderr)
     header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
     header |= {"max_peak": args.max_peak, "steps": args.steps}
-    names = [parse_variant(variant)[0] for variant in variants]
     return summarise(header, directions, names, trials, args.resamples, args.json)
 
 
