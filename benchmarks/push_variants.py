@@ -11,7 +11,8 @@ The pushes are those of ``exostab experiment lateral-push``
 [0, ``--max-peak``] N, start uniform in [2, 6] s), the same for every variant; a walk survives when it walks
 ``--steps`` steps. Variants are written as in ``benchmarks/hip_stabilization.py``; the default
 compares the ankle controller, the hip regulator, and every hip component. Prints each
-direction's outcomes per variant (impulse in N·s, ``+`` walked on, ``x`` fell), the half-fall
+direction's outcomes per variant (impulse in N·s, ``+`` walked on, ``x`` fell; then how the walks
+fell, :func:`exostab.experiments.lateral_push.fall_kind`), the half-fall
 impulse (the threshold; then the logistic fit's 50 % point) with its 95 % bootstrap interval
 over the pushes, and its ratio to the first variant's with the interval of the paired ratio
 (:func:`exostab.experiments.lateral_push.half_fall_intervals`); the last line is one JSON
@@ -25,6 +26,7 @@ carries 0.4·F/π N·s: 38 N·s at the default 300 N), so a ratio against the an
 from __future__ import annotations
 
 import argparse
+import collections
 import concurrent.futures
 import json
 import math
@@ -36,6 +38,7 @@ from hip_stabilization import DEFAULT_VARIANTS, check_variant, parse_variant
 from exostab.experiments.lateral_push import (
     DIRECTIONS,
     PushTrial,
+    fall_kind,
     half_fall_impulse,
     half_fall_intervals,
     half_fall_logistic,
@@ -112,7 +115,8 @@ def load_run(
             names += [name] if name not in names else []
             for trial in row["trials"]:
                 impulse, start, fell = float(trial["impulse"]), float(trial["start"]), bool(trial["fell"])
-                trials.append(PushTrial(direction, name, impulse, start, -1, fell))
+                reason = str(trial.get("fall_reason", ""))  # runs before 2026-12-23 have none
+                trials.append(PushTrial(direction, name, impulse, start, -1, fell, reason))
     except (OSError, IndexError, KeyError, TypeError, ValueError) as error:
         parser.error(
             f"--from-json: expected the JSON line of a push_variants.py --json run in {path} ({error})"
@@ -164,9 +168,14 @@ def summarise(
                 }
         for name, group in groups.items():
             outcomes = " ".join(f"{t.impulse:.0f}{'x' if t.fell else '+'}" for t in group)
-            print(f"{direction:<9} {name:<20} {text[name]} {outcomes}")
-            trials_out = [{"impulse": t.impulse, "start": t.start, "fell": t.fell} for t in group]
-            rows.append(row[name] | {"trials": trials_out})
+            kinds = collections.Counter(fall_kind(t.fall_reason) for t in group if t.fell and t.fall_reason)
+            how = ", ".join(f"{kind} {count}" for kind, count in kinds.most_common())
+            print(f"{direction:<9} {name:<20} {text[name]} {outcomes}" + (f"  (falls: {how})" if how else ""))
+            trials_out = [
+                {"impulse": t.impulse, "start": t.start, "fell": t.fell, "fall_reason": t.fall_reason}
+                for t in group
+            ]
+            rows.append(row[name] | {"trials": trials_out, "fall_kinds": dict(kinds)})
     if as_json:
         print(json.dumps({**header, "resamples": resamples, "rows": rows}))
     return 0

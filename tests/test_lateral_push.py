@@ -8,7 +8,9 @@ import pytest
 
 from exostab.experiments.lateral_push import (
     DIRECTIONS,
+    FALL_KINDS,
     PushTrial,
+    fall_kind,
     half_fall_impulse,
     half_fall_intervals,
     half_fall_logistic,
@@ -86,3 +88,14 @@ def test_the_experiment_reports_the_logistic_ratio_with_its_interval(tmp_path):
         ratio = outcome.metrics["logistic_ratios"][direction]
         assert low <= high and (math.isinf(ratio) or low <= ratio <= high or ratio == 1.0), direction
     assert "logistic 50 % point" in outcome.result
+
+
+def test_fall_kinds_name_how_a_walk_fell():
+    assert fall_kind("") == ""
+    assert fall_kind("pelvis tilted over 35 deg, sagittal plane (roll +2, pitch -35 deg)") == "sagittal"
+    assert fall_kind("pelvis tilted over 35 deg, frontal plane (roll +31, pitch -17 deg)") == "frontal"
+    assert fall_kind("LeftTibiaLink touched the ground") == "contact"
+    assert fall_kind("pelvis below 0.60 m") == "low"
+    assert fall_kind("stopped short of its steps") == "short"
+    assert fall_kind("simulation diverged (non-finite state)") == "other"
+    assert set(FALL_KINDS) >= {"sagittal", "frontal", "contact", "low", "short"}

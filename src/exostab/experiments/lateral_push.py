@@ -38,7 +38,8 @@ PUSH_DURATION = 0.2
 
 @dataclass(frozen=True)
 class PushTrial:
-    """One push walked by one variant: direction name, impulse [N·s], start [s], steps, fell."""
+    """One push walked by one variant: direction name, impulse [N·s], start [s], steps, fell,
+    and the walker's fall reason ('' if it walked on, or if not recorded)."""
 
     direction: str
     variant: str
@@ -46,6 +47,30 @@ class PushTrial:
     start: float
     steps_walked: int
     fell: bool
+    fall_reason: str = ""
+
+
+FALL_KINDS = ("sagittal", "frontal", "contact", "low", "short")
+"""How a walk fell (:func:`fall_kind`): the pelvis tilted past the limit, mostly in the
+sagittal or the frontal plane; a body other than a sole touched the ground; the pelvis dropped
+below the fall height; or the walk stopped short of its steps without falling (time limit)."""
+
+
+def fall_kind(reason: str) -> str:
+    """The :data:`FALL_KINDS` entry of a walker fall reason ('' for no fall, 'other' for a
+    reason of none of these kinds, e.g. a diverged simulation)."""
+    if not reason:
+        return ""
+    for marker, kind in (
+        ("sagittal plane", "sagittal"),
+        ("frontal plane", "frontal"),
+        ("touched the ground", "contact"),
+        ("pelvis below", "low"),
+        ("stopped short", "short"),
+    ):
+        if marker in reason:
+            return kind
+    return "other"
 
 
 def push_trial(
@@ -69,7 +94,8 @@ def push_trial(
         WalkSettings(steps=steps, pushes=(push,)),
     )
     fell = result.fell or result.steps_walked < steps
-    return PushTrial(direction, variant, push.impulse, push.start, result.steps_walked, fell)
+    reason = result.fall_reason if result.fell else ("stopped short of its steps" if fell else "")
+    return PushTrial(direction, variant, push.impulse, push.start, result.steps_walked, fell, reason)
 
 
 def _trial(arguments: tuple) -> PushTrial:
