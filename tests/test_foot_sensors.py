@@ -61,10 +61,16 @@ def test_captured_wrenches_equal_the_numpy_reference_every_tick(description, gai
 def test_a_moved_contact_array_is_an_error(description, gait):
     rig = walk_rig(description, gait, sample_gap(load_reality_gap("ideal"), 0))
     arena = ArenaContacts(rig.model, rig.data)
+    arena.verify(rig.data)  # the first call checks
     arena.address += 320  # as if MuJoCo had written this step's contacts elsewhere
+    for _ in range(ArenaContacts.VERIFY_EVERY - 1):
+        arena.verify(rig.data)  # not checked until the next 64th call
     with pytest.raises(ExostabError, match="moved the contact array"):
-        for _ in range(ArenaContacts.VERIFY_EVERY):
-            arena.verify(rig.data)
+        arena.verify(rig.data)
+    fresh = ArenaContacts(rig.model, rig.data)
+    fresh.address += 320
+    with pytest.raises(ExostabError, match="moved the contact array"):
+        fresh.verify(rig.data)  # a moved array is noticed at the first capture
 
 
 def test_a_state_without_contacts_reads_zero_and_binds_later(description, gait):
@@ -81,7 +87,7 @@ def test_a_state_without_contacts_reads_zero_and_binds_later(description, gait):
     assert data.ncon > 0
     assert np.array_equal(reader.sole_wrenches(data), reader.sole_wrenches_numpy(data))
     assert np.abs(reader.sole_wrenches(data)[:, 2]).sum() > 500.0  # the robot's weight, on the soles
-    with pytest.raises(ValueError, match="data: expected a state with contacts"):
+    with pytest.raises(ExostabError, match="data: expected a state with contacts"):
         data.qpos[2] += 0.5
         mujoco.mj_forward(model, data)
         ArenaContacts(model, data)

@@ -214,16 +214,16 @@ class ArenaContacts:
     (≈ 1.5 µs a tick for the four the wrenches need). MuJoCo writes the contacts of every step
     from the start of ``data``'s arena, so one set of strided views (``capacity`` rows; only the
     first ``data.ncon`` are the step's) serves the whole walk. The layout (stride, field offsets)
-    is read from the bindings' own arrays, not assumed; :meth:`verify` checks, every
-    :data:`VERIFY_EVERY` calls, that the array has not moved, and raises if it has (a MuJoCo
-    that allocates contacts elsewhere: the views would read stale memory)."""
+    is read from the bindings' own arrays, not assumed; :meth:`verify` checks, at the first call
+    and every :data:`VERIFY_EVERY` calls, that the array has not moved, and raises if it has (a
+    MuJoCo that allocates contacts elsewhere: the views would read stale memory)."""
 
     VERIFY_EVERY = 64
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         contacts = data.contact
         if not len(contacts):
-            raise ValueError("data: expected a state with contacts to read the contact layout from")
+            raise ExostabError("data: expected a state with contacts to read the contact layout from")
         fields = {name: getattr(contacts, name) for name in ("geom", "efc_address", "frame", "pos")}
         stride = fields["geom"].strides[0]
         addresses = {name: array.__array_interface__["data"][0] for name, array in fields.items()}
@@ -243,10 +243,10 @@ class ArenaContacts:
         self._calls = 0
 
     def verify(self, data: mujoco.MjData) -> None:
-        """Every :data:`VERIFY_EVERY` calls (with contacts), check that ``data``'s contact array
-        still starts where the views point."""
+        """At the first call and every :data:`VERIFY_EVERY` calls after (each with contacts),
+        check that ``data``'s contact array still starts where the views point."""
         self._calls += 1
-        if self._calls % self.VERIFY_EVERY:
+        if self._calls % self.VERIFY_EVERY != 1 % self.VERIFY_EVERY:
             return
         address = data.contact.geom.__array_interface__["data"][0]
         if address != self.address:
