@@ -36,7 +36,8 @@ def _hamilton_tensor() -> np.ndarray:
 
 _HAMILTON = _hamilton_tensor()
 _HAMILTON_T = _HAMILTON.T
-"""The transposed view the numpy read used (same layout, so the same BLAS call)."""
+"""(16, 4): the Hamilton product q ⊗ r as (q_a r_b products) @ _HAMILTON_T, summed left to right
+by the read's kernel."""
 
 NOISE_BATCH = 128
 """Reads whose noise :class:`SensorModel` draws at once."""
