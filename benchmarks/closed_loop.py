@@ -10,8 +10,9 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--lo
   profile and hardware profile (flex joints, terrain, sensor noise, delay);
   both run for the same simulated seconds (ours: the walk of N steps; peer: as long);
 - ratio: our simulated-seconds-per-wall-second over the peer's (targets: ideal >= 0.9,
-  hardware >= 0.5), best of R repeats each, the repeats interleaved (ours ideal, ours
-  hardware, peer, then again);
+  hardware >= 0.5), best of R repeats each, the repeats interleaved (ours ideal, peer, ours
+  hardware, then again); beside it the median and range of the paired ratios (each repeat's
+  walk over the peer run next to it), which a drift of the machine's speed moves less;
 - controller tick: the compiled controller (:class:`~exostab.control.compiled.CompiledController`)
   and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
@@ -287,8 +288,16 @@ def main() -> None:
     # processes on the shared cores then slows one repeat of each, not every repeat of one side.
     walks: dict = {}
     peer = None
+    paired: dict[str, list[float]] = {"ideal": [], "hardware": []}
     for _ in range(args.repeats):
-        for profile in ("ideal", "hardware"):
+        factors = {}
+        for profile in ("ideal", "peer", "hardware"):
+            if profile == "peer":
+                run = peer_loop(description, gait, walks["ideal"].time)  # the ideal walk's seconds
+                factors["peer"] = run[0] / run[1]
+                if peer is None or run[1] < peer[1]:
+                    peer = run
+                continue
             walk = simulate_walk(
                 description,
                 gait,
@@ -296,11 +305,11 @@ def main() -> None:
                 sample_gap(load_reality_gap(profile), 0),
                 WalkSettings(steps=args.steps),
             )
+            factors[profile] = walk.time / walk.wall_time
             if profile not in walks or walk.wall_time < walks[profile].wall_time:
                 walks[profile] = walk
-        run = peer_loop(description, gait, walks["ideal"].time)  # the ideal walk's seconds
-        if peer is None or run[1] < peer[1]:
-            peer = run
+        for profile in paired:
+            paired[profile].append(factors[profile] / factors["peer"])
     peer_factor = peer[0] / peer[1]
     targets = "(targets: ideal >= 0.9, hardware >= 0.5)"
     print(f"{'closed loop':34s} sim [s]  wall [s]  RT factor  vs peer   {targets}")
@@ -309,15 +318,18 @@ def main() -> None:
     for profile, walk in walks.items():
         factor = walk.time / walk.wall_time
         ratio = factor / peer_factor
+        pairs = paired[profile]
         print(
             f"{'ours: ' + profile + ', compensation on':34s} {walk.time:7.2f}  {walk.wall_time:8.2f}  "
-            f"{factor:8.1f}x  {ratio:6.2f}   ({walk.steps_walked} steps)"
+            f"{factor:8.1f}x  {ratio:6.2f}   ({walk.steps_walked} steps; paired repeats: median "
+            f"{float(np.median(pairs)):.2f}, {min(pairs):.2f}–{max(pairs):.2f})"
         )
         rows[f"ours_{profile}"] = {
             "sim_s": walk.time,
             "wall_s": walk.wall_time,
             "rt_factor": factor,
             "ratio_to_peer": ratio,
+            "paired_ratios": pairs,
             "steps": walk.steps_walked,
         }
 
