@@ -42,6 +42,7 @@ import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.kernel import controller_tick
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import load_gait
@@ -265,7 +266,24 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
         for _ in range(n):
             piece()
         times[name] = (time.perf_counter() - start) / n * 1e6
+    # The kernel's own arithmetic: every recorded reading in one compiled loop (no Python, no
+    # dispatch, no buffer copy); the gap to the kernel-alone row is the cost of calling it.
+    buffers = np.array(recorded)
+    controller.reset(recorded[0][0])
+    _kernel_loop(buffers, args[1:10], args[13:])
+    controller.reset(recorded[0][0])
+    start = time.perf_counter()
+    _kernel_loop(buffers, args[1:10], args[13:])
+    elapsed = time.perf_counter() - start
+    times["controller kernel in a compiled loop (no call)"] = elapsed / len(recorded) * 1e6
     return times
+
+
+@njit
+def _kernel_loop(buffers, head, tail):
+    """controller_tick over every row of ``buffers`` in order (has_last after the first)."""
+    for k in range(buffers.shape[0]):
+        controller_tick(buffers[k], *head, True, k > 0, 0.001, *tail)
 
 
 def main() -> None:
