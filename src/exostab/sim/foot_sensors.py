@@ -239,7 +239,8 @@ class ArenaContacts:
             return np.ndarray(shape, array.dtype, raw, addresses[name] - base, (stride, *array.strides[1:]))
 
         self.pairs, self.efc_address, self.frame, self.pos = (view(name) for name in fields)
-        self._raw = raw
+        # The views point into data's memory: hold data, so that it outlives them.
+        self._raw, self._data = raw, data
         self._calls = 0
 
     def verify(self, data: mujoco.MjData) -> None:
