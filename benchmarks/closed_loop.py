@@ -241,14 +241,12 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
         # True there would compare with the last walk's final reading, fail the fast check and
         # return at once, timing only the check.
         has_last = position[0] % len(recorded) != 1
-        code = kernel.controller_tick(*args[:11], has_last, *args[12:])
+        code = kernel.controller_tick(replay, *head, True, has_last, 0.001, *tail)
         assert code == kernel.TICK_OK
 
     controller.tick(replay_reading)
-    c = controller
-    args = (replay, c._offsets, c._floats, c._ints, c._state, c._work, c._matrices)
-    args += (c.torques, c.requested, c._status, True, True, 0.001, c._last.buffer)
-    args += (c._lock_work, c._place_work)
+    # The kernel's arguments as the controller gathers them (bound at its first tick).
+    head, tail = controller._head, controller._tail
     pieces = {
         "sensor read (in place)": lambda: sensors.read(model, data, plant, reader, out=reading),
         "controller tick (wrapper + kernel; incl. 1 buffer copy)": wrapper_tick,
@@ -270,10 +268,10 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
     # dispatch, no buffer copy); the gap to the kernel-alone row is the cost of calling it.
     buffers = np.array(recorded)
     controller.reset(recorded[0][0])
-    _kernel_loop(buffers, args[1:10], args[13:])
+    _kernel_loop(buffers, head, tail)
     controller.reset(recorded[0][0])
     start = time.perf_counter()
-    _kernel_loop(buffers, args[1:10], args[13:])
+    _kernel_loop(buffers, head, tail)
     elapsed = time.perf_counter() - start
     times["controller kernel in a compiled loop (no call)"] = elapsed / len(recorded) * 1e6
     return times

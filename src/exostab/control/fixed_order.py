@@ -6,11 +6,16 @@ differently on two machines. Written out, each entry is summed left to right, ``
 …``, one rounding per product and per sum, so the floats are the same everywhere, and the
 compiled kernel (:mod:`exostab.control.kernel`) does the same operations in plain loops with no
 BLAS call (a numba ``np.dot`` call costs ≈ 0.25 µs; a 3 × 3 product in loops ≈ 0.013 µs).
+
+Each product comes twice: in numpy for the readable code, and as a compiled ``…_into(…, out)``
+loop for the kernels, the two giving the same floats.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from exostab.jit import njit
 
 
 def times3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -38,3 +43,35 @@ def apply_rows(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``a @ v`` for an (r, d) matrix and a d-vector, each row summed left to right from its
     first product (numpy's ``add.accumulate`` is sequential, unlike its pairwise ``sum``)."""
     return np.add.accumulate(a * v, axis=1)[:, -1]
+
+
+@njit
+def times3_into(a, b, out):
+    """:func:`times3` into ``out`` (3, 3), which must not be ``a`` or ``b``."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+
+
+@njit
+def apply3_into(a, v, out):
+    """:func:`apply3` into ``out`` (3,)."""
+    for i in range(3):
+        out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
+
+
+@njit
+def row_times3_into(v, a, out):
+    """:func:`row_times3` into ``out`` (3,)."""
+    for j in range(3):
+        out[j] = v[0] * a[0, j] + v[1] * a[1, j] + v[2] * a[2, j]
+
+
+@njit
+def apply_rows_into(a, v, out):
+    """:func:`apply_rows` (and :func:`apply2`) into ``out`` (r,)."""
+    for r in range(a.shape[0]):
+        acc = a[r, 0] * v[0]
+        for k in range(1, a.shape[1]):
+            acc += a[r, k] * v[k]
+        out[r] = acc

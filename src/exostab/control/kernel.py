@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from exostab.control.fixed_order import apply3_into, apply_rows_into, row_times3_into, times3_into
 from exostab.jit import njit
 
 # Indices into the reading offsets (``offsets``).
@@ -395,40 +396,6 @@ def _fast_check(buffer, offsets, n_joints, params, floats, ints, has_last, last,
 
 
 @njit
-def _matmul3(a, b, out):
-    # A plain 3 × 3 product, summed (0 + 1) + 2: fixed_order.times3's order (and no BLAS call,
-    # which would cost more than the product). ``out`` must not be ``a`` or ``b``.
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-
-
-@njit
-def _matvec3(a, v, out):
-    # fixed_order.apply3's order.
-    for i in range(3):
-        out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
-
-
-@njit
-def _row_times3(v, a, out):
-    # fixed_order.row_times3: v @ a (= a.T @ v), the rows of a weighted by v, summed (0 + 1) + 2.
-    for j in range(3):
-        out[j] = v[0] * a[0, j] + v[1] * a[1, j] + v[2] * a[2, j]
-
-
-@njit
-def _apply_rows(a, v, out):
-    # fixed_order.apply_rows: a @ v for an (r, d) matrix, each row summed left to right from its
-    # first product (add.accumulate's order).
-    for r in range(a.shape[0]):
-        acc = a[r, 0] * v[0]
-        for k in range(1, a.shape[1]):
-            acc += a[r, k] * v[k]
-        out[r] = acc
-
-
-@njit
 def interp_increasing(x, xp, fp):
     """``np.interp(x, xp, fp)`` for a scalar ``x`` and a strictly increasing ``xp``, in numpy's
     operations and order (``arr_interp`` in numpy's ``compiled_base.c``): numba's own
@@ -474,7 +441,7 @@ def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
             a[i, j] = mounts[0, i, j]
     q0 = offsets[OFF_Q]
     for k in range(length):
-        _matmul3(a, fixed[side * length + k], b)
+        times3_into(a, fixed[side * length + k], b)
         axis = axes[k]
         angle = buffer[q0 + ints[I_CHAIN_INDEX + side * MAX_CHAIN + k]]
         x, y, z = axis[0], axis[1], axis[2]
@@ -483,11 +450,11 @@ def _imu_encoder_cos(buffer, offsets, side, floats, ints, matrices):
         c[0, 0], c[0, 1], c[0, 2] = co + x * x * t, x * y * t - z * si, x * z * t + y * si
         c[1, 0], c[1, 1], c[1, 2] = y * x * t + z * si, co + y * y * t, y * z * t - x * si
         c[2, 0], c[2, 1], c[2, 2] = z * x * t - y * si, z * y * t + x * si, co + z * z * t
-        _matmul3(b, c, a)
-    _matmul3(a, mounts[1 + side], b)  # predicted tibia IMU → pelvis IMU
+        times3_into(b, c, a)
+    times3_into(a, mounts[1 + side], b)  # predicted tibia IMU → pelvis IMU
     _quat_to_matrix(buffer, offsets[OFF_PELVIS], c)
     _quat_to_matrix(buffer, offsets[OFF_IMU_LEFT + side], d)
-    _matmul3(c.T, d, a)  # measured
+    times3_into(c.T, d, a)  # measured
     trace = 0.0
     for i in range(3):
         for j in range(3):
@@ -583,8 +550,7 @@ def _cop_filter(t_sa, t_h, force, cop, axes, rows, clipped, moments, out):
         return
     clipped[0] = min(max(x, cop[0]), cop[1])
     clipped[1] = min(max(y, cop[2]), cop[3])
-    for k in range(2):
-        moments[k] = rows[k, 0] * clipped[0] + rows[k, 1] * clipped[1]  # fixed_order.apply2
+    apply_rows_into(rows, clipped, moments)  # fixed_order.apply2
     out[0] = -(moments[0] + offset_sa)
     out[1] = -(moments[1] + offset_h)
     out[2] = 1.0
@@ -606,12 +572,12 @@ def _body_poses(joints, floats, ints, rotations, positions, m_parent, m_axis, v_
         parent = ints[I_BODY_PARENT + k]
         joint = ints[I_BODY_JOINT + k]
         if joint >= 0:
-            _matmul3(rotations[parent], fixed[k - 1], m_parent)
+            times3_into(rotations[parent], fixed[k - 1], m_parent)
             _axis_rotation(skew[k - 1], skew2[k - 1], joints[joint], m_axis)
-            _matmul3(m_parent, m_axis, rotations[k])
+            times3_into(m_parent, m_axis, rotations[k])
         else:
-            _matmul3(rotations[parent], fixed[k - 1], rotations[k])
-        _matvec3(rotations[parent], body_offset[k - 1], v_tmp)
+            times3_into(rotations[parent], fixed[k - 1], rotations[k])
+        apply3_into(rotations[parent], body_offset[k - 1], v_tmp)
         for i in range(3):
             positions[k, i] = positions[parent, i] + v_tmp[i]
 
@@ -652,13 +618,13 @@ def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
     # BodyKinematics.com_in_pelvis, minus the stance sole (ComEstimator._offset_in_pelvis).
     _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
     foot = ints[I_FOOT_BODY + stance]
-    _matvec3(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
+    apply3_into(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
     for i in range(3):
         offset_in_pelvis[i] = com[i] - (positions[foot, i] + v_tmp[i])
     _quat_to_matrix(buffer, offsets[OFF_PELVIS], m_imu)
-    _matmul3(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
-    _matvec3(m_pelvis, offset_in_pelvis, offset)
-    _matmul3(m_pelvis, rotations[foot], m_sole)
+    times3_into(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
+    apply3_into(m_pelvis, offset_in_pelvis, offset)
+    times3_into(m_pelvis, rotations[foot], m_sole)
     return math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
 
 
@@ -751,17 +717,17 @@ def _leg_pose(legs, ints, side, joints, mats, vectors):
             rotation[i, j] = 1.0 if i == j else 0.0
         sole[i] = 0.0  # the running position until the end
     for k in range(length):
-        _matvec3(rotation, offsets[k], v_tmp)
+        apply3_into(rotation, offsets[k], v_tmp)
         for i in range(3):
             sole[i] = sole[i] + v_tmp[i]
-        _matmul3(rotation, fixed[side * length + k], m_fixed)
-        _matvec3(m_fixed, axes[k], vectors[2 + k])
+        times3_into(rotation, fixed[side * length + k], m_fixed)
+        apply3_into(m_fixed, axes[k], vectors[2 + k])
         for i in range(3):
             vectors[2 + MAX_LEG + k, i] = sole[i]
         link = side * length + k
         _axis_rotation(skew[link], skew2[link], joints[ints[I_LEG_JOINT + side * MAX_LEG + k]], m_axis)
-        _matmul3(m_fixed, m_axis, rotation)
-    _matvec3(rotation, soles[side], v_tmp)
+        times3_into(m_fixed, m_axis, rotation)
+    apply3_into(rotation, soles[side], v_tmp)
     for i in range(3):
         sole[i] = sole[i] + v_tmp[i]
 
@@ -857,7 +823,7 @@ def _com_in_stance_sole(floats, ints, params, stance, joints, body, legs, mats, 
         v_tmp[i] = com[i] - sole[i]
     for i in range(3):
         in_sole[i] = (rotation[0, i] * v_tmp[0] + rotation[1, i] * v_tmp[1]) + rotation[2, i] * v_tmp[2]
-    _matvec3(table_view(floats, ints, T_SOLE_IN_WALK)[stance], in_sole, out)
+    apply3_into(table_view(floats, ints, T_SOLE_IN_WALK)[stance], in_sole, out)
 
 
 @njit
@@ -967,11 +933,11 @@ def _foot_placement(
             vectors[11:14],
         )
         m_walk = mats[3, 0]
-        _matmul3(r_stance, table_view(floats, ints, T_WALK_IN_SOLE)[stance], m_walk)
+        times3_into(r_stance, table_view(floats, ints, T_WALK_IN_SOLE)[stance], m_walk)
         step_in[0] = swing_weight * state[S_PLACE_OFFSET]
         step_in[1] = swing_weight * state[S_PLACE_OFFSET + 1]
         step_in[2] = 0.0
-        _matvec3(m_walk, step_in, shift)
+        apply3_into(m_walk, step_in, shift)
         for i in range(3):
             up[i] = r_stance[i, 2]
             target[i] = swing_sole[i] + shift[i]
@@ -1183,7 +1149,7 @@ def controller_tick(
     ):
         coefficients = table_view(floats, ints, table)[stance]
         out = work[out0 : out0 + rows]
-        _apply_rows(coefficients, powers_all, out)
+        apply_rows_into(coefficients, powers_all, out)
         if scaled:
             reaching = reach and table == T_JOINT_RATES
             for r in range(rows):
@@ -1289,9 +1255,9 @@ def controller_tick(
     if pelvis_loop or hip_roll or hip_pitch or heading:
         pelvis = offsets[OFF_PELVIS]
         _quat_to_matrix(buffer, pelvis, rot_imu)
-        _matmul3(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
+        times3_into(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
         _rpy(rot, rpy, 0)
-        _matvec3(rot_imu, buffer[pelvis + 4 : pelvis + 7], omega)
+        apply3_into(rot_imu, buffer[pelvis + 4 : pelvis + 7], omega)
 
     # Hip regulator (HipRegulator.correction + apply) on the joint targets, with the standing
     # calibration's leg turn (the reference's leg_roll: θ·τ during the first step, then θ).
@@ -1399,16 +1365,16 @@ def controller_tick(
                 if needs_shank and not shank_done:
                     # AnkleKinematics.rotation_shank_from_imu, once per side and tick.
                     _quat_to_matrix(buffer, offsets[OFF_IMU_LEFT + side], rot_imu)
-                    _matmul3(rot_imu, imu_to_shank[side], shank)
+                    times3_into(rot_imu, imu_to_shank[side], shank)
                     shank_done = True
                 if role_stance:
                     if pelvis_loop:
                         # AnkleKinematics.axes_in_world
-                        _matmul3(shank, mount[side], rot)
+                        times3_into(shank, mount[side], rot)
                         _axis_rotation(skew_sa[side], skew_sa2[side], q_sa, rot_imu)
-                        _matmul3(rot, rot_imu, body)
-                        _matvec3(rot, axis_sagittal[side], axis_s)
-                        _matvec3(body, axis_henke[side], axis_a)
+                        times3_into(rot, rot_imu, body)
+                        apply3_into(rot, axis_sagittal[side], axis_s)
+                        apply3_into(body, axis_henke[side], axis_a)
                         # pelvis_loop_correction
                         yaw_c, yaw_s = math.cos(rpy[2]), math.sin(rpy[2])
                         e0 = target_roll - rpy[0]
@@ -1445,7 +1411,7 @@ def controller_tick(
                             force[axis] = acc
                         # The sagittal axis seen from the foot: R_h(q_h)ᵀ @ axis_sagittal.
                         _axis_rotation(cop_skew_h[side], cop_skew_h2[side], q_h, rot_imu)
-                        _row_times3(axis_sagittal[side], rot_imu, cop_axes[0:3])
+                        row_times3_into(axis_sagittal[side], rot_imu, cop_axes[0:3])
                         for i in range(3):
                             cop_axes[3 + i] = axis_henke[side, i]
                         _cop_filter(t_sa, t_h, force, cop[side], cop_axes, rows2, clipped, moments, cop_out)
@@ -1458,7 +1424,7 @@ def controller_tick(
                         converged_here, iterations_here = True, 0
                     else:
                         # AnkleKinematics.flatness_row, then SwingFootIK.solve.
-                        _row_times3(shank[2], mount[side], row)
+                        row_times3_into(shank[2], mount[side], row)
                         t0 = work[up0] if not is_stance else 0.0
                         t1 = work[up0 + 1] if not is_stance else 0.0
                         _swing_ik(

@@ -15,7 +15,7 @@ import ctypes
 import mujoco
 import numpy as np
 
-from exostab.control.fixed_order import row_times3
+from exostab.control.fixed_order import row_times3, row_times3_into
 from exostab.errors import ExostabError
 from exostab.jit import njit
 from exostab.model.description import ExoDescription
@@ -200,11 +200,10 @@ def _elliptic_wrenches(
                 torque[2] += l0 * w1 - l1 * w0
         if not any_contact:
             continue
-        # fixed_order.row_times3: R_sole_in_worldᵀ · f, the rows of R weighted by f.
-        r = site_xmat[site]
-        for j in range(3):
-            out[k, j] = force[0] * r[j] + force[1] * r[3 + j] + force[2] * r[6 + j]
-            out[k, 3 + j] = torque[0] * r[j] + torque[1] * r[3 + j] + torque[2] * r[6 + j]
+        # R_sole_in_worldᵀ · f, as the numpy version's row_times3.
+        rotation = site_xmat[site].reshape((3, 3))
+        row_times3_into(force, rotation, out[k, 0:3])
+        row_times3_into(torque, rotation, out[k, 3:6])
 
 
 class ArenaContacts:
@@ -241,14 +240,15 @@ class ArenaContacts:
         self.pairs, self.efc_address, self.frame, self.pos = (view(name) for name in fields)
         # The views point into data's memory: hold data, so that it outlives them.
         self._raw, self._data = raw, data
-        self._calls = 0
+        self._until_check = 1  # the first call checks
 
     def verify(self, data: mujoco.MjData) -> None:
         """At the first call and every :data:`VERIFY_EVERY` calls after (each with contacts),
         check that ``data``'s contact array still starts where the views point."""
-        self._calls += 1
-        if self._calls % self.VERIFY_EVERY != 1 % self.VERIFY_EVERY:
+        self._until_check -= 1
+        if self._until_check > 0:
             return
+        self._until_check = self.VERIFY_EVERY
         address = data.contact.geom.__array_interface__["data"][0]
         if address != self.address:
             raise ExostabError(

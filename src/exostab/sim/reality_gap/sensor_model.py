@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from exostab.control.fixed_order import apply_rows_into
 from exostab.control.sensors import SensorLayout, SensorReading
 from exostab.jit import njit
 from exostab.model.description import ExoDescription
@@ -35,8 +36,7 @@ def _hamilton_tensor() -> np.ndarray:
 
 
 _HAMILTON = _hamilton_tensor()
-_HAMILTON_T = _HAMILTON.T
-"""(16, 4): the Hamilton product q ⊗ r as (q_a r_b products) @ _HAMILTON_T, summed left to right
+"""(4, 16): the Hamilton product q ⊗ r as _HAMILTON @ (q_a r_b products), summed left to right
 by the read's kernel."""
 
 NOISE_BATCH = 128
@@ -121,7 +121,7 @@ class _Layout:
             nj,
             ni,
             self.scratch,
-            _HAMILTON_T,
+            _HAMILTON,
         )
         """The read kernel's arguments that are this layout's (``_read_into``'s first eight)."""
         self.biases = {
@@ -276,7 +276,7 @@ def _read_into(
     n_joints,
     n_imus,
     scratch,
-    hamilton_t,
+    hamilton,
     sensordata,
     captured,
     noise,
@@ -289,7 +289,7 @@ def _read_into(
     """SensorModel.read's arithmetic into the flat buffer ``out``: the ``sensordata`` entries at
     ``addresses`` (the linear ones, then the quaternions), the load cells from the ``captured``
     sole wrenches, and when ``enabled`` the noise of batch row ``row`` (``noise``: additive,
-    ``rotations``: each IMU's orientation error quaternion). The arguments up to ``hamilton_t``
+    ``rotations``: each IMU's orientation error quaternion). The arguments up to ``hamilton``
     are the layout's (:attr:`_Layout.kernel_constants`). The two matrix products (cells from the
     wrenches, the error quaternion's Hamilton product) are summed left to right in plain loops
     (:mod:`exostab.control.fixed_order`'s rule: the same floats on every machine, no BLAS call).
@@ -302,11 +302,7 @@ def _read_into(
     quats = scratch[n_linear + n_cells + 16 * n_imus : n_linear + n_cells + 20 * n_imus].reshape((n_imus, 4))
     for k in range(n_linear):
         linear[k] = sensordata[addresses[k]]
-    for k in range(n_cells):
-        acc = cell_map[k, 0] * captured[0]
-        for j in range(1, captured.size):
-            acc += cell_map[k, j] * captured[j]
-        cells[k] = acc
+    apply_rows_into(cell_map, captured, cells)
     for i in range(n_imus):
         for a in range(4):
             quats[i, a] = sensordata[addresses[n_linear + 4 * i + a]]
@@ -323,11 +319,7 @@ def _read_into(
                 for b in range(4):
                     products[i, 4 * a + b] = quats[i, a] * rotations[row, i, b]
         for i in range(n_imus):
-            for c in range(4):
-                acc = products[i, 0] * hamilton_t[0, c]
-                for k in range(1, 16):
-                    acc += products[i, k] * hamilton_t[k, c]
-                quats[i, c] = acc
+            apply_rows_into(hamilton, products[i], quats[i])
     out[0] = time
     for k in range(2 * n_joints):
         out[1 + k] = linear[k]
