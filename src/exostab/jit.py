@@ -8,11 +8,19 @@ and about two orders of magnitude slower.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 try:
     from numba import njit as _numba_njit
+    from numba import types as _types
+    from numba.core.imputils import impl_ret_borrowed as _impl_ret_borrowed
+    from numba.extending import intrinsic as _intrinsic
+    from numba.np.arrayobj import make_array as _make_array
+    from numba.np.arrayobj import populate_array as _populate_array
 except ImportError:  # pragma: no cover - only where numba is missing
     _numba_njit = None
 
@@ -25,3 +33,78 @@ def njit(function: Callable[..., Any]) -> Callable[..., Any]:
     if _numba_njit is None:  # pragma: no cover
         return function
     return _numba_njit(cache=True, nogil=True)(function)
+
+
+def njit_unmanaged(function: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
+    """:func:`njit` without numba's reference counting (its runtime, NRT), for kernels that
+    allocate nothing and only view the arrays they are given.
+
+    With the runtime, every view (a slice, a row, a reshape) increments and decrements its
+    parent's reference count with atomic instructions: about a fifth of the controller kernel's
+    time went there (``perf``: ``NRT_incref``/``NRT_decref``). Without it a view is just a
+    pointer and strides. The price: such a function may not create an array (numba refuses to
+    compile one that does), and whatever it calls must be compiled the same way (a callee with
+    the runtime that returned a new view would never see its reference released), and it can
+    return no view it made: a helper that does (``inline=True``) is inlined into its callers
+    by numba before typing, so its views never cross a call.
+
+    ``@njit_unmanaged`` or ``@njit_unmanaged(inline=True)``."""
+    if function is None:
+        return lambda f: njit_unmanaged(f, inline=inline)
+    if _numba_njit is None:  # pragma: no cover
+        return function
+    options = {"inline": "always"} if inline else {}
+    return _numba_njit(cache=True, nogil=True, _nrt=False, **options)(function)
+
+
+def _c_view_python(array: np.ndarray, start: int, shape: tuple[int, ...]) -> np.ndarray:
+    return array[start : start + math.prod(shape)].reshape(shape)
+
+
+if _numba_njit is None:  # pragma: no cover
+    c_view = _c_view_python
+else:
+
+    @_intrinsic
+    def c_view(typingctx, array, start, shape):  # noqa: ARG001 - numba's signature
+        """``array[start : start + prod(shape)].reshape(shape)`` for a C-contiguous 1-D
+        ``array``, built directly as a C-contiguous view: numba's ``reshape`` calls a C helper
+        that handles every layout (≈ 50 ns a call; a tenth of the controller kernel's time with
+        every hip part). No bounds check: the caller's offsets and shapes must fit its array."""
+        if not (
+            isinstance(array, _types.Array)
+            and array.ndim == 1
+            and array.layout == "C"
+            and isinstance(shape, _types.UniTuple)
+            and isinstance(shape.dtype, _types.Integer)
+        ):
+            return None
+        result = _types.Array(array.dtype, shape.count, "C")
+        signature = result(array, start, shape)
+
+        def codegen(context, builder, sig, args):
+            source = _make_array(sig.args[0])(context, builder, args[0])
+            first = context.cast(builder, args[1], sig.args[1], _types.intp)
+            dims = [
+                context.cast(builder, builder.extract_value(args[2], k), sig.args[2].dtype, _types.intp)
+                for k in range(sig.args[2].count)
+            ]
+            itemsize = context.get_constant(
+                _types.intp, context.get_abi_sizeof(context.get_data_type(sig.args[0].dtype))
+            )
+            strides = [itemsize]
+            for dim in reversed(dims[1:]):
+                strides.insert(0, builder.mul(dim, strides[0]))
+            view = _make_array(sig.return_type)(context, builder)
+            _populate_array(
+                view,
+                data=builder.gep(source.data, [first]),
+                shape=dims,
+                strides=strides,
+                itemsize=itemsize,
+                meminfo=source.meminfo,
+                parent=source.parent,
+            )
+            return _impl_ret_borrowed(context, builder, sig.return_type, view._getvalue())
+
+        return signature, codegen

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import skew
-from exostab.control.fixed_order import apply3, times3
+from exostab.control.fixed_order import apply3, row_times, times3
 from exostab.model.description import ExoDescription, quat_to_matrix
 
 
@@ -106,7 +106,7 @@ class BodyKinematics:
             rotations[:, :, 1] * c[:, None, 1]
         )
         coms = positions + rotated
-        return self.masses @ coms / self.total_mass
+        return row_times(self.masses, coms) / self.total_mass
 
 
 class ComEstimator:

@@ -41,7 +41,7 @@ from exostab.model.side import SIDES
 
 _NORMAL = Mode.NORMAL
 _TICK_OK = kernel.TICK_OK
-_controller_tick = kernel.controller_tick
+_packed_tick = kernel.packed_tick
 
 
 class CompiledController:
@@ -280,22 +280,40 @@ class CompiledController:
                 "controller: the kernel's scratch holds at most "
                 f"{(kernel.WORK_POWERS - 8 - kernel.WORK_SCRATCH) // 3} joints"
             )
-        self._work = np.zeros(kernel.WORK_POWERS + degree1)
-        self._matrices = np.zeros((4, 3, 3))
-        self.torques = np.zeros(n)
+        # Every float array the kernel reads or writes, in one arena, and every int in one
+        # array (kernel.packed_tick): the attributes below are views on them.
+        sizes = [
+            self._floats.size,
+            kernel.N_STATE,
+            kernel.WORK_POWERS + degree1,
+            4 * 3 * 3,
+            n,
+            n,
+            kernel.N_STATUS,
+        ]
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        self._arena = np.zeros(starts[-1])
+        segments = [self._arena[a:b] for a, b in zip(starts[:-1], starts[1:], strict=True)]
+        segments[0][:] = self._floats
+        self._floats, self._state, self._work = segments[0], segments[1], segments[2]
+        self._matrices = segments[3].reshape((4, 3, 3))
+        self.torques = segments[4]
         """Torques [N·m] of the last :meth:`tick` (rewritten in place)."""
-        self.requested = np.zeros(n)
+        self.requested = segments[5]
         """The last tick's command before the final guard and clip [N·m] (rewritten in place)."""
+        self._status = segments[6]
+        self._packed = np.zeros(kernel.N_PACKED_INTS, dtype=np.int64)
+        self._packed[: kernel.N_INTS] = self._ints
+        self._packed[kernel.I_SEGMENTS : kernel.I_OFFSETS] = starts
+        self._ints = self._packed[: kernel.N_INTS]
+        self._offsets = self._packed[kernel.I_OFFSETS : kernel.I_OFFSETS + kernel.N_OFFSETS]
         self.monitor = reference.monitor
         self._period = faults.period
         self._dt_range = faults.dt_range
         self._hold_positions = np.zeros(n)
         self._frozen_phase = 0.0
-        self._status = np.zeros(kernel.N_STATUS)
         self._desired_rpy = self._status[kernel.ST_RPY : kernel.ST_RPY + 3]
-        self._state = np.zeros(kernel.N_STATE)
         self._layout: SensorLayout | None = None
-        self._offsets = np.zeros(7, dtype=np.int64)
         self._last: SensorReading | None = None
         self.faults: tuple[str, ...] = ()
         """Faults flagged at the last tick."""
@@ -325,22 +343,12 @@ class CompiledController:
         offsets = [layout.positions, layout.velocities, layout.imu("pelvis_imu")]
         offsets += [layout.imu(f"{side}_tibia_imu") for side in SIDES]
         offsets += [layout.cells(side) for side in SIDES]
-        self._offsets = np.array(offsets, dtype=np.int64)
+        self._offsets[:] = offsets
         self._layout = layout
         self._last = SensorReading.on_buffer(layout)
         # The kernel's arguments before and after (check, has_last, dt), gathered once: the
         # fast path then looks up no attribute per argument.
-        self._head = (
-            self._offsets,
-            self._floats,
-            self._ints,
-            self._state,
-            self._work,
-            self._matrices,
-            self.torques,
-            self.requested,
-            self._status,
-        )
+        self._head = (self._arena, self._packed)
         self._tail = (self._last.buffer, self._lock_work, self._place_work)
         if self.monitor.last is not None:
             # A reading of another layout: its values cannot be compared with the last one's.
@@ -348,7 +356,7 @@ class CompiledController:
 
     def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
         has_last = self.monitor.last is not None
-        return kernel.controller_tick(buffer, *self._head, check, has_last, dt, *self._tail)
+        return kernel.packed_tick(buffer, *self._head, check, has_last, dt, *self._tail)
 
     def tick(self, reading: SensorReading, dt: float | None = None) -> None:
         """One control tick (``dt`` [s]: the control period, None: the fault model's nominal
@@ -363,7 +371,7 @@ class CompiledController:
             monitor.mode is _NORMAL
             and monitor.clock_offset == 0.0  # the kernel reads the time stamp as it is
             and low <= dt <= high
-            and _controller_tick(reading.buffer, *self._head, True, monitor.last is not None, dt, *self._tail)
+            and _packed_tick(reading.buffer, *self._head, True, monitor.last is not None, dt, *self._tail)
             == _TICK_OK
         ):
             # The kernel checked the reading and copied it into the monitor's last reading.

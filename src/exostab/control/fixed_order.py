@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from exostab.jit import njit
+from exostab.jit import njit_unmanaged as njit
 
 
 def times3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -43,6 +43,12 @@ def apply_rows(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``a @ v`` for an (r, d) matrix and a d-vector, each row summed left to right from its
     first product (numpy's ``add.accumulate`` is sequential, unlike its pairwise ``sum``)."""
     return np.add.accumulate(a * v, axis=1)[:, -1]
+
+
+def row_times(v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``v @ a`` for a d-vector and a (d, c) matrix, each column summed from its first row down
+    (:func:`apply_rows` of ``a.T``: the same products, the same order)."""
+    return np.add.accumulate(v[:, None] * a, axis=0)[-1]
 
 
 @njit
@@ -75,3 +81,13 @@ def apply_rows_into(a, v, out):
         for k in range(1, a.shape[1]):
             acc += a[r, k] * v[k]
         out[r] = acc
+
+
+@njit
+def row_times_into(v, a, out):
+    """:func:`row_times` into ``out`` (c,)."""
+    for j in range(a.shape[1]):
+        acc = v[0] * a[0, j]
+        for k in range(1, a.shape[0]):
+            acc += v[k] * a[k, j]
+        out[j] = acc

@@ -15,7 +15,15 @@ solve :func:`~exostab.control.leg_kinematics.solve_linear`), in the reference's 
 order; the posture trim too.
 
 numba compiles on first call and caches the machine code on disk (:mod:`exostab.jit`); without
-numba installed the same functions run as plain Python, correct but slow.
+numba installed the same functions run as plain Python, correct but slow. Every function here
+is compiled without numba's reference counting (:func:`~exostab.jit.njit_unmanaged`: the
+kernel allocates nothing, it views its arguments) and builds its views with
+:func:`~exostab.jit.c_view` instead of ``reshape``: the two took half of its arithmetic's time.
+Python calls :func:`packed_tick`: every float array in one arena, every int in one array.
+
+numba's disk cache follows each function's own file only: after editing
+:mod:`exostab.control.fixed_order` or :mod:`exostab.jit` alone, the kernel's cached code still
+holds the old callees until this file changes (or ``__pycache__`` is cleared).
 """
 
 from __future__ import annotations
@@ -24,8 +32,15 @@ import math
 
 import numpy as np
 
-from exostab.control.fixed_order import apply3_into, apply_rows_into, row_times3_into, times3_into
-from exostab.jit import njit
+from exostab.control.fixed_order import (
+    apply3_into,
+    apply_rows_into,
+    row_times3_into,
+    row_times_into,
+    times3_into,
+)
+from exostab.jit import c_view
+from exostab.jit import njit_unmanaged as njit
 
 # Indices into the reading offsets (``offsets``).
 OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS_RIGHT = range(7)
@@ -126,6 +141,15 @@ MAX_LEG = 8
 I_LEG_IK = I_LEG_JOINT + 2 * MAX_LEG
 I_LEG_COLUMN = I_LEG_IK + 10
 N_INTS = I_LEG_COLUMN + 10
+# The packed form (:func:`packed_tick`): one int array holds the N_INTS above, then where each of
+# the float arena's N_SEGMENTS segments starts (and the last one's end), then the reading's field
+# offsets (N_OFFSETS, ``OFF_*``). The float arena: the tables, the state, the work scratch, the
+# matrices (4 × 3 × 3), the torques, the requested torques, the status.
+N_SEGMENTS = 7
+I_SEGMENTS = N_INTS
+I_OFFSETS = I_SEGMENTS + N_SEGMENTS + 1
+N_OFFSETS = 7
+N_PACKED_INTS = I_OFFSETS + N_OFFSETS
 # Indices into ``params``.
 (
     P_SWING_IK,
@@ -595,7 +619,7 @@ def _com_in_pelvis(floats, ints, params, rotations, positions, coms, com):
         for i in range(3):
             # numpy's einsum("nij,nj->ni") sums its three products as (0 + 2) + 1 (two SIMD lanes).
             coms[b, i] = positions[b, i] + ((r[i, 0] * c[0] + r[i, 2] * c[2]) + r[i, 1] * c[1])
-    np.dot(masses, coms[:nb], com)
+    row_times_into(masses, coms[:nb], com)
     for i in range(3):
         com[i] = com[i] / total
 
@@ -628,19 +652,19 @@ def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
     return math.atan2(m_sole[1, 0], m_sole[0, 0]) - table_view(floats, ints, T_TOE_OUT)[0, 0, stance]
 
 
-@njit
+@njit(inline=True)
 def _body_views(lock_work, nb, n):
     """The COM estimate's views on ``lock_work``: every body's rotation (nb, 3, 3), position and
     COM (nb, 3), a joint vector (n,), five 3×3 matrices and four 3-vectors (the last: the COM
     offset that :func:`_com_over_stance` writes)."""
     rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
     return (
-        lock_work[: 9 * nb].reshape((nb, 3, 3)),
-        lock_work[9 * nb : 12 * nb].reshape((nb, 3)),
-        lock_work[12 * nb : 15 * nb].reshape((nb, 3)),
+        c_view(lock_work, 0, (nb, 3, 3)),
+        c_view(lock_work, 9 * nb, (nb, 3)),
+        c_view(lock_work, 12 * nb, (nb, 3)),
         lock_work[15 * nb : 15 * nb + n],
-        rest[0:45].reshape((5, 3, 3)),
-        rest[45:57].reshape((4, 3)),
+        c_view(rest, 0, (5, 3, 3)),
+        c_view(rest, 45, (4, 3)),
     )
 
 
@@ -688,7 +712,7 @@ def _clip(x, low, high):
     return x
 
 
-@njit
+@njit(inline=True)
 def _leg_tables(floats, ints):
     """The legs' chain tables, viewed once per tick (a view costs ≈ 0.1 µs)."""
     return (
@@ -846,14 +870,14 @@ def _landing_shift(floats, ints, params, state, stance, qd, body, place, mats, p
         state[S_PLACE_SHIFT + i] = shifted[i] - nominal[i]
 
 
-@njit
+@njit(inline=True)
 def _place_views(place):
     """The foot placement's views on its scratch ``place``: (4, 3, 3, 3) matrices, (3,
     POSE_VECTORS, 3) pose vectors, the IK's (2, 5, 5) system (see PLACE_SCRATCH)."""
     return (
-        place[PLACE_MATS:PLACE_POSES].reshape((4, 3, 3, 3)),
-        place[PLACE_POSES:PLACE_SYSTEM].reshape((3, POSE_VECTORS, 3)),
-        place[PLACE_SYSTEM:PLACE_VECTORS].reshape((2, 5, 5)),
+        c_view(place, PLACE_MATS, (4, 3, 3, 3)),
+        c_view(place, PLACE_POSES, (3, POSE_VECTORS, 3)),
+        c_view(place, PLACE_SYSTEM, (2, 5, 5)),
     )
 
 
@@ -990,12 +1014,11 @@ def _foot_placement(
     return converged
 
 
-@njit
+@njit(inline=True)
 def table_view(floats, ints, table):
     """Table number ``table`` of the packed arrays as a (d0, d1, d2) C-contiguous view."""
     k = 4 * table
-    offset, d0, d1, d2 = ints[k], ints[k + 1], ints[k + 2], ints[k + 3]
-    return floats[offset : offset + d0 * d1 * d2].reshape((d0, d1, d2))
+    return c_view(floats, ints[k], (ints[k + 1], ints[k + 2], ints[k + 3]))
 
 
 @njit
@@ -1034,9 +1057,8 @@ def controller_tick(
     numba then compiles this function without the placement's code (≈ 7 s less of the first
     call for a controller without it; the placement's specialisation compiles on its first use).
     Where the reference multiplies matrices per tick it uses :mod:`exostab.control.fixed_order`
-    (no BLAS), and this does the same sums in plain loops in that order; the one remaining
-    ``@`` (the phase lock's mass-weighted COM sum) is ``np.dot`` here (the same BLAS call, so
-    the same rounding); elsewhere the scalar operations are the reference's, in its order.
+    (no BLAS), and this does the same sums in plain loops in that order; elsewhere the scalar
+    operations are the reference's, in its order.
     """
     params = table_view(floats, ints, T_PARAMS)[0, 0]
     kp = table_view(floats, ints, T_KP)[0, 0]
@@ -1048,8 +1070,8 @@ def controller_tick(
         for k in range(buffer.size):  # a loop: see _imu_encoder_cos
             last[k] = buffer[k]
     durations = table_view(floats, ints, T_DURATIONS)[0, 0]
-    ankle_index = ints[I_ANKLE_INDEX : I_ANKLE_INDEX + 4].reshape((2, 2))
-    hip_index = ints[I_HIP_INDEX : I_HIP_INDEX + 4].reshape((2, 2))
+    ankle_index = c_view(ints, I_ANKLE_INDEX, (2, 2))
+    hip_index = c_view(ints, I_HIP_INDEX, (2, 2))
     q0, v0 = offsets[OFF_Q], offsets[OFF_V]
     q = buffer[q0 : q0 + n]
     v = buffer[v0 : v0 + n]
@@ -1243,7 +1265,7 @@ def controller_tick(
     row, force = work[base + 16 : base + 19], work[base + 19 : base + 22]
     cop_axes, cop_out = work[base + 22 : base + 28], work[base + 28 : base + 31]
     values = work[base + 31 : base + 35]  # (new sa, new h, old sa, old h)
-    rows2 = work[base + 35 : base + 39].reshape((2, 2))
+    rows2 = c_view(work, base + 35, (2, 2))
     clipped, moments = work[base + 39 : base + 41], work[base + 41 : base + 43]
     axis_s, axis_a = work[base + 43 : base + 46], work[base + 46 : base + 49]
     rot_imu, rot, shank, body = matrices[0], matrices[1], matrices[2], matrices[3]
@@ -1471,3 +1493,29 @@ def controller_tick(
     status[ST_RPY + 1] = work[rpy_d0 + 1]
     status[ST_RPY + 2] = work[rpy_d0 + 2]
     return TICK_OK
+
+
+@njit
+def packed_tick(buffer, arena, packed, check, has_last, dt, last, lock_work, place_work):
+    """:func:`controller_tick` on its packed arguments (the float ``arena`` and the int array
+    ``packed``: see :data:`N_PACKED_INTS`): seven arguments fewer to unbox at each call from
+    Python (≈ 0.13 µs each), the same arithmetic on the same views."""
+    s = packed[I_SEGMENTS : I_SEGMENTS + N_SEGMENTS + 1]
+    return controller_tick(
+        buffer,
+        packed[I_OFFSETS : I_OFFSETS + N_OFFSETS],
+        arena[s[0] : s[1]],
+        packed[:N_INTS],
+        arena[s[1] : s[2]],
+        arena[s[2] : s[3]],
+        c_view(arena, s[3], (4, 3, 3)),
+        arena[s[4] : s[5]],
+        arena[s[5] : s[6]],
+        arena[s[6] : s[7]],
+        check,
+        has_last,
+        dt,
+        last,
+        lock_work,
+        place_work,
+    )
