@@ -41,3 +41,53 @@ def test_an_unmanaged_function_cannot_allocate():
     # Without the runtime an array can only be returned by the function it was passed to.
     with pytest.raises(TypingError, match="returning of array passed into the function"):
         allocates(3)
+
+
+_CALLER = """
+import sys
+from pathlib import Path
+
+import exostab.jit
+
+exostab.jit.kernel_sources = lambda: (Path(sys.argv[1]),)  # the test's "package": dep.py
+sys.path.insert(0, str(Path(sys.argv[1]).parent))
+from caller import f
+
+print(f())
+"""
+
+
+def test_a_cached_kernel_is_recompiled_when_a_callee_in_another_file_changes(tmp_path):
+    # numba alone checks caller.py only and would return the first constant after dep.py moved.
+    import subprocess
+    import sys
+
+    (tmp_path / "dep.py").write_text("from exostab.jit import njit\n\n\n@njit\ndef g():\n    return 1\n")
+    (tmp_path / "caller.py").write_text(
+        "from dep import g\n\nfrom exostab.jit import njit\n\n\n@njit\ndef f():\n    return g()\n"
+    )
+    (tmp_path / "run.py").write_text(_CALLER)
+    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run() -> str:
+        command = [sys.executable, str(tmp_path / "run.py"), str(tmp_path / "dep.py")]
+        return subprocess.run(command, env=env, capture_output=True, text=True, check=True).stdout.strip()
+
+    assert run() == "1"
+    assert any((tmp_path / "cache").rglob("caller.f-*.nbi"))
+    (tmp_path / "dep.py").write_text("from exostab.jit import njit\n\n\n@njit\ndef g():\n    return 2\n")
+    assert run() == "2"
+
+
+def test_only_functions_compiled_here_use_the_stamped_locator():
+    import numba
+
+    from exostab.control import kernel
+
+    assert type(kernel.packed_tick._cache._impl._locator).__name__.startswith("Exostab")
+
+    @numba.njit(cache=True)
+    def plain(x):
+        return x
+
+    assert not type(plain._cache._impl._locator).__name__.startswith("Exostab")

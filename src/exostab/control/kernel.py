@@ -20,10 +20,6 @@ is compiled without numba's reference counting (:func:`~exostab.jit.njit_unmanag
 kernel allocates nothing, it views its arguments) and builds its views with
 :func:`~exostab.jit.c_view` instead of ``reshape``: the two took half of its arithmetic's time.
 Python calls :func:`packed_tick`: every float array in one arena, every int in one array.
-
-numba's disk cache follows each function's own file only: after editing
-:mod:`exostab.control.fixed_order` or :mod:`exostab.jit` alone, the kernel's cached code still
-holds the old callees until this file changes (or ``__pycache__`` is cleared).
 """
 
 from __future__ import annotations
