@@ -32,9 +32,13 @@ def skew(vector: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def axis_rotation(axis_skew: np.ndarray, axis_skew_squared: np.ndarray, angle: float) -> np.ndarray:
     """Rotation by ``angle`` [rad] about a unit axis given by its precomputed [a]× and [a]×²."""
-    return np.eye(3) + math.sin(angle) * axis_skew + (1.0 - math.cos(angle)) * axis_skew_squared
+    return _EYE3 + math.sin(angle) * axis_skew + (1.0 - math.cos(angle)) * axis_skew_squared
 
 
 @dataclass(frozen=True)

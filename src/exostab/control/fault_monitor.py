@@ -48,7 +48,7 @@ from enum import StrEnum
 import numpy as np
 
 from exostab.control.ankle_kinematics import axis_rotation, skew
-from exostab.control.sensors import SensorReading
+from exostab.control.sensors import SensorLayout, SensorReading
 from exostab.errors import ConfigError
 from exostab.model.description import ExoDescription, quat_to_matrix
 from exostab.model.side import SIDES
@@ -243,6 +243,26 @@ class FaultMonitor:
         # When each encoder's value was last accepted [s] (controller clock).
         self._positions_time = np.full(self._joint_count, -math.inf)
         self._accepted_all = False
+        self._limits_layout: SensorLayout | None = None
+        self._limits = np.zeros(0)
+
+    def _range_limits(self, layout: SensorLayout) -> np.ndarray:
+        """Per entry of ``layout``'s buffer, the bound of the range checks (``ranged`` in
+        :meth:`check`) on its absolute value; +inf for the entries they do not check."""
+        if layout is not self._limits_layout and layout != self._limits_layout:
+            config = self.config
+            limits = np.full(layout.size, math.inf)
+            n = layout.joint_count
+            limits[layout.positions : layout.positions + n] = config.joint_position_limit
+            limits[layout.velocities : layout.velocities + n] = config.joint_speed_limit
+            for name in USED_IMUS:
+                if name in layout.imu_names:
+                    start = layout.imu(name)
+                    limits[start : start + 4] = 10.0
+                    limits[start + 4 : start + 7] = config.gyro_limit
+                    limits[start + 7 : start + 10] = config.accel_limit
+            self._limits_layout, self._limits = layout, limits
+        return self._limits
 
     def accept(self, last: SensorReading) -> None:
         """Record a reading that passed every check in normal mode, checked elsewhere (the
@@ -326,18 +346,23 @@ class FaultMonitor:
             hold(name, value, previous, ~finite, "nan")
             hold(name, value, previous, finite & (np.abs(value) > limit), "spike")
 
-        ranged(
-            "joint_positions",
-            clean.joint_positions,
-            last and last.joint_positions,
-            config.joint_position_limit,
-        )
-        ranged(
-            "joint_velocities",
-            clean.joint_velocities,
-            last and last.joint_velocities,
-            config.joint_speed_limit,
-        )
+        # Every checked value finite and inside its range (NaN fails the comparison): the range
+        # checks below would flag and hold nothing, so they are skipped (one comparison instead
+        # of eleven pairs of them; the same outcome).
+        in_range = bool(np.all(np.abs(buffer) <= self._range_limits(clean.layout)))
+        if not in_range:
+            ranged(
+                "joint_positions",
+                clean.joint_positions,
+                last and last.joint_positions,
+                config.joint_position_limit,
+            )
+            ranged(
+                "joint_velocities",
+                clean.joint_velocities,
+                last and last.joint_velocities,
+                config.joint_speed_limit,
+            )
         positions_ok = np.isfinite(reading.joint_positions) & (
             np.abs(reading.joint_positions) <= config.joint_position_limit
         )
@@ -351,9 +376,12 @@ class FaultMonitor:
         for name in USED_IMUS:
             imu = clean.imus[name]
             previous = last.imus[name] if last is not None else None
-            ranged(f"imus.{name}.quat", imu.quat, previous.quat if previous else None, 10.0)
-            ranged(f"imus.{name}.gyro", imu.gyro, previous.gyro if previous else None, config.gyro_limit)
-            ranged(f"imus.{name}.accel", imu.accel, previous.accel if previous else None, config.accel_limit)
+            if not in_range:
+                ranged(f"imus.{name}.quat", imu.quat, previous.quat if previous else None, 10.0)
+                ranged(f"imus.{name}.gyro", imu.gyro, previous.gyro if previous else None, config.gyro_limit)
+                ranged(
+                    f"imus.{name}.accel", imu.accel, previous.accel if previous else None, config.accel_limit
+                )
             w, x, y, z = (float(value) for value in imu.quat)
             norm = math.sqrt(w * w + x * x + y * y + z * z)
             if not config.quat_norm_range[0] <= norm <= config.quat_norm_range[1]:

@@ -39,7 +39,7 @@ Quat = tuple[float, float, float, float]
 def quat_to_matrix(quat_wxyz: Quat | np.ndarray) -> np.ndarray:
     """Rotation matrix of a (w, x, y, z) quaternion; the quaternion is normalised first."""
     # Plain floats: this runs several times per controller tick.
-    w, x, y, z = (float(v) for v in quat_wxyz)
+    w, x, y, z = map(float, quat_wxyz)
     norm = math.sqrt(w * w + x * x + y * y + z * z)
     w, x, y, z = w / norm, x / norm, y / norm, z / norm
     return np.array(
