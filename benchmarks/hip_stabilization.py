@@ -170,7 +170,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     torso = parse_torso(args.torso) if args.torso else None
-    if torso is not None and not load_reality_gap(args.profile).mass.enabled:
+    try:
+        profile = load_reality_gap(args.profile)
+    except (ExostabError, OSError) as error:
+        # Before any walk: a bad profile would otherwise become one error row per walk.
+        raise SystemExit(f"--profile: {error}") from None
+    if torso is not None and not profile.mass.enabled:
         raise SystemExit(f"--torso: the profile {args.profile!r} has no mass gap (its [mass] is off)")
     variants = args.variant or list(DEFAULT_VARIANTS)
     names = [check_variant(variant) for variant in variants]

@@ -64,6 +64,11 @@ def test_a_torso_on_a_profile_without_mass_gap_is_refused(benchmark):
         benchmark.main(["--profile", "terrain", "--torso", "1.1:0:0", "--seeds", "0:1"])
 
 
+def test_an_unknown_profile_is_refused_before_any_walk(benchmark):
+    with pytest.raises(SystemExit, match="--profile: .*got 'hardware_flat'"):
+        benchmark.main(["--profile", "hardware_flat", "--seeds", "0:1"])
+
+
 def test_the_null_check_lowers_the_start_by_nanometres_and_nothing_else(benchmark, monkeypatch):
     seen = []
 
