@@ -266,13 +266,16 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
         times[name] = (time.perf_counter() - start) / n * 1e6
     # The kernel's own arithmetic: every recorded reading in one compiled loop (no Python, no
     # dispatch, no buffer copy); the gap to the kernel-alone row is the cost of calling it.
+    # The best of five passes: one pass lasts ≈ 5 ms, which a busy moment of the machine doubles.
     buffers = np.array(recorded)
     controller.reset(recorded[0][0])
     _kernel_loop(buffers, head, tail)
-    controller.reset(recorded[0][0])
-    start = time.perf_counter()
-    _kernel_loop(buffers, head, tail)
-    elapsed = time.perf_counter() - start
+    elapsed = math.inf
+    for _ in range(5):
+        controller.reset(recorded[0][0])
+        start = time.perf_counter()
+        _kernel_loop(buffers, head, tail)
+        elapsed = min(elapsed, time.perf_counter() - start)
     times["controller kernel in a compiled loop (no call)"] = elapsed / len(recorded) * 1e6
     return times
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from exostab.control.fixed_order import row_times3, row_times3_into
 from exostab.errors import ExostabError
-from exostab.jit import njit
+from exostab.jit import c_view, njit_unmanaged
 from exostab.model.description import ExoDescription
 from exostab.model.load_cells import LoadCellArray
 
@@ -162,7 +162,7 @@ class FootForceReader:
         return self.arrays[side].corner_forces(*self.sole_wrench(data, side))
 
 
-@njit
+@njit_unmanaged
 def _elliptic_wrenches(
     ncon, pairs, efc_address, frame, pos, efc_force, site_xpos, site_xmat, geoms_and_sites, scratch, out
 ):
@@ -201,7 +201,7 @@ def _elliptic_wrenches(
         if not any_contact:
             continue
         # R_sole_in_worldᵀ · f, as the numpy version's row_times3.
-        rotation = site_xmat[site].reshape((3, 3))
+        rotation = c_view(site_xmat[site], 0, (3, 3))
         row_times3_into(force, rotation, out[k, 0:3])
         row_times3_into(torque, rotation, out[k, 3:6])
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from exostab.control.fixed_order import apply_rows_into
 from exostab.control.sensors import SensorLayout, SensorReading
-from exostab.jit import njit
+from exostab.jit import c_view, njit_unmanaged
 from exostab.model.description import ExoDescription
 from exostab.sim.foot_sensors import FootForceReader
 from exostab.sim.reality_gap.profiles import SensorGap
@@ -112,18 +112,20 @@ class _Layout:
         # The flat reading's layout and the read's scratch (so a read allocates nothing): the
         # linear entries, the cell forces, the quaternion products (ni, 16), the quaternions.
         self.reading_layout = SensorLayout(nj, self.imu_names, tuple(self.sides))
-        self.scratch = np.zeros(len(linear) + 12 * nf + 16 * ni + 4 * ni)
-        self.kernel_constants = (
-            self.addresses,
-            self.cell_map,
-            self.inverse_step,
-            settings.encoder_quantization,
-            nj,
-            ni,
-            self.scratch,
-            _HAMILTON,
+        n_scratch = len(linear) + 12 * nf + 16 * ni + 4 * ni
+        # The read kernel's constants in two arrays (one argument each instead of eight):
+        # floats [inverse step, step, the cell map (12 nf × 6 nf), the Hamilton tensor (4 × 16),
+        # the scratch]; ints [nj, ni, the cell map's rows and columns, the addresses].
+        rows, columns = self.cell_map.shape
+        self.kernel_floats = np.concatenate(
+            [
+                [self.inverse_step, settings.encoder_quantization],
+                self.cell_map.ravel(),
+                _HAMILTON.ravel(),
+                np.zeros(n_scratch),
+            ]
         )
-        """The read kernel's arguments that are this layout's (``_read_into``'s first eight)."""
+        self.kernel_ints = np.concatenate([[nj, ni, rows, columns], self.addresses]).astype(np.int64)
         self.biases = {
             "gyro": {name: gyro_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)},
             "imu_orientation": {
@@ -254,7 +256,8 @@ class SensorModel:
                 row = 0
             self._next = row + 1
         _read_into(
-            *layout.kernel_constants,
+            layout.kernel_floats,
+            layout.kernel_ints,
             self._sensordata,
             self._captured,
             self._noise,
@@ -267,39 +270,27 @@ class SensorModel:
         return out
 
 
-@njit
-def _read_into(
-    addresses,
-    cell_map,
-    inverse_step,
-    step,
-    n_joints,
-    n_imus,
-    scratch,
-    hamilton,
-    sensordata,
-    captured,
-    noise,
-    rotations,
-    time,
-    row,
-    enabled,
-    out,
-):
+@njit_unmanaged
+def _read_into(floats, ints, sensordata, captured, noise, rotations, time, row, enabled, out):
     """SensorModel.read's arithmetic into the flat buffer ``out``: the ``sensordata`` entries at
     ``addresses`` (the linear ones, then the quaternions), the load cells from the ``captured``
     sole wrenches, and when ``enabled`` the noise of batch row ``row`` (``noise``: additive,
-    ``rotations``: each IMU's orientation error quaternion). The arguments up to ``hamilton``
-    are the layout's (:attr:`_Layout.kernel_constants`). The two matrix products (cells from the
+    ``rotations``: each IMU's orientation error quaternion). ``floats`` and ``ints`` are the
+    layout's constants (``_Layout.kernel_floats``, ``kernel_ints``). The two matrix products (cells from the
     wrenches, the error quaternion's Hamilton product) are summed left to right in plain loops
     (:mod:`exostab.control.fixed_order`'s rule: the same floats on every machine, no BLAS call).
     """
+    n_joints, n_imus, n_cells, n_wrench = ints[0], ints[1], ints[2], ints[3]
+    addresses = ints[4:]
+    inverse_step, step = floats[0], floats[1]
+    cell_map = c_view(floats, 2, (n_cells, n_wrench))
+    hamilton = c_view(floats, 2 + n_cells * n_wrench, (4, 16))
+    scratch = floats[2 + n_cells * n_wrench + 64 :]
     n_linear = 2 * n_joints + 6 * n_imus
-    n_cells = cell_map.shape[0]
     linear = scratch[:n_linear]
     cells = scratch[n_linear : n_linear + n_cells]
-    products = scratch[n_linear + n_cells : n_linear + n_cells + 16 * n_imus].reshape((n_imus, 16))
-    quats = scratch[n_linear + n_cells + 16 * n_imus : n_linear + n_cells + 20 * n_imus].reshape((n_imus, 4))
+    products = c_view(scratch, n_linear + n_cells, (n_imus, 16))
+    quats = c_view(scratch, n_linear + n_cells + 16 * n_imus, (n_imus, 4))
     for k in range(n_linear):
         linear[k] = sensordata[addresses[k]]
     apply_rows_into(cell_map, captured, cells)
