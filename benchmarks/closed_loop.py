@@ -42,7 +42,7 @@ import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
-from exostab.control.kernel import packed_tick
+from exostab.control.kernel import controller_tick
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import load_gait
@@ -241,7 +241,7 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
         # True there would compare with the last walk's final reading, fail the fast check and
         # return at once, timing only the check.
         has_last = position[0] % len(recorded) != 1
-        code = kernel.packed_tick(replay, *head, True, has_last, 0.001, *tail)
+        code = kernel.controller_tick(replay, *head, True, has_last, 0.001, *tail)
         assert code == kernel.TICK_OK
 
     controller.tick(replay_reading)
@@ -282,9 +282,9 @@ def tick_pieces(description, gait, calls: int = 20000) -> dict[str, float]:
 
 @njit
 def _kernel_loop(buffers, head, tail):
-    """packed_tick over every row of ``buffers`` in order (has_last after the first)."""
+    """controller_tick over every row of ``buffers`` in order (has_last after the first)."""
     for k in range(buffers.shape[0]):
-        packed_tick(buffers[k], *head, True, k > 0, 0.001, *tail)
+        controller_tick(buffers[k], *head, True, k > 0, 0.001, *tail)
 
 
 def main() -> None:

@@ -84,7 +84,7 @@ def test_only_functions_compiled_here_use_the_stamped_locator():
 
     from exostab.control import kernel
 
-    assert type(kernel.packed_tick._cache._impl._locator).__name__.startswith("Exostab")
+    assert type(kernel.controller_tick._cache._impl._locator).__name__.startswith("Exostab")
 
     @numba.njit(cache=True)
     def plain(x):

@@ -41,7 +41,7 @@ from exostab.model.side import SIDES
 
 _NORMAL = Mode.NORMAL
 _TICK_OK = kernel.TICK_OK
-_packed_tick = kernel.packed_tick
+_controller_tick = kernel.controller_tick
 
 
 class CompiledController:
@@ -281,7 +281,7 @@ class CompiledController:
                 f"{(kernel.WORK_POWERS - 8 - kernel.WORK_SCRATCH) // 3} joints"
             )
         # Every float array the kernel reads or writes, in one arena, and every int in one
-        # array (kernel.packed_tick): the attributes below are views on them.
+        # array (kernel.controller_tick): the attributes below are views on them.
         sizes = [
             self._floats.size,
             kernel.N_STATE,
@@ -356,7 +356,7 @@ class CompiledController:
 
     def _run(self, buffer: np.ndarray, check: bool, dt: float) -> int:
         has_last = self.monitor.last is not None
-        return kernel.packed_tick(buffer, *self._head, check, has_last, dt, *self._tail)
+        return kernel.controller_tick(buffer, *self._head, check, has_last, dt, *self._tail)
 
     def tick(self, reading: SensorReading, dt: float | None = None) -> None:
         """One control tick (``dt`` [s]: the control period, None: the fault model's nominal
@@ -371,7 +371,7 @@ class CompiledController:
             monitor.mode is _NORMAL
             and monitor.clock_offset == 0.0  # the kernel reads the time stamp as it is
             and low <= dt <= high
-            and _packed_tick(reading.buffer, *self._head, True, monitor.last is not None, dt, *self._tail)
+            and _controller_tick(reading.buffer, *self._head, True, monitor.last is not None, dt, *self._tail)
             == _TICK_OK
         ):
             # The kernel checked the reading and copied it into the monitor's last reading.

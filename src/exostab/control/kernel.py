@@ -19,7 +19,7 @@ numba installed the same functions run as plain Python, correct but slow. Every 
 is compiled without numba's reference counting (:func:`~exostab.jit.njit_unmanaged`: the
 kernel allocates nothing, it views its arguments) and builds its views with
 :func:`~exostab.jit.c_view` instead of ``reshape``: the two took half of its arithmetic's time.
-Python calls :func:`packed_tick`: every float array in one arena, every int in one array.
+Python calls :func:`controller_tick` with every float array in one arena, every int in one array.
 """
 
 from __future__ import annotations
@@ -137,10 +137,10 @@ MAX_LEG = 8
 I_LEG_IK = I_LEG_JOINT + 2 * MAX_LEG
 I_LEG_COLUMN = I_LEG_IK + 10
 N_INTS = I_LEG_COLUMN + 10
-# The packed form (:func:`packed_tick`): one int array holds the N_INTS above, then where each of
-# the float arena's N_SEGMENTS segments starts (and the last one's end), then the reading's field
-# offsets (N_OFFSETS, ``OFF_*``). The float arena: the tables, the state, the work scratch, the
-# matrices (4 × 3 × 3), the torques, the requested torques, the status.
+# controller_tick's packed arguments: one int array holds the N_INTS above, then where each of
+# the float arena's N_SEGMENTS segments starts (and the last one's end), then the reading's
+# field offsets (N_OFFSETS, ``OFF_*``). The float arena: the tables, the state, the work
+# scratch, the matrices (4 × 3 × 3), the torques, the requested torques, the status.
 N_SEGMENTS = 7
 I_SEGMENTS = N_INTS
 I_OFFSETS = I_SEGMENTS + N_SEGMENTS + 1
@@ -1018,33 +1018,18 @@ def table_view(floats, ints, table):
 
 
 @njit
-def controller_tick(
-    buffer,
-    offsets,
-    floats,
-    ints,
-    state,
-    work,
-    matrices,
-    torques,
-    requested,
-    status,
-    check,
-    has_last,
-    dt,
-    last,
-    lock_work,
-    place_work,
-):
+def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work, place_work):
     """One tick; returns :data:`TICK_OK`, or :data:`TICK_NEEDS_SLOW_PATH` (nothing changed)
     when ``check`` is true and the reading fails the fault check's fast path (``has_last``:
     ``last`` holds the last valid reading; ``dt`` [s]: the control period).
 
-    buffer: the reading (:class:`~exostab.control.sensors.SensorLayout`), offsets: where its
-    fields start (``OFF_*``); floats, ints: the packed tables (``T_*``, ``I_*``; side and stance
-    index 0 left, 1 right); state (:data:`N_STATE`,) in/out; work (:data:`WORK_POWERS` + d + 1,)
-    and matrices (4, 3, 3): scratch; torques (n,), requested (n,: before the final guard and
-    clip) and status (:data:`N_STATUS`,): out; last:
+    buffer: the reading (:class:`~exostab.control.sensors.SensorLayout`). ``arena`` holds every
+    other float array and ``packed`` every int (:data:`N_PACKED_INTS`; one argument each
+    instead of ten, ≈ 0.13 µs each at a call from Python), viewed here as: offsets, where the
+    reading's fields start (``OFF_*``); floats, ints: the packed tables (``T_*``, ``I_*``; side
+    and stance index 0 left, 1 right); state (:data:`N_STATE`,) in/out; work
+    (:data:`WORK_POWERS` + d + 1,) and matrices (4, 3, 3): scratch; torques (n,), requested
+    (n,: before the final guard and clip) and status (:data:`N_STATUS`,): out. last:
     receives a copy of ``buffer`` when it passes the check (the last valid reading);
     lock_work: the COM estimate's scratch (15 per body + n + :data:`LOCK_SCRATCH` floats), or
     None when neither the phase lock nor the placement is on (the estimate's code is then pruned
@@ -1056,6 +1041,16 @@ def controller_tick(
     (no BLAS), and this does the same sums in plain loops in that order; elsewhere the scalar
     operations are the reference's, in its order.
     """
+    segment = packed[I_SEGMENTS : I_SEGMENTS + N_SEGMENTS + 1]
+    offsets = packed[I_OFFSETS : I_OFFSETS + N_OFFSETS]
+    ints = packed[:N_INTS]
+    floats = arena[segment[0] : segment[1]]
+    state = arena[segment[1] : segment[2]]
+    work = arena[segment[2] : segment[3]]
+    matrices = c_view(arena, segment[3], (4, 3, 3))
+    torques = arena[segment[4] : segment[5]]
+    requested = arena[segment[5] : segment[6]]
+    status = arena[segment[6] : segment[7]]
     params = table_view(floats, ints, T_PARAMS)[0, 0]
     kp = table_view(floats, ints, T_KP)[0, 0]
     kd = table_view(floats, ints, T_KD)[0, 0]
@@ -1489,29 +1484,3 @@ def controller_tick(
     status[ST_RPY + 1] = work[rpy_d0 + 1]
     status[ST_RPY + 2] = work[rpy_d0 + 2]
     return TICK_OK
-
-
-@njit
-def packed_tick(buffer, arena, packed, check, has_last, dt, last, lock_work, place_work):
-    """:func:`controller_tick` on its packed arguments (the float ``arena`` and the int array
-    ``packed``: see :data:`N_PACKED_INTS`): seven arguments fewer to unbox at each call from
-    Python (≈ 0.13 µs each), the same arithmetic on the same views."""
-    s = packed[I_SEGMENTS : I_SEGMENTS + N_SEGMENTS + 1]
-    return controller_tick(
-        buffer,
-        packed[I_OFFSETS : I_OFFSETS + N_OFFSETS],
-        arena[s[0] : s[1]],
-        packed[:N_INTS],
-        arena[s[1] : s[2]],
-        arena[s[2] : s[3]],
-        c_view(arena, s[3], (4, 3, 3)),
-        arena[s[4] : s[5]],
-        arena[s[5] : s[6]],
-        arena[s[6] : s[7]],
-        check,
-        has_last,
-        dt,
-        last,
-        lock_work,
-        place_work,
-    )
