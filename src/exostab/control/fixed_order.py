@@ -17,26 +17,61 @@ import numpy as np
 
 from exostab.jit import njit_unmanaged as njit
 
+# The numpy forms work on Python floats: IEEE doubles, one rounding per product and per sum as
+# in numpy's elementwise operations (the same floats), ≈ 2.5× faster than slicing numpy arrays for
+# a 3 × 3 product (2.4 against 6.3 µs), which the reference controller and the COM reference
+# tables do thousands of times.
+
 
 def times3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` for 3 × 3 matrices, each entry summed (0 + 1) + 2."""
-    return (a[:, 0:1] * b[0:1, :] + a[:, 1:2] * b[1:2, :]) + a[:, 2:3] * b[2:3, :]
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b.tolist()
+    return np.array(
+        [
+            [
+                a00 * b00 + a01 * b10 + a02 * b20,
+                a00 * b01 + a01 * b11 + a02 * b21,
+                a00 * b02 + a01 * b12 + a02 * b22,
+            ],
+            [
+                a10 * b00 + a11 * b10 + a12 * b20,
+                a10 * b01 + a11 * b11 + a12 * b21,
+                a10 * b02 + a11 * b12 + a12 * b22,
+            ],
+            [
+                a20 * b00 + a21 * b10 + a22 * b20,
+                a20 * b01 + a21 * b11 + a22 * b21,
+                a20 * b02 + a21 * b12 + a22 * b22,
+            ],
+        ]
+    )
 
 
 def apply3(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``a @ v`` for a 3 × 3 matrix and a 3-vector, in :func:`times3`'s order."""
-    return (a[:, 0] * v[0] + a[:, 1] * v[1]) + a[:, 2] * v[2]
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    v0, v1, v2 = v.tolist()
+    return np.array(
+        [a00 * v0 + a01 * v1 + a02 * v2, a10 * v0 + a11 * v1 + a12 * v2, a20 * v0 + a21 * v1 + a22 * v2]
+    )
 
 
 def row_times3(v: np.ndarray, a: np.ndarray) -> np.ndarray:
     """``v @ a`` (= ``a.T @ v``) for a 3-vector and a 3 × 3 matrix: the rows of ``a`` weighted
     by ``v``, summed (0 + 1) + 2."""
-    return (v[0] * a[0] + v[1] * a[1]) + v[2] * a[2]
+    v0, v1, v2 = v.tolist()
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
+    return np.array(
+        [v0 * a00 + v1 * a10 + v2 * a20, v0 * a01 + v1 * a11 + v2 * a21, v0 * a02 + v1 * a12 + v2 * a22]
+    )
 
 
 def apply2(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``a @ v`` for a 2 × 2 matrix and a 2-vector."""
-    return a[:, 0] * v[0] + a[:, 1] * v[1]
+    (a00, a01), (a10, a11) = a.tolist()
+    v0, v1 = v.tolist()
+    return np.array([a00 * v0 + a01 * v1, a10 * v0 + a11 * v1])
 
 
 def apply_rows(a: np.ndarray, v: np.ndarray) -> np.ndarray:
