@@ -11,7 +11,7 @@ import pytest
 from exostab.control import kernel
 from exostab.control.com_estimator import ComEstimator
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
-from exostab.control.foot_placement import HlipPlacement, hlip_gains
+from exostab.control.foot_placement import ComReference, HlipPlacement, com_reference, hlip_gains
 from exostab.control.leg_kinematics import LegKinematics, SwingLegIK, solve_linear
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
@@ -210,3 +210,30 @@ def test_placement_can_estimate_the_com_velocity_kinematically(description, gait
     with pytest.raises(ValueError, match="velocity: expected"):
         bad = ControllerConfig(foot_placement=True, com_velocity="x")
         AnkleCompensationController(gait, description, bad)
+
+
+def test_the_com_reference_is_shared_by_content_and_read_only(description, gait):
+    import dataclasses
+
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import default_gait_path
+    from exostab.model.description import load_description
+
+    shared = com_reference(gait, description)
+    # Freshly loaded files of the same gait and model: the same tables, not rebuilt.
+    again = load_description("atalante_loaded")
+    assert com_reference(load_gait(default_gait_path(), again.joint_names), again) is shared
+    built = ComReference(GaitTrajectory(gait, description), description)
+    for stance in shared.position:
+        assert np.array_equal(shared.position[stance], built.position[stance])
+        assert np.array_equal(shared.velocity[stance], built.velocity[stance])
+    with pytest.raises(ValueError, match="read-only"):
+        shared.position["left"][0, 0] = 1.0
+    # One coefficient moved by one ulp: another gait, another reference.
+    domain = gait.domains[0]
+    coefficients = domain.joint_coefficients.copy()
+    coefficients[0, 1] = np.nextafter(coefficients[0, 1], np.inf)
+    moved = dataclasses.replace(
+        gait, domains=(dataclasses.replace(domain, joint_coefficients=coefficients), *gait.domains[1:])
+    )
+    assert com_reference(moved, description) is not shared

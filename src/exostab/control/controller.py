@@ -38,7 +38,7 @@ from exostab.control.com_estimator import ComEstimator
 from exostab.control.fault_monitor import FaultConfig, FaultMonitor, Mode
 from exostab.control.feedforward import TorqueFeedforward
 from exostab.control.fixed_order import apply3, times3
-from exostab.control.foot_placement import ComReference, HlipPlacement, smoothstep
+from exostab.control.foot_placement import HlipPlacement, com_reference, smoothstep
 from exostab.control.heading import HeadingLoop
 from exostab.control.hip_regulator import HipRegulator, hip_height_above_soles, parse_hip_components
 from exostab.control.impact_detector import ImpactDetector, ImpactDetectorConfig
@@ -295,6 +295,7 @@ class AnkleCompensationController:
                 self.config.placement_max_offset,
                 self.config.placement_ramp,
                 self.config.placement_deadband,
+                reference=com_reference(gait, description),
             )
             self.com_estimator = ComEstimator(
                 description,
@@ -313,7 +314,7 @@ class AnkleCompensationController:
             if self.placement is not None:
                 reference = self.placement.reference
             else:
-                reference = ComReference(self.trajectory, description)
+                reference = com_reference(gait, description)
             gains = PhaseLockGains(
                 self.config.phase_lock_gain,
                 self.config.phase_lock_bias_time,

@@ -32,6 +32,8 @@ Hybrid-LIP. Here:
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -42,6 +44,7 @@ from exostab.control.fixed_order import apply3
 from exostab.control.leg_kinematics import LegKinematics
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
+from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
 from exostab.model.rotations import rotation_from_rpy
 
@@ -96,6 +99,10 @@ class ComReference:
             self.position[stance] = position
             self.velocity[stance] = np.gradient(position, self.tau, axis=0) / duration
 
+        for table in (self.tau, *self.position.values(), *self.velocity.values()):
+            # Shared between controllers (com_reference): nobody may write into it.
+            table.flags.writeable = False
+
     def com_in_stance_sole(self, stance: str, joint_positions: np.ndarray) -> np.ndarray:
         """COM − stance sole origin [m] in the walking axes (the stance sole's frame turned by
         its toe-out, sole flat) at ``joint_positions``."""
@@ -124,6 +131,35 @@ def smoothstep(x: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
+_REFERENCES: dict[bytes, ComReference] = {}
+
+
+def _reference_key(gait: Gait, description: ExoDescription) -> bytes:
+    """What :class:`ComReference` reads of the gait and the model, exactly (floats by their
+    bytes and ``repr``, not rounded): two equal keys give the same tables to the bit."""
+    digest = hashlib.sha256(repr((gait.joint_names, dataclasses.asdict(description))).encode())
+    for domain in gait.domains:
+        digest.update(repr((domain.stance, domain.step_duration, domain.joint_coefficients.shape)).encode())
+        digest.update(np.ascontiguousarray(domain.joint_coefficients, dtype=float).tobytes())
+        digest.update(np.ascontiguousarray(domain.base_coefficients, dtype=float).tobytes())
+    return digest.digest()
+
+
+def com_reference(gait: Gait, description: ExoDescription) -> ComReference:
+    """``ComReference(GaitTrajectory(gait, description), description)``, built once per process
+    for each gait and model by content (a controller with the phase lock or the foot placement
+    needs it; its tables, 401 samples × 2 stances of the 13-body kinematics, cost ≈ 0.3 s, and
+    a push study or a campaign builds hundreds of controllers of one gait, each from freshly
+    loaded files). The tables are read-only."""
+    key = _reference_key(gait, description)
+    reference = _REFERENCES.get(key)
+    if reference is None:
+        if len(_REFERENCES) >= 8:
+            _REFERENCES.clear()
+        reference = _REFERENCES[key] = ComReference(GaitTrajectory(gait, description), description)
+    return reference
+
+
 class HlipPlacement:
     """The landing-target offset Δu [m] (stance sole heading axes) at each tick (module doc).
 
@@ -144,6 +180,7 @@ class HlipPlacement:
         max_offset: tuple[float, float] = (0.08, 0.05),
         ramp: float = 0.5,
         deadband: float = 0.0,
+        reference: ComReference | None = None,
     ) -> None:
         if gain < 0:
             raise ConfigError(f"placement_gain: expected >= 0, got {gain}")
@@ -153,7 +190,8 @@ class HlipPlacement:
             raise ConfigError(f"placement_max_offset: expected non-negative values, got {max_offset}")
         if not deadband >= 0:
             raise ConfigError(f"placement_deadband: expected >= 0 [m], got {deadband}")
-        self.reference = ComReference(trajectory, description)
+        # ``reference``: the trajectory's own (com_reference), or None to build it here.
+        self.reference = reference if reference is not None else ComReference(trajectory, description)
         z0 = float(np.mean([position[:, 2].mean() for position in self.reference.position.values()]))
         duration = float(np.mean(list(trajectory.step_duration.values())))
         self.gains = hlip_gains(z0, duration, description.gravity)
