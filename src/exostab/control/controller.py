@@ -308,7 +308,9 @@ class AnkleCompensationController:
             self.leg_ik = {side: SwingLegIK(description, side) for side in SIDES}
             self._legs = {side: self.leg_ik[side].kinematics for side in SIDES}
             self._leg_joints = {side: np.array(self._legs[side].joint_indices) for side in SIDES}
-        self.feedforward = TorqueFeedforward.from_gait(gait, description) if self.config.feedforward else None
+        self.feedforward = (
+            TorqueFeedforward.shared_from_gait(gait, description) if self.config.feedforward else None
+        )
         self.phase_lock: PhaseLock | None = None
         if self.config.phase_lock:
             if self.placement is not None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from exostab.gait.derived import derived
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
 from exostab.model.side import Side
@@ -27,8 +28,11 @@ class TorqueFeedforward:
     """u*(τ) per stance leg (module docstring). tau (N,) increasing; torques: {stance: (N, n)} [N·m]."""
 
     def __init__(self, tau: np.ndarray, torques: dict[str, np.ndarray]) -> None:
-        self.tau = np.asarray(tau, dtype=float)
-        self.torques = {Side.parse(side): np.asarray(table, dtype=float) for side, table in torques.items()}
+        # Copies, read-only: the tables may be shared between controllers (shared_from_gait).
+        self.tau = np.array(tau, dtype=float)
+        self.torques = {Side.parse(side): np.array(table, dtype=float) for side, table in torques.items()}
+        for table in (self.tau, *self.torques.values()):
+            table.flags.writeable = False
         self._last = len(self.tau) - 1
 
     @classmethod
@@ -44,6 +48,12 @@ class TorqueFeedforward:
         permutation, signs = joint_relabeling(description)
         stance = Side.parse(domain.stance)
         return cls(sampled.tau, {stance: torques, stance.other: signs * torques[:, permutation]})
+
+    @classmethod
+    def shared_from_gait(cls, gait: Gait, description: ExoDescription) -> TorqueFeedforward:
+        """:meth:`from_gait` at its default sampling, built once per process for each gait and
+        model by content (:mod:`exostab.gait.derived`)."""
+        return derived("feedforward", gait, description, lambda: cls.from_gait(gait, description))
 
     def at(self, stance: str, phase: float) -> np.ndarray:
         """u*(τ = ``phase``) [N·m] for the ``stance`` leg's step (clamped to [0, 1])."""

@@ -32,8 +32,6 @@ Hybrid-LIP. Here:
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
 import math
 from dataclasses import dataclass
 
@@ -44,6 +42,7 @@ from exostab.control.fixed_order import apply3
 from exostab.control.leg_kinematics import LegKinematics
 from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
+from exostab.gait.derived import derived
 from exostab.gait.gait_file import Gait
 from exostab.model.description import ExoDescription
 from exostab.model.rotations import rotation_from_rpy
@@ -131,33 +130,15 @@ def smoothstep(x: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
-_REFERENCES: dict[bytes, ComReference] = {}
-
-
-def _reference_key(gait: Gait, description: ExoDescription) -> bytes:
-    """What :class:`ComReference` reads of the gait and the model, exactly (floats by their
-    bytes and ``repr``, not rounded): two equal keys give the same tables to the bit."""
-    digest = hashlib.sha256(repr((gait.joint_names, dataclasses.asdict(description))).encode())
-    for domain in gait.domains:
-        digest.update(repr((domain.stance, domain.step_duration, domain.joint_coefficients.shape)).encode())
-        digest.update(np.ascontiguousarray(domain.joint_coefficients, dtype=float).tobytes())
-        digest.update(np.ascontiguousarray(domain.base_coefficients, dtype=float).tobytes())
-    return digest.digest()
-
-
 def com_reference(gait: Gait, description: ExoDescription) -> ComReference:
     """``ComReference(GaitTrajectory(gait, description), description)``, built once per process
-    for each gait and model by content (a controller with the phase lock or the foot placement
-    needs it; its tables, 401 samples × 2 stances of the 13-body kinematics, cost ≈ 0.3 s, and
-    a push study or a campaign builds hundreds of controllers of one gait, each from freshly
-    loaded files). The tables are read-only."""
-    key = _reference_key(gait, description)
-    reference = _REFERENCES.get(key)
-    if reference is None:
-        if len(_REFERENCES) >= 8:
-            _REFERENCES.clear()
-        reference = _REFERENCES[key] = ComReference(GaitTrajectory(gait, description), description)
-    return reference
+    for each gait and model by content (:mod:`exostab.gait.derived`; its tables, 401 samples × 2
+    stances of the 13-body kinematics, cost ≈ 0.3 s). The tables are read-only."""
+
+    def build() -> ComReference:
+        return ComReference(GaitTrajectory(gait, description), description)
+
+    return derived("com_reference", gait, description, build)
 
 
 class HlipPlacement:

@@ -28,6 +28,7 @@ from exostab.control.sensors import ImuReading, SensorReading
 from exostab.control.standing_calibration import StandingCalibration, calibrate_standing
 from exostab.errors import ConfigError
 from exostab.gait.check import nominal_cop_envelope
+from exostab.gait.derived import derived
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait
 from exostab.jit import njit
@@ -548,20 +549,12 @@ def logged_readings(log: dict[str, np.ndarray], description: ExoDescription) -> 
 FAULT_MODES = ("normal", "safe", "resuming")
 """The log's ``fault_mode`` codes (:class:`exostab.control.fault_monitor.Mode`)."""
 
-_NOMINAL_COP: dict[tuple[int, int], tuple[Gait, ExoDescription, object]] = {}
-
 
 def _nominal_cop(gait: Gait, description: ExoDescription):
-    """nominal_cop_envelope, once per (gait, description) object pair in a process (a campaign
-    worker walks the same gait hundreds of times; the envelope costs ~0.15 s of inverse
-    dynamics). Keyed by identity and holding the objects, so a key cannot be reused."""
-    key = (id(gait), id(description))
-    cached = _NOMINAL_COP.get(key)
-    if cached is None or cached[0] is not gait or cached[1] is not description:
-        if len(_NOMINAL_COP) >= 16:
-            _NOMINAL_COP.clear()
-        cached = _NOMINAL_COP[key] = (gait, description, nominal_cop_envelope(gait, description))
-    return cached[2]
+    """nominal_cop_envelope, once per process for each gait and model content
+    (:mod:`exostab.gait.derived`: a campaign worker walks the same gait hundreds of times, from
+    freshly loaded files; the envelope costs ≈ 0.1 s of inverse dynamics). It is immutable."""
+    return derived("nominal_cop", gait, description, lambda: nominal_cop_envelope(gait, description))
 
 
 @njit
