@@ -69,23 +69,21 @@ class _Layout:
         linear += [a for name in imus for a in address(f"{name}_accel", 3)]
         quat = [a for name in imus for a in address(f"{name}_quat", 4)]
         # The sensordata addresses the read takes: the linear entries, then the quaternions.
-        self.addresses = np.array(linear + quat, dtype=np.int64)
+        addresses = np.array(linear + quat, dtype=np.int64)
         # The load-cell split is linear in the sole wrench: FootForceReader.corner_forces as one
         # matrix, ≈ 50× faster than calling it.
         nf = len(self.sides)
-        self.cell_map = np.zeros((12 * nf, 6 * nf))
+        cell_map = np.zeros((12 * nf, 6 * nf))
         for k, side in enumerate(self.sides):
             array = foot_reader.arrays[side]
             for j in range(6):
                 unit = np.zeros(6)
                 unit[j] = 1.0
-                self.cell_map[12 * k : 12 * k + 12, 6 * k + j] = array.corner_forces(
-                    unit[:3], unit[3:]
-                ).ravel()
+                cell_map[12 * k : 12 * k + 12, 6 * k + j] = array.corner_forces(unit[:3], unit[3:]).ravel()
         nj, ni = len(joints), len(imus)
         self.gyro = slice(2 * nj, 2 * nj + 3 * ni)
         step = settings.encoder_quantization
-        self.inverse_step = 1.0 / step if step > 0 else 0.0
+        inverse_step = 1.0 / step if step > 0 else 0.0
         # Noise vector layout: [linear entries, cell forces, IMU rotation vectors].
         self.n_linear, self.n_cells = len(linear), 12 * nf
         s = settings
@@ -116,16 +114,16 @@ class _Layout:
         # The read kernel's constants in two arrays (one argument each instead of eight):
         # floats [inverse step, step, the cell map (12 nf × 6 nf), the Hamilton tensor (4 × 16),
         # the scratch]; ints [nj, ni, the cell map's rows and columns, the addresses].
-        rows, columns = self.cell_map.shape
+        rows, columns = cell_map.shape
         self.kernel_floats = np.concatenate(
             [
-                [self.inverse_step, settings.encoder_quantization],
-                self.cell_map.ravel(),
+                [inverse_step, step],
+                cell_map.ravel(),
                 _HAMILTON.ravel(),
                 np.zeros(n_scratch),
             ]
         )
-        self.kernel_ints = np.concatenate([[nj, ni, rows, columns], self.addresses]).astype(np.int64)
+        self.kernel_ints = np.concatenate([[nj, ni, rows, columns], addresses]).astype(np.int64)
         self.biases = {
             "gyro": {name: gyro_bias[3 * i : 3 * i + 3].copy() for i, name in enumerate(imus)},
             "imu_orientation": {
@@ -276,9 +274,10 @@ def _read_into(floats, ints, sensordata, captured, noise, rotations, time, row, 
     ``addresses`` (the linear ones, then the quaternions), the load cells from the ``captured``
     sole wrenches, and when ``enabled`` the noise of batch row ``row`` (``noise``: additive,
     ``rotations``: each IMU's orientation error quaternion). ``floats`` and ``ints`` are the
-    layout's constants (``_Layout.kernel_floats``, ``kernel_ints``). The two matrix products (cells from the
-    wrenches, the error quaternion's Hamilton product) are summed left to right in plain loops
-    (:mod:`exostab.control.fixed_order`'s rule: the same floats on every machine, no BLAS call).
+    layout's constants (``_Layout.kernel_floats``, ``kernel_ints``). The two matrix products
+    (cells from the wrenches, the error quaternion's Hamilton product) are summed left to right
+    in plain loops (:mod:`exostab.control.fixed_order`'s rule: the same floats on every
+    machine, no BLAS call).
     """
     n_joints, n_imus, n_cells, n_wrench = ints[0], ints[1], ints[2], ints[3]
     addresses = ints[4:]
