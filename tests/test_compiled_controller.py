@@ -40,17 +40,18 @@ CONFIGS = {
     "ankle on + heading": ("on", "heading"),
     "ankle on + foot placement": ("on", "foot_placement"),
     "ankle on + posture trim": ("on", "posture_trim"),
+    "ankle on + swing level": ("on", "swing_level"),
     "every hip component": (
         "on",
-        "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading",
+        "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level",
     ),
     "every hip component but the placement": (
         "on",
-        "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,phase_lock,heading",
+        "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level",
     ),
     "every hip component but the COM estimate's users": (
         "on",
-        "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,heading",
+        "hip_roll,hip_pitch,posture_trim,feedforward,swing_reach,heading,swing_level",
     ),
 }
 # The kernel is compiled without the foot placement's code for a controller without it, and

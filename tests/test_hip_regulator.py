@@ -26,6 +26,7 @@ def test_components_parse():
         "calibration_shift": False,
         "phase_lock": False,
         "heading": False,
+        "swing_level": False,
     }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())
@@ -159,3 +160,67 @@ def test_leg_roll_moves_both_soles_sideways_by_the_hip_height_times_the_turn(des
             assert index in frontal and offset != base[index]
     else:
         assert plain.indices == () and len(shifted.indices) == 2
+
+
+def _offsets(correction) -> dict[int, float]:
+    return dict(zip(correction.indices, correction.offsets, strict=True))
+
+
+def test_swing_level_holds_the_swing_leg_to_the_landing_and_the_landed_leg_fades_it(description):
+    """The level term: the swing hip turns by gain × error / rate, ramped in over τ ∈ [0, ramp]
+    and held to the landing (τ = 1 and past it); the leg that landed starts its stance with the
+    offset it landed with (continuous targets) and fades it out by τ = fade."""
+    regulator = HipRegulator(description, roll=False, pitch=False, level=True, level_gains=(0.5, 0.0))
+    frontal = {
+        side: description.joint_names.index(f"{prefix}FrontalHipJoint")
+        for side, prefix in (("left", "Left"), ("right", "Right"))
+    }
+    rate = regulator._rate["left"][0]
+    error = 0.1
+    assert _offsets(regulator.correction("right", 0.0, error, 0.0))[frontal["left"]] == 0.0
+    assert _offsets(regulator.correction("right", 0.15, error, 0.0))[frontal["left"]] == pytest.approx(
+        0.5 * 0.5 * error / rate
+    )
+    for phase in (0.3, 0.9, 1.0, 1.3):
+        held = _offsets(regulator.correction("right", phase, error, 0.0))
+        assert held[frontal["left"]] == pytest.approx(0.5 * error / rate, rel=1e-12)
+        assert held[frontal["right"]] == 0.0  # the stance leg holds nothing yet
+    landed_with = held[frontal["left"]]
+    regulator.end_step()  # the left leg lands; its stance starts
+    after = _offsets(regulator.correction("left", 0.0, -0.2, 0.0))
+    assert after[frontal["left"]] == pytest.approx(landed_with, rel=1e-12)  # continuous at the swap
+    assert after[frontal["right"]] == 0.0  # the new swing leg ramps in from zero
+    assert _offsets(regulator.correction("left", 0.1, -0.2, 0.0))[frontal["left"]] == pytest.approx(
+        landed_with / 2
+    )
+    assert _offsets(regulator.correction("left", 0.2, -0.2, 0.0))[frontal["left"]] == 0.0
+    # No pitch gain: the sagittal hips get no level term.
+    sagittal = description.joint_names.index("LeftSagittalHipJoint")
+    assert sagittal not in after
+    regulator.reset()
+    regulator.end_step()
+    assert _offsets(regulator.correction("left", 0.0, 0.0, 0.0))[frontal["left"]] == 0.0
+
+
+def test_swing_level_off_leaves_the_regulator_unchanged(description):
+    plain = HipRegulator(description)
+    levelled_off = HipRegulator(description, level=False, level_gains=(1.0, 1.0))
+    for phase in (0.0, 0.4, 1.0):
+        assert plain.correction("left", phase, 0.03, -0.02) == levelled_off.correction(
+            "left", phase, 0.03, -0.02
+        )
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"swing_level_gain": (-0.1, 0.0)}, "swing_level_gain"),
+        ({"swing_level_gain": (0.5,)}, "swing_level_gain"),
+        ({"swing_level_ramp": 0.0}, "swing_level_ramp"),
+        ({"swing_level_fade": 1.5}, "swing_level_fade"),
+    ],
+)
+def test_bad_swing_level_settings_are_refused_with_the_field_named(description, gait, overrides, field):
+    config = ControllerConfig.from_components("on", "swing_level", **overrides)
+    with pytest.raises(ConfigError, match=field):
+        AnkleCompensationController(gait, description, config)

@@ -131,6 +131,11 @@ class CompiledController:
             (kernel.P_FEEDFORWARD, config.feedforward),
             (kernel.P_SWING_REACH, config.swing_reach),
             (kernel.P_LEG_ROLL_SHIFT, reference.leg_roll_shift),
+            (kernel.P_SWING_LEVEL, config.swing_level),
+            (kernel.P_LEVEL_ROLL_GAIN, reference.hips.level_gains[0]),
+            (kernel.P_LEVEL_PITCH_GAIN, reference.hips.level_gains[1]),
+            (kernel.P_LEVEL_RAMP, reference.hips.level_ramp),
+            (kernel.P_LEVEL_FADE, reference.hips.level_fade),
         ):
             params[index] = value
         tables |= {

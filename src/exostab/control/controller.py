@@ -123,7 +123,11 @@ class ControllerConfig:
     first step, θ·τ; :meth:`~exostab.control.hip_regulator.HipRegulator.correction`'s
     ``leg_roll``); with both, the lean keeps its pitch only. Without a calibration both do
     nothing. heading, heading_gain [rad/rad], heading_max_offset [rad]: the heading loop
-    through the hip yaw joints (:mod:`exostab.control.heading`). All off by default.
+    through the hip yaw joints (:mod:`exostab.control.heading`). swing_level,
+    swing_level_gain (roll, pitch) [rad/rad], swing_level_ramp, swing_level_fade [τ]: the swing
+    hip keeps the swing leg at the gait's world attitude against the pelvis's error until it
+    lands (:class:`~exostab.control.hip_regulator.HipRegulator`; roll gain 0.5 chosen between
+    0.5 and 1 on `hardware` seeds 400–419, pitch 0: not tried). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -167,6 +171,10 @@ class ControllerConfig:
     heading: bool = False
     heading_gain: float = 0.25
     heading_max_offset: float = math.radians(8.0)
+    swing_level: bool = False
+    swing_level_gain: tuple[float, float] = (0.5, 0.0)
+    swing_level_ramp: float = 0.3
+    swing_level_fade: float = 0.2
     faults: FaultConfig = field(default_factory=FaultConfig)
 
     @classmethod
@@ -285,6 +293,10 @@ class AnkleCompensationController:
             self.config.hip_pitch,
             self.config.hip_roll_gain,
             self.config.hip_pitch_gain,
+            level=self.config.swing_level,
+            level_gains=self.config.swing_level_gain,
+            level_ramp=self.config.swing_level_ramp,
+            level_fade=self.config.swing_level_fade,
         )
         self.placement: HlipPlacement | None = None
         if self.config.foot_placement:
@@ -358,6 +370,7 @@ class AnkleCompensationController:
             self.com_estimator.reset()
         if self.trim is not None:
             self.trim.reset()
+        self.hips.reset()
         if self.heading is not None:
             self.heading.reset()
 
@@ -540,6 +553,7 @@ class AnkleCompensationController:
         if impact:
             if self.trim is not None:
                 self.trim.end_step()
+            self.hips.end_step()
             previous_swing = self.swing
             self.stance = previous_swing
             self.step_start = time

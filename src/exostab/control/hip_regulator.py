@@ -23,6 +23,16 @@ joint targets stay continuous across the leg swap. Targets are clipped to the jo
 
 Gains: ``roll_gain`` 0.15 and ``pitch_gain`` 0.1 rad of hip per rad of pelvis error, the values of
 the AMBER lab's ATALANTE MuJoCo environment (prior art named in issue 11; not tuned here).
+
+The swing level (``swing_level``, ``level_gains``): the regulator's swing term fades out before
+the landing, which is when a pelvis error matters most to the swing foot: a pelvis rolled by 6°
+towards the stance side lifts the swing sole by ≈ 3 cm at the step's end (the soles sit
+≈ 0.29 m apart), the foot lands late and the robot tips over (most `hardware` falls on the
+tiles, docs/control.md). The level term turns the swing hip by ``+g e`` (the leg's world roll
+kept at the gait's, as above), ramped in over τ ∈ [0, ``level_ramp``] and held to the landing;
+the leg that landed keeps the offset it had and fades it out over τ ∈ [0, ``level_fade``] of
+its stance, so the targets stay continuous across the swap. It adds to the regulator's terms
+when those are on, before the same clip.
 """
 
 from __future__ import annotations
@@ -49,6 +59,7 @@ HIP_COMPONENTS = (
     "calibration_shift",
     "phase_lock",
     "heading",
+    "swing_level",
 )
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
@@ -62,7 +73,8 @@ and, with it, stepping under the measured lateral COM offset (``calibration_shif
 turned through the hips, :meth:`HipRegulator.correction`'s ``leg_roll``); and the step's phase
 clock locked to the COM's progress over the stance foot (``phase_lock``,
 :mod:`exostab.control.phase_lock`); and the heading loop through the hip yaw joints
-(``heading``, :mod:`exostab.control.heading`)."""
+(``heading``, :mod:`exostab.control.heading`); and the swing leg held at its world attitude
+until it lands (``swing_level``, :class:`HipRegulator`'s ``level_gains``)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50
@@ -105,6 +117,11 @@ def hip_height_above_soles(description: ExoDescription) -> float:
     return description.standing_height() + float(np.mean(hips))
 
 
+def _smoothstep(x: float) -> float:
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
 @dataclass(frozen=True)
 class HipCorrection:
     """Joint indices and the target offsets [rad] to add to them."""
@@ -128,11 +145,24 @@ class HipRegulator:
         roll_gain: float = 0.15,
         pitch_gain: float = 0.1,
         reference_joints: np.ndarray | None = None,
+        level: bool = False,
+        level_gains: tuple[float, float] = (0.5, 0.0),
+        level_ramp: float = 0.3,
+        level_fade: float = 0.2,
     ) -> None:
         if roll_gain < 0 or pitch_gain < 0:
             raise ConfigError(f"hips: gains must be non-negative, got roll {roll_gain}, pitch {pitch_gain}")
+        if len(level_gains) != 2 or not all(0.0 <= g <= 2.0 for g in level_gains):
+            raise ConfigError(f"swing_level_gain: expected (roll, pitch) in [0, 2], got {tuple(level_gains)}")
+        for name, value in (("swing_level_ramp", level_ramp), ("swing_level_fade", level_fade)):
+            if not 0.0 < value <= 1.0:
+                raise ConfigError(f"{name}: expected a step phase in (0, 1], got {value}")
         self.roll, self.pitch = roll, pitch
         self.gains = (roll_gain, pitch_gain)
+        self.level = level
+        self.level_gains = (float(level_gains[0]), float(level_gains[1]))
+        self.level_ramp, self.level_fade = float(level_ramp), float(level_fade)
+        self.reset()
         names = description.joint_names
         q0 = np.zeros(len(names)) if reference_joints is None else np.asarray(reference_joints, dtype=float)
         legs = LegRotations(description)
@@ -162,10 +192,21 @@ class HipRegulator:
             for index in (frontal, sagittal):
                 self._range[index] = description.joints[index].range
 
+    def reset(self) -> None:
+        """Forget the swing level's offsets (a new walk)."""
+        self._level_last = [0.0, 0.0]
+        """[rad of leg] The swing level's roll and pitch terms at the last tick (swing leg)."""
+        self._level_held = [0.0, 0.0]
+        """[rad of leg] Those of the leg that landed last, which it fades out."""
+
+    def end_step(self) -> None:
+        """An impact: the swing leg landed with its level offsets; it keeps and fades them."""
+        self._level_held, self._level_last = self._level_last, [0.0, 0.0]
+
     @property
     def enabled(self) -> bool:
         """Any correction is on."""
-        return self.roll or self.pitch
+        return self.roll or self.pitch or self.level
 
     def correction(
         self, stance: str, phase: float, error_roll: float, error_pitch: float, leg_roll: float = 0.0
@@ -187,10 +228,22 @@ class HipRegulator:
             ):
                 index, rate = self._index[side][axis], self._rate[side][axis]
                 shift = leg_roll if axis == 0 else 0.0
-                if on or shift != 0.0:
+                level = self.level and self.level_gains[axis] > 0.0
+                if on or shift != 0.0 or level:
                     indices.append(index)
                     offset = sign * weight * gain * error / rate if on else 0.0
-                    offsets.append(offset + shift / rate)
+                    offset = offset + shift / rate
+                    if level:
+                        if is_stance:
+                            fade = 1.0 - _smoothstep(weight_stance / self.level_fade)
+                            offset = offset + self._level_held[axis] * fade / rate
+                        else:
+                            term = (
+                                _smoothstep(weight_stance / self.level_ramp) * self.level_gains[axis] * error
+                            )
+                            self._level_last[axis] = term
+                            offset = offset + term / rate
+                    offsets.append(offset)
         return HipCorrection(tuple(indices), tuple(offsets))
 
     def apply(self, joint_targets: np.ndarray, correction: HipCorrection) -> np.ndarray:

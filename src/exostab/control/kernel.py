@@ -218,7 +218,10 @@ N_PACKED_INTS = I_OFFSETS + N_OFFSETS
     P_TRIM_HEIGHT,
     P_TRIM_MIN_FORCE,
 ) = range(47, 62)
-N_PARAMS = 62
+# The swing level (HipRegulator's level terms): on, the roll and pitch gains, the ramp and the
+# fade [τ].
+P_SWING_LEVEL, P_LEVEL_ROLL_GAIN, P_LEVEL_PITCH_GAIN, P_LEVEL_RAMP, P_LEVEL_FADE = range(62, 67)
+N_PARAMS = 67
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -245,7 +248,10 @@ S_PLACE_SWING, S_PLACE_STANCE, S_PLACE_SHIFT, S_PLACE_OFFSET = 33, 38, 43, 46
 S_COM_HAS_LAST, S_COM_LAST_TIME, S_COM_LAST_POSITION, S_COM_LAST_STANCE = 48, 49, 50, 53
 S_COM_VELOCITY, S_COM_HEADING = 54, 57
 S_TRIM_ROLL, S_TRIM_PITCH, S_TRIM_SUM, S_TRIM_COUNT, S_TRIM_LAST, S_TRIM_HAS_LAST = 58, 59, 60, 62, 63, 65
-N_STATE = 66
+# The swing level's: its roll and pitch terms at the last tick (the swing leg's), and those the
+# landed leg fades out [rad of leg].
+S_LEVEL_LAST, S_LEVEL_HELD = 66, 68
+N_STATE = 70
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -1102,6 +1108,10 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
         phase = 0.0
         state[S_IK + 2 * swing] = q[ankle_index[swing, 0]]
         state[S_IK + 2 * swing + 1] = q[ankle_index[swing, 1]]
+        # HipRegulator.end_step: the landed leg keeps its level terms and fades them out.
+        for axis in range(2):
+            state[S_LEVEL_HELD + axis] = state[S_LEVEL_LAST + axis]
+            state[S_LEVEL_LAST + axis] = 0.0
         if placement:
             # The leg that landed keeps its placement offset and fades it out.
             for j in range(5):
@@ -1263,9 +1273,10 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
 
     # Pelvis state (PelvisImu.state), for the hips and the pelvis loop.
     hip_roll, hip_pitch = params[P_HIP_ROLL] > 0.0, params[P_HIP_PITCH] > 0.0
+    level = params[P_SWING_LEVEL] > 0.0
     pelvis_loop = params[P_PELVIS_LOOP] > 0.0
     heading = params[P_HEADING] > 0.0
-    if pelvis_loop or hip_roll or hip_pitch or heading:
+    if pelvis_loop or hip_roll or hip_pitch or level or heading:
         pelvis = offsets[OFF_PELVIS]
         _quat_to_matrix(buffer, pelvis, rot_imu)
         times3_into(rot_imu, table_view(floats, ints, T_IMU_TO_PELVIS)[0], rot)
@@ -1275,11 +1286,11 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
     # Hip regulator (HipRegulator.correction + apply) on the joint targets, with the standing
     # calibration's leg turn (the reference's leg_roll: θ·τ during the first step, then θ).
     shift = params[P_LEG_ROLL_SHIFT]
-    if hip_roll or hip_pitch or shift != 0.0:
+    if hip_roll or hip_pitch or level or shift != 0.0:
         hip_rate = table_view(floats, ints, T_HIP_RATE)[0]
         hip_range = table_view(floats, ints, T_HIP_RANGE)
         error_roll = error_pitch = 0.0
-        if hip_roll or hip_pitch:
+        if hip_roll or hip_pitch or level:
             error_roll = _remainder_tau(target_roll - rpy[0])
             error_pitch = _remainder_tau(target_pitch - rpy[1])
         weight_stance = min(max(phase, 0.0), 1.0)
@@ -1291,13 +1302,23 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
             for axis in range(2):
                 on = params[P_HIP_ROLL + axis] > 0.0
                 extra = leg_roll if axis == 0 else 0.0
-                if on or extra != 0.0:
+                level_on = level and params[P_LEVEL_ROLL_GAIN + axis] > 0.0
+                if on or extra != 0.0 or level_on:
                     error = error_roll if axis == 0 else error_pitch
                     index = hip_index[side, axis]
                     offset = 0.0
                     if on:
                         offset = sign * weight * params[P_HIP_ROLL_GAIN + axis] * error / hip_rate[side, axis]
                     offset = offset + extra / hip_rate[side, axis]
+                    if level_on:
+                        if is_stance:
+                            fade = 1.0 - _smoothstep(weight_stance / params[P_LEVEL_FADE])
+                            offset = offset + state[S_LEVEL_HELD + axis] * fade / hip_rate[side, axis]
+                        else:
+                            ramp = _smoothstep(weight_stance / params[P_LEVEL_RAMP])
+                            term = ramp * params[P_LEVEL_ROLL_GAIN + axis] * error
+                            state[S_LEVEL_LAST + axis] = term
+                            offset = offset + term / hip_rate[side, axis]
                     qd[index] = min(
                         max(qd[index] + offset, hip_range[side, axis, 0]), hip_range[side, axis, 1]
                     )
