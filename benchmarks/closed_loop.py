@@ -367,8 +367,12 @@ def main() -> None:
         ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
         ("ankle on + posture trim", "posture_trim"),
         (
+            "ankle on + csr + phase lock + level",
+            "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level",
+        ),
+        (
             "ankle on + every hip part",
-            "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading",
+            "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level",
         ),
     ):
         config = ControllerConfig.from_components("on", hips)

@@ -36,7 +36,9 @@ GAITS_DIR = Path(__file__).resolve().parent.parent / "results" / "gaits"
 HELD_OUT = ("two_domain", "frost_like", "fast", "long_step", "slow", "narrow", "short_step")
 
 
-ALL_HIPS = "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level"
+ALL_HIPS = (
+    "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level"
+)
 
 
 def compare(description, gait, config, profile: str, seed: int, steps: int, plant=None) -> dict:
