@@ -134,7 +134,10 @@ class HipRegulator:
     """Hip target corrections from the pelvis orientation error, for one model.
 
     roll, pitch: which corrections are on; roll_gain, pitch_gain [rad/rad]; reference_joints:
-    the posture at which ∂(leg angle)/∂q is evaluated (default: all joints at 0).
+    the posture at which ∂(leg angle)/∂q is evaluated (default: all joints at 0); level: the swing
+    level on (module docstring), level_gains (roll, pitch) [rad/rad], level_ramp and level_fade
+    [τ]. The swing level has state: :meth:`reset` at a walk's start, :meth:`end_step` at each
+    impact (the controller calls both).
     """
 
     def __init__(
@@ -214,7 +217,8 @@ class HipRegulator:
         """Offsets for the four hip joints at step phase τ = ``phase`` given the pelvis errors
         (desired − measured, [rad]); ``leg_roll`` [rad] turns both legs about the pelvis x axis
         besides (+: the soles towards +y; the standing calibration's shift), whether the roll
-        regulator is on or not."""
+        regulator is on or not. With the swing level on, it records the swing leg's level terms
+        (which :meth:`end_step` hands to the landed leg): call it once per tick."""
         weight_stance = min(max(phase, 0.0), 1.0)
         indices, offsets = [], []
         for side in SIDES:
