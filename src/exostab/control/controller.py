@@ -127,7 +127,8 @@ class ControllerConfig:
     swing_level_gain (roll, pitch) [rad/rad], swing_level_ramp, swing_level_fade [τ]: the swing
     hip keeps the swing leg at the gait's world attitude against the pelvis's error until it
     lands (:class:`~exostab.control.hip_regulator.HipRegulator`; roll gain 0.5 chosen between
-    0.5 and 1 on `hardware` seeds 400–419, pitch 0: not tried). All off by default.
+    0.5 and 1 on `hardware` seeds 400–419; pitch 0: 0.25 and 0.5 on seeds 300–349 gave nothing
+    measurable, docs/control.md). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
