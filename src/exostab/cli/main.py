@@ -6,8 +6,9 @@ line of output.
 Each command group is a module whose ``register(commands)`` adds it to the parser:
 :mod:`~exostab.cli.model`, :mod:`~exostab.cli.gait`, :mod:`~exostab.cli.walk` (walk, compare),
 :mod:`~exostab.cli.replay`, :mod:`~exostab.cli.experiment` (experiment, reproduce),
-:mod:`~exostab.cli.campaign` and :mod:`~exostab.cli.figure`; the helpers they share are in
-:mod:`~exostab.cli.common`. This module keeps the parser and the entry point :func:`main`.
+:mod:`~exostab.cli.campaign`, :mod:`~exostab.cli.figure` and :mod:`~exostab.cli.kernels`
+(compile-kernels); the helpers they share are in :mod:`~exostab.cli.common`. This module keeps
+the parser and the entry point :func:`main`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from exostab import __version__
-from exostab.cli import campaign, experiment, figure, gait, model, replay, walk
+from exostab.cli import campaign, experiment, figure, gait, kernels, model, replay, walk
 from exostab.cli.walk import PROFILE_CHOICES
 from exostab.errors import ExostabError
 
@@ -36,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     commands = parser.add_subparsers(dest="command", required=True)
 
-    for group in (model, gait, walk, replay, experiment, campaign, figure):
+    for group in (model, gait, walk, replay, experiment, campaign, figure, kernels):
         group.register(commands)
     return parser
 

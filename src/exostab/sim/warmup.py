@@ -1,0 +1,103 @@
+"""Compile the walk's numba kernels ahead of the first walk (``exostab compile-kernels``).
+
+A process's first walk compiles the controller kernel, the sensor read, the sole wrenches and
+the fall checks (≈ 15 s on a 2-core machine, most of it the controller kernel) and caches the
+machine code on disk (:mod:`exostab.jit`); a later process loads it in under a second. Every
+process that starts on an empty cache compiles on its own, side by side with the others: warm
+the cache once first, in a container image, on each cluster node before a campaign, or before
+parallel test workers start (``tests/conftest.py`` does that), and the compile is paid once.
+
+:func:`warm_kernels` walks a few control ticks of the default gait with ankle compensation, on
+the ``ideal`` and ``hardware`` profiles, through the compiled controller: the kernels get the
+argument types of a real walk, so the cached code is the code a walk then loads. The Gymnasium
+action's and the campaign COP monitor's small kernels are not walked here; they compile (≈ 0.2 s
+each) on their first call.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+# Not `from exostab.jit import ...`: that line marks a module with compiled code, whose edits
+# would then recompile every kernel (exostab.jit.kernel_sources).
+from exostab import jit
+
+_log = logging.getLogger(__name__)
+
+WARMUP_TIME = 0.005
+"""Simulated seconds walked per profile [s]: a few control ticks, enough to call every kernel."""
+
+
+@dataclass(frozen=True)
+class KernelWarmup:
+    """What :func:`warm_kernels` did: ``seconds`` of wall time; per compiled function
+    (``module.name``) that now has machine code, whether it was ``loaded`` from the disk cache
+    or ``compiled`` (and written to it); ``numba`` False when numba is not installed (nothing to
+    compile: the kernels run as plain Python)."""
+
+    seconds: float
+    compiled: tuple[str, ...]
+    loaded: tuple[str, ...]
+    numba: bool = True
+
+    def summary(self) -> dict:
+        """The result as a JSON-ready dict."""
+        return {
+            "seconds": self.seconds,
+            "numba": self.numba,
+            "compiled": list(self.compiled),
+            "loaded": list(self.loaded),
+        }
+
+
+def _dispatchers() -> dict[str, object]:
+    """Every compiled function of the exostab modules with compiled code, by ``module.name``."""
+    from numba.core.dispatcher import Dispatcher
+
+    root = Path(__file__).resolve().parents[1]
+    found: dict[str, object] = {}
+    for path in jit.kernel_sources():
+        name = ".".join(("exostab", *path.relative_to(root).with_suffix("").parts))
+        if name.endswith(".__init__"):
+            name = name.removesuffix(".__init__")
+        module = importlib.import_module(name)
+        for attribute, value in vars(module).items():
+            if isinstance(value, Dispatcher) and value.py_func.__module__ == name:
+                found[f"{name}.{attribute}"] = value
+    return found
+
+
+def warm_kernels() -> KernelWarmup:
+    """Walk :data:`WARMUP_TIME` of the default gait on the ``ideal`` and ``hardware`` profiles
+    (seed 0, ankle compensation on, the compiled controller), so that every kernel a walk calls
+    is compiled and cached (or loaded from the cache when it is already there)."""
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import default_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    start = time.perf_counter()
+    description = load_description("atalante_loaded")
+    gait = load_gait(default_gait_path(), description.joint_names)
+    config = ControllerConfig.from_components("on")
+    settings = WalkSettings(steps=1, max_time=WARMUP_TIME, compiled=True)
+    for profile in ("ideal", "hardware"):
+        simulate_walk(description, gait, config, sample_gap(load_reality_gap(profile), 0), settings)
+    seconds = time.perf_counter() - start
+    if not jit.HAVE_NUMBA:  # pragma: no cover - only where numba is missing
+        return KernelWarmup(seconds, (), (), numba=False)
+    compiled, loaded = [], []
+    for name, dispatcher in sorted(_dispatchers().items()):
+        stats = dispatcher.stats
+        if stats.cache_misses:
+            compiled.append(name)
+        elif stats.cache_hits:
+            loaded.append(name)
+    _log.info("kernels: %d compiled, %d loaded from the cache in %.1f s", len(compiled), len(loaded), seconds)
+    return KernelWarmup(seconds, tuple(compiled), tuple(loaded))

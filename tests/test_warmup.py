@@ -1,0 +1,39 @@
+"""``exostab compile-kernels`` (exostab.sim.warmup) and the test suite's one compile for all the
+xdist workers (tests/conftest.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from conftest import KERNEL_MODULES
+
+from exostab.cli.main import main
+from exostab.jit import HAVE_NUMBA
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
+def test_compile_kernels_leaves_every_kernel_of_a_walk_with_machine_code(capsys):
+    assert main(["compile-kernels", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert report["numba"] and report["seconds"] > 0
+    done = set(report["compiled"]) | set(report["loaded"])
+    for name in (
+        "exostab.control.kernel.controller_tick",
+        "exostab.sim.reality_gap.sensor_model._read_into",
+        "exostab.sim.foot_sensors._elliptic_wrenches",
+        "exostab.sim.walker._fall_verdict",
+    ):
+        assert name in done, name
+    # A second call in the same process has nothing left to compile or load.
+    assert main(["compile-kernels", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert again["compiled"] == report["compiled"] and again["loaded"] == report["loaded"]
+
+
+def test_the_modules_run_after_the_warmup_are_test_modules():
+    tests = Path(__file__).resolve().parent
+    assert "test_warmup.py" in KERNEL_MODULES  # this module compiles the kernels when alone
+    for name in KERNEL_MODULES:
+        assert (tests / name).is_file(), name
