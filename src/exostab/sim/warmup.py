@@ -7,9 +7,9 @@ process that starts on an empty cache compiles on its own, side by side with the
 the cache once first, in a container image, on each cluster node before a campaign, or before
 parallel test workers start (``tests/conftest.py`` does that), and the compile is paid once.
 
-:func:`warm_kernels` walks a few control ticks of the default gait with ankle compensation, on
-the ``ideal`` and ``hardware`` profiles, through the compiled controller: the kernels get the
-argument types of a real walk, so the cached code is the code a walk then loads. The Gymnasium
+:func:`warm_kernels` walks a few control ticks of the default gait with ankle compensation, with
+the readable controller and then the compiled one: the kernels get the argument types of a real
+walk, so the cached code is the code a walk then loads. The Gymnasium
 action's and the campaign COP monitor's small kernels are not walked here; they compile (≈ 0.2 s
 each) on their first call.
 """
@@ -72,9 +72,10 @@ def _dispatchers() -> dict[str, object]:
 
 
 def warm_kernels() -> KernelWarmup:
-    """Walk :data:`WARMUP_TIME` of the default gait on the ``ideal`` and ``hardware`` profiles
-    (seed 0, ankle compensation on, the compiled controller), so that every kernel a walk calls
-    is compiled and cached (or loaded from the cache when it is already there)."""
+    """Walk :data:`WARMUP_TIME` of the default gait on the ``hardware`` profile with the readable
+    controller, then on the ``ideal`` and ``hardware`` profiles with the compiled one (seed 0,
+    ankle compensation on), so that every kernel a walk calls is compiled and cached (or loaded
+    from the cache when it is already there)."""
     from exostab.control.controller import ControllerConfig
     from exostab.gait.gait_file import load_gait
     from exostab.gait.library import default_gait_path
@@ -86,9 +87,15 @@ def warm_kernels() -> KernelWarmup:
     description = load_description("atalante_loaded")
     gait = load_gait(default_gait_path(), description.joint_names)
     config = ControllerConfig.from_components("on")
+    hardware = sample_gap(load_reality_gap("hardware"), 0)
+    # The readable controller first: its walk compiles the sensor read, the sole wrenches and
+    # the fall checks in ≈ 3 s, so that processes walking meanwhile find those cached before
+    # the controller kernel's ≈ 14 s compile is done.
+    reference = WalkSettings(steps=1, max_time=WARMUP_TIME, compiled=False)
+    simulate_walk(description, gait, config, hardware, reference)
     settings = WalkSettings(steps=1, max_time=WARMUP_TIME, compiled=True)
-    for profile in ("ideal", "hardware"):
-        simulate_walk(description, gait, config, sample_gap(load_reality_gap(profile), 0), settings)
+    for realisation in (sample_gap(load_reality_gap("ideal"), 0), hardware):
+        simulate_walk(description, gait, config, realisation, settings)
     seconds = time.perf_counter() - start
     if not jit.HAVE_NUMBA:  # pragma: no cover - only where numba is missing
         return KernelWarmup(seconds, (), (), numba=False)
