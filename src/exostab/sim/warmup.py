@@ -9,9 +9,9 @@ parallel test workers start (``tests/conftest.py`` does that), and the compile i
 
 :func:`warm_kernels` walks a few control ticks of the default gait with ankle compensation, with
 the readable controller and then the compiled one: the kernels get the argument types of a real
-walk, so the cached code is the code a walk then loads. The Gymnasium
-action's and the campaign COP monitor's small kernels are not walked here; they compile (≈ 0.2 s
-each) on their first call.
+walk, so the cached code is the code a walk then loads. Two small kernels outside a walk, the
+Gymnasium action's and the campaign COP monitor's, are not warmed: they compile on their first
+call.
 """
 
 from __future__ import annotations
