@@ -4,6 +4,7 @@ xdist workers (tests/conftest.py)."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -30,6 +31,14 @@ def test_compile_kernels_leaves_every_kernel_of_a_walk_with_machine_code(capsys)
     assert main(["compile-kernels", "--json"]) == 0
     again = json.loads(capsys.readouterr().out.splitlines()[-1])
     assert again["compiled"] == report["compiled"] and again["loaded"] == report["loaded"]
+
+
+def test_compile_kernels_needs_no_optional_extra(monkeypatch, capsys):
+    """`pip install .` has no gymnasium (the `env` extra): the command must not import it."""
+    for name in [name for name in sys.modules if name == "gymnasium" or name.startswith("exostab.envs")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "gymnasium", None)  # any import of it now fails
+    assert main(["compile-kernels"]) == 0
 
 
 def test_the_modules_run_after_the_warmup_are_test_modules():

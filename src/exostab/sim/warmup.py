@@ -16,8 +16,8 @@ call.
 
 from __future__ import annotations
 
-import importlib
 import logging
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,16 +55,17 @@ class KernelWarmup:
 
 
 def _dispatchers() -> dict[str, object]:
-    """Every compiled function of the exostab modules with compiled code, by ``module.name``."""
+    """Every compiled function, by ``module.name``, of the exostab modules with compiled code
+    that are imported. Only those: importing the others would need their optional extras
+    (``exostab.envs`` needs gymnasium), and they compiled nothing."""
     from numba.core.dispatcher import Dispatcher
 
-    root = Path(__file__).resolve().parents[1]
+    sources = set(jit.kernel_sources())
     found: dict[str, object] = {}
-    for path in jit.kernel_sources():
-        name = ".".join(("exostab", *path.relative_to(root).with_suffix("").parts))
-        if name.endswith(".__init__"):
-            name = name.removesuffix(".__init__")
-        module = importlib.import_module(name)
+    for name, module in list(sys.modules.items()):
+        path = getattr(module, "__file__", None)
+        if not name.startswith("exostab.") or path is None or Path(path).resolve() not in sources:
+            continue
         for attribute, value in vars(module).items():
             if isinstance(value, Dispatcher) and value.py_func.__module__ == name:
                 found[f"{name}.{attribute}"] = value
