@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from exostab.control.foot_placement import smoothstep
 from exostab.control.gait_references import LegRotations
 from exostab.control.selection import select_components
 from exostab.errors import ConfigError
@@ -115,11 +116,6 @@ def hip_height_above_soles(description: ExoDescription) -> float:
         if body.joint is not None and body.joint.name in {f"{side.prefix}FrontalHipJoint" for side in SIDES}
     ]
     return description.standing_height() + float(np.mean(hips))
-
-
-def _smoothstep(x: float) -> float:
-    x = min(max(x, 0.0), 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 @dataclass(frozen=True)
@@ -239,11 +235,11 @@ class HipRegulator:
                     offset = offset + shift / rate
                     if level:
                         if is_stance:
-                            fade = 1.0 - _smoothstep(weight_stance / self.level_fade)
+                            fade = 1.0 - smoothstep(weight_stance / self.level_fade)
                             offset = offset + self._level_held[axis] * fade / rate
                         else:
                             term = (
-                                _smoothstep(weight_stance / self.level_ramp) * self.level_gains[axis] * error
+                                smoothstep(weight_stance / self.level_ramp) * self.level_gains[axis] * error
                             )
                             self._level_last[axis] = term
                             offset = offset + term / rate
