@@ -42,6 +42,7 @@ import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.hip_regulator import HIP_COMPONENTS
 from exostab.control.kernel import controller_tick
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -54,6 +55,9 @@ from exostab.sim.closed_loop import run_closed_loop
 from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import FallRule, WalkSettings, logged_readings, simulate_walk, walk_rig
+
+# Every --hips component but the standing calibration's two, which need a still stand first.
+EVERY_HIP_PART = ",".join(c for c in HIP_COMPONENTS if c not in ("standing_calibration", "calibration_shift"))
 
 
 def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
@@ -370,10 +374,7 @@ def main() -> None:
             "ankle on + csr + phase lock + level",
             "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level",
         ),
-        (
-            "ankle on + every hip part",
-            "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level",
-        ),
+        ("ankle on + every hip part", EVERY_HIP_PART),
     ):
         config = ControllerConfig.from_components("on", hips)
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))

@@ -23,6 +23,7 @@ import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.hip_regulator import HIP_COMPONENTS
 from exostab.errors import ExostabError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.gait_file import load_gait
@@ -36,9 +37,8 @@ GAITS_DIR = Path(__file__).resolve().parent.parent / "results" / "gaits"
 HELD_OUT = ("two_domain", "frost_like", "fast", "long_step", "slow", "narrow", "short_step")
 
 
-ALL_HIPS = (
-    "hip_roll,hip_pitch,foot_placement,posture_trim,feedforward,swing_reach,phase_lock,heading,swing_level"
-)
+# Every --hips component but the standing calibration's two, which need a still stand first.
+ALL_HIPS = ",".join(c for c in HIP_COMPONENTS if c not in ("standing_calibration", "calibration_shift"))
 
 
 def compare(description, gait, config, profile: str, seed: int, steps: int, plant=None) -> dict:
