@@ -49,23 +49,16 @@ def test_state_phase_follows_the_clock_on_a_nominal_walk():
     assert differences.mean() < 0.03
 
 
-def test_zero_gain_is_the_controller_without_it_to_the_bit():
+def test_zero_gain_or_a_band_wider_than_the_error_is_the_controller_without_it_to_the_bit():
+    # Gain 0 leaves the time-based clock alone. At gain 5 with no band the clock moves within
+    # the first step (the same readings); a band of 0.5 of a step holds every error of a nominal
+    # walk (< 0.08, above), so the rate stays 1. One loop for the three, so that the plain
+    # controller runs once.
     description, gait = shipped_model()
     plain = AnkleCompensationController(gait, description, ControllerConfig())
-    locked = AnkleCompensationController(
+    zero_gain = AnkleCompensationController(
         gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=0.0)
     )
-    # Through the first impact (at ≈ 1 s) and the leg swap's blend.
-    for reading in recorded_readings("hardware", 1)[:1300]:
-        assert np.array_equal(plain.step(reading).torques, locked.step(reading).torques)
-
-
-def test_a_band_wider_than_the_error_leaves_the_clock_alone():
-    # At gain 5 with no band the clock moves within the first step (the same readings); a band
-    # of 0.5 of a step holds every error of a nominal walk (< 0.08, above), so the rate stays 1.
-    description, gait = shipped_model()
-    readings = recorded_readings("hardware", 1)[:1300]
-    plain = AnkleCompensationController(gait, description, ControllerConfig())
     banded = AnkleCompensationController(
         gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0, phase_lock_deadband=0.5)
     )
@@ -73,8 +66,10 @@ def test_a_band_wider_than_the_error_leaves_the_clock_alone():
         gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0)
     )
     moved = False
-    for reading in readings:
+    # Through the first impact (at ≈ 1 s) and the leg swap's blend.
+    for reading in recorded_readings("hardware", 1)[:1300]:
         reference = plain.step(reading).torques
+        assert np.array_equal(reference, zero_gain.step(reading).torques)
         assert np.array_equal(reference, banded.step(reading).torques)
         assert banded.phase_lock.rate == 1.0
         if not moved:  # once it has moved, it has shown what it shows

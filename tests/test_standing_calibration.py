@@ -116,7 +116,10 @@ def test_calibrated_kernel_gives_the_reference_torques(hips, overrides):
     config = ControllerConfig.from_components("on", hips, **overrides)
     reference = AnkleCompensationController(gait, description, config, calibration=calibration)
     compiled = CompiledController(gait, description, config, calibration=calibration)
-    plain = AnkleCompensationController(gait, description, config)
+    # The uncalibrated controller only shows that the calibration reaches the torques: the
+    # compiled one (the same kernel, bit-equal to the reference on uncalibrated walks:
+    # tests/test_compiled_controller.py) does that at a twentieth of the reference's cost.
+    plain = CompiledController(gait, description, config)
     worst = changed = 0.0
     for reading in recorded_readings("hardware", 1):
         a, b, c = reference.step(reading), compiled.step(reading), plain.step(reading)
