@@ -47,19 +47,26 @@ def _controllers(config: ControllerConfig | None = None):
 FAST_FAULT_KINDS = ("nan_joint", "zero_quat", "encoder_sign_flip", "cells_4999", "time_backwards", "stale")
 
 
+# The reference controller in the slow run only: the fast run's
+# test_compiled_and_reference_agree_through_faults_and_the_safe_state injects every kind and
+# checks that both controllers raise the same flags on every tick.
 @pytest.mark.parametrize(
-    "kind",
+    ("kind", "implementation"),
     [
-        name if name in FAST_FAULT_KINDS else pytest.param(name, marks=pytest.mark.slow)
+        (name, implementation)
+        if name in FAST_FAULT_KINDS and implementation == "compiled"
+        else pytest.param(name, implementation, marks=pytest.mark.slow)
         for name, kind in FAULTS.items()
         if kind.flags
+        for implementation in ("compiled", "reference")
     ],
 )
-def test_each_fault_is_flagged_on_its_tick_and_the_command_stays_finite(kind):
+def test_each_fault_is_flagged_on_its_tick_and_the_command_stays_finite(kind, implementation):
     readings = _recorded("hardware")
     fault = FAULTS[kind]
     limits = np.array([j.torque_limit for j in _model()[0].joints])
-    for controller in _controllers():
+    reference, compiled = _controllers()
+    for controller in [compiled if implementation == "compiled" else reference]:
         controller.reset(readings[0].time)
         for tick, reading in enumerate(readings[:900]):
             faulty = tick == 850  # late in the first step, where a false impact would swap legs
@@ -152,16 +159,20 @@ def test_compiled_and_reference_agree_through_faults_and_the_safe_state(config):
     for controller in (reference, compiled):
         controller.reset(readings[0].time)
     rng = np.random.default_rng(5)
-    kinds = list(FAULTS.values())
+    names = list(FAULTS)
+    injected = set()
     for tick, reading in enumerate(readings):
         if 200 <= tick < 1400 and rng.random() < 0.3:
             reading = reading.copy()
-            kinds[rng.integers(len(kinds))].corrupt(reading, readings[tick - 1], rng)
+            name = names[rng.integers(len(names))]
+            FAULTS[name].corrupt(reading, readings[tick - 1], rng)
+            injected.add(name)
         a, b = reference.step(reading, 0.001), compiled.step(reading, 0.001)
         assert np.array_equal(a.torques, b.torques), tick
         assert np.array_equal(a.requested, b.requested), tick
         assert a.status.faults == b.status.faults and a.status.mode == b.status.mode, tick
         assert a.status.steps == b.status.steps and a.status.phase == b.status.phase, tick
+    assert injected == set(FAULTS)  # every kind, so every flag rule is compared
 
 
 @pytest.mark.parametrize(("ticks", "seed"), [(5_000, 0), pytest.param(100_000, 1, marks=pytest.mark.slow)])
