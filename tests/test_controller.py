@@ -301,19 +301,33 @@ def test_swing_reach_extends_only_the_swing_leg_past_the_step(description, gait,
     assert [names[k] for k in swing] == [n for n in names if n.startswith(other)]
     stance_joints = np.setdiff1d(np.arange(len(description.joint_names)), swing)
     duration = trajectory.step_duration[stance]
+    reach_time = trajectory.reach_time[stance]
+    assert 0.0 < reach_time < 0.2 * duration  # the shipped gait's knee straightens ≈ 73 ms past τ = 1
     end = trajectory.setpoint(stance, 1.0 - 1e-9)
-    held = trajectory.setpoint(stance, 1.2)
-    reached = trajectory.setpoint(stance, 1.2, reach=True)
+    within = 1.0 + 0.5 * reach_time / duration
+    held = trajectory.setpoint(stance, within)
+    reached = trajectory.setpoint(stance, within, reach=True)
     # Without the reach the whole target holds; with it the stance leg still holds.
     np.testing.assert_allclose(held.joint_positions, end.joint_positions, atol=1e-9)
     assert not held.joint_velocities.any()
     np.testing.assert_array_equal(reached.joint_positions[stance_joints], held.joint_positions[stance_joints])
     assert not reached.joint_velocities[stance_joints].any()
-    # The swing leg goes on along the tangent at τ = 1: the end velocities, 0.2 T later.
+    # Within the reach time the swing leg goes on along the tangent at τ = 1.
     np.testing.assert_allclose(reached.joint_velocities[swing], end.joint_velocities[swing], atol=1e-6)
-    expected = end.joint_positions[swing] + end.joint_velocities[swing] * 0.2 * duration
+    expected = end.joint_positions[swing] + end.joint_velocities[swing] * 0.5 * reach_time
     np.testing.assert_allclose(reached.joint_positions[swing], expected, atol=1e-6)
     assert np.abs(reached.joint_velocities[swing]).max() > 1e-3  # the gait's swing does still move
+    # Beyond it the leg holds where its first joint met its range, every joint inside its own.
+    lower = np.array([joint.range[0] for joint in description.joints])
+    upper = np.array([joint.range[1] for joint in description.joints])
+    stopped = end.joint_positions[swing] + end.joint_velocities[swing] * reach_time
+    for tau in (1.0 + reach_time / duration + 1e-6, 1.2, 1.5):
+        late = trajectory.setpoint(stance, tau, reach=True)
+        np.testing.assert_allclose(late.joint_positions[swing], stopped, atol=1e-6)
+        assert not late.joint_velocities.any()
+        assert np.all(late.joint_positions >= lower - 1e-12) and np.all(late.joint_positions <= upper + 1e-12)
+    final = late.joint_positions[swing]
+    assert np.minimum(np.abs(final - lower[swing]), np.abs(final - upper[swing])).min() < 1e-12
     # Before τ = 1 the reach changes nothing.
     before = trajectory.setpoint(stance, 0.7, reach=True).joint_positions
     np.testing.assert_array_equal(before, trajectory.setpoint(stance, 0.7).joint_positions)

@@ -166,11 +166,12 @@ class CompiledController:
             # Read only when the feedforward is on; the packing needs an array.
             tables[kernel.T_FF_TAU] = np.array([0.0, 1.0])
             tables[kernel.T_FEEDFORWARD] = np.zeros((2, 2, n))
-        # Per stance side (SIDES order), 1.0 at the swing leg's joints (the swing reach's rows).
-        swing_mask = np.zeros((2, n))
+        # Per stance side (SIDES order), the swing reach's time [s] at the swing leg's joints
+        # (GaitTrajectory.reach_time; the kernel reaches the rows where it is > 0), 0 elsewhere.
+        reach_time = np.zeros((2, n))
         for k, side in enumerate(SIDES):
-            swing_mask[k, trajectory.swing_joints[side]] = 1.0
-        tables[kernel.T_SWING_MASK] = swing_mask[None]
+            reach_time[k, trajectory.swing_joints[side]] = trajectory.reach_time[side]
+        tables[kernel.T_SWING_REACH_TIME] = reach_time[None]
         chains = reference.monitor.imu_encoder
         lengths = {len(chains.chains[side]) for side in SIDES}
         if len(lengths) != 1 or max(lengths) > kernel.MAX_CHAIN:

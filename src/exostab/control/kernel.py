@@ -70,7 +70,7 @@ OFF_Q, OFF_V, OFF_PELVIS, OFF_IMU_LEFT, OFF_IMU_RIGHT, OFF_CELLS_LEFT, OFF_CELLS
     T_IMU_MOUNTS,
     T_FF_TAU,
     T_FEEDFORWARD,
-    T_SWING_MASK,
+    T_SWING_REACH_TIME,
     # The phase lock (PhaseLock): every body's fixed rotation (nb - 1, 3, 3), offset (1, nb - 1,
     # 3), joint-axis skews (nb - 1, 3, 3) ×2, masses (1, 1, nb), COMs (1, nb, 3); the stance
     # soles in their feet (1, 2, 3); the COM estimator's pelvis-IMU mount (1, 3, 3); the
@@ -1154,11 +1154,13 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
     held = phase >= 1.0
     tau = min(max(phase, 0.0), 1.0)
     scale = 0.0 if held else 1.0 / durations[stance]
-    # Swing reach: past τ = 1 the swing leg's joints go on at their τ = 1 velocities.
+    # Swing reach: past τ = 1 the swing leg's joints go on at their τ = 1 velocities, for at
+    # most the reach time (GaitTrajectory.reach_time), which the table holds at the swing leg's
+    # rows (0 elsewhere).
     reach = held and params[P_SWING_REACH] > 0.0
-    # The mask is read only when reaching (a table view per tick costs the fast path ≈ 0.1 µs;
+    # The table is read only when reaching (a table view per tick costs the fast path ≈ 0.1 µs;
     # ``durations`` stands in, same type, never read).
-    swing_mask = table_view(floats, ints, T_SWING_MASK)[0, stance] if reach else durations
+    reach_time = table_view(floats, ints, T_SWING_REACH_TIME)[0, stance] if reach else durations
     powers_all = work[WORK_POWERS:]
     for j in range(powers_all.size):
         powers_all[j] = tau ** float(j)
@@ -1176,7 +1178,7 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
         if scaled:
             reaching = reach and table == T_JOINT_RATES
             for r in range(rows):
-                if reaching and swing_mask[r] > 0.0:
+                if reaching and reach_time[r] > 0.0:
                     out[r] = out[r] * (1.0 / durations[stance])
                 else:
                     out[r] = out[r] * scale
@@ -1184,9 +1186,12 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
     qd = work[0:n]
     vd = work[n : 2 * n]
     if reach:
+        elapsed = (phase - 1.0) * durations[stance]
         for k in range(n):
-            if swing_mask[k] > 0.0:
-                qd[k] = qd[k] + vd[k] * ((phase - 1.0) * durations[stance])
+            if reach_time[k] > 0.0:
+                qd[k] = qd[k] + vd[k] * min(elapsed, reach_time[k])
+                if not elapsed < reach_time[k]:
+                    vd[k] = 0.0
     lock = params[P_PHASE_LOCK] > 0.0
     yaw = 0.0
     placement_converged = True

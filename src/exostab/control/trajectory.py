@@ -7,7 +7,11 @@ swapped; frontal hip, transverse hip and Henke sign-flipped; pelvis roll and yaw
 Past τ = 1 (late impact) the trajectory holds its final value with zero velocity; with
 ``reach`` (the ``swing_reach`` component) the swing leg's joints instead go on at their τ = 1
 velocities, so a swing foot that has not struck keeps descending towards a floor lower than
-planned, while the stance leg and the pelvis targets hold.
+planned, while the stance leg and the pelvis targets hold. The reach stops, the whole leg at
+once and then held, where its first joint reaches its range (:attr:`GaitTrajectory.reach_time`):
+on every gait tried that is the knee straightening, 43–81 ms past τ = 1, and a straight line in
+joint space beyond it drove the knee's target past its stop and swung the hip back into its own,
+the foot rising instead of descending.
 
 The desired pelvis roll and pitch and the swing foot's tilt come from the joints by stance-leg
 forward kinematics with the stance sole flat (:mod:`exostab.control.gait_references`), not from
@@ -100,6 +104,19 @@ class GaitTrajectory:
                 signs[:, None] * domain.joint_coefficients[permutation],
                 BASE_MIRROR_SIGNS[:, None] * domain.base_coefficients,
             )
+        # The swing reach's duration [s] per stance: until the first swing joint, going on at
+        # its τ = 1 velocity, reaches its range (inf when none moves; 0 when one starts outside).
+        lower = np.array([joint.range[0] for joint in description.joints])
+        upper = np.array([joint.range[1] for joint in description.joints])
+        self.reach_time: dict[str, float] = {}
+        for stance, duration in self.step_duration.items():
+            swing = self.swing_joints[stance]
+            joints, joint_rates = self._joints[stance]
+            positions, velocities = joints(1.0)[swing], joint_rates(1.0)[swing] * (1.0 / duration)
+            bound = np.where(velocities > 0.0, upper[swing], lower[swing])
+            moving = velocities != 0.0
+            times = (bound[moving] - positions[moving]) / velocities[moving]
+            self.reach_time[stance] = float(max(times.min(), 0.0)) if moving.any() else float("inf")
 
     def _add(self, stance: str, joints: np.ndarray, base: np.ndarray) -> None:
         self._joints[stance] = (Polynomial(joints), Polynomial(bezier_derivative_coefficients(joints)))
@@ -140,7 +157,8 @@ class GaitTrajectory:
     def setpoint(self, stance: str, tau: float, reach: bool = False) -> Setpoint:
         """Desired values ``tau`` into a step on ``stance``; τ is clamped to [0, 1], except for
         the swing leg's joints with ``reach``: past τ = 1 they extrapolate linearly with their
-        τ = 1 velocities (q(1) + q̇(1)·(τ − 1)·T, T the step duration)."""
+        τ = 1 velocities (q(1) + q̇(1)·min((τ − 1)·T, t_r), T the step duration, t_r
+        :attr:`reach_time`), their velocity targets q̇(1) until t_r and 0 from then on."""
         duration = self.step_duration[stance]
         held = tau >= 1.0
         phase = tau
@@ -153,9 +171,11 @@ class GaitTrajectory:
         joint_velocities = rates * scale
         if held and reach:
             swing = self.swing_joints[stance]
-            joint_velocities[swing] = rates[swing] * (1.0 / duration)
-            extension = joint_velocities[swing] * ((phase - 1.0) * duration)
-            joint_positions[swing] = joint_positions[swing] + extension
+            velocities = rates[swing] * (1.0 / duration)
+            elapsed = (phase - 1.0) * duration
+            limit = self.reach_time[stance]
+            joint_positions[swing] = joint_positions[swing] + velocities * min(elapsed, limit)
+            joint_velocities[swing] = velocities if elapsed < limit else 0.0
         return Setpoint(
             joint_positions=joint_positions,
             joint_velocities=joint_velocities,
