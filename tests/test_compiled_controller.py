@@ -171,13 +171,17 @@ def test_late_landings_give_the_reference_torques():
         late = reading.copy()
         late.buffer[0] = 1.3 * reading.time
         stretched.append(late)
-    worst, beyond = 0.0, 0
+    trajectory = reference.trajectory
+    worst, beyond, stopped = 0.0, 0, 0
     for reading in stretched:
         a, b = reference.step(reading, 0.0013), compiled.step(reading, 0.0013)
         worst = max(worst, float(np.abs(a.torques - b.torques).max()))
         assert a.status.phase == b.status.phase and a.status.impact == b.status.impact
         beyond += a.status.phase > 1.0
+        stance = a.status.stance
+        stopped += a.status.phase > 1.0 + trajectory.reach_time[stance] / trajectory.step_duration[stance]
     assert beyond > 100, "the replay never went past τ = 1"
+    assert stopped > 100, "the replay never went past the reach's stop at the joint ranges"
     assert worst <= 1e-9, f"torques differ by {worst:.3g} N·m"
 
 
