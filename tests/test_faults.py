@@ -64,24 +64,25 @@ FAST_FAULT_KINDS = ("nan_joint", "zero_quat", "encoder_sign_flip", "cells_4999",
 def test_each_fault_is_flagged_on_its_tick_and_the_command_stays_finite(kind, implementation):
     readings = _recorded("hardware")
     fault = FAULTS[kind]
-    limits = np.array([j.torque_limit for j in _model()[0].joints])
-    reference, compiled = _controllers()
-    for controller in [compiled if implementation == "compiled" else reference]:
-        controller.reset(readings[0].time)
-        for tick, reading in enumerate(readings[:900]):
-            faulty = tick == 850  # late in the first step, where a false impact would swap legs
-            if faulty:
-                reading = reading.copy()
-                fault.corrupt(reading, readings[tick - 1], np.random.default_rng(tick))
-            command = controller.step(reading, 0.001)
-            assert np.all(np.isfinite(command.requested)), (kind, tick)
-            assert np.all(np.abs(command.torques) <= limits)
-            if faulty:
-                flags = command.status.faults
-                assert any(f.startswith(fault.flags) for f in flags), (type(controller).__name__, flags)
-                assert not command.status.impact
-            elif tick < 850:
-                assert command.status.faults == ()
+    description, gait = _model()
+    limits = np.array([j.torque_limit for j in description.joints])
+    make = CompiledController if implementation == "compiled" else AnkleCompensationController
+    controller = make(gait, description, None)  # only the one this case checks
+    controller.reset(readings[0].time)
+    for tick, reading in enumerate(readings[:900]):
+        faulty = tick == 850  # late in the first step, where a false impact would swap legs
+        if faulty:
+            reading = reading.copy()
+            fault.corrupt(reading, readings[tick - 1], np.random.default_rng(tick))
+        command = controller.step(reading, 0.001)
+        assert np.all(np.isfinite(command.requested)), (kind, tick)
+        assert np.all(np.abs(command.torques) <= limits)
+        if faulty:
+            flags = command.status.faults
+            assert any(f.startswith(fault.flags) for f in flags), (type(controller).__name__, flags)
+            assert not command.status.impact
+        elif tick < 850:
+            assert command.status.faults == ()
 
 
 def test_dt_out_of_range_is_flagged_and_the_nominal_period_used():
