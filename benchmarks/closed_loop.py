@@ -42,7 +42,7 @@ import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
-from exostab.control.hip_regulator import HIP_COMPONENTS
+from exostab.control.hip_regulator import every_walking_component
 from exostab.control.kernel import controller_tick
 from exostab.control.trajectory import GaitTrajectory
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
@@ -57,7 +57,7 @@ from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import FallRule, WalkSettings, logged_readings, simulate_walk, walk_rig
 
 # Every --hips component but the standing calibration's two, which need a still stand first.
-EVERY_HIP_PART = ",".join(c for c in HIP_COMPONENTS if c not in ("standing_calibration", "calibration_shift"))
+EVERY_HIP_PART = every_walking_component()
 
 
 def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:

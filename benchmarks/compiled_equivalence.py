@@ -23,7 +23,7 @@ import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
-from exostab.control.hip_regulator import HIP_COMPONENTS
+from exostab.control.hip_regulator import every_walking_component
 from exostab.errors import ExostabError
 from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.gait_file import load_gait
@@ -38,7 +38,7 @@ HELD_OUT = ("two_domain", "frost_like", "fast", "long_step", "slow", "narrow", "
 
 
 # Every --hips component but the standing calibration's two, which need a still stand first.
-ALL_HIPS = ",".join(c for c in HIP_COMPONENTS if c not in ("standing_calibration", "calibration_shift"))
+ALL_HIPS = every_walking_component()
 
 
 def compare(description, gait, config, profile: str, seed: int, steps: int, plant=None) -> dict:

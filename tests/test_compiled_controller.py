@@ -21,7 +21,7 @@ from walk_recordings import recorded_readings, shipped_model
 
 from exostab.control.compiled import CompiledController, make_controller
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
-from exostab.control.hip_regulator import HIP_COMPONENTS
+from exostab.control.hip_regulator import every_walking_component
 from exostab.control.sensors import SensorLayout, SensorReading
 from exostab.errors import ConfigError
 from exostab.sim.closed_loop import run_closed_loop
@@ -29,14 +29,8 @@ from exostab.sim.ground_contact import GroundContactCheck
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, simulate_walk, walk_rig
 
-
-def _every_hip_component(*but: str) -> str:
-    """Every ``--hips`` component but ``but`` and the standing calibration's two (they need a
-    still stand before the walk; tests/test_standing_calibration.py replays them)."""
-    left_out = ("standing_calibration", "calibration_shift", *but)
-    return ",".join(c for c in HIP_COMPONENTS if c not in left_out)
-
-
+# "Every hip component": but the standing calibration's two, which need a still stand before the
+# walk (tests/test_standing_calibration.py replays them).
 CONFIGS = {
     "ankle on": ("on", "off"),
     "ankle off": ("off", "off"),
@@ -50,11 +44,11 @@ CONFIGS = {
     "ankle on + foot placement": ("on", "foot_placement"),
     "ankle on + posture trim": ("on", "posture_trim"),
     "ankle on + swing level": ("on", "swing_level"),
-    "every hip component": ("on", _every_hip_component()),
-    "every hip component but the placement": ("on", _every_hip_component("foot_placement")),
+    "every hip component": ("on", every_walking_component()),
+    "every hip component but the placement": ("on", every_walking_component("foot_placement")),
     "every hip component but the COM estimate's users": (
         "on",
-        _every_hip_component("foot_placement", "phase_lock"),
+        every_walking_component("foot_placement", "phase_lock"),
     ),
 }
 # The kernel is compiled without the foot placement's code for a controller without it, and

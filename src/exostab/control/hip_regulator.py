@@ -81,8 +81,18 @@ HIPS_ON = ("hip_roll", "hip_pitch")
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50
 held-out seeds (``python benchmarks/hip_stabilization.py --profile hardware --seeds 100:150
 --steps 100``, see docs/control.md)."""
+STANDING_COMPONENTS = ("standing_calibration", "calibration_shift")
+"""The components that act on a still stand before the walk (the walk runner stands the robot);
+a replay of recorded readings has no stand to give them."""
 _DERIVATIVE_STEP = 1e-6
 """[rad] finite-difference step for ∂(leg angle)/∂q."""
+
+
+def every_walking_component(*left_out: str) -> str:
+    """Every :data:`HIP_COMPONENTS` but :data:`STANDING_COMPONENTS` and ``left_out``, as a
+    ``--hips`` comma list (what the equivalence tests and benchmarks call "every hip component")."""
+    excluded = (*STANDING_COMPONENTS, *left_out)
+    return ",".join(component for component in HIP_COMPONENTS if component not in excluded)
 
 
 def parse_hip_components(components: str) -> dict[str, bool]:
