@@ -27,7 +27,8 @@ def test_compile_kernels_leaves_every_kernel_of_a_walk_with_machine_code(capsys)
         "exostab.sim.walker._fall_verdict",
     ):
         assert name in done, name
-    # A second call in the same process has nothing left to compile or load.
+    # A second call in the same process runs and reports the same functions (numba's hit and miss
+    # counts are per process and only grow, so this checks the report, not that nothing recompiled).
     assert main(["compile-kernels", "--json"]) == 0
     again = json.loads(capsys.readouterr().out.splitlines()[-1])
     assert again["compiled"] == report["compiled"] and again["loaded"] == report["loaded"]
