@@ -229,6 +229,8 @@ def test_the_com_reference_is_shared_by_content_and_read_only(description, gait)
         assert np.array_equal(shared.velocity[stance], built.velocity[stance])
     with pytest.raises(ValueError, match="read-only"):
         shared.position["left"][0, 0] = 1.0
+    with pytest.raises(AttributeError, match="read-only: cannot set 'position'"):
+        shared.position = {}
     # One coefficient moved by one ulp: another gait, another reference.
     domain = gait.domains[0]
     coefficients = domain.joint_coefficients.copy()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from walk_recordings import recorded_readings, shipped_model
@@ -124,7 +126,9 @@ def test_a_gait_whose_com_does_not_advance_is_refused():
 
     description, gait = shipped_model()
     controller = AnkleCompensationController(gait, description, ControllerConfig(phase_lock=True))
-    reference = controller.phase_lock.reference
-    reference.position = {side: position[::-1].copy() for side, position in reference.position.items()}
+    # On a copy: the controller's reference is shared, and read-only (com_reference).
+    reference = copy.copy(controller.phase_lock.reference)
+    reversed_position = {side: position[::-1].copy() for side, position in reference.position.items()}
+    object.__setattr__(reference, "position", reversed_position)
     with pytest.raises(ConfigError, match="phase_lock: the gait's COM does not move forward"):
         PhaseLock(reference, description, PhaseLockGains())

@@ -101,6 +101,14 @@ class ComReference:
         for table in (self.tau, *self.position.values(), *self.velocity.values()):
             # Shared between controllers (com_reference): nobody may write into it.
             table.flags.writeable = False
+        self._sealed = True
+
+    def __setattr__(self, name: str, value: object) -> None:
+        # Shared per process by content (com_reference): a table swapped on one controller's
+        # reference would be every later controller's (a test did, and broke the next module's).
+        if getattr(self, "_sealed", False):
+            raise AttributeError(f"ComReference is shared and read-only: cannot set {name!r}")
+        super().__setattr__(name, value)
 
     def com_in_stance_sole(self, stance: str, joint_positions: np.ndarray) -> np.ndarray:
         """COM − stance sole origin [m] in the walking axes (the stance sole's frame turned by
