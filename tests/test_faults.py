@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from walk_recordings import recorded_readings, shipped_model
+from walk_recordings import EACH_IMPLEMENTATION, IMPLEMENTATIONS, recorded_readings, shipped_model
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
@@ -66,8 +66,7 @@ def test_each_fault_is_flagged_on_its_tick_and_the_command_stays_finite(kind, im
     fault = FAULTS[kind]
     description, gait = _model()
     limits = np.array([j.torque_limit for j in description.joints])
-    make = CompiledController if implementation == "compiled" else AnkleCompensationController
-    controller = make(gait, description, None)  # only the one this case checks
+    controller = IMPLEMENTATIONS[implementation](gait, description, None)  # only this case's
     controller.reset(readings[0].time)
     for tick, reading in enumerate(readings[:900]):
         faulty = tick == 850  # late in the first step, where a false impact would swap legs
@@ -97,45 +96,46 @@ def test_dt_out_of_range_is_flagged_and_the_nominal_period_used():
             assert not any(f.startswith("time:") for f in command.status.faults)
 
 
-def test_a_lasting_fault_reaches_the_safe_state_and_the_controller_recovers():
+@EACH_IMPLEMENTATION
+def test_a_lasting_fault_reaches_the_safe_state_and_the_controller_recovers(implementation):
     """NaN encoders for 120 ms mid-step: flagged every tick, safe state after hold_time (phase
     frozen, joint PD holding the pose, no impact), then back to normal through resuming."""
     description, gait = _model()
     faults = FaultConfig()
     readings = _recorded("ideal")
     start, end = 300, 420
-    for controller in _controllers():
-        controller.reset(readings[0].time)
-        modes, phases = [], []
-        for tick, reading in enumerate(readings[:1000]):
+    controller = IMPLEMENTATIONS[implementation](gait, description, None)
+    controller.reset(readings[0].time)
+    modes, phases = [], []
+    for tick, reading in enumerate(readings[:1000]):
+        if start <= tick < end:
+            reading = reading.copy()
+            reading.joint_positions[:] = math.nan
+        command = controller.step(reading, 0.001)
+        status = command.status
+        modes.append(status.mode)
+        phases.append(status.phase)
+        assert np.all(np.isfinite(command.requested))
+        if start <= tick < end:
+            assert "nan:joint_positions" in status.faults
+        if status.mode == "safe":
+            assert not status.impact
+            # Joint PD to the pose held on entry (the last valid encoders), nothing else.
+            kp = np.array([j.kp for j in description.joints])
+            kd = np.array([j.kd for j in description.joints])
+            hold = readings[start - 1].joint_positions
+            expected = kp * (hold - hold) - kd * reading.joint_velocities
             if start <= tick < end:
-                reading = reading.copy()
-                reading.joint_positions[:] = math.nan
-            command = controller.step(reading, 0.001)
-            status = command.status
-            modes.append(status.mode)
-            phases.append(status.phase)
-            assert np.all(np.isfinite(command.requested))
-            if start <= tick < end:
-                assert "nan:joint_positions" in status.faults
-            if status.mode == "safe":
-                assert not status.impact
-                # Joint PD to the pose held on entry (the last valid encoders), nothing else.
-                kp = np.array([j.kp for j in description.joints])
-                kd = np.array([j.kd for j in description.joints])
-                hold = readings[start - 1].joint_positions
-                expected = kp * (hold - hold) - kd * reading.joint_velocities
-                if start <= tick < end:
-                    assert np.allclose(command.requested, expected, rtol=0, atol=1e-9)
-        # Each timer to within a tick (the time stamps are sums of floats).
-        entered = modes.index("safe")
-        assert abs(entered - (start + round(faults.hold_time / 0.001))) <= 1
-        left = modes.index("resuming", entered)
-        assert abs(left - (end + round(faults.recover_time / 0.001))) <= 1
-        assert abs(modes.index("normal", left) - (left + round(faults.resume_time / 0.001))) <= 1
-        # The phase is frozen in safe state and runs on from there.
-        assert len(set(phases[entered:left])) == 1
-        assert phases[left + 1] > phases[left - 1]
+                assert np.allclose(command.requested, expected, rtol=0, atol=1e-9)
+    # Each timer to within a tick (the time stamps are sums of floats).
+    entered = modes.index("safe")
+    assert abs(entered - (start + round(faults.hold_time / 0.001))) <= 1
+    left = modes.index("resuming", entered)
+    assert abs(left - (end + round(faults.recover_time / 0.001))) <= 1
+    assert abs(modes.index("normal", left) - (left + round(faults.resume_time / 0.001))) <= 1
+    # The phase is frozen in safe state and runs on from there.
+    assert len(set(phases[entered:left])) == 1
+    assert phases[left + 1] > phases[left - 1]
 
 
 @pytest.mark.parametrize(
@@ -238,45 +238,54 @@ def test_fault_config_is_validated():
     assert monitor.mode == "normal"
 
 
-def test_a_sensor_clock_that_jumps_for_good_is_re_anchored():
+@EACH_IMPLEMENTATION
+def test_a_sensor_clock_that_jumps_for_good_is_re_anchored(implementation):
     """The time stamps jump by +10 s and stay there: two flagged ticks, then the controller's
     clock runs on continuously (no safe state, the phase does not jump)."""
     readings = _recorded("ideal")
-    for controller in _controllers():
-        controller.reset(readings[0].time)
-        phases = []
-        for tick, reading in enumerate(readings[:600]):
-            if tick >= 300:
-                reading = reading.copy()
-                reading.buffer[0] += 10.0
-            command = controller.step(reading, 0.001)
-            phases.append(command.status.phase)
-            assert command.status.mode == "normal"
-            assert bool(command.status.faults) == (tick in (300, 301)), (tick, command.status.faults)
-        steps = np.diff(phases)
-        assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
+    description, gait = _model()
+    controller = IMPLEMENTATIONS[implementation](gait, description, None)
+    controller.reset(readings[0].time)
+    phases = []
+    for tick, reading in enumerate(readings[:600]):
+        if tick >= 300:
+            reading = reading.copy()
+            reading.buffer[0] += 10.0
+        command = controller.step(reading, 0.001)
+        phases.append(command.status.phase)
+        assert command.status.mode == "normal"
+        assert bool(command.status.faults) == (tick in (300, 301)), (tick, command.status.faults)
+    steps = np.diff(phases)
+    assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize(
-    "value",
-    [math.nan, pytest.param(math.inf, marks=pytest.mark.slow), pytest.param(1e9, marks=pytest.mark.slow)],
+    ("value", "implementation"),
+    [
+        (value, implementation)
+        if math.isnan(value) and implementation == "compiled"  # the fast run's one
+        else pytest.param(value, implementation, marks=pytest.mark.slow)
+        for value in (math.nan, math.inf, 1e9)
+        for implementation in IMPLEMENTATIONS
+    ],
 )
-def test_a_bad_time_stamp_just_after_an_impact_swaps_no_leg(value):
+def test_a_bad_time_stamp_just_after_an_impact_swaps_no_leg(value, implementation):
     """Found by the fuzz on 5c372e5: time NaN right after an impact gave two phantom leg swaps,
     and one stamp at +inf or +1e9 s froze the phase for good."""
     readings = _recorded("ideal")
-    # The clean step counts once, from the compiled controller (bit-equal to the reference on
-    # clean walks: tests/test_compiled_controller.py).
-    reference, compiled = _controllers()
-    compiled.reset(readings[0].time)
-    clean = [compiled.step(reading, 0.001).status.steps for reading in readings]
+    # The clean step counts from the compiled controller (bit-equal to the reference on clean
+    # walks: tests/test_compiled_controller.py).
+    description, gait = _model()
+    clean_controller = CompiledController(gait, description, None)
+    clean_controller.reset(readings[0].time)
+    clean = [clean_controller.step(reading, 0.001).status.steps for reading in readings]
     first = clean.index(1)
-    for controller in (reference, compiled):
-        controller.reset(readings[0].time)
-        steps = []
-        for tick, reading in enumerate(readings):
-            if tick == first + 1:
-                reading = reading.copy()
-                reading.buffer[0] = value
-            steps.append(controller.step(reading, 0.001).status.steps)
-        assert steps == clean
+    controller = IMPLEMENTATIONS[implementation](gait, description, None)
+    controller.reset(readings[0].time)
+    steps = []
+    for tick, reading in enumerate(readings):
+        if tick == first + 1:
+            reading = reading.copy()
+            reading.buffer[0] = value
+        steps.append(controller.step(reading, 0.001).status.steps)
+    assert steps == clean

@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from walk_recordings import EACH_IMPLEMENTATION, IMPLEMENTATIONS
 
 from exostab.control import kernel
 from exostab.control.com_estimator import ComEstimator
@@ -177,15 +178,15 @@ def test_heading_axes_ignore_the_world_yaw(description, gait):
         assert np.abs(turned - reference).max() < 1e-12
 
 
-def test_placement_off_leaves_the_controller_unchanged(description, gait):
+@EACH_IMPLEMENTATION
+def test_placement_off_leaves_the_controller_unchanged(description, gait, implementation):
     """foot_placement on with gain 0 gives the same torques as off, tick by tick (the IK's
     zero offset and the fading landing offset are exact no-ops)."""
     from exostab.control.sensors import ImuReading, SensorReading
 
-    off = AnkleCompensationController(gait, description, ControllerConfig())
-    zero = AnkleCompensationController(
-        gait, description, ControllerConfig(foot_placement=True, placement_gain=0.0)
-    )
+    make = IMPLEMENTATIONS[implementation]
+    off = make(gait, description, ControllerConfig())
+    zero = make(gait, description, ControllerConfig(foot_placement=True, placement_gain=0.0))
     rng = np.random.default_rng(0)
     trajectory = GaitTrajectory(gait, description)
     for tick in range(300):

@@ -6,7 +6,7 @@ import copy
 
 import numpy as np
 import pytest
-from walk_recordings import recorded_readings, shipped_model
+from walk_recordings import EACH_IMPLEMENTATION, IMPLEMENTATIONS, recorded_readings, shipped_model
 
 from exostab.control.compiled import CompiledController, make_controller, not_compiled
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
@@ -35,6 +35,7 @@ def test_bad_gains_are_refused_with_the_field_named(gains, field):
         PhaseLockGains(**gains)
 
 
+@pytest.mark.slow  # the reference's 2-s walk: the kernel does not expose the state phase
 def test_state_phase_follows_the_clock_on_a_nominal_walk():
     # Gain 0: the clock is the plain time-based one, and the state phase is only measured.
     description, gait = shipped_model()
@@ -51,29 +52,28 @@ def test_state_phase_follows_the_clock_on_a_nominal_walk():
     assert differences.mean() < 0.03
 
 
-def test_zero_gain_or_a_band_wider_than_the_error_is_the_controller_without_it_to_the_bit():
+@EACH_IMPLEMENTATION
+def test_zero_gain_or_a_band_wider_than_the_error_is_the_controller_without_it_to_the_bit(implementation):
     # Gain 0 leaves the time-based clock alone. At gain 5 with no band the clock moves within
     # the first step (the same readings); a band of 0.5 of a step holds every error of a nominal
-    # walk (< 0.08, above), so the rate stays 1. One loop for the three, so that the plain
-    # controller runs once.
+    # walk (< 0.08, test_state_phase_follows_the_clock_on_a_nominal_walk), so the rate stays 1.
+    # One loop for the three, so that the plain controller runs once.
     description, gait = shipped_model()
-    plain = AnkleCompensationController(gait, description, ControllerConfig())
-    zero_gain = AnkleCompensationController(
-        gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=0.0)
-    )
-    banded = AnkleCompensationController(
+    make = IMPLEMENTATIONS[implementation]
+    plain = make(gait, description, ControllerConfig())
+    zero_gain = make(gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=0.0))
+    banded = make(
         gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0, phase_lock_deadband=0.5)
     )
-    unbanded = AnkleCompensationController(
-        gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0)
-    )
+    unbanded = make(gait, description, ControllerConfig(phase_lock=True, phase_lock_gain=5.0))
     moved = False
     # Through the first impact (at ≈ 1 s) and the leg swap's blend.
     for reading in recorded_readings("hardware", 1)[:1300]:
         reference = plain.step(reading).torques
         assert np.array_equal(reference, zero_gain.step(reading).torques)
         assert np.array_equal(reference, banded.step(reading).torques)
-        assert banded.phase_lock.rate == 1.0
+        if implementation == "reference":  # the kernel keeps its clock rate to itself
+            assert banded.phase_lock.rate == 1.0
         if not moved:  # once it has moved, it has shown what it shows
             moved = not np.array_equal(reference, unbanded.step(reading).torques)
     assert moved

@@ -6,13 +6,28 @@ from __future__ import annotations
 
 import functools
 
-from exostab.control.controller import ControllerConfig
+import pytest
+
+from exostab.control.compiled import CompiledController
+from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.sensors import SensorReading
 from exostab.gait.gait_file import Gait, load_gait
 from exostab.gait.library import default_gait_path
 from exostab.model.description import ExoDescription, load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk
+
+# A behaviour of the controller checked on each implementation: the compiled one in the fast run,
+# the readable reference in the slow run (CI runs both). That the two give the same torques and
+# flags tick by tick is tests/test_compiled_controller.py's and tests/test_faults.py's fast
+# agreement tests; the reference's ticks are most of the fast suite's time otherwise.
+EACH_IMPLEMENTATION = pytest.mark.parametrize(
+    "implementation", ["compiled", pytest.param("reference", marks=pytest.mark.slow)]
+)
+"""Parametrize a test over ``implementation``, 'compiled' (fast run) or 'reference' (slow)."""
+
+IMPLEMENTATIONS = {"compiled": CompiledController, "reference": AnkleCompensationController}
+"""The controller class of each ``implementation`` name."""
 
 
 @functools.cache
