@@ -67,7 +67,6 @@ KERNEL_MODULES = frozenset(
         "test_controller.py",
         "test_envs.py",
         "test_faults.py",
-        "test_foot_placement.py",
         "test_foot_sensors.py",
         "test_phase_lock.py",
         "test_posture_trim.py",

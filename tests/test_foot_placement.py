@@ -7,7 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from walk_recordings import EACH_IMPLEMENTATION, IMPLEMENTATIONS
+from walk_recordings import EACH_IMPLEMENTATION_COM, IMPLEMENTATIONS
 
 from exostab.control import kernel
 from exostab.control.com_estimator import ComEstimator
@@ -178,7 +178,7 @@ def test_heading_axes_ignore_the_world_yaw(description, gait):
         assert np.abs(turned - reference).max() < 1e-12
 
 
-@EACH_IMPLEMENTATION
+@EACH_IMPLEMENTATION_COM
 def test_placement_off_leaves_the_controller_unchanged(description, gait, implementation):
     """foot_placement on with gain 0 gives the same torques as off, tick by tick (the IK's
     zero offset and the fading landing offset are exact no-ops)."""

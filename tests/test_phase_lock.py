@@ -6,7 +6,7 @@ import copy
 
 import numpy as np
 import pytest
-from walk_recordings import EACH_IMPLEMENTATION, IMPLEMENTATIONS, recorded_readings, shipped_model
+from walk_recordings import EACH_IMPLEMENTATION_COM, IMPLEMENTATIONS, recorded_readings, shipped_model
 
 from exostab.control.compiled import CompiledController, make_controller, not_compiled
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
@@ -52,7 +52,7 @@ def test_state_phase_follows_the_clock_on_a_nominal_walk():
     assert differences.mean() < 0.03
 
 
-@EACH_IMPLEMENTATION
+@EACH_IMPLEMENTATION_COM
 def test_zero_gain_or_a_band_wider_than_the_error_is_the_controller_without_it_to_the_bit(implementation):
     # Gain 0 leaves the time-based clock alone. At gain 5 with no band the clock moves within
     # the first step (the same readings); a band of 0.5 of a step holds every error of a nominal

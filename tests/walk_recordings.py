@@ -17,14 +17,22 @@ from exostab.model.description import ExoDescription, load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, logged_readings, simulate_walk
 
-# A behaviour of the controller checked on each implementation: the compiled one in the fast run,
-# the readable reference in the slow run (CI runs both). That the two give the same torques and
-# flags tick by tick is tests/test_compiled_controller.py's and tests/test_faults.py's fast
-# agreement tests; the reference's ticks are most of the fast suite's time otherwise.
+# A behaviour of the controller checked on each implementation, one in the fast run and the
+# other in the slow run (CI runs both). That the two give the same torques and flags tick by tick
+# is tests/test_compiled_controller.py's and tests/test_faults.py's fast agreement tests.
 EACH_IMPLEMENTATION = pytest.mark.parametrize(
     "implementation", ["compiled", pytest.param("reference", marks=pytest.mark.slow)]
 )
-"""Parametrize a test over ``implementation``, 'compiled' (fast run) or 'reference' (slow)."""
+"""Parametrize over ``implementation``: 'compiled' in the fast run (the reference's ticks cost
+≈ 150 times the kernel's), 'reference' in the slow run."""
+
+EACH_IMPLEMENTATION_COM = pytest.mark.parametrize(
+    "implementation", ["reference", pytest.param("compiled", marks=pytest.mark.slow)]
+)
+"""The same, the other way round, for a controller with a user of the COM estimate (the phase
+lock, the foot placement): its kernel is a second numba specialisation, ≈ 10–19 s of compile on
+an empty cache that ``exostab compile-kernels`` does not warm (docs/performance.md, "a second
+specialisation"), so the fast run keeps the reference."""
 
 IMPLEMENTATIONS = {"compiled": CompiledController, "reference": AnkleCompensationController}
 """The controller class of each ``implementation`` name."""
