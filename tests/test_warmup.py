@@ -34,6 +34,24 @@ def test_compile_kernels_leaves_every_kernel_of_a_walk_with_machine_code(capsys)
     assert again["compiled"] == report["compiled"] and again["loaded"] == report["loaded"]
 
 
+def test_compile_kernels_refuses_an_unknown_hip_component(capsys):
+    assert main(["compile-kernels", "--hips", "phase_lock,hip_yaw"]) != 0
+    error = capsys.readouterr().err
+    assert "hips" in error and "hip_yaw" in error and len(error.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
+def test_compile_kernels_with_the_phase_lock_compiles_its_specialisation_too():
+    from exostab.control import kernel
+
+    assert main(["compile-kernels", "--hips", "phase_lock"]) == 0
+    # The COM estimate's scratch (lock_work): None for the default controller, an array with the
+    # phase lock; one machine code per kind, both now compiled or loaded.
+    kinds = {str(signature[-2]) for signature in kernel.controller_tick.signatures}
+    assert "none" in kinds and any(kind.startswith("array") for kind in kinds), kinds
+
+
 def test_compile_kernels_needs_no_optional_extra(monkeypatch, capsys):
     """`pip install .` has no gymnasium (the `env` extra): the command must not import it."""
     for name in [name for name in sys.modules if name == "gymnasium" or name.startswith("exostab.envs")]:

@@ -2,7 +2,8 @@
 
 Run it once where many processes would otherwise start on an empty cache and each compile
 (≈ 15 s): in a container image, on each cluster node before a campaign, before parallel test
-workers (:mod:`exostab.sim.warmup`).
+workers (:mod:`exostab.sim.warmup`); ``--hips`` for walks with the phase lock or the foot
+placement, whose controller kernel is a specialisation of its own.
 :func:`register` adds the command to the ``exostab`` parser (:mod:`exostab.cli.main`).
 """
 
@@ -10,13 +11,13 @@ from __future__ import annotations
 
 import argparse
 
-from exostab.cli.common import add_json, emit_json
+from exostab.cli.common import HIP_CHOICES, add_json, emit_json
 
 
 def _cmd_compile_kernels(args: argparse.Namespace) -> int:
     from exostab.sim.warmup import warm_kernels
 
-    result = warm_kernels()
+    result = warm_kernels(args.hips)
     if not result.numba:
         print("compile-kernels: numba is not installed; the kernels run as plain Python")
     else:
@@ -34,6 +35,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "compile-kernels",
         help="compile the walk's numba kernels into the disk cache (once, before many cold processes)",
+    )
+    parser.add_argument(
+        "--hips",
+        default="off",
+        help="also compile the controller with these components beyond the ankles (on, or a comma list "
+        f"of {HIP_CHOICES}); with phase_lock or foot_placement that is another ≈ 10–19 s",
     )
     add_json(parser)
     parser.set_defaults(handler=_cmd_compile_kernels)

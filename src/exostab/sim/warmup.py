@@ -72,11 +72,18 @@ def _dispatchers() -> dict[str, object]:
     return found
 
 
-def warm_kernels() -> KernelWarmup:
+def warm_kernels(hips: str = "off") -> KernelWarmup:
     """Walk :data:`WARMUP_TIME` of the default gait on the ``hardware`` profile with the readable
     controller, then on the ``ideal`` and ``hardware`` profiles with the compiled one (seed 0,
     ankle compensation on), so that every kernel a walk calls is compiled and cached (or loaded
-    from the cache when it is already there)."""
+    from the cache when it is already there).
+
+    ``hips`` (the ``--hips`` components, 'off' by default): also walk the compiled controller
+    with them on ``hardware``. A controller with the phase lock or the foot placement runs
+    another specialisation of the controller kernel (its scratch arrays are arguments, ``None``
+    when those are off, so that the default kernel compiles without their code), which costs
+    another ≈ 10–19 s on an empty cache: warm it where walks with those components will run.
+    Raises :class:`~exostab.errors.ConfigError` for an unknown component."""
     from exostab.control.controller import ControllerConfig
     from exostab.gait.gait_file import load_gait
     from exostab.gait.library import default_gait_path
@@ -84,10 +91,11 @@ def warm_kernels() -> KernelWarmup:
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
+    config = ControllerConfig.from_components("on")
+    with_hips = ControllerConfig.from_components("on", hips)  # refuses a bad name before any work
     start = time.perf_counter()
     description = load_description("atalante_loaded")
     gait = load_gait(default_gait_path(), description.joint_names)
-    config = ControllerConfig.from_components("on")
     hardware = sample_gap(load_reality_gap("hardware"), 0)
     # The readable controller first: its walk compiles the sensor read, the sole wrenches and
     # the fall checks in ≈ 3 s, so that processes walking meanwhile find those cached before
@@ -97,6 +105,8 @@ def warm_kernels() -> KernelWarmup:
     settings = WalkSettings(steps=1, max_time=WARMUP_TIME, compiled=True)
     for realisation in (sample_gap(load_reality_gap("ideal"), 0), hardware):
         simulate_walk(description, gait, config, realisation, settings)
+    if with_hips != config:
+        simulate_walk(description, gait, with_hips, hardware, settings)
     seconds = time.perf_counter() - start
     if not jit.HAVE_NUMBA:  # pragma: no cover - only where numba is missing
         return KernelWarmup(seconds, (), (), numba=False)
