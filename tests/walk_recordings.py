@@ -30,8 +30,8 @@ EACH_IMPLEMENTATION_COM = pytest.mark.parametrize(
     "implementation", ["reference", pytest.param("compiled", marks=pytest.mark.slow)]
 )
 """The same, the other way round, for a controller with a user of the COM estimate (the phase
-lock, the foot placement): its kernel is a second numba specialisation, ≈ 10–19 s of compile on
-an empty cache that ``exostab compile-kernels`` does not warm (docs/performance.md, "a second
+lock, the foot placement): its kernel is a second numba specialisation, ≈ 16–24 s of compile on
+an empty cache that ``exostab compile-kernels`` warms only with ``--hips`` (docs/performance.md, "a second
 specialisation"), so the fast run keeps the reference."""
 
 IMPLEMENTATIONS = {"compiled": CompiledController, "reference": AnkleCompensationController}

@@ -40,7 +40,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--hips",
         default="off",
         help="also compile the controller with these components beyond the ankles (on, or a comma list "
-        f"of {HIP_CHOICES}); with phase_lock or foot_placement that is another ≈ 10–19 s",
+        f"of {HIP_CHOICES}); with phase_lock or foot_placement that is another ≈ 16–24 s",
     )
     add_json(parser)
     parser.set_defaults(handler=_cmd_compile_kernels)

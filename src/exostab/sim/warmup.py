@@ -82,7 +82,7 @@ def warm_kernels(hips: str = "off") -> KernelWarmup:
     with them on ``hardware``. A controller with the phase lock or the foot placement runs
     another specialisation of the controller kernel (its scratch arrays are arguments, ``None``
     when those are off, so that the default kernel compiles without their code), which costs
-    another ≈ 10–19 s on an empty cache: warm it where walks with those components will run.
+    another ≈ 16–24 s on an empty cache: warm it where walks with those components will run.
     Raises :class:`~exostab.errors.ConfigError` for an unknown component."""
     from exostab.control.controller import ControllerConfig
     from exostab.gait.gait_file import load_gait
