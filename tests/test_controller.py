@@ -331,3 +331,47 @@ def test_swing_reach_extends_only_the_swing_leg_past_the_step(description, gait,
     # Before τ = 1 the reach changes nothing.
     before = trajectory.setpoint(stance, 0.7, reach=True).joint_positions
     np.testing.assert_array_equal(before, trajectory.setpoint(stance, 0.7).joint_positions)
+
+
+def test_swing_flat_fades_the_gaits_swing_foot_tilt_to_flat_before_the_landing(description, gait):
+    from walk_recordings import recorded_readings
+
+    from exostab.control.trajectory import GaitTrajectory, swing_flat_weight
+
+    window = (0.6, 0.85)
+    taus = np.linspace(0.0, 1.5, 301)
+    weights = np.array([swing_flat_weight(tau, window) for tau in taus])
+    assert np.all(weights[taus <= 0.6] == 1.0) and np.all(weights[taus >= 0.85] == 0.0)
+    assert np.all(np.diff(weights) <= 0.0) and swing_flat_weight(0.725, window) == pytest.approx(0.5)
+    # The reference controller hands the swing-foot IK that share of the gait's tilt (the
+    # compiled kernel's torques against these: tests/test_compiled_controller.py).
+    config = ControllerConfig.from_components("on", "swing_flat")
+    controller = AnkleCompensationController(gait, description, config)
+    calls = []
+    for side, ik in controller.ik.items():
+        solve = ik.solve
+
+        def recorded(rotation, target_up=(0.0, 0.0), side=side, solve=solve):
+            calls.append((side, np.array(target_up, dtype=float)))
+            return solve(rotation, target_up)
+
+        ik.solve = recorded
+    trajectory = GaitTrajectory(gait, description)
+    seen, late_tilt = set(), 0.0
+    for reading in recorded_readings("ideal", 0)[:950]:  # the first step, before its impact
+        calls.clear()
+        phase = controller.step(reading, 0.001).status.phase
+        assert controller.steps == 0
+        (target_up,) = [target for side, target in calls if side == controller.swing]
+        gait_tilt = trajectory.setpoint(controller.stance, phase).swing_up_in_swing_foot
+        np.testing.assert_array_equal(target_up, gait_tilt * swing_flat_weight(phase, window))
+        seen.add("gait" if phase <= 0.6 else "flat" if phase >= 0.85 else "fading")
+        if phase >= 0.85:
+            assert not target_up.any()
+            late_tilt = max(late_tilt, np.abs(gait_tilt).max())
+    assert seen == {"gait", "fading", "flat"}
+    assert late_tilt > 0.01  # the gait itself still tilts its foot there (by > 0.6°)
+    for window in ((0.9, 0.8), (0.5, 1.2), (-0.1, 0.5)):
+        with pytest.raises(ConfigError, match="swing_flat_window"):
+            config = ControllerConfig(swing_flat=True, swing_flat_window=window)
+            AnkleCompensationController(gait, description, config)

@@ -27,6 +27,7 @@ def test_components_parse():
         "phase_lock": False,
         "heading": False,
         "swing_level": False,
+        "swing_flat": False,
     }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())

@@ -136,6 +136,9 @@ class CompiledController:
             (kernel.P_LEVEL_PITCH_GAIN, reference.hips.level_gains[1]),
             (kernel.P_LEVEL_RAMP, reference.hips.level_ramp),
             (kernel.P_LEVEL_FADE, reference.hips.level_fade),
+            (kernel.P_SWING_FLAT, config.swing_flat),
+            (kernel.P_FLAT_START, config.swing_flat_window[0]),
+            (kernel.P_FLAT_END, config.swing_flat_window[1]),
         ):
             params[index] = value
         tables |= {

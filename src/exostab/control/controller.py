@@ -50,7 +50,7 @@ from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorReading
 from exostab.control.stance_ankle import StanceAnkle
 from exostab.control.standing_calibration import StandingCalibration
-from exostab.control.trajectory import GaitTrajectory
+from exostab.control.trajectory import GaitTrajectory, check_swing_flat_window, swing_flat_weight
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
@@ -128,7 +128,11 @@ class ControllerConfig:
     hip keeps the swing leg at the gait's world attitude against the pelvis's error until it
     lands (:class:`~exostab.control.hip_regulator.HipRegulator`; roll gain 0.5 chosen between
     0.5 and 1 on `hardware` seeds 400–419; pitch 0: 0.25 and 0.5 on seeds 300–349 gave nothing
-    measurable, docs/control.md). All off by default.
+    measurable, docs/control.md). swing_flat, swing_flat_window (start, end) [τ]: the swing-foot
+    IK's target, the gait's own swing-foot tilt, faded to flat over the window, so that a foot
+    that lands early or late lands flat (:func:`~exostab.control.trajectory.swing_flat_weight`;
+    window (0.6, 0.85) chosen before any walk from the paper gait's tilt, which is still 2° in
+    roll at τ = 0.975). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -176,6 +180,8 @@ class ControllerConfig:
     swing_level_gain: tuple[float, float] = (0.5, 0.0)
     swing_level_ramp: float = 0.3
     swing_level_fade: float = 0.2
+    swing_flat: bool = False
+    swing_flat_window: tuple[float, float] = (0.6, 0.85)
     faults: FaultConfig = field(default_factory=FaultConfig)
 
     @classmethod
@@ -239,6 +245,8 @@ class AnkleCompensationController:
         calibration: StandingCalibration | None = None,
     ) -> None:
         self.config = config or ControllerConfig()
+        if self.config.swing_flat:
+            check_swing_flat_window(self.config.swing_flat_window)
         self.description = description
         self.trajectory = GaitTrajectory(gait, description)
         self.cop_alpha = (
@@ -657,6 +665,8 @@ class AnkleCompensationController:
                         # Past a leg swap, the new stance leg's blended-out swing role keeps the
                         # target of the step that just ended (its foot is flat at impact).
                         target_up = setpoint.swing_up_in_swing_foot if not is_stance else (0.0, 0.0)
+                        if self.config.swing_flat and not is_stance:
+                            target_up = target_up * swing_flat_weight(phase, self.config.swing_flat_window)
                         value, converged_here, iterations_here = self._swing_torques(
                             reading, side, q_desired, v_desired, target_up
                         )

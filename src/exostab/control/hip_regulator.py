@@ -61,6 +61,7 @@ HIP_COMPONENTS = (
     "phase_lock",
     "heading",
     "swing_level",
+    "swing_flat",
 )
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
@@ -75,7 +76,9 @@ turned through the hips, :meth:`HipRegulator.correction`'s ``leg_roll``); and th
 clock locked to the COM's progress over the stance foot (``phase_lock``,
 :mod:`exostab.control.phase_lock`); and the heading loop through the hip yaw joints
 (``heading``, :mod:`exostab.control.heading`); and the swing leg held at its world attitude
-until it lands (``swing_level``, :class:`HipRegulator`'s ``level_gains``)."""
+until it lands (``swing_level``, :class:`HipRegulator`'s ``level_gains``); and the swing foot
+flattened before the landing (``swing_flat``,
+:func:`exostab.control.trajectory.swing_flat_weight`)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50

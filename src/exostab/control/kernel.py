@@ -221,7 +221,10 @@ N_PACKED_INTS = I_OFFSETS + N_OFFSETS
 # The swing level (HipRegulator's level terms): on, the roll and pitch gains, the ramp and the
 # fade [τ].
 P_SWING_LEVEL, P_LEVEL_ROLL_GAIN, P_LEVEL_PITCH_GAIN, P_LEVEL_RAMP, P_LEVEL_FADE = range(62, 67)
-N_PARAMS = 67
+# The swing foot flattened before the landing (trajectory.swing_flat_weight): on, the window's
+# start and end [τ].
+P_SWING_FLAT, P_FLAT_START, P_FLAT_END = range(67, 70)
+N_PARAMS = 70
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -1183,6 +1186,11 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
                 else:
                     out[r] = out[r] * scale
         out0 += rows
+    if params[P_SWING_FLAT] > 0.0:
+        # GaitTrajectory's swing_flat_weight: the gait's swing-foot tilt faded out.
+        flat = 1.0 - _smoothstep((phase - params[P_FLAT_START]) / (params[P_FLAT_END] - params[P_FLAT_START]))
+        work[2 * n + 6] = work[2 * n + 6] * flat
+        work[2 * n + 7] = work[2 * n + 7] * flat
     qd = work[0:n]
     vd = work[n : 2 * n]
     if reach:
