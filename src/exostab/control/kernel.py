@@ -1187,7 +1187,7 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
                     out[r] = out[r] * scale
         out0 += rows
     if params[P_SWING_FLAT] > 0.0:
-        # GaitTrajectory's swing_flat_weight: the gait's swing-foot tilt faded out.
+        # trajectory.swing_flat_weight: the gait's swing-foot tilt faded out (the reference's order).
         flat = 1.0 - _smoothstep((phase - params[P_FLAT_START]) / (params[P_FLAT_END] - params[P_FLAT_START]))
         work[2 * n + 6] = work[2 * n + 6] * flat
         work[2 * n + 7] = work[2 * n + 7] * flat
