@@ -336,7 +336,8 @@ def test_swing_reach_extends_only_the_swing_leg_past_the_step(description, gait,
 def test_swing_flat_fades_the_gaits_swing_foot_tilt_to_flat_before_the_landing(description, gait):
     from walk_recordings import recorded_readings
 
-    from exostab.control.trajectory import GaitTrajectory, swing_flat_weight
+    from exostab.control.controller import swing_flat_weight
+    from exostab.control.trajectory import GaitTrajectory
 
     window = (0.6, 0.85)
     taus = np.linspace(0.0, 1.5, 301)

@@ -50,7 +50,7 @@ from exostab.control.selection import select_components
 from exostab.control.sensors import ControlCommand, ControlStatus, SensorReading
 from exostab.control.stance_ankle import StanceAnkle
 from exostab.control.standing_calibration import StandingCalibration
-from exostab.control.trajectory import GaitTrajectory, check_swing_flat_window, swing_flat_weight
+from exostab.control.trajectory import GaitTrajectory
 from exostab.errors import ConfigError
 from exostab.gait.cop_envelope import CopEnvelope
 from exostab.gait.gait_file import Gait
@@ -130,7 +130,7 @@ class ControllerConfig:
     0.5 and 1 on `hardware` seeds 400–419; pitch 0: 0.25 and 0.5 on seeds 300–349 gave nothing
     measurable, docs/control.md). swing_flat, swing_flat_window (start, end) [τ]: the swing-foot
     IK's target, the gait's own swing-foot tilt, faded to flat over the window, so that a foot
-    that lands early or late lands flat (:func:`~exostab.control.trajectory.swing_flat_weight`;
+    that lands early or late lands flat (:func:`swing_flat_weight`;
     window (0.6, 0.85) chosen before any walk from the paper gait's tilt, which is still 2° in
     roll at τ = 0.975). All off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
@@ -196,6 +196,23 @@ class ControllerConfig:
     def ankle_compensation(self) -> bool:
         """Any ankle component is on."""
         return self.swing_foot_ik or self.pelvis_loop or self.cop_filter
+
+
+def swing_flat_weight(phase: float, window: tuple[float, float]) -> float:
+    """The factor on the gait's swing-foot tilt (``Setpoint.swing_up_in_swing_foot``) with
+    ``swing_flat`` on: 1 up to τ = ``window[0]``, a smoothstep down to 0 at ``window[1]``, 0 after
+    (the foot flat in the world). A gait lands its swing foot flat at τ = 1 but may tilt it until
+    just before (the paper gait: 2° of roll at τ = 0.975, turning at ≈ 80°/s); on a floor higher
+    or lower than planned the foot lands early or late, and then on an edge."""
+    return 1.0 - smoothstep((phase - window[0]) / (window[1] - window[0]))
+
+
+def check_swing_flat_window(window: tuple[float, float]) -> None:
+    """Raise :class:`~exostab.errors.ConfigError` unless 0 <= start < end <= 1."""
+    if len(window) != 2 or not 0.0 <= window[0] < window[1] <= 1.0:
+        raise ConfigError(
+            f"swing_flat_window: expected (start, end) with 0 <= start < end <= 1, got {tuple(window)}"
+        )
 
 
 def cop_alpha_for_gait(alpha: float | None, nominal_cop: CopEnvelope | None) -> float:

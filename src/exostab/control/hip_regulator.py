@@ -78,7 +78,7 @@ clock locked to the COM's progress over the stance foot (``phase_lock``,
 (``heading``, :mod:`exostab.control.heading`); and the swing leg held at its world attitude
 until it lands (``swing_level``, :class:`HipRegulator`'s ``level_gains``); and the swing foot
 flattened before the landing (``swing_flat``,
-:func:`exostab.control.trajectory.swing_flat_weight`)."""
+:func:`exostab.control.controller.swing_flat_weight`)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50

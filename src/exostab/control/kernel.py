@@ -221,7 +221,7 @@ N_PACKED_INTS = I_OFFSETS + N_OFFSETS
 # The swing level (HipRegulator's level terms): on, the roll and pitch gains, the ramp and the
 # fade [τ].
 P_SWING_LEVEL, P_LEVEL_ROLL_GAIN, P_LEVEL_PITCH_GAIN, P_LEVEL_RAMP, P_LEVEL_FADE = range(62, 67)
-# The swing foot flattened before the landing (trajectory.swing_flat_weight): on, the window's
+# The swing foot flattened before the landing (controller.swing_flat_weight): on, the window's
 # start and end [τ].
 P_SWING_FLAT, P_FLAT_START, P_FLAT_END = range(67, 70)
 N_PARAMS = 70
@@ -1187,7 +1187,7 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
                     out[r] = out[r] * scale
         out0 += rows
     if params[P_SWING_FLAT] > 0.0:
-        # trajectory.swing_flat_weight: the gait's swing-foot tilt faded out (the reference's order).
+        # controller.swing_flat_weight: the gait's swing-foot tilt faded out (the reference's order).
         flat = 1.0 - _smoothstep((phase - params[P_FLAT_START]) / (params[P_FLAT_END] - params[P_FLAT_START]))
         work[2 * n + 6] = work[2 * n + 6] * flat
         work[2 * n + 7] = work[2 * n + 7] * flat

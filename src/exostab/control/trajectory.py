@@ -36,24 +36,6 @@ from exostab.model.side import SIDES, Side
 from exostab.model.symmetry import BASE_MIRROR_SIGNS, joint_relabeling
 
 
-def swing_flat_weight(phase: float, window: tuple[float, float]) -> float:
-    """The factor on the gait's swing-foot tilt (``Setpoint.swing_up_in_swing_foot``) with
-    ``swing_flat`` on: 1 up to τ = ``window[0]``, a smoothstep down to 0 at ``window[1]``, 0 after
-    (the foot flat in the world). A gait lands its swing foot flat at τ = 1 but may tilt it until
-    just before (the paper gait: 2° of roll at τ = 0.975, turning at ≈ 80°/s); on a floor higher
-    or lower than planned the foot lands early or late, and then on an edge."""
-    x = min(max((phase - window[0]) / (window[1] - window[0]), 0.0), 1.0)
-    return 1.0 - x * x * (3.0 - 2.0 * x)
-
-
-def check_swing_flat_window(window: tuple[float, float]) -> None:
-    """Raise :class:`~exostab.errors.ConfigError` unless 0 <= start < end <= 1."""
-    if len(window) != 2 or not 0.0 <= window[0] < window[1] <= 1.0:
-        raise ConfigError(
-            f"swing_flat_window: expected (start, end) with 0 <= start < end <= 1, got {tuple(window)}"
-        )
-
-
 @dataclass(frozen=True)
 class Setpoint:
     """Desired values at one instant: joints [rad], joint velocities [rad/s], pelvis (roll,
