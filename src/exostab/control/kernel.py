@@ -1154,6 +1154,7 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
 
     # Setpoint (GaitTrajectory.setpoint) into work[0 : 2n + 8]: q_d, v_d, rpy_d, rpy rate_d,
     # swing up; each polynomial as the reference evaluates it (monomials @ τ powers).
+    rpy_d0, rate_d0, up0 = 2 * n, 2 * n + 3, 2 * n + 6
     held = phase >= 1.0
     tau = min(max(phase, 0.0), 1.0)
     scale = 0.0 if held else 1.0 / durations[stance]
@@ -1189,8 +1190,8 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
     if params[P_SWING_FLAT] > 0.0:
         # controller.swing_flat_weight: the gait's swing-foot tilt faded out (the reference's order).
         flat = 1.0 - _smoothstep((phase - params[P_FLAT_START]) / (params[P_FLAT_END] - params[P_FLAT_START]))
-        work[2 * n + 6] = work[2 * n + 6] * flat
-        work[2 * n + 7] = work[2 * n + 7] * flat
+        work[up0] = work[up0] * flat
+        work[up0 + 1] = work[up0 + 1] * flat
     qd = work[0:n]
     vd = work[n : 2 * n]
     if reach:
@@ -1268,7 +1269,6 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
             state[S_TRIM_SUM] += x_nominal - x / total
             state[S_TRIM_SUM + 1] += y_nominal - y / total
             state[S_TRIM_COUNT] += 1.0
-    rpy_d0, rate_d0, up0 = 2 * n, 2 * n + 3, 2 * n + 6
     target_roll, target_pitch = work[rpy_d0], work[rpy_d0 + 1]
     if trim:
         target_roll = target_roll + state[S_TRIM_ROLL]
