@@ -31,6 +31,7 @@ COM velocity is the world one, continuous at the swap).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,7 +169,7 @@ class ComEstimator:
         if self.axes == "world":
             return offset, 0.0
         rotation_sole_in_world = times3(rotation_pelvis_in_world, rotation_foot)
-        yaw = float(np.arctan2(rotation_sole_in_world[1, 0], rotation_sole_in_world[0, 0]))
+        yaw = math.atan2(rotation_sole_in_world[1, 0], rotation_sole_in_world[0, 0])
         yaw -= self.heading_offset.get(stance, 0.0)
         return _yawed(offset, -yaw), yaw
 

@@ -88,7 +88,7 @@ class ComReference:
             rotation_sole = (
                 rotation_from_rpy(start.pelvis_rpy) @ legs[stance].pose(start.joint_positions).rotation_foot
             )
-            self.toe_out[stance] = float(np.arctan2(rotation_sole[1, 0], rotation_sole[0, 0]))
+            self.toe_out[stance] = math.atan2(rotation_sole[1, 0], rotation_sole[0, 0])
             position = np.array(
                 [
                     self.com_in_stance_sole(stance, trajectory.setpoint(stance, float(tau)).joint_positions)

@@ -21,6 +21,7 @@ base column's (the pelvis loop does not act on it).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +60,9 @@ class Polynomial:
         self.degree = degree
 
     def __call__(self, tau: float) -> np.ndarray:
-        powers = tau ** np.arange(self.degree + 1)
+        # math.pow (libm), not tau ** np.arange(...): on AVX-512 machines numpy's power takes SIMD
+        # loops that differ from libm in the last bit, and the compiled kernel calls libm.
+        powers = np.array([math.pow(tau, j) for j in range(self.degree + 1)])
         return apply_rows(self.monomial, powers)
 
     @classmethod

@@ -6,6 +6,7 @@ The CasADi counterparts used by the optimiser are in :mod:`exostab.gait.dynamics
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -35,12 +36,16 @@ def rotation_from_rpy(rpy: Sequence[float]) -> np.ndarray:
 
 def rpy_from_rotation(rotation: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) in [rad] of R = Rz Ry Rx; pitch in [−π/2, π/2], roll and yaw in (−π, π]."""
-    # atan2 of sine and cosine (not arcsin) keeps full precision near pitch = ±π/2.
+    # atan2 of sine and cosine (not arcsin) keeps full precision near pitch = ±π/2. math.atan2
+    # (libm), not np.arctan2: on AVX-512 machines numpy's arctan2 takes SIMD loops that differ
+    # from libm in the last bit on ≈ 8 % of inputs, and the compiled kernel calls libm (its
+    # bit-equality with this reference rests on it). np.hypot is libm's hypot on every machine;
+    # math.hypot is CPython's own and differs.
     return np.array(
         [
-            np.arctan2(rotation[2, 1], rotation[2, 2]),
-            np.arctan2(-rotation[2, 0], np.hypot(rotation[0, 0], rotation[1, 0])),
-            np.arctan2(rotation[1, 0], rotation[0, 0]),
+            math.atan2(rotation[2, 1], rotation[2, 2]),
+            math.atan2(-rotation[2, 0], np.hypot(rotation[0, 0], rotation[1, 0])),
+            math.atan2(rotation[1, 0], rotation[0, 0]),
         ]
     )
 
@@ -104,4 +109,4 @@ def rotation_angle(rotation_a: np.ndarray, rotation_b: np.ndarray) -> float:
     skew = relative - relative.T
     sine = 0.5 * np.linalg.norm([skew[2, 1], skew[0, 2], skew[1, 0]])
     cosine = 0.5 * (np.trace(relative) - 1.0)
-    return float(np.arctan2(sine, cosine))
+    return math.atan2(sine, cosine)
