@@ -28,6 +28,7 @@ def test_components_parse():
         "heading": False,
         "swing_level": False,
         "swing_flat": False,
+        "forward_lean": False,
     }
     assert parse_hip_components("on") == {"hip_roll": True, "hip_pitch": True, **others}
     assert not any(parse_hip_components("off").values())
@@ -42,6 +43,9 @@ def test_components_parse():
     assert parse_hip_components("standing_calibration,calibration_shift")["calibration_shift"]
     with pytest.raises(ConfigError, match="calibration_shift needs standing_calibration"):
         parse_hip_components("swing_reach,calibration_shift")
+    assert parse_hip_components("standing_calibration,forward_lean")["forward_lean"]
+    with pytest.raises(ConfigError, match="forward_lean needs standing_calibration"):
+        parse_hip_components("swing_flat,forward_lean")
 
 
 @pytest.mark.parametrize("stance", ["right", "left"])

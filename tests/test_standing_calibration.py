@@ -96,8 +96,10 @@ def test_no_standing_readings_is_a_config_error():
         pytest.param(
             "hip_roll,hip_pitch,standing_calibration", {"calibration_shift": True}, marks=pytest.mark.slow
         ),
+        # The calibration below leans forward (pitch +0.02), so the one-sided lean acts.
+        ("standing_calibration,calibration_shift,forward_lean", {}),
     ],
-    ids=["lean", "shift", "shift+lean", "shift+hips"],
+    ids=["lean", "shift", "shift+lean", "shift+hips", "shift+forward lean"],
 )
 def test_calibrated_kernel_gives_the_reference_torques(hips, overrides):
     description, gait = shipped_model()
@@ -127,3 +129,55 @@ def test_calibrated_kernel_gives_the_reference_torques(hips, overrides):
         changed = max(changed, float(np.abs(a.torques - c.torques).max()))
     assert worst <= 1e-9
     assert changed > 1.0  # the calibration does reach the torques
+
+
+def _calibration(lean_pitch: float) -> StandingCalibration:
+    """A calibration with no IMU bias whose lean is (0.01, ``lean_pitch``) [rad]."""
+    description, _ = shipped_model()
+    return StandingCalibration(
+        imu_bias={imu.name: np.eye(3) for imu in description.imus},
+        com_offset=np.array([-0.86 * lean_pitch, 0.0086]),
+        com_height=0.86,
+        lean_rpy=np.array([0.01, lean_pitch]),
+        weight_ratio=1.0,
+        samples=1,
+    )
+
+
+@pytest.mark.parametrize("lean_pitch", [0.02, -0.02], ids=["COM behind", "COM in front"])
+def test_forward_lean_leans_forward_over_a_com_behind_and_never_back(lean_pitch):
+    """forward_lean adds the calibration's pitch lean to the desired pelvis when it leans forward
+    (the COM measured behind the model's), nothing when it would lean back, and never the roll;
+    calibration_lean leans both ways."""
+    description, gait = shipped_model()
+    calibration = _calibration(lean_pitch)
+
+    def pelvis_rpy(hips: str, **overrides) -> np.ndarray:
+        config = ControllerConfig.from_components("on", hips, **overrides)
+        trajectory = AnkleCompensationController(
+            gait, description, config, calibration=calibration
+        ).trajectory
+        return np.array(
+            [
+                trajectory.setpoint(side, tau).pelvis_rpy
+                for side in ("right", "left")
+                for tau in (0.0, 0.4, 1.0)
+            ]
+        )
+
+    plain = pelvis_rpy("standing_calibration")
+    forward = pelvis_rpy("standing_calibration,forward_lean") - plain
+    both_ways = pelvis_rpy("standing_calibration", calibration_lean=True) - plain
+    np.testing.assert_allclose(forward[:, 0], 0.0, atol=1e-15)
+    np.testing.assert_allclose(forward[:, 1], max(lean_pitch, 0.0), atol=1e-12)
+    np.testing.assert_allclose(both_ways[:, 1], lean_pitch, atol=1e-12)
+    np.testing.assert_allclose(forward[:, 2], 0.0, atol=1e-15)
+
+
+def test_forward_lean_and_the_two_sided_lean_are_refused_together():
+    description, gait = shipped_model()
+    config = ControllerConfig.from_components(
+        "on", "standing_calibration,forward_lean", calibration_lean=True
+    )
+    with pytest.raises(ConfigError, match="forward_lean: .*not both"):
+        AnkleCompensationController(gait, description, config, calibration=_calibration(0.02))

@@ -54,7 +54,7 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
 
 HIP_CHOICES = (
     "hip_roll, hip_pitch, foot_placement, posture_trim, feedforward, swing_reach, standing_calibration, "
-    "calibration_shift, phase_lock, heading, swing_level, swing_flat"
+    "calibration_shift, phase_lock, heading, swing_level, swing_flat, forward_lean"
 )
 """The ``--hips`` components for help texts (kept equal to
 :data:`exostab.control.hip_regulator.HIP_COMPONENTS` by a test; spelled out so that building

@@ -132,7 +132,13 @@ class ControllerConfig:
     IK's target, the gait's own swing-foot tilt, faded to flat over the window, so that a foot
     that lands early or late lands flat (:func:`swing_flat_weight`;
     window (0.6, 0.85) chosen before any walk from the paper gait's tilt, which is still 2° in
-    roll at τ = 0.975). All off by default.
+    roll at τ = 0.975). forward_lean: with a standing calibration, calibration_lean's pitch
+    (−Δx / h, clipped to ±3°) applied only when it leans forward, i.e. when the measured COM is
+    behind the model's; a COM in front is left alone (no gain; one-sided because on the
+    ``hardware`` profile the two-sided lean finished 83 % of the walks with a torso COM 2.5–5 cm
+    behind, against 31 % without, and 45 % of those 2.5–5 cm in front, against 82 %:
+    docs/control.md, "The lean, one-sided"). It cannot be combined with calibration_lean. All
+    off by default.
     faults: the fault model's thresholds and timers (:class:`~exostab.control.fault_monitor.FaultConfig`).
     """
 
@@ -182,6 +188,7 @@ class ControllerConfig:
     swing_level_fade: float = 0.2
     swing_flat: bool = False
     swing_flat_window: tuple[float, float] = (0.6, 0.85)
+    forward_lean: bool = False
     faults: FaultConfig = field(default_factory=FaultConfig)
 
     @classmethod
@@ -264,6 +271,11 @@ class AnkleCompensationController:
         self.config = config or ControllerConfig()
         if self.config.swing_flat:
             check_swing_flat_window(self.config.swing_flat_window)
+        if self.config.forward_lean and self.config.calibration_lean:
+            raise ConfigError(
+                "forward_lean: it is calibration_lean's pitch made one-sided; expected one of "
+                "forward_lean and calibration_lean, not both"
+            )
         self.description = description
         self.trajectory = GaitTrajectory(gait, description)
         self.cop_alpha = (
@@ -309,6 +321,12 @@ class AnkleCompensationController:
                 # With the shift, the feet go under the lateral offset: a roll lean too would
                 # correct it twice.
                 self.trajectory.lean(0.0 if self.config.calibration_shift else roll, pitch)
+            elif self.config.forward_lean:
+                # Forward only (+pitch: the COM measured behind the model's). The gait's COP
+                # runs near the heel and the backward falls are the ones left on the tiles, so a
+                # COM in front costs margin that is there, and leaning back from it spends the
+                # margin that is not.
+                self.trajectory.lean(0.0, max(float(calibration.lean_rpy[1]), 0.0))
         self.leg_roll_shift = 0.0
         """[rad] θ of ``calibration_shift`` (0 without it or without a calibration)."""
         if calibration is not None and self.config.calibration_shift:

@@ -62,6 +62,7 @@ HIP_COMPONENTS = (
     "heading",
     "swing_level",
     "swing_flat",
+    "forward_lean",
 )
 """Switchable parts of the stabilization beyond the paper's ankle controller (``--hips``): the
 hip regulator on the pelvis roll and pitch (this module), the H-LIP foot placement
@@ -78,13 +79,15 @@ clock locked to the COM's progress over the stance foot (``phase_lock``,
 (``heading``, :mod:`exostab.control.heading`); and the swing leg held at its world attitude
 until it lands (``swing_level``, :class:`HipRegulator`'s ``level_gains``); and the swing foot
 flattened before the landing (``swing_flat``,
-:func:`exostab.control.controller.swing_flat_weight`)."""
+:func:`exostab.control.controller.swing_flat_weight`); and the body leaned forward over a COM
+that the standing calibration measured behind the gait's (``forward_lean``, one-sided:
+:class:`~exostab.control.controller.ControllerConfig`)."""
 HIPS_ON = ("hip_roll", "hip_pitch")
 """What ``--hips on`` selects: the hip regulator. The foot placement is chosen by name only: on
 the ``hardware`` profile it walked fewer steps than the ankle controller alone on 30 of 50
 held-out seeds (``python benchmarks/hip_stabilization.py --profile hardware --seeds 100:150
 --steps 100``, see docs/control.md)."""
-STANDING_COMPONENTS = ("standing_calibration", "calibration_shift")
+STANDING_COMPONENTS = ("standing_calibration", "calibration_shift", "forward_lean")
 """The components that act on a still stand before the walk (the walk runner stands the robot);
 a replay of recorded readings has no stand to give them."""
 _DERIVATIVE_STEP = 1e-6
@@ -106,6 +109,11 @@ def parse_hip_components(components: str) -> dict[str, bool]:
         raise ConfigError(
             "hips: calibration_shift needs standing_calibration (it steps under the COM offset "
             "the standing calibration measures)"
+        )
+    if "forward_lean" in chosen and "standing_calibration" not in chosen:
+        raise ConfigError(
+            "hips: forward_lean needs standing_calibration (it leans by the COM offset the "
+            "standing calibration measures)"
         )
     return {name: name in chosen for name in HIP_COMPONENTS}
 
