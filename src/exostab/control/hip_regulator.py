@@ -90,6 +90,8 @@ held-out seeds (``python benchmarks/hip_stabilization.py --profile hardware --se
 STANDING_COMPONENTS = ("standing_calibration", "calibration_shift", "forward_lean")
 """The components that act on a still stand before the walk (the walk runner stands the robot);
 a replay of recorded readings has no stand to give them."""
+_USES_OF_THE_CALIBRATION = {"calibration_shift": "steps under", "forward_lean": "leans by"}
+"""The :data:`STANDING_COMPONENTS` that use what ``standing_calibration`` measures, and how."""
 _DERIVATIVE_STEP = 1e-6
 """[rad] finite-difference step for ∂(leg angle)/∂q."""
 
@@ -105,16 +107,13 @@ def parse_hip_components(components: str) -> dict[str, bool]:
     """'on' (:data:`HIPS_ON`), 'off' (none) or a comma list of :data:`HIP_COMPONENTS` →
     {name: chosen}."""
     chosen = select_components(components, HIP_COMPONENTS, "hips", on=HIPS_ON)
-    if "calibration_shift" in chosen and "standing_calibration" not in chosen:
-        raise ConfigError(
-            "hips: calibration_shift needs standing_calibration (it steps under the COM offset "
-            "the standing calibration measures)"
-        )
-    if "forward_lean" in chosen and "standing_calibration" not in chosen:
-        raise ConfigError(
-            "hips: forward_lean needs standing_calibration (it leans by the COM offset the "
-            "standing calibration measures)"
-        )
+    if "standing_calibration" not in chosen:
+        for name, use in _USES_OF_THE_CALIBRATION.items():
+            if name in chosen:
+                raise ConfigError(
+                    f"hips: {name} needs standing_calibration (it {use} the COM offset the "
+                    "standing calibration measures)"
+                )
     return {name: name in chosen for name in HIP_COMPONENTS}
 
 
