@@ -8,7 +8,9 @@ regulator and the H-LIP foot placement, on one reality-gap profile and one or mo
 Each variant is ``ankle components / hip components`` with optional controller overrides, e.g.
 ``placement=on/foot_placement/placement_gain=0.5`` (``a:b`` for a tuple, e.g.
 ``placement_max_offset=0:0.12``; true/false are booleans; another word stays a string, e.g.
-``com_velocity=kinematic``).
+``com_velocity=kinematic``), and ``torso_family=DIR``: walk the member of that torso family
+(``exostab gait torso-family``; its gait must be the row's gait) that the standing calibration
+picks, e.g. ``fam=on/standing_calibration,.../torso_family=results/family_paper``.
 Defaults: ankle only, ankle + hip regulator, ankle + hip regulator + foot placement. Prints,
 per gait and variant, the share of seeds that walk every step, median and min steps, and per
 seed whether the variant walked fewer steps than the first (ankle-only) variant (a
@@ -40,6 +42,7 @@ from exostab.control.controller import ControllerConfig
 from exostab.errors import ConfigError, ExostabError
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import gait_path
+from exostab.gait.torso_family import load_torso_family
 from exostab.model.description import load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, first_landing_off_terrain, simulate_walk
@@ -63,7 +66,7 @@ def _number_or_word(value: str) -> bool | float | str:
 def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
     """'NAME=ANKLE/HIPS[/key=value,...]' → (name, ankle, hips, overrides)."""
     name, _, rest = text.partition("=")
-    parts = rest.split("/")
+    parts = rest.split("/", 2)  # a value may be a path (torso_family=DIR)
     if not name or len(parts) not in (2, 3):
         raise SystemExit(f"--variant: expected NAME=ANKLE/HIPS[/key=value,...], got {text!r}")
     overrides: dict[str, float | tuple[float, ...]] = {}
@@ -82,8 +85,11 @@ def check_variant(text: str) -> str:
     """The variant's name, after building its controller configuration once: a bad component,
     key or value stops the run here with one line, before any walk."""
     name, ankle, hips, overrides = parse_variant(text)
+    family = overrides.pop("torso_family", None)
     try:
         ControllerConfig.from_components(ankle, hips, **overrides)
+        if family is not None:
+            load_torso_family(str(family))
     except (ConfigError, TypeError, ValueError) as error:
         raise SystemExit(f"--variant {text!r}: {error}") from None
     return name
@@ -120,6 +126,7 @@ def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float, str]:
     torso = extra[:1]
     sink_offset = extra[1] if len(extra) > 1 else 0.0
     name, ankle, hips, overrides = parse_variant(variant)
+    family = overrides.pop("torso_family", None)
     description = load_description("atalante_loaded")
     path = gait_path(gait_name)
     try:
@@ -131,7 +138,9 @@ def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float, str]:
             realisation = dataclasses.replace(
                 realisation, torso_mass_scale=scale, torso_com_offset=(x, y, 0.0)
             )
-        settings = WalkSettings(steps=steps)
+        settings = WalkSettings(
+            steps=steps, torso_family=load_torso_family(str(family)) if family is not None else None
+        )
         if sink_offset:
             settings = dataclasses.replace(settings, initial_sink=settings.initial_sink + sink_offset)
         result = simulate_walk(description, gait, config, realisation, settings)

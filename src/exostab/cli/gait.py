@@ -1,8 +1,10 @@
-"""``exostab gait optimize|check|library|import-frost|export-frost``: HZD gaits and FROST interop.
+"""``exostab gait optimize|check|library|torso-family|import-frost|export-frost``: HZD gaits and
+FROST interop.
 
 ``optimize`` solves the full-order HZD collocation problem and writes a gait file; ``check``
 verifies a gait independently (MuJoCo inverse dynamics); ``library`` solves patient-tailored
-gaits over a grid (:mod:`exostab.gait.tailoring`); ``import-frost`` and ``export-frost``
+gaits over a grid (:mod:`exostab.gait.tailoring`); ``torso-family`` re-solves one gait for
+heavier user torsos (:mod:`exostab.gait.torso_family`); ``import-frost`` and ``export-frost``
 convert between gait files and FROST Bezier YAML (AMBER layout).
 :func:`register` adds the commands to the ``exostab`` parser (:mod:`exostab.cli.main`).
 """
@@ -292,6 +294,45 @@ def _cmd_gait_library(args: argparse.Namespace) -> int:
     return 0 if failed == 0 else 1
 
 
+def _cmd_gait_torso_family(args: argparse.Namespace) -> int:
+    from exostab.gait.torso_family import check_scales, gait_problem_settings
+
+    out_dir = check_output_dir(args.out)
+    description = model_description(args)
+    gait = load_gait_argument(args.gait, description)
+    scales = check_scales(args.scales)
+    gait_problem_settings(gait)  # a gait without its settings stops here, before CasADi loads
+    print(
+        f"torso family: {args.gait} re-solved for torso mass x {', '.join(f'{s:g}' for s in scales)} "
+        f"on {description.name} -> {out_dir}"
+    )
+    bar = progress_bar(len(scales), "gait", "torso family")
+    from exostab.gait.torso_family import solve_torso_family
+
+    family = solve_torso_family(
+        description,
+        gait,
+        str(args.gait),
+        out_dir,
+        scales,
+        command=_command_line("torso-family"),
+        progress=lambda _member: bar.update(1),
+    )
+    bar.close()
+    print(f"{'torso mass x':>12}  {'status':<22} {'iterations':>10} {'solve s':>8}  file")
+    for member in family.members:
+        print(
+            f"{member.torso_mass_scale:>12g}  {member.status:<22} {member.iterations:>10} "
+            f"{member.solve_time:>8.1f}  {member.file or '-'}"
+        )
+    failed = sum(not member.usable for member in family.members)
+    usable = len(family.members) - failed
+    print(f"  {usable} of {len(family.members)} usable; wrote {out_dir / 'family.json'}")
+    if args.json:
+        emit_json({"out": str(out_dir), "failed": failed, **family.summary()})
+    return 0 if failed == 0 else 1
+
+
 def _cmd_gait_import_frost(args: argparse.Namespace) -> int:
     from exostab.gait.frost import load_frost_yaml
     from exostab.gait.gait_file import save_gait
@@ -323,7 +364,8 @@ def _cmd_gait_export_frost(args: argparse.Namespace) -> int:
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    """Add ``gait optimize|check|library|import-frost|export-frost`` to the subparsers object ``commands``."""
+    """Add ``gait optimize|check|library|torso-family|import-frost|export-frost`` to the subparsers
+    object ``commands``."""
     gait = commands.add_parser("gait", help="HZD gait optimisation, checking and FROST interop")
     gait_commands = gait.add_subparsers(dest="gait_command", required=True)
     optimize = gait_commands.add_parser("optimize", help="solve the full-order HZD collocation problem")
@@ -389,6 +431,23 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     add_json(library)
     library.set_defaults(handler=_cmd_gait_library)
+    family = gait_commands.add_parser(
+        "torso-family",
+        help="re-solve a gait's own problem for heavier user torsos (walk it with --torso-family)",
+    )
+    add_model_arguments(family)
+    family.add_argument(
+        "--gait", default="paper", help="gait file, 'default' or 'paper' (default: paper) to re-solve"
+    )
+    family.add_argument("--out", required=True, help="folder of the gait files and family.json")
+    family.add_argument(
+        "--scales",
+        type=lambda text: _number_list(text, "torso mass factors separated by commas"),
+        default=(1.0, 1.05, 1.1, 1.15, 1.2),
+        help="torso mass factors, comma-separated, 1 among them (default 1,1.05,1.1,1.15,1.2)",
+    )
+    add_json(family)
+    family.set_defaults(handler=_cmd_gait_torso_family)
     frost_in = gait_commands.add_parser("import-frost", help="FROST Bezier YAML (AMBER layout) → gait file")
     add_model_arguments(frost_in)
     frost_in.add_argument("yaml", help="FROST YAML file")

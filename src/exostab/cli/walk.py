@@ -43,10 +43,20 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         if path:
             check_output_file(path, flag)
     description = model_description(args)
+    family = None
+    if args.torso_family:
+        from exostab.gait.torso_family import load_torso_family
+
+        family = load_torso_family(args.torso_family)
+        if args.gait is None:
+            # The family's base gait is the gait walked (a family is of one gait).
+            args.gait = str(family.directory / str(family.base_member().file))
+    if args.gait is None:
+        args.gait = "default"
     gait = load_gait_argument(args.gait, description)
     config = ControllerConfig.from_components(args.ankle, hips=args.hips)
     gap = load_reality_gap(args.profile)
-    settings = WalkSettings(steps=args.steps, log=bool(args.log))
+    settings = WalkSettings(steps=args.steps, log=bool(args.log), torso_family=family)
     recorder = None
     if args.video:
         from exostab.sim.video import VideoRecorder
@@ -71,6 +81,12 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         f"walk: gait {gait_path(args.gait).name}, ankle {args.ankle}, hips {args.hips}, profile {gap.name}, "
         f"seed {args.seed}"
     )
+    if result.torso_family is not None:
+        print(
+            f"  torso family: the calibration measured a torso mass x "
+            f"{result.torso_family['torso_mass_scale_estimate']:.3f}; walked the member x "
+            f"{result.torso_family['member']:g}"
+        )
     outcome = f"fell ({result.fall_reason})" if result.fell else "did not fall"
     print(
         f"  steps walked: {result.steps_walked} of {args.steps}, {outcome}, {result.time:.2f} s simulated "
@@ -166,8 +182,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     add_model_arguments(walk)
     walk.add_argument(
         "--gait",
-        default="default",
-        help="gait file, or 'default' (comfort gait) or 'paper' (the gait the paper reproduction used)",
+        default=None,
+        help="gait file, or 'default' (comfort gait; the default) or 'paper' (the gait the paper "
+        "reproduction used); with --torso-family, the family's own gait by default",
     )
     walk.add_argument(
         "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
@@ -183,6 +200,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--steps", type=bounded_int(1, MAX_STEPS), default=20, help="stop after this many steps"
     )
     walk.add_argument("--seed", type=bounded_int(0, MAX_SEED), default=0, help="seed of the reality gap")
+    walk.add_argument(
+        "--torso-family",
+        help="folder of `exostab gait torso-family`: walk its gait re-solved for the torso mass the "
+        "standing calibration measures (needs --hips with standing_calibration)",
+    )
     walk.add_argument("--video", help="write an MP4 (headless rendering)")
     walk.add_argument("--log", help="write every sensor and command at the control rate (.npz)")
     add_json(walk)

@@ -18,7 +18,7 @@ from dataclasses import asdict
 from typing import Any
 
 from exostab import __version__
-from exostab.gait.settings import GaitConstraints, Transcription, config_hash
+from exostab.gait.settings import GaitConstraints, Transcription, config_hash, constraints_record
 from exostab.model.description import ExoDescription
 
 
@@ -59,7 +59,7 @@ def gait_provenance(
         "model": model,
         "model_hash": model["content_hash"],
         "config_hash": config_hash(constraints, transcription),
-        "constraints": settings_record(constraints),
+        "constraints": constraints_record(constraints),
         "transcription": settings_record(transcription),
         **extra,
         "exostab_version": __version__,

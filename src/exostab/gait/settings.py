@@ -238,6 +238,28 @@ def constraints_from_dict(table: dict[str, Any]) -> GaitConstraints:
     return dataclasses.replace(constraints, **missing) if missing else constraints
 
 
+def constraints_record(constraints: GaitConstraints) -> dict[str, Any]:
+    """``constraints`` as a gait file's JSON table (tuples as lists), the inverse of
+    :func:`constraints_from_dict`: a limit at its :data:`LEGACY_UNCONSTRAINED` value (off) is left
+    out, which reads back as off; JSON has no infinity to write it with."""
+    return {
+        key: list(value) if isinstance(value, tuple) else value
+        for key, value in dataclasses.asdict(constraints).items()
+        if not (key in LEGACY_UNCONSTRAINED and value == LEGACY_UNCONSTRAINED[key])
+    }
+
+
+LEGACY_TRANSCRIPTION: dict[str, float] = {"jerk_weight": 0.0}
+"""Cost terms added after gait files were first written: a recorded ``transcription`` without
+them was solved without them (its problem re-solved with today's default would be another)."""
+
+
+def transcription_from_dict(table: dict[str, Any]) -> Transcription:
+    """:class:`Transcription` from a gait's recorded ``transcription`` table (its provenance):
+    cost terms the table predates are off (:data:`LEGACY_TRANSCRIPTION`)."""
+    return _coerce(Transcription, {**LEGACY_TRANSCRIPTION, **table}, "transcription")
+
+
 def load_gait_config(path: str | Path | None) -> tuple[GaitConstraints, Transcription]:
     """Read ``[constraints]`` and ``[transcription]`` from a TOML file (None → defaults)."""
     if path is None:

@@ -261,6 +261,33 @@ class ExoDescription:
         )
         return dataclasses.replace(self, bodies=bodies, name=name, title=title)
 
+    def with_body_mass_scaled(
+        self,
+        body: str,
+        scale: float,
+        com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        *,
+        name: str,
+        title: str,
+    ) -> ExoDescription:
+        """A copy whose ``body`` has its mass and rotational inertia multiplied by ``scale`` and
+        its COM moved by ``com_offset`` [m] (in the body frame): a heavier or lighter user
+        segment of the same shape (the reality gap's mass effect, a gait re-solved for a
+        heavier torso)."""
+        inertial = self.body(body).inertial
+        return self.replace_inertials(
+            {
+                body: Inertial(
+                    mass=inertial.mass * scale,
+                    com=tuple(float(c + d) for c, d in zip(inertial.com, com_offset, strict=True)),
+                    inertia_diag=tuple(float(i * scale) for i in inertial.inertia_diag),
+                    inertia_quat=inertial.inertia_quat,
+                )
+            },
+            name=name,
+            title=title,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (lists, floats, strings), e.g. for hashing or JSON."""
         return dataclasses.asdict(self)

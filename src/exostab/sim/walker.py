@@ -31,6 +31,7 @@ from exostab.gait.check import nominal_cop_envelope
 from exostab.gait.derived import derived
 from exostab.gait.dynamics import qpos_from_coordinates, qvel_from_coordinates
 from exostab.gait.gait_file import Gait
+from exostab.gait.torso_family import TorsoFamily, torso_mass_scale_estimate
 from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.model.mjcf import actuated_addresses, build_mujoco_model
@@ -58,7 +59,10 @@ class WalkSettings:
     compiled: run the controller through its compiled kernel
     (:class:`~exostab.control.compiled.CompiledController`, the same torques to the bit on
     recorded walks; configurations with foot placement run the reference anyway), False: the
-    readable reference :class:`~exostab.control.controller.AnkleCompensationController`."""
+    readable reference :class:`~exostab.control.controller.AnkleCompensationController`.
+    torso_family: walk the member of this :class:`~exostab.gait.torso_family.TorsoFamily` of the
+    walked gait nearest to the torso mass the standing calibration measured instead of the gait
+    itself (needs ``standing_calibration``; None: the gait)."""
 
     steps: int = 20
     max_time: float | None = None
@@ -69,6 +73,7 @@ class WalkSettings:
     log: bool = False
     pushes: tuple[Push, ...] = ()
     compiled: bool = True
+    torso_family: TorsoFamily | None = None
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,9 @@ class WalkResult:
     steps_walked: impacts detected; fell and fall_reason ('' if it did not fall); time: simulated
     [s]; wall_time [s]; pelvis_roll_rms, pelvis_pitch_rms [rad] over the whole walk; steps: per-step
     records; faults: count of sensor faults flagged; gap: the sampled reality gap (parameters);
-    log: per-tick arrays (see :func:`simulate_walk`) or None.
+    log: per-tick arrays (see :func:`simulate_walk`) or None; calibration: the standing
+    calibration's summary or None; torso_family: the torso mass factor the calibration implied and
+    the family member walked (``settings.torso_family``), or None.
     """
 
     steps_walked: int
@@ -113,6 +120,7 @@ class WalkResult:
     gap: dict = field(default_factory=dict)
     log: dict[str, np.ndarray] | None = None
     calibration: dict | None = None
+    torso_family: dict | None = None
 
     def summary(self) -> dict:
         """JSON-ready summary (no log arrays)."""
@@ -130,6 +138,7 @@ class WalkResult:
             "components": list(self.components),
             "per_step": [record.__dict__ for record in self.steps],
             **({"calibration": self.calibration} if self.calibration is not None else {}),
+            **({"torso_family": self.torso_family} if self.torso_family is not None else {}),
         }
 
 
@@ -225,6 +234,9 @@ def simulate_walk(
         if controller_config.standing_calibration
         else None
     )
+    family_choice = None
+    if settings.torso_family is not None:
+        gait, family_choice = _family_gait(settings.torso_family, gait, description, calibration)
     rig = walk_rig(description, gait, realisation, settings, plant)
     model, data, sampled, foot_reader = rig.model, rig.data, realisation, rig.foot_reader
     controller = walk_controller(description, gait, controller_config, settings, calibration)
@@ -325,7 +337,26 @@ def simulate_walk(
         gap=sampled.summary(),
         calibration=calibration.summary() if calibration is not None else None,
         log=log,
+        torso_family=family_choice,
     )
+
+
+def _family_gait(
+    family: TorsoFamily, gait: Gait, description: ExoDescription, calibration: StandingCalibration | None
+) -> tuple[Gait, dict]:
+    """The member of ``family`` a calibrated walk of ``gait`` walks, and what was chosen (the
+    torso mass factor the calibration implies, the member's factor)."""
+    if calibration is None:
+        raise ConfigError(
+            "torso_family: expected the standing calibration on (--hips standing_calibration,...): "
+            "the member is chosen from the weight it measures"
+        )
+    if not family.is_base(gait):
+        raise ConfigError(f"torso_family: {family.directory} was solved from another gait than this one")
+    estimate = torso_mass_scale_estimate(calibration.weight_ratio, description)
+    member = family.nearest(estimate)
+    chosen = gait if member.status == "base" else family.gait(member, description.joint_names)
+    return chosen, {"torso_mass_scale_estimate": round(estimate, 4), "member": member.torso_mass_scale}
 
 
 def first_landing_off_terrain(terrain: Terrain | None, steps: Sequence[StepRecord]) -> tuple[int | None, str]:

@@ -10,7 +10,7 @@ import numpy as np
 from exostab.gait.collocation.initial_guess import fit_rows
 from exostab.gait.collocation.problem import GaitProblem
 from exostab.gait.gait_file import Gait, GaitDomain
-from exostab.gait.settings import GaitConstraints
+from exostab.gait.settings import GaitConstraints, constraints_record
 
 
 def gait_from_solution(
@@ -55,7 +55,7 @@ def gait_from_solution(
         initial_xd=values[f"{first}/XD"][:, 0].copy(),
         step_length=targets.step_length,
         step_width=targets.step_width,
-        constraints={k: list(v) if isinstance(v, tuple) else v for k, v in asdict(targets).items()},
+        constraints=constraints_record(targets),
         solver={**solver, "transcription": asdict(transcription)},
         provenance=provenance,
         nodes={

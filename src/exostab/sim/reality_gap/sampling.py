@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from exostab.model.description import ExoDescription, Inertial
+from exostab.model.description import ExoDescription
 from exostab.model.side import SIDES
 from exostab.model.sim_options import (
     ContactSettings,
@@ -63,16 +63,11 @@ class SampledGap:
         """``base`` with the mass gap applied to its ``torso`` body (``base`` itself when off)."""
         if not self.gap.mass.enabled:
             return base
-        torso = base.body("torso").inertial
         scale = self.torso_mass_scale
-        inertial = Inertial(
-            mass=torso.mass * scale,
-            com=tuple(float(c + d) for c, d in zip(torso.com, self.torso_com_offset, strict=True)),
-            inertia_diag=tuple(float(i * scale) for i in torso.inertia_diag),
-            inertia_quat=torso.inertia_quat,
-        )
-        return base.replace_inertials(
-            {"torso": inertial},
+        return base.with_body_mass_scaled(
+            "torso",
+            scale,
+            self.torso_com_offset,
             name=f"{base.name}-{self.gap.name}-seed{self.seed}",
             title=(
                 f"{base.title} (torso mass ×{scale:.4f}, COM offset "
