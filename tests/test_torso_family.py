@@ -257,3 +257,40 @@ def test_a_real_member_converges_and_passes_the_gait_check_on_its_model(descript
     scaled = torso_scaled(description, 1.1)
     assert heavy.model_hash == scaled.content_hash()
     assert check_gait(heavy, scaled).passed
+
+
+FAMILY_SPEC = """
+name = "family"
+seeds = 1
+horizon_steps = 1
+profile = "hardware"
+gait = "paper"
+
+[[variants]]
+name = "calibrated"
+components = "on"
+hips = "standing_calibration"
+{family}
+
+[sample]
+torso_mass_scale = 1.2
+"""
+
+
+def test_a_campaign_variant_walks_a_torso_family(family_dir, tmp_path):
+    from exostab.campaign.rollout import run_rollout
+    from exostab.campaign.spec import load_campaign_spec
+
+    plain = tmp_path / "plain.toml"
+    plain.write_text(FAMILY_SPEC.format(family=""))
+    with_family = family_dir / "spec.toml"  # the family's folder, relative to the spec
+    with_family.write_text(FAMILY_SPEC.format(family='torso_family = "."'))
+    spec = load_campaign_spec(with_family)
+    assert spec.variants[0].torso_family == str(family_dir.resolve())
+    assert spec.content_hash != load_campaign_spec(plain).content_hash
+    row = run_rollout(spec, 0)
+    assert row["status"] == "ok", row
+    bad = tmp_path / "bad.toml"
+    bad.write_text(FAMILY_SPEC.format(family='torso_family = "nowhere"'))
+    with pytest.raises(ConfigError, match=r"variants\[0\]\.torso_family: torso family"):
+        load_campaign_spec(bad)

@@ -7,6 +7,7 @@ the error text, so a crashing rollout is recorded and the campaign goes on. Colu
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -205,6 +206,14 @@ def _model_and_gait(spec: CampaignSpec):
     return _CACHE[key]
 
 
+@functools.cache
+def _torso_family(folder: str):
+    """The torso family in ``folder``, loaded once per process."""
+    from exostab.gait.torso_family import load_torso_family
+
+    return load_torso_family(folder)
+
+
 def fall_kind(reason: str) -> str:
     """The fall reason without its numbers, for counting (e.g. 'pelvis tilted over 35 deg,
     frontal plane'); '' when it did not fall."""
@@ -228,7 +237,12 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
         if "push_impulse" in row:
             row["push_impulse"] = plan.push_impulse
         description, gait = _model_and_gait(spec)
-        settings = WalkSettings(steps=spec.horizon_steps, max_time=spec.max_time, pushes=plan.pushes)
+        settings = WalkSettings(
+            steps=spec.horizon_steps,
+            max_time=spec.max_time,
+            pushes=plan.pushes,
+            torso_family=_torso_family(plan.variant.torso_family) if plan.variant.torso_family else None,
+        )
         monitor = CopMonitor(description, settings.control_period)
         result = simulate_walk(
             description,

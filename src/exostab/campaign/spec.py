@@ -15,6 +15,8 @@ Example (``configs/campaigns/default.toml`` is the shipped one)::
     name = "off"
     components = "off"       # on, off or a comma list of swing_foot_ik, pelvis_loop, cop_filter
     hips = "off"             # optional: on, off or hip_roll, hip_pitch, foot_placement
+    # torso_family = "family" # optional: a folder of `exostab gait torso-family` (relative to
+    #                         # this file) of the spec's gait; needs standing_calibration in hips
 
     [sample]                 # [min, max] (uniform) or a number (fixed)
     push_peak_force = [0.0, 100.0]
@@ -101,17 +103,24 @@ PUSH_PARAMETERS = ("push_peak_force", "push_direction_deg", "push_start", "push_
 class Variant:
     """A controller variant: name (unique in the spec), components (``on``, ``off`` or a
     comma list of :data:`~exostab.control.controller.COMPONENTS` in their canonical order) and
-    hips (the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`; default ``off``)."""
+    hips (the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`; default ``off``);
+    torso_family: the folder of a :mod:`~exostab.gait.torso_family` family of the spec's gait
+    ('' for none) and torso_family_sha256, its ``family.json``'s sha256."""
 
     name: str
     components: str
     hips: str = "off"
+    torso_family: str = ""
+    torso_family_sha256: str = ""
 
     def canonical(self) -> dict[str, str]:
-        """As hashed: ``hips`` only when on, so specs without it keep their hash."""
+        """As hashed: ``hips`` only when on and the torso family (by its index's content) only
+        when set, so specs without them keep their hash."""
         data = {"name": self.name, "components": self.components}
         if self.hips != "off":
             data["hips"] = self.hips
+        if self.torso_family:
+            data["torso_family"] = self.torso_family_sha256
         return data
 
 
@@ -252,7 +261,21 @@ def _hips(value: Any, where: str) -> str:
         ) from None
 
 
-def _variants(value: Any) -> tuple[Variant, ...]:
+def _torso_family(value: Any, base_dir: Path, where: str) -> tuple[str, str]:
+    """A torso family's folder resolved against the spec's folder, and its index's sha256."""
+    from exostab.gait.torso_family import FAMILY_FILE, file_sha256, load_torso_family
+
+    path = Path(_string(value, where)).expanduser()
+    if not path.is_absolute():
+        path = base_dir / path
+    try:
+        family = load_torso_family(path)
+    except ConfigError as error:
+        raise ConfigError(f"{where}: {error}") from None
+    return str(family.directory.resolve()), file_sha256(family.directory / FAMILY_FILE)
+
+
+def _variants(value: Any, base_dir: Path = Path(".")) -> tuple[Variant, ...]:
     if not isinstance(value, list) or not value:
         raise ConfigError(f"variants: expected one or more [[variants]] tables, got {value!r}")
     variants: list[Variant] = []
@@ -261,19 +284,28 @@ def _variants(value: Any) -> tuple[Variant, ...]:
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: expected a table with name and components, got {table!r}")
         for key in table:
-            if key not in ("name", "components", "hips"):
-                raise ConfigError(f"{where}.{key}: unknown setting (expected name, components, hips)")
+            if key not in ("name", "components", "hips", "torso_family"):
+                raise ConfigError(
+                    f"{where}.{key}: unknown setting (expected name, components, hips, torso_family)"
+                )
         for key in ("name", "components"):
             if key not in table:
                 raise ConfigError(f"{where}.{key}: missing (required)")
         name = _string(table["name"], f"{where}.name")
         if any(v.name == name for v in variants):
             raise ConfigError(f"{where}.name: duplicate variant name {name!r}")
+        family, family_sha = (
+            _torso_family(table["torso_family"], base_dir, f"{where}.torso_family")
+            if "torso_family" in table
+            else ("", "")
+        )
         variants.append(
             Variant(
                 name=name,
                 components=parse_components(table["components"], f"{where}.components"),
                 hips=_hips(table.get("hips", "off"), f"{where}.hips"),
+                torso_family=family,
+                torso_family_sha256=family_sha,
             )
         )
     return tuple(variants)
@@ -351,7 +383,7 @@ def parse_campaign_spec(data: dict[str, Any], base_dir: Path | str = ".") -> Cam
         raise ConfigError(
             f"max_time: expected a positive number of at most {MAX_TIME:g} s, got {_shown(max_time)}"
         )
-    variants = _variants(data["variants"])
+    variants = _variants(data["variants"], base_dir)
     if seeds * len(variants) > MAX_SEEDS:
         raise ConfigError(
             f"seeds: expected seeds × variants ≤ {MAX_SEEDS} rollouts, got {seeds} × {len(variants)}"
