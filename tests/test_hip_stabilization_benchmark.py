@@ -133,3 +133,53 @@ class _SerialPool:
 
     def map(self, function, jobs):
         return map(function, jobs)
+
+
+def test_a_torso_family_variant_keeps_its_path_and_a_missing_family_is_refused(benchmark, tmp_path):
+    variant = "fam=on/standing_calibration/torso_family=../results/family_paper"
+    name, _, hips, overrides = benchmark.parse_variant(variant)
+    assert (name, hips, overrides) == (
+        "fam",
+        "standing_calibration",
+        {"torso_family": "../results/family_paper"},
+    )
+    with pytest.raises(SystemExit, match="torso family"):
+        benchmark.check_variant(f"fam=on/standing_calibration/torso_family={tmp_path / 'none'}")
+
+
+def test_torso_bins_split_a_run_by_the_drawn_torso_mass(tmp_path, capsys):
+    import importlib
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        torso_bins = importlib.import_module("torso_bins")
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    profile = load_reality_gap("hardware")
+    seeds = list(range(20))
+    heavy = {seed for seed in seeds if sample_gap(profile, seed).torso_mass_scale >= 1.0}
+    assert 0 < len(heavy) < len(seeds)
+    steps = {str(seed): (5 if seed in heavy else 10) for seed in seeds}
+    run = {
+        "profile": "hardware",
+        "torso": None,
+        "steps": 10,
+        "rows": [{"gait": "paper", "variant": "v", "steps": steps}],
+    }
+    path = tmp_path / "run.log"
+    path.write_text("progress\n" + json.dumps(run) + "\n")
+    assert (
+        torso_bins.main([str(path), "--bins", "0.8,1.0,1.2", "--plot", str(tmp_path / "f.png"), "--json"])
+        == 0
+    )
+    table = json.loads(capsys.readouterr().out.splitlines()[-1])["bins"]
+    assert [(row["seeds"], row["share"]) for row in table] == [
+        (len(seeds) - len(heavy), 1.0),
+        (len(heavy), 0.0),
+    ]
+    assert (tmp_path / "f.png").stat().st_size > 0
+    run["torso"] = "1.2:0:0"
+    path.write_text(json.dumps(run))
+    with pytest.raises(SystemExit, match="--torso"):
+        torso_bins.main([str(path)])
