@@ -2,9 +2,9 @@
 torso heavier, one gait per mass factor (ours, issue 11; not in the paper).
 
 Why: on the ``hardware`` profile the walks that fall are mostly those of a heavy user torso. With
-every other draw of the seed kept and the torso set to 1.2 × its mass, 22–35 % of the dev seeds
-walk 30 steps on the paper gait, and 82 % on the paper gait's problem re-solved for that torso;
-at 0.8 × the mass, 98 % walk on the paper gait itself (docs/control.md, "A gait for the user's
+every other draw of the seed kept and the torso set to 1.2 × its mass, 22 % of the dev seeds walk
+30 steps on the paper gait, and 82–88 % on the paper gait's problem re-solved for that torso; at
+0.8 × the mass, 98 % walk on the paper gait itself (docs/control.md, "A gait for the user's
 weight"). The standing calibration measures the weight the soles carry
 (:attr:`~exostab.control.standing_calibration.StandingCalibration.weight_ratio`), so the walk can
 pick the family member nearest to the user it measured (:func:`torso_mass_scale_estimate`,
