@@ -134,6 +134,9 @@ def test_a_family_is_solved_outward_from_the_base_and_survives_a_failed_member(d
     assert loaded.nearest(0.8).torso_mass_scale == 1.0  # no lighter member: the base
     assert loaded.nearest(1.16).torso_mass_scale == 1.2  # the failed 1.15 is skipped
     assert loaded.nearest(1.125).torso_mass_scale == 1.1  # a tie goes to the lighter
+    # Covered: within the members' factors ± half their closest spacing (0.025 here).
+    assert loaded.covers(0.98) and loaded.covers(1.22) and not loaded.covers(1.23)
+    assert not loaded.covers(0.97)
     member = loaded.nearest(1.05)
     assert loaded.gait(member, description.joint_names).nodes["x"].shape == paper.nodes["x"].shape
 
@@ -197,7 +200,7 @@ def test_a_calibrated_walk_walks_the_member_of_the_weight_it_measured(descriptio
     with_family = simulate_walk(
         description, paper, config, _heavy(3), WalkSettings(steps=2, torso_family=family)
     )
-    assert with_family.torso_family["member"] == 1.2
+    assert with_family.torso_family["member"] == 1.2 and with_family.torso_family["covered"]
     assert with_family.torso_family["torso_mass_scale_estimate"] == pytest.approx(1.2, abs=0.03)
     assert with_family.summary()["torso_family"] == with_family.torso_family
     # The stub's member is the base gait itself, so the walk is the same to the bit.
@@ -294,3 +297,31 @@ def test_a_campaign_variant_walks_a_torso_family(family_dir, tmp_path):
     bad.write_text(FAMILY_SPEC.format(family='torso_family = "nowhere"'))
     with pytest.raises(ConfigError, match=r"variants\[0\]\.torso_family: torso family"):
         load_campaign_spec(bad)
+
+
+def test_compare_walks_the_family_in_its_hips_variant_only(description, paper, family_dir, capsys, tmp_path):
+    from exostab.experiments.walking import compare_walks
+
+    family = load_torso_family(family_dir)
+    variants = {"ankle": "on", "calibrated": ("on", CALIBRATED)}
+    result = compare_walks(
+        description, paper, load_reality_gap("ideal"), 1, 1, 1, variants=variants, torso_family=family
+    )
+    assert result.walks["ankle"][0].torso_family is None
+    assert result.walks["calibrated"][0].torso_family["member"] == 1.0  # the ideal robot reads × 1
+    code = main(["compare", "--torso-family", str(family_dir), "--seeds", "1", "--out", str(tmp_path / "c")])
+    assert code == 2
+    assert "expected --hips" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+
+
+def test_a_user_heavier_than_the_family_covers_walks_the_gait_itself(description, paper, family_dir):
+    # A torso × 1.5 reads beyond the × 1.2 member: the walk keeps the base gait.
+    realisation = dataclasses.replace(_heavy(3), torso_mass_scale=1.5)
+    config = ControllerConfig.from_components("on", CALIBRATED)
+    family = load_torso_family(family_dir)
+    result = simulate_walk(
+        description, paper, config, realisation, WalkSettings(steps=1, torso_family=family)
+    )
+    assert result.torso_family["torso_mass_scale_estimate"] > 1.3
+    assert result.torso_family["member"] == 1.0 and not result.torso_family["covered"]

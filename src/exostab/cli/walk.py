@@ -9,6 +9,7 @@ video and a log of every sensor and command; ``compare`` walks with and without 
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from exostab.cli.common import (
     HIP_CHOICES,
@@ -24,10 +25,33 @@ from exostab.cli.common import (
     model_description,
     progress_bar,
 )
+from exostab.errors import ConfigError
 from exostab.output_paths import check_output_dir, check_output_file
+
+if TYPE_CHECKING:
+    from exostab.gait.gait_file import Gait
+    from exostab.gait.torso_family import TorsoFamily
+    from exostab.model.description import ExoDescription
 
 PROFILE_CHOICES = "ideal, hardware, hardware_legacy, terrain, imperfections or a TOML file"
 """The names of exostab.sim.reality_gap.BUILTIN_GAPS (tests/test_reality_gap.py checks it), or a file."""
+
+
+def _gait_and_family(
+    args: argparse.Namespace, description: ExoDescription
+) -> tuple[Gait, TorsoFamily | None]:
+    """The ``--gait`` and the ``--torso-family`` if any; without ``--gait``, a family's own gait
+    (a family is of one gait), else the default gait. Sets ``args.gait`` to what was loaded."""
+    family = None
+    if args.torso_family:
+        from exostab.gait.torso_family import load_torso_family
+
+        family = load_torso_family(args.torso_family)
+        if args.gait is None:
+            args.gait = str(family.directory / str(family.base_member().file))
+    if args.gait is None:
+        args.gait = "default"
+    return load_gait_argument(args.gait, description), family
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:
@@ -43,17 +67,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         if path:
             check_output_file(path, flag)
     description = model_description(args)
-    family = None
-    if args.torso_family:
-        from exostab.gait.torso_family import load_torso_family
-
-        family = load_torso_family(args.torso_family)
-        if args.gait is None:
-            # The family's base gait is the gait walked (a family is of one gait).
-            args.gait = str(family.directory / str(family.base_member().file))
-    if args.gait is None:
-        args.gait = "default"
-    gait = load_gait_argument(args.gait, description)
+    gait, family = _gait_and_family(args, description)
     config = ControllerConfig.from_components(args.ankle, hips=args.hips)
     gap = load_reality_gap(args.profile)
     settings = WalkSettings(steps=args.steps, log=bool(args.log), torso_family=family)
@@ -135,18 +149,30 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     out_dir = check_output_dir(args.out)
     description = model_description(args)
-    gait = load_gait_argument(args.gait, description)
+    gait, family = _gait_and_family(args, description)
     gap = load_reality_gap(args.profile)
     variants = dict(VARIANTS)
     if args.hips != "off":
         variants["with compensation + hips"] = ("on", canonical_hips(args.hips))
+    elif family is not None:
+        raise ConfigError(
+            "--torso-family: expected --hips with standing_calibration (the hips variant walks it)"
+        )
     bar = progress_bar(len(variants) * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
 
     def progress(done: int, _total: int) -> None:
         bar.update(done - bar.n)
 
     result = compare_walks(
-        description, gait, gap, args.seeds, args.steps, args.workers, variants=variants, progress=progress
+        description,
+        gait,
+        gap,
+        args.seeds,
+        args.steps,
+        args.workers,
+        variants=variants,
+        progress=progress,
+        torso_family=family,
     )
     bar.close()
     print(
@@ -213,8 +239,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     add_model_arguments(compare)
     compare.add_argument(
         "--gait",
-        default="default",
-        help="gait file, or 'default' (comfort gait) or 'paper' (the gait the paper reproduction used)",
+        default=None,
+        help="gait file, or 'default' (comfort gait; the default) or 'paper' (the gait the paper "
+        "reproduction used); with --torso-family, the family's own gait by default",
     )
     compare.add_argument(
         "--profile",
@@ -227,6 +254,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         default="off",
         help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
         f"{HIP_CHOICES}) as a third variant",
+    )
+    compare.add_argument(
+        "--torso-family",
+        help="folder of `exostab gait torso-family`: the hips variant walks its gait re-solved for the "
+        "torso mass the standing calibration measures (needs --hips with standing_calibration)",
     )
     compare.add_argument("--seeds", type=bounded_int(1, 100_000), default=20, help="seeds per variant")
     compare.add_argument(

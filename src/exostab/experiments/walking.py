@@ -24,6 +24,7 @@ import numpy as np
 
 from exostab.control.controller import ControllerConfig
 from exostab.gait.gait_file import Gait
+from exostab.gait.torso_family import TorsoFamily
 from exostab.model.description import ExoDescription
 from exostab.sim.reality_gap import RealityGap, sample_gap
 from exostab.sim.walker import WalkResult, WalkSettings, simulate_walk
@@ -96,14 +97,18 @@ def compare_walks(
     workers: int | None = None,
     variants: dict[str, str | tuple[str, str]] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    torso_family: TorsoFamily | None = None,
 ) -> CompareResult:
     """Walk every variant on seeds 0 … seeds−1 for up to ``steps`` steps. Seed 0 of each variant
-    keeps its per-tick log (for the figures). ``workers`` processes (default: CPU count)."""
+    keeps its per-tick log (for the figures). ``workers`` processes (default: CPU count).
+    ``torso_family``: the variants with hips walk its member for the torso the standing
+    calibration measures (:class:`~exostab.sim.walker.WalkSettings`); the others walk ``gait``."""
     variants = variants or VARIANTS
     jobs = []
     for name, components in variants.items():
+        family = torso_family if isinstance(components, tuple) else None
         for seed in range(seeds):
-            settings = WalkSettings(steps=steps, log=seed == 0)
+            settings = WalkSettings(steps=steps, log=seed == 0, torso_family=family)
             jobs.append((name, (description, gait, components, gap, seed, settings)))
     walks: dict[str, list[WalkResult]] = {name: [None] * seeds for name in variants}
     workers = workers or os.cpu_count() or 1

@@ -8,7 +8,8 @@ every other draw of the seed kept and the torso set to 1.2 × its mass, 22 % of 
 weight"). The standing calibration measures the weight the soles carry
 (:attr:`~exostab.control.standing_calibration.StandingCalibration.weight_ratio`), so the walk can
 pick the family member nearest to the user it measured (:func:`torso_mass_scale_estimate`,
-:meth:`TorsoFamily.nearest`) before the first step. A clinic would solve such a family once per
+:meth:`TorsoFamily.nearest`) before the first step, if the family covers it
+(:meth:`TorsoFamily.covers`; otherwise it walks the gait itself). A clinic would solve such a family once per
 gait (≈ 15 s per member here) and select from it at every fitting.
 
 The problem of every member is the base gait's own: the constraints recorded in the gait file
@@ -153,6 +154,17 @@ class TorsoFamily:
         tie)."""
         usable = [member for member in self.members if member.usable]
         return min(usable, key=lambda m: (abs(m.torso_mass_scale - torso_mass_scale), m.torso_mass_scale))
+
+    def covers(self, torso_mass_scale: float) -> bool:
+        """``torso_mass_scale`` lies within the usable members' factors, give or take half the
+        closest spacing between two of them. Beyond it (a heavier user whose weight is not all in
+        the torso, e.g. a 90 kg patient who reads as a torso × 1.5–2.0) the walk keeps the base
+        gait: there the × 1.2 member walked fewer steps than the gait itself (docs/control.md)."""
+        scales = sorted(member.torso_mass_scale for member in self.members if member.usable)
+        if len(scales) < 2:
+            return torso_mass_scale == scales[0]
+        margin = 0.5 * min(b - a for a, b in zip(scales[:-1], scales[1:], strict=True))
+        return scales[0] - margin <= torso_mass_scale <= scales[-1] + margin
 
     def base_member(self) -> FamilyMember:
         """The member that is the base gait (factor 1)."""

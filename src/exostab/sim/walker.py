@@ -345,7 +345,8 @@ def _family_gait(
     family: TorsoFamily, gait: Gait, description: ExoDescription, calibration: StandingCalibration | None
 ) -> tuple[Gait, dict]:
     """The member of ``family`` a calibrated walk of ``gait`` walks, and what was chosen (the
-    torso mass factor the calibration implies, the member's factor)."""
+    torso mass factor the calibration implies, the member's factor, whether the family covers
+    the estimate: when it does not, the base gait)."""
     if calibration is None:
         raise ConfigError(
             "torso_family: expected the standing calibration on (--hips standing_calibration,...): "
@@ -354,9 +355,21 @@ def _family_gait(
     if not family.is_base(gait):
         raise ConfigError(f"torso_family: {family.directory} was solved from another gait than this one")
     estimate = torso_mass_scale_estimate(calibration.weight_ratio, description)
-    member = family.nearest(estimate)
+    covered = family.covers(estimate)
+    member = family.nearest(estimate) if covered else family.base_member()
+    if not covered:
+        logger.warning(
+            "torso family %s: the calibration reads a torso mass x %.3f, outside its members; walking the "
+            "gait itself",
+            family.directory,
+            estimate,
+        )
     chosen = gait if member.status == "base" else family.gait(member, description.joint_names)
-    return chosen, {"torso_mass_scale_estimate": round(estimate, 4), "member": member.torso_mass_scale}
+    return chosen, {
+        "torso_mass_scale_estimate": round(estimate, 4),
+        "member": member.torso_mass_scale,
+        "covered": covered,
+    }
 
 
 def first_landing_off_terrain(terrain: Terrain | None, steps: Sequence[StepRecord]) -> tuple[int | None, str]:
