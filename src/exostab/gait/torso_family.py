@@ -20,6 +20,12 @@ mass and inertia scaled (:meth:`~exostab.model.description.ExoDescription.with_b
 COM in place). Re-solved at factor 1 it gives the shipped paper gait back (the slow test checks
 it); the member at factor 1 is the base gait itself, not a re-solve.
 
+What it assumes: the user differs from the model by the torso alone (as the reality gap's mass
+effect does). The calibration measures the weight, not where it is: a ``patient`` plant heavier in
+the legs too reads as a heavier torso, and on its member walked far fewer steps than on the gait
+itself. :meth:`TorsoFamily.covers` keeps such readings beyond the members on the gait; within them
+the family gained nothing for that plant (docs/control.md).
+
 The default factors are 1 to 1.2 only: lighter members, tried on ``hardware`` seeds 500–599, made
 light users fall more than the base gait did (docs/control.md), so a family without them leaves a
 lighter user on the base gait.
