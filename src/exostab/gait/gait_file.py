@@ -141,9 +141,14 @@ class Gait:
         }
 
 
+def gait_json_text(gait: Gait) -> str:
+    """The text :func:`save_gait` writes for ``gait`` (so its sha256 identifies the file)."""
+    return json.dumps(gait.to_json_dict(), indent=1) + "\n"
+
+
 def save_gait(gait: Gait, path: str | Path) -> Path:
     """Write ``gait`` to ``path`` atomically (a crash leaves no half-written file)."""
-    return write_text_atomic(path, json.dumps(gait.to_json_dict(), indent=1) + "\n")
+    return write_text_atomic(path, gait_json_text(gait))
 
 
 def _get(table: Any, key: str, where: str) -> Any:

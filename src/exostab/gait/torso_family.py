@@ -50,7 +50,7 @@ from typing import Any
 
 from exostab.atomic_io import write_text_atomic
 from exostab.errors import ConfigError, ExostabError
-from exostab.gait.gait_file import Gait, load_gait, save_gait
+from exostab.gait.gait_file import Gait, gait_json_text, load_gait, save_gait
 from exostab.gait.provenance import gait_provenance, model_record
 from exostab.gait.settings import (
     GaitConstraints,
@@ -59,6 +59,7 @@ from exostab.gait.settings import (
     transcription_from_dict,
 )
 from exostab.model.description import ExoDescription
+from exostab.output_paths import check_output_dir
 
 logger = logging.getLogger(__name__)
 
@@ -82,8 +83,7 @@ def torso_mass_scale_estimate(
     load over the model's weight, from the standing calibration) with all of the difference put
     on ``body``: 1 + (w − 1) · M / m_torso. The exoskeleton's own mass is known; the user's legs
     are assumed as modelled."""
-    total = sum(item.inertial.mass for item in description.bodies)
-    return 1.0 + (weight_ratio - 1.0) * total / description.body(body).inertial.mass
+    return 1.0 + (weight_ratio - 1.0) * description.total_mass / description.body(body).inertial.mass
 
 
 def torso_scaled(description: ExoDescription, scale: float) -> ExoDescription:
@@ -178,8 +178,7 @@ class TorsoFamily:
 
     def is_base(self, gait: Gait) -> bool:
         """``gait`` is the family's base gait (its file's bytes, as :func:`save_gait` writes it)."""
-        text = json.dumps(gait.to_json_dict(), indent=1) + "\n"
-        return hashlib.sha256(text.encode()).hexdigest() == self.base_sha256
+        return hashlib.sha256(gait_json_text(gait).encode()).hexdigest() == self.base_sha256
 
     def gait(self, member: FamilyMember, joint_names: Sequence[str]) -> Gait:
         """``member``'s gait, after checking its file is the one the index recorded."""
@@ -249,7 +248,8 @@ def solve_torso_family(
     docstring). Members are solved outward from 1, each warm-started from the nearest member
     already solved; a failed solve is a member without a file, not the end of the run.
     ``progress(member)`` is called after each. Raises :class:`ConfigError` for bad factors, a gait
-    without its settings, a gait of another model or an ``out_dir`` that is a file."""
+    without its settings or a gait of another model, and
+    :class:`~exostab.errors.OutputError` for an ``out_dir`` that cannot be a results folder."""
     ordered = check_scales(scales)
     constraints, transcription = gait_problem_settings(base_gait)
     if base_gait.model_hash and base_gait.model_hash != description.content_hash():
@@ -257,9 +257,7 @@ def solve_torso_family(
             f"gait: made for model {base_gait.model_name!r} (another content hash than "
             f"{description.name!r}); a family re-solves it on the model it was made for"
         )
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out: expected a directory, got the file {out}")
+    out = check_output_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     solve = solve or _default_solve
     base_file = "torso_1.00.json"
