@@ -187,7 +187,17 @@ a zero-length step reached CasADi as a division by zero)."""
 
 
 def _coerce(cls: type, table: dict[str, Any], section: str) -> Any:
-    settings = override_dataclass(cls(), table, section, signed=_SIGNED, positive=_POSITIVE, bounds=BOUNDS)
+    return _override(cls(), table, section)
+
+
+def constraints_changed(constraints: GaitConstraints, table: dict[str, Any], section: str) -> GaitConstraints:
+    """``constraints`` with the fields of ``table`` replaced, checked as a TOML file's
+    ``[constraints]`` table is (one-line :class:`ConfigError` naming ``section.field``)."""
+    return _override(constraints, table, section)
+
+
+def _override(instance: Any, table: dict[str, Any], section: str) -> Any:
+    settings = override_dataclass(instance, table, section, signed=_SIGNED, positive=_POSITIVE, bounds=BOUNDS)
     if isinstance(settings, GaitConstraints) and settings.clearance_min > settings.clearance_max:
         raise ConfigError(
             f"{section}.clearance_min: expected at most clearance_max ({settings.clearance_max!r} m), "
