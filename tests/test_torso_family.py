@@ -281,7 +281,7 @@ torso_mass_scale = 1.2
 
 
 def test_a_campaign_variant_walks_a_torso_family(family_dir, tmp_path):
-    from exostab.campaign.rollout import run_rollout
+    from exostab.campaign.rollout import row_columns, run_rollout
     from exostab.campaign.spec import load_campaign_spec
 
     plain = tmp_path / "plain.toml"
@@ -293,6 +293,11 @@ def test_a_campaign_variant_walks_a_torso_family(family_dir, tmp_path):
     assert spec.content_hash != load_campaign_spec(plain).content_hash
     row = run_rollout(spec, 0)
     assert row["status"] == "ok", row
+    # The row says what the walk chose; a spec without a family keeps its columns.
+    assert row["torso_mass_scale_estimate"] > 1.15 and row["torso_family_member"] == 1.2
+    assert row["torso_family_covered"] is True
+    assert set(row) == set(row_columns(spec)) | {"wall_time"}
+    assert "torso_family_member" not in row_columns(load_campaign_spec(plain))
     bad = tmp_path / "bad.toml"
     bad.write_text(FAMILY_SPEC.format(family='torso_family = "nowhere"'))
     with pytest.raises(ConfigError, match=r"variants\[0\]\.torso_family: torso family"):

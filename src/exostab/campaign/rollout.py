@@ -63,14 +63,28 @@ BASE_COLUMNS: dict[str, str] = {
 }
 
 
+TORSO_FAMILY_COLUMNS: dict[str, str] = {
+    "torso_mass_scale_estimate": "float64",
+    "torso_family_member": "float64",
+    "torso_family_covered": "bool",
+}
+"""What a walk with a torso family chose (:attr:`~exostab.sim.walker.WalkResult.torso_family`):
+the torso mass factor the standing calibration read [-], the member walked [-] and whether the
+family covers the reading; empty (NaN, NaN, False) in the rows of a variant without a family."""
+
+
 def row_columns(spec: CampaignSpec) -> dict[str, str]:
     """All columns of a row of ``spec`` → Arrow type name: the base columns, one float column
-    per sampled parameter and ``push_impulse`` [N·s] when pushes are sampled."""
+    per sampled parameter, ``push_impulse`` [N·s] when pushes are sampled and
+    :data:`TORSO_FAMILY_COLUMNS` when a variant walks a torso family (so the stores of other
+    specs keep their columns)."""
     columns = dict(BASE_COLUMNS)
     for sampled in spec.sample:
         columns[sampled.name] = "float64"
     if spec.sampled("push_peak_force") is not None:
         columns["push_impulse"] = "float64"
+    if any(variant.torso_family for variant in spec.variants):
+        columns.update(TORSO_FAMILY_COLUMNS)
     return columns
 
 
@@ -270,6 +284,12 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
             max_cop_y=monitor.max_y,
             faults=result.faults,
         )
+        if result.torso_family is not None:
+            row.update(
+                torso_mass_scale_estimate=result.torso_family["torso_mass_scale_estimate"],
+                torso_family_member=result.torso_family["member"],
+                torso_family_covered=result.torso_family["covered"],
+            )
     except Exception as error:  # a failing rollout is a result, not the end of the campaign
         row["error"] = f"{type(error).__name__}: {error}".splitlines()[0]
         logger.warning("rollout %d failed:\n%s", index, traceback.format_exc())
