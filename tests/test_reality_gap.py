@@ -453,6 +453,22 @@ def test_a_profile_shifts_the_tile_grid_sideways_and_a_negative_shift_is_allowed
     assert load_reality_gap(str(negative)).terrain.offset_y == -0.125
 
 
+def test_the_wide_floor_tiles_13_by_6_metres_and_its_offset_twin_moves_the_same_tiles():
+    wide = sample_gap(load_reality_gap(str(ROOT / "configs/reality_gap/hardware_wide_floor.toml")), 5)
+    tiles = wide.terrain.tiles
+    assert min(t.y - t.size_y / 2 for t in tiles) == pytest.approx(-3.0)
+    assert max(t.y + t.size_y / 2 for t in tiles) == pytest.approx(3.0)
+    # A 100-step walk of the paper gait (≈ 0.12 m a step from x ≈ 0) ends on tiles.
+    assert max(t.x + t.size_x / 2 for t in tiles) >= 12.7
+    offset = ROOT / "configs/reality_gap/hardware_wide_floor_offset.toml"
+    shifted = sample_gap(load_reality_gap(str(offset)), 5)
+    for a, b in zip(tiles, shifted.terrain.tiles, strict=True):
+        assert (b.x, b.height, b.roll, b.pitch) == (a.x, a.height, a.roll, a.pitch)
+        assert b.y == pytest.approx(a.y + 0.125)
+    # Only the floor differs from "hardware": the same torso draw for the same seed.
+    assert wide.torso_mass_scale == sample_gap(load_reality_gap("hardware"), 5).torso_mass_scale
+
+
 def test_soles_rest_on_a_tile(description, pose):
     # Taller than the ≈ 4 mm the soles sink into MuJoCo's soft contact when standing.
     height = 0.02
