@@ -44,6 +44,10 @@ def parse_variant(text: str) -> tuple[str, dict]:
     name, _, rest = text.partition(":")
     if not name or not rest:
         raise SystemExit(f"--variant: expected NAME:KEY=VALUE[;KEY=VALUE...], got {text!r}")
+    if not name.replace("_", "").replace("-", "").replace(".", "").isalnum() or name.startswith("."):
+        raise SystemExit(
+            f"--variant: NAME is the gait file's name: letters, digits, _ - . only, got {name!r}"
+        )
     try:
         table = tomllib.loads("\n".join(item.strip() for item in rest.split(";") if item.strip()))
     except tomllib.TOMLDecodeError as error:
@@ -68,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         variants = []
         for text in args.variant:
             name, table = parse_variant(text)
+            if any(name == other for other, _, _ in variants):
+                raise SystemExit(f"--variant: the name {name!r} is given twice (one gait file each)")
             changed = constraints_changed(constraints, table, f"--variant {name}")
             variants.append((name, table, changed))
         out = check_output_dir(args.out)
@@ -100,7 +106,21 @@ def main(argv: list[str] | None = None) -> int:
             changed_constraints=table,
         )
         started = time.perf_counter()
-        result = optimize_gait(description, changed, transcription, gait, provenance)
+        try:
+            result = optimize_gait(description, changed, transcription, gait, provenance)
+        except ExostabError as error:  # one variant's problem, not the end of the run
+            rows.append(
+                {
+                    "variant": name,
+                    "changed": table,
+                    "status": f"error: {error}",
+                    "iterations": 0,
+                    "cost": None,
+                    "file": None,
+                }
+            )
+            print(f"{name}: {error}", file=sys.stderr)
+            continue
         row = {
             "variant": name,
             "changed": table,

@@ -26,7 +26,15 @@ def test_a_variant_is_a_name_and_toml_items(benchmark):
         "sole",
         {"cop_center": "sole", "step_duration": 0.9},
     )
-    for text in ("nothing", "x:", ":step_duration=1", "x:step_duration=", "x:cop_center=sole"):
+    bad = (
+        "nothing",
+        "x:",
+        ":step_duration=1",
+        "x:step_duration=",
+        "x:cop_center=sole",
+        "../x:step_duration=1",
+    )
+    for text in bad:
         with pytest.raises(SystemExit, match="--variant"):
             benchmark.parse_variant(text)
 
@@ -58,4 +66,8 @@ def test_a_bad_variant_writes_nothing_and_does_not_solve(benchmark, tmp_path):
     out = tmp_path / "out"
     with pytest.raises(SystemExit, match="step_duration"):
         benchmark.main(["--out", str(out), "--variant", "d:step_duration=-1"])
+    with pytest.raises(SystemExit, match="given twice"):
+        benchmark.main(
+            ["--out", str(out), "--variant", "d:step_duration=1", "--variant", "d:step_duration=0.9"]
+        )
     assert not out.exists()
