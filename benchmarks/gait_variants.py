@@ -24,17 +24,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 import tomllib
 from pathlib import Path
 
-from exostab.errors import ConfigError, ExostabError
+from exostab.errors import ExostabError
 from exostab.gait.check.checker import nominal_cop_envelope
 from exostab.gait.gait_file import load_gait, save_gait
 from exostab.gait.library import gait_path
 from exostab.gait.provenance import gait_provenance, model_record
 from exostab.gait.settings import constraints_changed
-from exostab.gait.torso_family import gait_problem_settings
+from exostab.gait.torso_family import check_made_for, gait_problem_settings
 from exostab.model.description import load_description
 from exostab.output_paths import check_output_dir
 
@@ -67,8 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         description = load_description(args.model)
         gait = load_gait(gait_path(args.gait), [joint.name for joint in description.joints])
         constraints, transcription = gait_problem_settings(gait)
-        if gait.model_hash and gait.model_hash != description.content_hash():
-            raise ConfigError(f"--gait: made for another model than {args.model!r}")
+        check_made_for(gait, description)
         variants = []
         for text in args.variant:
             name, table = parse_variant(text)
@@ -105,7 +103,6 @@ def main(argv: list[str] | None = None) -> int:
             warm_start=str(args.gait),
             changed_constraints=table,
         )
-        started = time.perf_counter()
         try:
             result = optimize_gait(description, changed, transcription, gait, provenance)
         except ExostabError as error:  # one variant's problem, not the end of the run
@@ -127,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             "status": result.status,
             "iterations": result.iterations,
             "cost": result.cost,
-            "solve_time": time.perf_counter() - started,
+            "solve_time": result.solve_time,
             "file": None,
         }
         if result.success:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import dataclasses
+import functools
 import json
 import os
 import sys
@@ -46,6 +47,10 @@ from exostab.gait.torso_family import load_torso_family
 from exostab.model.description import load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, first_landing_off_terrain, simulate_walk
+
+_torso_family = functools.cache(load_torso_family)
+"""A walk job's torso family, read once per worker process (its member files are still checked
+against the index at every walk)."""
 
 DEFAULT_VARIANTS = (
     "ankle=on/off",
@@ -139,7 +144,7 @@ def walk_job(arguments: tuple) -> tuple[str, str, int, int, str, float, str]:
                 realisation, torso_mass_scale=scale, torso_com_offset=(x, y, 0.0)
             )
         settings = WalkSettings(
-            steps=steps, torso_family=load_torso_family(str(family)) if family is not None else None
+            steps=steps, torso_family=_torso_family(str(family)) if family is not None else None
         )
         if sink_offset:
             settings = dataclasses.replace(settings, initial_sink=settings.initial_sink + sink_offset)

@@ -295,12 +295,12 @@ def _cmd_gait_library(args: argparse.Namespace) -> int:
 
 
 def _cmd_gait_torso_family(args: argparse.Namespace) -> int:
-    from exostab.gait.torso_family import check_scales, gait_problem_settings
+    from exostab.gait.torso_family import DEFAULT_SCALES, check_scales, gait_problem_settings
 
     out_dir = check_output_dir(args.out)
     description = model_description(args)
     gait = load_gait_argument(args.gait, description)
-    scales = check_scales(args.scales)
+    scales = check_scales(args.scales if args.scales is not None else DEFAULT_SCALES)
     gait_problem_settings(gait)  # a gait without its settings stops here, before CasADi loads
     print(
         f"torso family: {args.gait} re-solved for torso mass x {', '.join(f'{s:g}' for s in scales)} "
@@ -443,7 +443,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     family.add_argument(
         "--scales",
         type=lambda text: _number_list(text, "torso mass factors separated by commas"),
-        default=(1.0, 1.05, 1.1, 1.15, 1.2),
+        default=None,  # torso_family.DEFAULT_SCALES, imported with the command
         help="torso mass factors, comma-separated, 1 among them (default 1,1.05,1.1,1.15,1.2)",
     )
     add_json(family)

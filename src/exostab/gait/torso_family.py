@@ -110,6 +110,16 @@ def gait_problem_settings(gait: Gait) -> tuple[GaitConstraints, Transcription]:
     return constraints_from_dict(gait.constraints), transcription_from_dict(transcription)
 
 
+def check_made_for(gait: Gait, description: ExoDescription) -> None:
+    """Raises :class:`ConfigError` when ``gait`` records another model than ``description``: its
+    own problem (:func:`gait_problem_settings`) is re-solved on the model it was made for."""
+    if gait.model_hash and gait.model_hash != description.content_hash():
+        raise ConfigError(
+            f"gait: made for model {gait.model_name!r} (another content hash than "
+            f"{description.name!r}); its problem is re-solved on the model it was made for"
+        )
+
+
 def file_sha256(path: Path) -> str:
     """SHA-256 of a file's bytes."""
     return hashlib.sha256(path.read_bytes()).hexdigest()
@@ -252,11 +262,7 @@ def solve_torso_family(
     :class:`~exostab.errors.OutputError` for an ``out_dir`` that cannot be a results folder."""
     ordered = check_scales(scales)
     constraints, transcription = gait_problem_settings(base_gait)
-    if base_gait.model_hash and base_gait.model_hash != description.content_hash():
-        raise ConfigError(
-            f"gait: made for model {base_gait.model_name!r} (another content hash than "
-            f"{description.name!r}); a family re-solves it on the model it was made for"
-        )
+    check_made_for(base_gait, description)
     out = check_output_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     solve = solve or _default_solve
