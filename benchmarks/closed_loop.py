@@ -362,13 +362,14 @@ def main() -> None:
         return
     readings = recorded_readings(description, gait, min(args.steps, 4))
     print(f"{'controller tick':34s} p50 [µs]  p99 [µs]  p99 own [µs]  (target p99 <= 20 µs, compiled)")
-    for label, hips in (
+    for label, hips, *overrides in (
         ("ankle on", "off"),
         ("ankle on + hip regulator", "on"),
         ("ankle on + feedforward", "feedforward"),
         ("ankle on + reach + phase lock", "swing_reach,phase_lock"),
         ("ankle on + reach + phase lock + heading", "swing_reach,phase_lock,heading"),
         ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
+        ("ankle on + placement, kinematic v", "foot_placement", {"com_velocity": "kinematic"}),
         ("ankle on + posture trim", "posture_trim"),
         (
             "ankle on + csr + phase lock + level",
@@ -376,7 +377,7 @@ def main() -> None:
         ),
         ("ankle on + every hip part", EVERY_HIP_PART),
     ):
-        config = ControllerConfig.from_components("on", hips)
+        config = ControllerConfig.from_components("on", hips, **(overrides[0] if overrides else {}))
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))
         for kind, cls in kinds:
             p50, p99, own = tick_percentiles(

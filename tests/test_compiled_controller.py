@@ -42,6 +42,11 @@ CONFIGS = {
     "ankle on + phase lock": ("on", "phase_lock"),
     "ankle on + heading": ("on", "heading"),
     "ankle on + foot placement": ("on", "foot_placement"),
+    "ankle on + foot placement, kinematic COM velocity": (
+        "on",
+        "foot_placement",
+        {"com_velocity": "kinematic"},
+    ),
     "ankle on + posture trim": ("on", "posture_trim"),
     "ankle on + swing level": ("on", "swing_level"),
     "every hip component": ("on", every_walking_component()),
@@ -56,7 +61,7 @@ CONFIGS = {
 # neither; each other specialisation compiles on first use (≈ 20 s in a fresh clone): the fast
 # run leaves them to the slow run.
 WITH_COM = tuple(
-    label for label, (_, hips) in CONFIGS.items() if "foot_placement" in hips or "phase_lock" in hips
+    label for label, (_, hips, *_) in CONFIGS.items() if "foot_placement" in hips or "phase_lock" in hips
 )
 
 
@@ -65,6 +70,11 @@ FAST_ROWS = (("hardware", "ankle on"), ("hardware", "every hip component but the
 
 def _model():
     return shipped_model()
+
+
+def _config(label: str) -> ControllerConfig:
+    ankle, hips, *overrides = CONFIGS[label]
+    return ControllerConfig.from_components(ankle, hips, **(overrides[0] if overrides else {}))
 
 
 def _recorded(profile: str) -> tuple[SensorReading, ...]:
@@ -105,7 +115,7 @@ def _compare(reference, compiled, readings) -> tuple[float, int]:
 def test_recorded_walks_give_the_reference_torques(profile, label):
     description, gait = _model()
     readings = _recorded(profile)
-    config = ControllerConfig.from_components(*CONFIGS[label])
+    config = _config(label)
     reference = AnkleCompensationController(gait, description, config)
     compiled = CompiledController(gait, description, config)
     worst, mismatches = _compare(reference, compiled, readings)
@@ -223,7 +233,7 @@ def _pair(label: str) -> tuple[AnkleCompensationController, CompiledController]:
     """The reference and the compiled controller of ``label``, built once (a build with the
     foot placement or the posture trim takes ≈ 0.5 s); each example resets both."""
     description, gait = _model()
-    config = ControllerConfig.from_components(*CONFIGS[label])
+    config = _config(label)
     reference = AnkleCompensationController(gait, description, config)
     return reference, CompiledController(gait, description, config)
 
@@ -251,21 +261,24 @@ def test_random_readings_with_the_phase_lock_or_the_placement_give_the_reference
 
 
 @pytest.mark.parametrize(
-    ("profile", "hips"),
+    ("profile", "hips", "overrides"),
     [
-        ("ideal", "off"),
-        pytest.param("hardware", "off", marks=pytest.mark.slow),
-        pytest.param("hardware", "phase_lock", marks=pytest.mark.slow),
-        pytest.param("hardware", "foot_placement,posture_trim", marks=pytest.mark.slow),
+        ("ideal", "off", {}),
+        pytest.param("hardware", "off", {}, marks=pytest.mark.slow),
+        pytest.param("hardware", "phase_lock", {}, marks=pytest.mark.slow),
+        pytest.param("hardware", "foot_placement,posture_trim", {}, marks=pytest.mark.slow),
+        pytest.param(
+            "hardware", "foot_placement,phase_lock", {"com_velocity": "kinematic"}, marks=pytest.mark.slow
+        ),
     ],
 )
-def test_closed_loop_walk_is_the_reference_walk(profile, hips):
+def test_closed_loop_walk_is_the_reference_walk(profile, hips, overrides):
     description, gait = _model()
     walks = [
         simulate_walk(
             description,
             gait,
-            ControllerConfig.from_components("on", hips),
+            ControllerConfig.from_components("on", hips, **overrides),
             sample_gap(load_reality_gap(profile), 2),
             WalkSettings(steps=2, log=True, compiled=compiled),
         )
@@ -277,12 +290,10 @@ def test_closed_loop_walk_is_the_reference_walk(profile, hips):
     assert walks[0].pelvis_roll_rms == walks[1].pelvis_roll_rms
 
 
-def test_only_the_kinematic_com_velocity_runs_the_reference():
+def test_every_configuration_is_compiled():
     description, gait = _model()
     kinematic = ControllerConfig.from_components("on", "foot_placement", com_velocity="kinematic")
-    assert isinstance(make_controller(gait, description, kinematic), AnkleCompensationController)
-    with pytest.raises(ConfigError, match="kinematic"):
-        CompiledController(gait, description, kinematic)
+    assert isinstance(make_controller(gait, description, kinematic), CompiledController)
     for hips in ("feedforward", "hip_roll,hip_pitch,foot_placement", "posture_trim"):
         config = ControllerConfig.from_components("on", hips)
         assert isinstance(make_controller(gait, description, config), CompiledController)
@@ -341,7 +352,6 @@ def test_hot_path_does_not_allocate_per_tick():
 
 
 def test_a_reading_of_another_layout_is_refused_in_one_line():
-    from exostab.errors import ConfigError
 
     description, gait = _model()
     compiled = CompiledController(gait, description, ControllerConfig())

@@ -12,6 +12,7 @@ from exostab.control.fixed_order import (
     apply3_into,
     apply_rows,
     apply_rows_into,
+    cross3,
     row_times,
     row_times3,
     row_times3_into,
@@ -46,7 +47,13 @@ def test_products_equal_matmul_and_sum_in_their_order(seed):
     np.testing.assert_allclose(apply2(a2, w), a2 @ w, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(apply_rows(m, powers), m @ powers, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(row_times(masses, coms), masses @ coms, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(cross3(v, b[0]), np.cross(v, b[0]), rtol=1e-13, atol=1e-15)
     # The order, bit for bit.
+    a0, a1, a2_ = (float(x) for x in v)
+    b0, b1, b2 = (float(x) for x in b[0])
+    assert np.array_equal(
+        cross3(v, b[0]), np.array([a1 * b2 - a2_ * b1, a2_ * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    )
     assert np.array_equal(times3(a, b), np.column_stack([_left_to_right(a, b[:, j]) for j in range(3)]))
     assert np.array_equal(apply3(a, v), _left_to_right(a, v))
     assert np.array_equal(row_times3(v, a), _left_to_right(a.T, v))

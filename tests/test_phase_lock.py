@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from walk_recordings import EACH_IMPLEMENTATION_COM, IMPLEMENTATIONS, recorded_readings, shipped_model
 
-from exostab.control.compiled import CompiledController, make_controller, not_compiled
+from exostab.control.compiled import CompiledController, make_controller
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.phase_lock import PhaseLockGains
 from exostab.control.trajectory import GaitTrajectory
@@ -83,7 +83,6 @@ def test_phase_lock_is_compiled():
     # The kernel's torques against the reference's: tests/test_compiled_controller.py.
     description, gait = shipped_model()
     config = ControllerConfig(phase_lock=True)
-    assert not not_compiled(config)
     assert isinstance(make_controller(gait, description, config), CompiledController)
 
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from exostab.control.ankle_kinematics import skew
-from exostab.control.fixed_order import apply3, row_times, times3
+from exostab.control.fixed_order import apply3, cross3, row_times, times3
 from exostab.model.description import ExoDescription, quat_to_matrix
 
 
@@ -184,16 +184,17 @@ class ComEstimator:
     ) -> np.ndarray:
         """ṙ [m/s] from encoders and the pelvis gyro (module docstring), in world axes turned by
         −``heading`` [rad]."""
-        step = _VELOCITY_STEP
+        step = VELOCITY_STEP
         q = np.asarray(joint_positions, dtype=float)
         qd = np.asarray(joint_velocities, dtype=float)
         offset, _ = self._offset_in_pelvis(q, stance)
         ahead, _ = self._offset_in_pelvis(q + step * qd, stance)
         behind, _ = self._offset_in_pelvis(q - step * qd, stance)
         rate_in_pelvis = (ahead - behind) / (2.0 * step)
-        omega_pelvis = self._rotation_imu_in_pelvis @ np.asarray(gyro_pelvis_imu, dtype=float)
-        rotation_pelvis_in_world = quat_to_matrix(quat_pelvis_imu) @ self._rotation_imu_in_pelvis.T
-        velocity = rotation_pelvis_in_world @ (np.cross(omega_pelvis, offset) + rate_in_pelvis)
+        # Products in fixed_order's order, as the compiled kernel does them.
+        omega_pelvis = apply3(self._rotation_imu_in_pelvis, np.asarray(gyro_pelvis_imu, dtype=float))
+        rotation_pelvis_in_world = times3(quat_to_matrix(quat_pelvis_imu), self._rotation_imu_in_pelvis.T)
+        velocity = apply3(rotation_pelvis_in_world, cross3(omega_pelvis, offset) + rate_in_pelvis)
         return velocity if self.axes == "world" else _yawed(velocity, -heading)
 
     def update(
@@ -235,7 +236,7 @@ class ComEstimator:
         return ComState(position, self._velocity.copy())
 
 
-_VELOCITY_STEP = 1e-4
+VELOCITY_STEP = 1e-4
 """[s] step along q̇ of the central difference of the FK (its error is O(step²·q̈-like terms),
 far below the encoder noise)."""
 

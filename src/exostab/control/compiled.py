@@ -10,9 +10,8 @@ monitor (:mod:`exostab.control.fault_monitor`); any other reading, and every tic
 normal mode, goes through the monitor in Python first (it is rare, and a fault is not a hot
 path), then the kernel runs on the clean copy and the safe state's hold is blended in here, in
 the reference's order of operations. Every component is compiled, the phase lock, the
-H-LIP foot placement (its swing-leg IK included) and the posture trim too, except the foot
-placement with the ``kinematic`` COM velocity: :func:`make_controller` returns the reference
-for that configuration.
+H-LIP foot placement (its swing-leg IK and either COM velocity included) and the posture
+trim too.
 
 For a loop that must not allocate, :meth:`CompiledController.tick` writes the torques into
 :attr:`~CompiledController.torques` and the status into plain attributes instead of building a
@@ -26,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exostab.control import cop_filter, kernel, pelvis_loop
+from exostab.control import com_estimator, cop_filter, kernel, pelvis_loop
 from exostab.control.com_estimator import ComEstimator
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
 from exostab.control.fault_monitor import USED_IMUS, Mode
@@ -46,8 +45,8 @@ _controller_tick = kernel.controller_tick
 
 class CompiledController:
     """:class:`~exostab.control.controller.AnkleCompensationController` compiled (module
-    docstring); same arguments. Raises :class:`~exostab.errors.ConfigError` for a configuration
-    the kernel does not cover (:func:`not_compiled`; use :func:`make_controller`)."""
+    docstring); same arguments. Raises :class:`~exostab.errors.ConfigError` for a model or a
+    gait the kernel's tables cannot hold."""
 
     def __init__(
         self,
@@ -57,15 +56,11 @@ class CompiledController:
         nominal_cop: CopEnvelope | None = None,
         calibration: StandingCalibration | None = None,
     ) -> None:
-        if (kernel.COP_SINGULAR, kernel.PELVIS_SINGULAR) != (cop_filter.SINGULAR, pelvis_loop.SINGULAR):
+        copies = (kernel.COP_SINGULAR, kernel.PELVIS_SINGULAR, kernel.COM_VELOCITY_STEP)
+        if copies != (cop_filter.SINGULAR, pelvis_loop.SINGULAR, com_estimator.VELOCITY_STEP):
             # The kernel's own copies (numba freezes a module's globals into its disk cache).
-            raise ConfigError("controller: the kernel's singularity thresholds differ from the controller's")
+            raise ConfigError("controller: the kernel's thresholds or steps differ from the controller's")
         reference = AnkleCompensationController(gait, description, config, nominal_cop, calibration)
-        if not_compiled(reference.config):
-            raise ConfigError(
-                "controller: the foot placement with com_velocity 'kinematic' is not compiled; use the "
-                "reference controller"
-            )
         self.reference = reference
         self.config = reference.config
         self.description = description
@@ -212,6 +207,7 @@ class CompiledController:
                 (kernel.P_PLACE_DEADBAND, placement.deadband),
                 (kernel.P_PLACE_VELOCITY_GAIN, placement.gains.velocity_gain),
                 (kernel.P_COM_TIME_CONSTANT, reference.com_estimator.time_constant),
+                (kernel.P_COM_KINEMATIC, float(reference.com_estimator.velocity_mode == "kinematic")),
                 (kernel.P_LEG_IK_TOLERANCE, reference.leg_ik["left"].tolerance),
                 (kernel.P_LEG_IK_MAX_ITERATIONS, reference.leg_ik["left"].max_iterations),
             ):
@@ -653,12 +649,6 @@ def _trim_tables(reference: AnkleCompensationController) -> dict[int, np.ndarray
     }
 
 
-def not_compiled(config: ControllerConfig) -> bool:
-    """Whether ``config`` uses what the kernel does not cover: the foot placement with the
-    ``kinematic`` COM velocity (it runs the reference controller)."""
-    return bool(config.foot_placement and config.com_velocity == "kinematic")
-
-
 def make_controller(
     gait: Gait,
     description: ExoDescription,
@@ -667,9 +657,8 @@ def make_controller(
     compiled: bool = True,
     calibration: StandingCalibration | None = None,
 ) -> CompiledController | AnkleCompensationController:
-    """The compiled controller, or the reference when ``compiled`` is False or the
-    configuration uses what the kernel does not cover (:func:`not_compiled`)."""
+    """The compiled controller, or the reference when ``compiled`` is False."""
     config = config or ControllerConfig()
-    if compiled and not not_compiled(config):
+    if compiled:
         return CompiledController(gait, description, config, nominal_cop, calibration)
     return AnkleCompensationController(gait, description, config, nominal_cop, calibration)

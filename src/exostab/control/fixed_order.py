@@ -67,6 +67,13 @@ def row_times3(v: np.ndarray, a: np.ndarray) -> np.ndarray:
     )
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` for 3-vectors, each entry a product minus a product (numpy's order)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def apply2(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``a @ v`` for a 2 × 2 matrix and a 2-vector."""
     (a00, a01), (a10, a11) = a.tolist()

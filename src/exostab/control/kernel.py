@@ -7,8 +7,7 @@ the reading as the flat buffer of a :class:`~exostab.control.sensors.SensorLayou
 readable controller stays the reference: tests replay recorded walks through both and require
 equal torques to 1e-9 N·m. What the kernel leaves to Python: a reading that fails the
 fault check's fast path (the reference's slow path cleans it, then the kernel runs on the
-clean copy), and the foot placement with the ``kinematic`` COM velocity (that configuration
-runs the reference). The phase lock and the foot placement are compiled: their COM estimate is the
+clean copy). The phase lock and the foot placement are compiled: their COM estimate is the
 reference's forward kinematics (:class:`~exostab.control.com_estimator.BodyKinematics`), and the
 swing-leg IK the reference's (:class:`~exostab.control.leg_kinematics.SwingLegIK`, its 5 × 5
 solve :func:`~exostab.control.leg_kinematics.solve_linear`), in the reference's operations and
@@ -224,7 +223,10 @@ P_SWING_LEVEL, P_LEVEL_ROLL_GAIN, P_LEVEL_PITCH_GAIN, P_LEVEL_RAMP, P_LEVEL_FADE
 # The swing foot flattened before the landing (controller.swing_flat_weight): on, the window's
 # start and end [τ].
 P_SWING_FLAT, P_FLAT_START, P_FLAT_END = range(67, 70)
-N_PARAMS = 70
+# The foot placement's COM velocity: 1.0 for ComEstimator's "kinematic" (from the encoder
+# velocities and the pelvis gyro), 0.0 for its "difference".
+P_COM_KINEMATIC = 70
+N_PARAMS = 71
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -272,9 +274,9 @@ WORK_SCRATCH = 49
 """Floats of ``work`` after the setpoint (2n + 8) that a tick uses for its intermediate values;
 the torque feedforward's n values follow them (so a tick needs 3n + 8 + WORK_SCRATCH floats
 below :data:`WORK_POWERS`)."""
-LOCK_SCRATCH = 60
-"""Floats of the phase lock's scratch ``lock_work`` beyond its bodies' poses and COMs (15 per body) and
-the n joints: five 3×3 matrices and five 3-vectors."""
+LOCK_SCRATCH = 66
+"""Floats of the COM estimate's scratch ``lock_work`` beyond its bodies' poses and COMs (15 per body) and
+the n joints: five 3×3 matrices and seven 3-vectors."""
 # The foot placement's scratch ``place_work`` (PLACE_SCRATCH floats; n <= MAX_PLACE_JOINTS),
 # viewed once per tick (a reshape costs ≈ 80 ms of the first call's
 # compile per call site): four slots of three 3×3 matrices (a leg pose's rotation and two of
@@ -295,6 +297,9 @@ COP_SINGULAR = 1e-12
 CompiledController checks that they agree)."""
 PELVIS_SINGULAR = 1e-9
 """exostab.control.pelvis_loop.SINGULAR (a copy, checked likewise)."""
+COM_VELOCITY_STEP = 1e-4
+"""exostab.control.com_estimator's step of the kinematic velocity's central difference [s] (a
+copy, checked likewise)."""
 QUAT_NORM_SLACK = 1e-9
 """The fast check's quaternion-norm window is this much narrower than the monitor's, and its
 IMU/encoder angle 10 % tighter: a reading near a threshold goes to the monitor, which decides
@@ -660,8 +665,9 @@ def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body)
 @njit(inline=True)
 def _body_views(lock_work, nb, n):
     """The COM estimate's views on ``lock_work``: every body's rotation (nb, 3, 3), position and
-    COM (nb, 3), a joint vector (n,), five 3×3 matrices and four 3-vectors (the last: the COM
-    offset that :func:`_com_over_stance` writes)."""
+    COM (nb, 3), a joint vector (n,), five 3×3 matrices and seven 3-vectors (the fourth: the COM
+    offset that :func:`_com_over_stance` writes; the seventh: the raw velocity that
+    :func:`_kinematic_com_velocity` writes)."""
     rest = lock_work[15 * nb + n : 15 * nb + n + LOCK_SCRATCH]
     return (
         c_view(lock_work, 0, (nb, 3, 3)),
@@ -669,8 +675,66 @@ def _body_views(lock_work, nb, n):
         c_view(lock_work, 12 * nb, (nb, 3)),
         lock_work[15 * nb : 15 * nb + n],
         c_view(rest, 0, (5, 3, 3)),
-        c_view(rest, 45, (4, 3)),
+        c_view(rest, 45, (7, 3)),
     )
+
+
+@njit
+def _stance_offset_in_pelvis(floats, ints, params, stance, joints, body, out):
+    """ComEstimator._offset_in_pelvis at ``joints``: the COM − ``stance`` sole [m] in the pelvis
+    frame, into ``out`` (``body``: :func:`_body_views`; its poses are overwritten)."""
+    rotations, positions, positions_com, _, mats, vectors = body
+    v_tmp, com = vectors[0], vectors[1]
+    _body_poses(joints, floats, ints, rotations, positions, mats[0], mats[1], v_tmp)
+    _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
+    foot = ints[I_FOOT_BODY + stance]
+    apply3_into(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
+    for i in range(3):
+        out[i] = com[i] - (positions[foot, i] + v_tmp[i])
+
+
+@njit
+def _kinematic_com_velocity(buffer, offsets, floats, ints, params, stance, q, v, qd, vd, yaw, body):
+    """ComEstimator.kinematic_velocity (axes "stance_heading") after :func:`_com_over_stance`
+    (its COM offset in the pelvis frame, its pelvis rotation and its joints, the measured ones
+    with the swing leg's at the gait's ``qd``, are read from ``body``) with the joint rates the
+    reference uses, the measured ``v`` with the swing leg's at ``vd``: writes the raw velocity
+    [m/s] in the stance heading axes into ``body``'s seventh vector. The bodies' poses and the
+    joint vector are overwritten; the world COM offset (fourth vector) is not."""
+    n = q.size
+    _, _, _, joints, mats, vectors = body
+    offset_in_pelvis, ahead, behind, raw = vectors[2], vectors[4], vectors[5], vectors[6]
+    m_pelvis, m_imu = mats[3], mats[2]
+    leg_mask = table_view(floats, ints, T_LEG_MASK)[0, 1 - stance]
+    step = COM_VELOCITY_STEP
+    for k in range(n):
+        joints[k] = qd[k] + step * vd[k] if leg_mask[k] > 0.0 else q[k] + step * v[k]
+    _stance_offset_in_pelvis(floats, ints, params, stance, joints, body, ahead)
+    for k in range(n):
+        joints[k] = qd[k] - step * vd[k] if leg_mask[k] > 0.0 else q[k] - step * v[k]
+    _stance_offset_in_pelvis(floats, ints, params, stance, joints, body, behind)
+    # ω_pelvis = R_imu_in_pelvis · gyro (into m_imu's first row as a scratch 3-vector).
+    gyro = offsets[OFF_PELVIS] + 4
+    rotation_imu = table_view(floats, ints, T_LOCK_IMU)[0]
+    omega = m_imu[0]
+    for i in range(3):
+        omega[i] = (
+            rotation_imu[i, 0] * buffer[gyro]
+            + rotation_imu[i, 1] * buffer[gyro + 1]
+            + (rotation_imu[i, 2] * buffer[gyro + 2])
+        )
+    w0, w1, w2 = omega[0], omega[1], omega[2]
+    o0, o1, o2 = offset_in_pelvis[0], offset_in_pelvis[1], offset_in_pelvis[2]
+    two_step = 2.0 * step
+    # (ω × r) + ∂r/∂q·q̇, the latter a central difference (the reference's order).
+    ahead[0] = (w1 * o2 - w2 * o1) + (ahead[0] - behind[0]) / two_step
+    ahead[1] = (w2 * o0 - w0 * o2) + (ahead[1] - behind[1]) / two_step
+    ahead[2] = (w0 * o1 - w1 * o0) + (ahead[2] - behind[2]) / two_step
+    apply3_into(m_pelvis, ahead, behind)
+    c, s_ = math.cos(-yaw), math.sin(-yaw)
+    raw[0] = c * behind[0] - s_ * behind[1]
+    raw[1] = s_ * behind[0] + c * behind[1]
+    raw[2] = behind[2]
 
 
 @njit
@@ -888,18 +952,46 @@ def _place_views(place):
 
 @njit
 def _foot_placement(
-    floats, ints, params, state, stance, phase, time, qd, durations, offset, yaw, place, mats, poses, system
+    floats,
+    ints,
+    params,
+    state,
+    stance,
+    phase,
+    time,
+    qd,
+    durations,
+    offset,
+    yaw,
+    raw,
+    place,
+    mats,
+    poses,
+    system,
 ):
-    """ComEstimator.update ("difference"), HlipPlacement.offset and the controller's
-    ``_place_swing_foot`` on the joint targets ``qd`` (in place); ``offset`` and ``yaw``: from
-    :func:`_com_over_stance`; ``mats``, ``poses``, ``system``: the views of
+    """ComEstimator.update, HlipPlacement.offset and the controller's ``_place_swing_foot`` on
+    the joint targets ``qd`` (in place); ``offset`` and ``yaw``: from :func:`_com_over_stance`;
+    ``raw``: the kinematic velocity from :func:`_kinematic_com_velocity` (read only with
+    :data:`P_COM_KINEMATIC`); ``mats``, ``poses``, ``system``: the views of
     :func:`_place_views`. Returns whether the swing-leg IK converged."""
     n = qd.size
     swing = 1 - stance
     # ComEstimator: the position in the stance heading axes, the filtered difference velocity.
     c, s_ = math.cos(-yaw), math.sin(-yaw)
     p0, p1, p2 = c * offset[0] - s_ * offset[1], s_ * offset[0] + c * offset[1], offset[2]
-    if state[S_COM_HAS_LAST] > 0.0 and state[S_COM_LAST_STANCE] != stance:
+    if params[P_COM_KINEMATIC] > 0.0:
+        # "kinematic": the raw velocity low-passed; no carry-over at a leg swap (it is the
+        # new stance's already).
+        if state[S_COM_HAS_LAST] == 0.0 or time <= state[S_COM_LAST_TIME]:
+            for i in range(3):
+                state[S_COM_VELOCITY + i] = raw[i]
+        else:
+            dt = time - state[S_COM_LAST_TIME]
+            blend = dt / (params[P_COM_TIME_CONSTANT] + dt)
+            for i in range(3):
+                velocity = state[S_COM_VELOCITY + i]
+                state[S_COM_VELOCITY + i] = velocity + blend * (raw[i] - velocity)
+    elif state[S_COM_HAS_LAST] > 0.0 and state[S_COM_LAST_STANCE] != stance:
         # New stance frame: the velocity carried over into its axes.
         turn = state[S_COM_HEADING] - yaw
         ct, st = math.cos(turn), math.sin(turn)
@@ -1233,6 +1325,10 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
                 for k in range(n):
                     vd[k] = vd[k] * rate
         if place_work is not None and placement:
+            if params[P_COM_KINEMATIC] > 0.0:
+                _kinematic_com_velocity(
+                    buffer, offsets, floats, ints, params, stance, q, v, qd, vd, yaw, body
+                )
             placement_converged = _foot_placement(
                 floats,
                 ints,
@@ -1245,6 +1341,7 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
                 durations,
                 com_offset,
                 yaw,
+                body[5][6],
                 place_work,
                 place_mats,
                 place_poses,
