@@ -58,7 +58,7 @@ class WalkSettings:
     pushes: forces on the pelvis (:class:`~exostab.sim.push.Push`, times from the walk's start);
     compiled: run the controller through its compiled kernel
     (:class:`~exostab.control.compiled.CompiledController`, the same torques to the bit on
-    recorded walks; configurations with foot placement run the reference anyway), False: the
+    recorded walks; every configuration is compiled), False: the
     readable reference :class:`~exostab.control.controller.AnkleCompensationController`.
     torso_family: walk the member of this :class:`~exostab.gait.torso_family.TorsoFamily` of the
     walked gait nearest to the torso mass the standing calibration measured instead of the gait
