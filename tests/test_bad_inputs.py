@@ -166,6 +166,20 @@ CONFIG_FILES = {
     "unknown_table": "[solver]\nx = 1\n",
 }
 
+CONTROLLER_FILES = {
+    **{name: content for name, content in TOML_FILES.items() if name != "empty"},
+    "unknown_field": "placement_gian = 0.1\n",
+    "a_component_as_a_switch": "foot_placement = true\n",
+    "gain_a_string": 'placement_gain = "small"\n',
+    "gain_negative": "placement_gain = -0.1\n",
+    "gain_nan": "hip_roll_gain = nan\n",
+    "pair_of_three": "placement_max_offset = [0.0, 0.08, 1.0]\n",
+    "velocity_unknown": 'com_velocity = "gps"\n',
+    "hips_unknown": 'hips = "jetpack"\n',
+    "hips_without_its_calibration": 'hips = "forward_lean"\n',
+    "iterations_a_float": "ik_max_iterations = 2.5\n",
+}
+
 SPEC_HEAD = 'name = "t"\nhorizon_steps = 2\n[[variants]]\nname = "on"\ncomponents = "on"\n'
 SPEC_FILES = {
     **TOML_FILES,
@@ -323,6 +337,10 @@ COMMANDS = {
         ["gait", "optimize", "--config", "{file}", "--out", "{out}/gait.json"],
         ["gait", "library", "--config", "{file}", "--out", "{out}"],
     ],
+    "controller": [
+        ["walk", "--controller", "{file}", "--log", "{out}/log.npz", "--video", "{out}/walk.mp4"],
+        ["compare", "--controller", "{file}", "--out", "{out}"],
+    ],
     "spec": [["campaign", "run", "{file}", "--out", "{out}"]],
     "frost": [["gait", "import-frost", "{file}", "--out", "{out}/gait.json"]],
     "manifest": [["campaign", "report", "{dir}", "--out", "{out}"]],
@@ -334,6 +352,7 @@ CORPUS = {
     "model": (MODEL_FILES, ".toml"),
     "profile": (PROFILE_FILES, ".toml"),
     "config": (CONFIG_FILES, ".toml"),
+    "controller": (CONTROLLER_FILES, ".toml"),
     "spec": (SPEC_FILES, ".toml"),
     "frost": (FROST_FILES, ".yaml"),
     "manifest": (MANIFEST_FILES, ".json"),

@@ -29,6 +29,7 @@ from exostab.errors import ConfigError
 from exostab.output_paths import check_output_dir, check_output_file
 
 if TYPE_CHECKING:
+    from exostab.control.controller_file import ControllerFile
     from exostab.gait.gait_file import Gait
     from exostab.gait.torso_family import TorsoFamily
     from exostab.model.description import ExoDescription
@@ -54,21 +55,42 @@ def _gait_and_family(
     return load_gait_argument(args.gait, description), family
 
 
+def _controller_file(args: argparse.Namespace, ankle_flag: bool) -> ControllerFile:
+    """The ``--controller`` file (empty without one), and ``args.ankle`` / ``args.hips`` set to
+    what walks: the command line's when given, else the file's, else on / off."""
+    from exostab.control.controller_file import ControllerFile, load_controller_file
+
+    loaded = load_controller_file(args.controller) if args.controller else ControllerFile(None, None, {})
+    if ankle_flag and args.ankle is None:
+        args.ankle = loaded.ankle or "on"
+    if args.hips is None:
+        args.hips = loaded.hips or "off"
+    return loaded
+
+
+def _add_controller_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--controller",
+        help="controller TOML: components (ankle, hips) and gains, e.g. configs/controllers/"
+        "hardware_lateral_step.toml; --ankle / --hips given on the command line replace the file's",
+    )
+
+
 def _cmd_walk(args: argparse.Namespace) -> int:
     import math
 
     import numpy as np
 
-    from exostab.control.controller import ControllerConfig
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     for path, flag in ((args.video, "--video"), (args.log, "--log")):
         if path:
             check_output_file(path, flag)
+    controller = _controller_file(args, ankle_flag=True)
     description = model_description(args)
     gait, family = _gait_and_family(args, description)
-    config = ControllerConfig.from_components(args.ankle, hips=args.hips)
+    config = controller.config(args.ankle, args.hips)
     gap = load_reality_gap(args.profile)
     settings = WalkSettings(steps=args.steps, log=bool(args.log), torso_family=family)
     recorder = None
@@ -93,7 +115,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     video = recorder.close() if recorder else None
     print(
         f"walk: gait {gait_path(args.gait).name}, ankle {args.ankle}, hips {args.hips}, profile {gap.name}, "
-        f"seed {args.seed}"
+        f"seed {args.seed}" + (f", controller {args.controller}" if args.controller else "")
     )
     if result.torso_family is not None:
         print(
@@ -138,7 +160,14 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     if video:
         print(f"  wrote video {video}")
     if args.json:
-        emit_json({**result.summary(), "video": str(video) if video else None, "log": args.log})
+        emit_json(
+            {
+                **result.summary(),
+                "controller": args.controller,
+                "video": str(video) if video else None,
+                "log": args.log,
+            }
+        )
     return 0
 
 
@@ -147,13 +176,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
     from exostab.sim.reality_gap import load_reality_gap
 
+    controller = _controller_file(args, ankle_flag=False)
     out_dir = check_output_dir(args.out)
     description = model_description(args)
     gait, family = _gait_and_family(args, description)
     gap = load_reality_gap(args.profile)
     variants = dict(VARIANTS)
     if args.hips != "off":
-        variants["with compensation + hips"] = ("on", canonical_hips(args.hips))
+        variants["with compensation + hips"] = (controller.ankle or "on", canonical_hips(args.hips))
     elif family is not None:
         raise ConfigError(
             "--torso-family: expected --hips with standing_calibration (the hips variant walks it)"
@@ -173,6 +203,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         variants=variants,
         progress=progress,
         torso_family=family,
+        overrides=controller.overrides,
     )
     bar.close()
     print(
@@ -213,15 +244,18 @@ def register(commands: argparse._SubParsersAction) -> None:
         "reproduction used); with --torso-family, the family's own gait by default",
     )
     walk.add_argument(
-        "--ankle", default="on", help="on, off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter"
+        "--ankle",
+        default=None,
+        help="on (default), off, or a comma list of swing_foot_ik, pelvis_loop, cop_filter",
     )
     walk.add_argument("--profile", default="hardware", help=f"reality gap: {PROFILE_CHOICES}")
     walk.add_argument(
         "--hips",
-        default="off",
+        default=None,
         help="stabilization beyond the ankles: off (default: the paper's controller), on (the hip "
         f"regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of {HIP_CHOICES}",
     )
+    _add_controller_argument(walk)
     walk.add_argument(
         "--steps", type=bounded_int(1, MAX_STEPS), default=20, help="stop after this many steps"
     )
@@ -251,10 +285,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     compare.add_argument(
         "--hips",
-        default="off",
+        default=None,
         help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
         f"{HIP_CHOICES}) as a third variant",
     )
+    _add_controller_argument(compare)
     compare.add_argument(
         "--torso-family",
         help="folder of `exostab gait torso-family`: the hips variant walks its gait re-solved for the "

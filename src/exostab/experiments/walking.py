@@ -16,9 +16,10 @@ from __future__ import annotations
 import concurrent.futures
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -58,16 +59,19 @@ class CompareResult:
     profile: str
 
 
-def _config(components: str | tuple[str, str]) -> ControllerConfig:
-    """A variant's controller: ankle components, or (ankle components, hip components)."""
+def _config(
+    components: str | tuple[str, str], overrides: Mapping[str, Any] | None = None
+) -> ControllerConfig:
+    """A variant's controller: ankle components, or (ankle components, hip components), with
+    the gain ``overrides`` of :class:`ControllerConfig`."""
     if isinstance(components, tuple):
-        return ControllerConfig.from_components(components[0], hips=components[1])
-    return ControllerConfig.from_components(components)
+        return ControllerConfig.from_components(components[0], hips=components[1], **(overrides or {}))
+    return ControllerConfig.from_components(components, **(overrides or {}))
 
 
 def _run(arguments: tuple) -> WalkResult:
-    description, gait, components, gap, seed, settings = arguments
-    return simulate_walk(description, gait, _config(components), sample_gap(gap, seed), settings)
+    description, gait, components, gap, seed, settings, overrides = arguments
+    return simulate_walk(description, gait, _config(components, overrides), sample_gap(gap, seed), settings)
 
 
 def summarize(
@@ -98,18 +102,21 @@ def compare_walks(
     variants: dict[str, str | tuple[str, str]] | None = None,
     progress: Callable[[int, int], None] | None = None,
     torso_family: TorsoFamily | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> CompareResult:
     """Walk every variant on seeds 0 … seeds−1 for up to ``steps`` steps. Seed 0 of each variant
     keeps its per-tick log (for the figures). ``workers`` processes (default: CPU count).
     ``torso_family``: the variants with hips walk its member for the torso the standing
-    calibration measures (:class:`~exostab.sim.walker.WalkSettings`); the others walk ``gait``."""
+    calibration measures (:class:`~exostab.sim.walker.WalkSettings`); the others walk ``gait``.
+    ``overrides``: gains of :class:`ControllerConfig` for every variant (a gain of a component a
+    variant does not use changes nothing there)."""
     variants = variants or VARIANTS
     jobs = []
     for name, components in variants.items():
         family = torso_family if isinstance(components, tuple) else None
         for seed in range(seeds):
             settings = WalkSettings(steps=steps, log=seed == 0, torso_family=family)
-            jobs.append((name, (description, gait, components, gap, seed, settings)))
+            jobs.append((name, (description, gait, components, gap, seed, settings, overrides)))
     walks: dict[str, list[WalkResult]] = {name: [None] * seeds for name in variants}
     workers = workers or os.cpu_count() or 1
     done = 0
