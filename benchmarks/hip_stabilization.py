@@ -8,7 +8,9 @@ regulator and the H-LIP foot placement, on one reality-gap profile and one or mo
 Each variant is ``ankle components / hip components`` with optional controller overrides, e.g.
 ``placement=on/foot_placement/placement_gain=0.5`` (``a:b`` for a tuple, e.g.
 ``placement_max_offset=0:0.12``; true/false are booleans; another word stays a string, e.g.
-``com_velocity=kinematic``), and ``torso_family=DIR``: walk the member of that torso family
+``com_velocity=kinematic``), or ``NAME=@FILE`` with a controller file (``exostab walk
+--controller``, e.g. ``best=@../configs/controllers/hardware_lateral_step.toml``; keys after a
+``/`` go on top), and ``torso_family=DIR``: walk the member of that torso family
 (``exostab gait torso-family``; its gait must be the row's gait) that the standing calibration
 picks, e.g. ``fam=on/standing_calibration,.../torso_family=results/family_paper``.
 Defaults: ankle only, ankle + hip regulator, ankle + hip regulator + foot placement. Prints,
@@ -40,6 +42,7 @@ import numpy as np
 
 from exostab.campaign.report import wilson_interval
 from exostab.control.controller import ControllerConfig
+from exostab.control.controller_file import load_controller_file
 from exostab.errors import ConfigError, ExostabError
 from exostab.gait.gait_file import load_gait
 from exostab.gait.library import gait_path
@@ -69,12 +72,25 @@ def _number_or_word(value: str) -> bool | float | str:
 
 
 def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
-    """'NAME=ANKLE/HIPS[/key=value,...]' → (name, ankle, hips, overrides)."""
+    """'NAME=ANKLE/HIPS[/key=value,...]' or 'NAME=@FILE.toml[/key=value,...]' (a controller file,
+    ``exostab walk --controller``: its components and gains, the keys after it on top) →
+    (name, ankle, hips, overrides)."""
     name, _, rest = text.partition("=")
-    parts = rest.split("/", 2)  # a value may be a path (torso_family=DIR)
-    if not name or len(parts) not in (2, 3):
-        raise SystemExit(f"--variant: expected NAME=ANKLE/HIPS[/key=value,...], got {text!r}")
     overrides: dict[str, float | tuple[float, ...]] = {}
+    if rest.startswith("@"):
+        # The keys start after the file's name (which may hold slashes) and its ".toml/".
+        path, cut, extra = rest[1:].partition(".toml/")
+        path += ".toml" if cut else ""
+        try:
+            loaded = load_controller_file(path)
+        except ConfigError as error:
+            raise SystemExit(f"--variant {text!r}: {error}") from None
+        parts = [loaded.ankle or "on", loaded.hips or "off", extra]
+        overrides.update(loaded.overrides)
+    else:
+        parts = rest.split("/", 2)  # a value may be a path (torso_family=DIR)
+    if not name or len(parts) not in (2, 3):
+        raise SystemExit(f"--variant: expected NAME=ANKLE/HIPS[/key=value,...] or NAME=@FILE, got {text!r}")
     if len(parts) == 3 and parts[2]:
         for item in parts[2].split(","):
             key, _, value = item.partition("=")

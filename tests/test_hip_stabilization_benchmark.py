@@ -31,6 +31,23 @@ def test_variant_overrides_are_numbers_tuples_booleans_or_words(benchmark):
     }
 
 
+def test_a_controller_file_variant_takes_its_components_and_gains_and_keys_on_top(benchmark, tmp_path):
+    shipped = ROOT / "configs" / "controllers" / "hardware_lateral_step.toml"
+    variant = f"best=@{shipped}/placement_gain=0.2,torso_family=a/b"
+    name, ankle, hips, overrides = benchmark.parse_variant(variant)
+    assert (name, ankle) == ("best", "on") and "foot_placement" in hips.split(",")
+    assert overrides == {
+        "placement_gain": 0.2,
+        "placement_max_offset": (0.0, 0.08),
+        "com_velocity": "kinematic",
+        "torso_family": "a/b",
+    }
+    bad = tmp_path / "bad.toml"
+    bad.write_text("placement_gian = 1\n")
+    with pytest.raises(SystemExit, match="unknown field 'placement_gian'"):
+        benchmark.parse_variant(f"x=@{bad}")
+
+
 def test_torso_is_read_in_millimetres_and_bad_text_is_refused(benchmark):
     assert benchmark.parse_torso("1.1:-30:12.5") == pytest.approx((1.1, -0.03, 0.0125))
     for bad in ("1.1:-30", "heavy:0:0", "0:0:0"):
