@@ -245,7 +245,8 @@ S_HEADING_HAS_REF, S_HEADING_REF, S_HEADING_SUM, S_HEADING_COUNT = 24, 25, 26, 2
 S_HEADING_MEANS, S_HEADING_MEAN_LAST, S_HEADING_MEAN_PREV = 28, 29, 30
 S_HEADING_COMMAND, S_HEADING_HELD = 31, 32
 # The foot placement's: the swing and the stance leg's IK offsets (5 each) [rad], the landing
-# shift (3) [m], the last Δu (2) [m]; the COM estimator's (ComEstimator, "difference"): whether
+# shift (3) [m], the last Δu (2) [m]; the COM estimator's (ComEstimator; the position and the
+# stance are read by "difference" only): whether
 # it has a last tick, its time [s], position (3) [m] and stance, the filtered velocity (3)
 # [m/s] and the last heading [rad]. The posture trim's: roll, pitch [rad], this step's COP
 # error sum (2) [m] and count, the last step's mean error (2) [m], whether it has one.
