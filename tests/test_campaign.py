@@ -189,6 +189,33 @@ def test_a_variant_can_switch_the_hips_on_without_changing_other_specs_hashes(tm
     assert with_hips.canonical()["variants"][1]["hips"] == "on"
 
 
+def test_a_variant_can_take_a_controller_file(tmp_path, spec):
+    (tmp_path / "c.toml").write_text('# a comment\nhips = "swing_reach"\nhip_roll_gain = 0.3\n')
+    path = tmp_path / "spec.toml"
+    path.write_text(TINY.replace('components = "pelvis_loop, swing_foot_ik"', 'controller = "c.toml"'))
+    loaded = load_campaign_spec(path)
+    variant = loaded.variants[1]
+    # Without components in the variant, the file's (none: on) and its hips.
+    assert (variant.components, variant.hips) == ("on", "swing_reach")
+    assert variant.config().hip_roll_gain == 0.3 and variant.config().swing_reach
+    assert variant.controller == str((tmp_path / "c.toml").resolve())
+    assert loaded.canonical()["variants"][1]["controller"] == {"hip_roll_gain": 0.3}
+    assert "controller" not in spec.canonical()["variants"][1]
+    # The variant's own hips win; the file is hashed by its gains, not its text.
+    path.write_text(
+        TINY.replace('components = "pelvis_loop, swing_foot_ik"', 'controller = "c.toml"\nhips = "off"')
+    )
+    assert load_campaign_spec(path).variants[1].hips == "off"
+    (tmp_path / "c.toml").write_text('hips = "swing_reach"\nhip_roll_gain = 0.3  # reworded\n')
+    path.write_text(TINY.replace('components = "pelvis_loop, swing_foot_ik"', 'controller = "c.toml"'))
+    assert load_campaign_spec(path).content_hash == loaded.content_hash
+    (tmp_path / "c.toml").write_text("placement_gian = 1\n")
+    with pytest.raises(
+        ConfigError, match=r"^variants\[1\]\.controller: .*c\.toml: unknown field 'placement_gian'"
+    ):
+        load_campaign_spec(path)
+
+
 def test_invalid_toml_is_one_line(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text("name = \n")

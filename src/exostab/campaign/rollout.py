@@ -19,7 +19,6 @@ import numpy as np
 
 from exostab.campaign.sampling import plan_rollout, realise_gap
 from exostab.campaign.spec import CampaignSpec
-from exostab.control.controller import ControllerConfig
 from exostab.jit import njit
 from exostab.model.description import ExoDescription
 from exostab.sim.foot_sensors import FootForceReader
@@ -261,7 +260,7 @@ def run_rollout(spec: CampaignSpec, index: int) -> dict[str, Any]:
         result = simulate_walk(
             description,
             gait,
-            ControllerConfig.from_components(plan.variant.components, hips=plan.variant.hips),
+            plan.variant.config(),
             realise_gap(spec.gap, plan),
             settings,
             frame_callback=monitor,

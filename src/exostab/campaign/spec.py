@@ -17,6 +17,9 @@ Example (``configs/campaigns/default.toml`` is the shipped one)::
     hips = "off"             # optional: on, off or hip_roll, hip_pitch, foot_placement
     # torso_family = "family" # optional: a folder of `exostab gait torso-family` (relative to
     #                         # this file) of the spec's gait; needs standing_calibration in hips
+    # controller = "c.toml"   # optional: a controller file (`exostab walk --controller`, relative
+    #                         # to this file): its gains, and its ankle / hips where the variant
+    #                         # gives none (components is then optional)
 
     [sample]                 # [min, max] (uniform) or a number (fixed)
     push_peak_force = [0.0, 100.0]
@@ -36,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from exostab.config_tables import is_finite_number
-from exostab.control.controller import COMPONENTS
+from exostab.control.controller import COMPONENTS, ControllerConfig
 from exostab.control.hip_regulator import HIP_COMPONENTS, canonical_hips
 from exostab.errors import ConfigError
 from exostab.sim.reality_gap import BUILTIN_GAPS, RealityGap, load_reality_gap
@@ -105,23 +108,36 @@ class Variant:
     comma list of :data:`~exostab.control.controller.COMPONENTS` in their canonical order) and
     hips (the same for :data:`~exostab.control.hip_regulator.HIP_COMPONENTS`; default ``off``);
     torso_family: the folder of a :mod:`~exostab.gait.torso_family` family of the spec's gait
-    ('' for none) and torso_family_sha256, its ``family.json``'s sha256."""
+    ('' for none) and torso_family_sha256, its ``family.json``'s sha256; controller: a
+    controller file's path ('' for none) and overrides, its gains as (field, value) pairs in
+    the file's order (:mod:`~exostab.control.controller_file`)."""
 
     name: str
     components: str
     hips: str = "off"
     torso_family: str = ""
     torso_family_sha256: str = ""
+    controller: str = ""
+    overrides: tuple[tuple[str, Any], ...] = ()
 
-    def canonical(self) -> dict[str, str]:
-        """As hashed: ``hips`` only when on and the torso family (by its index's content) only
-        when set, so specs without them keep their hash."""
-        data = {"name": self.name, "components": self.components}
+    def canonical(self) -> dict[str, Any]:
+        """As hashed: ``hips`` only when on, the torso family (by its index's content) and the
+        gains (by their values, sorted by name, not the file's text) only when set, so specs
+        without them keep their hash."""
+        data: dict[str, Any] = {"name": self.name, "components": self.components}
         if self.hips != "off":
             data["hips"] = self.hips
         if self.torso_family:
             data["torso_family"] = self.torso_family_sha256
+        if self.overrides:
+            data["controller"] = {
+                key: list(v) if isinstance(v, tuple) else v for key, v in sorted(self.overrides)
+            }
         return data
+
+    def config(self) -> ControllerConfig:
+        """The variant's controller."""
+        return ControllerConfig.from_components(self.components, hips=self.hips, **dict(self.overrides))
 
 
 @dataclass(frozen=True)
@@ -275,6 +291,19 @@ def _torso_family(value: Any, base_dir: Path, where: str) -> tuple[str, str]:
     return str(family.directory.resolve()), file_sha256(family.directory / FAMILY_FILE)
 
 
+def _controller(value: Any, base_dir: Path, where: str):
+    """A controller file resolved against the spec's folder, loaded (its errors named ``where``)."""
+    from exostab.control.controller_file import load_controller_file
+
+    path = Path(_string(value, where)).expanduser()
+    if not path.is_absolute():
+        path = base_dir / path
+    try:
+        return str(path.resolve()), load_controller_file(path)
+    except ConfigError as error:
+        raise ConfigError(f"{where}: {error}") from None
+
+
 def _variants(value: Any, base_dir: Path = Path(".")) -> tuple[Variant, ...]:
     if not isinstance(value, list) or not value:
         raise ConfigError(f"variants: expected one or more [[variants]] tables, got {value!r}")
@@ -284,12 +313,18 @@ def _variants(value: Any, base_dir: Path = Path(".")) -> tuple[Variant, ...]:
         if not isinstance(table, dict):
             raise ConfigError(f"{where}: expected a table with name and components, got {table!r}")
         for key in table:
-            if key not in ("name", "components", "hips", "torso_family"):
+            if key not in ("name", "components", "hips", "torso_family", "controller"):
                 raise ConfigError(
-                    f"{where}.{key}: unknown setting (expected name, components, hips, torso_family)"
+                    f"{where}.{key}: unknown setting (expected name, components, hips, torso_family, "
+                    "controller)"
                 )
+        controller, loaded = (
+            _controller(table["controller"], base_dir, f"{where}.controller")
+            if "controller" in table
+            else ("", None)
+        )
         for key in ("name", "components"):
-            if key not in table:
+            if key not in table and not (key == "components" and loaded is not None):
                 raise ConfigError(f"{where}.{key}: missing (required)")
         name = _string(table["name"], f"{where}.name")
         if any(v.name == name for v in variants):
@@ -299,15 +334,24 @@ def _variants(value: Any, base_dir: Path = Path(".")) -> tuple[Variant, ...]:
             if "torso_family" in table
             else ("", "")
         )
-        variants.append(
-            Variant(
-                name=name,
-                components=parse_components(table["components"], f"{where}.components"),
-                hips=_hips(table.get("hips", "off"), f"{where}.hips"),
-                torso_family=family,
-                torso_family_sha256=family_sha,
-            )
+        # The variant's own components and hips win over the controller file's, as the
+        # command line's do.
+        components = table.get("components", loaded.ankle if loaded is not None else None) or "on"
+        hips = table.get("hips", loaded.hips if loaded is not None else None) or "off"
+        variant = Variant(
+            name=name,
+            components=parse_components(components, f"{where}.components"),
+            hips=_hips(hips, f"{where}.hips"),
+            torso_family=family,
+            torso_family_sha256=family_sha,
+            controller=controller,
+            overrides=tuple(loaded.overrides.items()) if loaded is not None else (),
         )
+        try:
+            variant.config()
+        except ConfigError as error:
+            raise ConfigError(f"{where}: {error}") from None
+        variants.append(variant)
     return tuple(variants)
 
 
