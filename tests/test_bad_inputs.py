@@ -340,6 +340,7 @@ COMMANDS = {
     "controller": [
         ["walk", "--controller", "{file}", "--log", "{out}/log.npz", "--video", "{out}/walk.mp4"],
         ["compare", "--controller", "{file}", "--out", "{out}"],
+        ["experiment", "walking", "--controller", "{file}", "--out", "{out}"],
     ],
     "spec": [["campaign", "run", "{file}", "--out", "{out}"]],
     "frost": [["gait", "import-frost", "{file}", "--out", "{out}/gait.json"]],
@@ -511,6 +512,7 @@ def no_long_work(monkeypatch):
         raise AssertionError("long work started before the output path was checked")
 
     import exostab.experiments.catalog as catalog
+    import exostab.experiments.walking as walking
     import exostab.gait.check as check
     import exostab.gait.collocation as collocation
     import exostab.gait.frost as frost
@@ -520,6 +522,9 @@ def no_long_work(monkeypatch):
     monkeypatch.setattr(collocation, "optimize_gait", forbidden)
     monkeypatch.setattr(check, "check_gait", forbidden)
     monkeypatch.setattr(walker, "simulate_walk", forbidden)
+    # walking.py binds simulate_walk by name: patched there too, and restored after the test (a
+    # first import under the patch alone kept the forbidden function for the worker's later tests).
+    monkeypatch.setattr(walking, "simulate_walk", forbidden)
     monkeypatch.setattr(catalog, "run_experiment", forbidden)
     monkeypatch.setattr(frost, "load_frost_yaml", forbidden)
     monkeypatch.setattr(tailoring, "solve_library", forbidden)

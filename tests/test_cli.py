@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import mujoco
+import pytest
 
 from exostab.cli.main import main
 
@@ -57,3 +58,33 @@ def test_experiment_hips_selection_is_checked_and_reaches_the_context(tmp_path, 
     assert ExperimentContext(description=None, out_dir=tmp_path, hips="off").compensated == "on"
     hips = ExperimentContext(description=None, out_dir=tmp_path, hips="hip_roll")
     assert hips.compensated == ("on", "hip_roll")
+
+
+def test_experiment_controller_file_reaches_the_context(tmp_path, monkeypatch):
+    import argparse
+
+    from exostab.cli import experiment
+    from exostab.experiments.catalog import ExperimentContext
+
+    path = tmp_path / "c.toml"
+    path.write_text('hips = "swing_reach"\nhip_roll_gain = 0.3\n')
+    monkeypatch.setattr(experiment, "model_description", lambda args: None)
+
+    def context(hips, controller=str(path)):
+        args = argparse.Namespace(seed=0, quick=True, workers=1, hips=hips, controller=controller)
+        return experiment._experiment_context(args, tmp_path)
+
+    loaded = context(None)
+    assert (loaded.hips, loaded.overrides) == ("swing_reach", (("hip_roll_gain", 0.3),))
+    assert loaded.compensated == ("on", "swing_reach")
+    assert context("off").compensated == ("on", "off")  # --hips wins; the gains still reach it
+    assert context(None, controller=None).compensated == "on"
+    assert ExperimentContext(
+        description=None, out_dir=tmp_path, overrides=(("kp_scale", 1.0),)
+    ).compensated == (
+        "on",
+        "off",
+    )
+    path.write_text('ankle = "off"\n')
+    with pytest.raises(Exception, match='ankle: expected "on"'):
+        context(None)

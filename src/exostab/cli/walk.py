@@ -188,6 +188,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         raise ConfigError(
             "--torso-family: expected --hips with standing_calibration (the hips variant walks it)"
         )
+    elif controller.overrides:
+        raise ConfigError("--controller: expected hips in the file or --hips (the hips variant walks it)")
     bar = progress_bar(len(variants) * args.seeds, "walk", f"compare ({gap.name}, {args.seeds} seeds)")
 
     def progress(done: int, _total: int) -> None:

@@ -41,11 +41,17 @@ class ExperimentContext:
     workers: int | None = None
     progress: Callable[[float], None] | None = None
     hips: str | None = None
+    controller: str | None = None
+    overrides: tuple[tuple[str, Any], ...] = ()
 
     @property
     def compensated(self) -> str | tuple[str, str]:
-        """The walking experiments' compensated variant: 'on', or ('on', hips)."""
-        return "on" if self.hips in (None, "off") else ("on", self.hips)
+        """The walking experiments' compensated variant: 'on', or ('on', hips) (also with hips
+        off when a controller file sets gains: :func:`~exostab.experiments.walking.compare_walks`
+        gives them to its variants with hips)."""
+        if self.hips in (None, "off") and not self.overrides:
+            return "on"
+        return ("on", self.hips or "off")
 
     def report(self, fraction: float) -> None:
         if self.progress is not None:
@@ -416,6 +422,7 @@ def _compare(context: ExperimentContext, profile: str, seeds: int, steps: int):
         context.workers,
         variants={"without compensation": "off", "with compensation": context.compensated},
         progress=lambda done, total: context.report(done / total),
+        overrides=dict(context.overrides),
     )
     figures = write_compare_figures(result, context.out_dir)
     return result, figures
@@ -432,7 +439,8 @@ def _walk_metrics(result) -> dict[str, Any]:
 
 
 def _hips_flag(context: ExperimentContext) -> str:
-    return "" if context.hips in (None, "off") else f" --hips {context.hips}"
+    flag = "" if context.hips in (None, "off") else f" --hips {context.hips}"
+    return flag + (f" --controller {context.controller}" if context.controller else "")
 
 
 WALKING_PROFILE = "terrain"
@@ -540,6 +548,7 @@ def _scenario_outcome(context: ExperimentContext, scenarios, seeds: int, steps: 
         context.workers,
         progress=lambda done, total: context.report(done / total),
         hips=context.hips or "off",
+        overrides=context.overrides,
     )
     figure = write_scenario_figure(results, steps, context.out_dir / f"{stem}.png", title)
     report = ScenarioReport(results, steps, seeds, [figure])
@@ -674,6 +683,7 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
         workers=context.workers,
         progress=lambda done, total: context.report(done / total),
         hips=hips,
+        overrides=context.overrides,
     )
     rows = summarize_trials(trials)
     figure = write_push_figure(trials, context.out_dir / "push_survival.png")

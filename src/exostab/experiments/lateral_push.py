@@ -17,6 +17,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -99,8 +100,11 @@ def push_trial(
 
 
 def _trial(arguments: tuple) -> PushTrial:
-    direction, variant, push, profile, seed, steps, hips = arguments
-    config = ControllerConfig.from_components("on", hips=hips if variant == VARIANTS[1] else "off")
+    direction, variant, push, profile, seed, steps, hips, gains = arguments
+    if variant == VARIANTS[1]:
+        config = ControllerConfig.from_components("on", hips=hips, **dict(gains))
+    else:
+        config = ControllerConfig.from_components("on")
     return push_trial(direction, variant, config, push, profile, seed, steps)
 
 
@@ -128,11 +132,13 @@ def run_push_trials(
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     hips: str = ALL_HIPS,
+    overrides: Sequence[tuple[str, Any]] = (),
 ) -> list[PushTrial]:
-    """Every planned push of every direction, walked by both variants (``hips``: the hip
+    """Every planned push of every direction, walked by both variants (``overrides``: the hip
+    variant's gains of :class:`ControllerConfig` as (field, value) pairs; ``hips``: the hip
     components of the second)."""
     jobs = [
-        (direction, variant, push, profile, seed, steps, hips)
+        (direction, variant, push, profile, seed, steps, hips, overrides)
         for direction in directions
         for push in plan_pushes(direction, pushes_per_direction, max_peak, seed)
         for variant in VARIANTS

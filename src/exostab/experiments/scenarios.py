@@ -30,6 +30,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -227,9 +228,9 @@ def _load(scenario: Scenario):
 def _walk(arguments: tuple[Scenario, str, int, int, str]) -> tuple[int, bool, str, float, float]:
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    scenario, components, seed, steps, hips = arguments
+    scenario, components, seed, steps, hips, gains = arguments
     description, plant, gait, gap = _load(scenario)
-    overrides = {"impact": TIME_BASED_SWITCHING} if scenario.time_switching else {}
+    overrides = dict(gains) | ({"impact": TIME_BASED_SWITCHING} if scenario.time_switching else {})
     config = ControllerConfig.from_components(components, hips=hips, **overrides)
     result = simulate_walk(
         description, gait, config, sample_gap(gap, seed), WalkSettings(steps=steps), plant=plant
@@ -254,9 +255,11 @@ def run_scenarios(
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     hips: str = "off",
+    overrides: Sequence[tuple[str, Any]] = (),
 ) -> list[ScenarioResult]:
     """Walk every scenario off and on, seeds 0 … seeds−1, up to ``steps`` steps each; ``hips``:
-    the hip components the compensated (``on``) controller also runs."""
+    the hip components the compensated (``on``) controller also runs, ``overrides``: its gains
+    of :class:`ControllerConfig` as (field, value) pairs (a controller file's)."""
     usable, results = [], {}
     for scenario in scenarios:
         try:
@@ -265,7 +268,7 @@ def run_scenarios(
         except (ConfigError, OSError) as error:
             results[scenario.name] = ScenarioResult(scenario, tuple(range(seeds)), error=str(error))
     jobs = [
-        (s, components, seed, steps, hips if components == "on" else "off")
+        (s, components, seed, steps, *((hips, overrides) if components == "on" else ("off", ())))
         for s in usable
         for components in ("off", "on")
         for seed in range(seeds)

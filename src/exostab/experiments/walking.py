@@ -108,15 +108,16 @@ def compare_walks(
     keeps its per-tick log (for the figures). ``workers`` processes (default: CPU count).
     ``torso_family``: the variants with hips walk its member for the torso the standing
     calibration measures (:class:`~exostab.sim.walker.WalkSettings`); the others walk ``gait``.
-    ``overrides``: gains of :class:`ControllerConfig` for every variant (a gain of a component a
-    variant does not use changes nothing there)."""
+    ``overrides``: gains of :class:`ControllerConfig` for the variants with hips (a controller
+    file's, ``--controller``), as the family; the others stay the paper's controllers."""
     variants = variants or VARIANTS
     jobs = []
     for name, components in variants.items():
         family = torso_family if isinstance(components, tuple) else None
+        gains = overrides if isinstance(components, tuple) else None
         for seed in range(seeds):
             settings = WalkSettings(steps=steps, log=seed == 0, torso_family=family)
-            jobs.append((name, (description, gait, components, gap, seed, settings, overrides)))
+            jobs.append((name, (description, gait, components, gap, seed, settings, gains)))
     walks: dict[str, list[WalkResult]] = {name: [None] * seeds for name in variants}
     workers = workers or os.cpu_count() or 1
     done = 0
