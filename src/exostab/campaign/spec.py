@@ -336,8 +336,9 @@ def _variants(value: Any, base_dir: Path = Path(".")) -> tuple[Variant, ...]:
         )
         # The variant's own components and hips win over the controller file's, as the
         # command line's do.
-        components = table.get("components", loaded.ankle if loaded is not None else None) or "on"
-        hips = table.get("hips", loaded.hips if loaded is not None else None) or "off"
+        file_ankle, file_hips = (loaded.ankle, loaded.hips) if loaded is not None else (None, None)
+        components = table.get("components", file_ankle or "on")
+        hips = table.get("hips", file_hips or "off")
         variant = Variant(
             name=name,
             components=parse_components(components, f"{where}.components"),
