@@ -158,6 +158,20 @@ def test_deadband_ignores_errors_within_it_and_acts_on_the_excess(description, g
         HlipPlacement(trajectory, description, deadband=-0.01)
 
 
+def test_the_inward_clip_bounds_only_a_step_towards_the_stance_foot(description, gait):
+    trajectory = GaitTrajectory(gait, description)
+    placement = HlipPlacement(trajectory, description, gain=1.0, max_offset=(0.08, 0.05), max_inward=0.01)
+    for stance, inward in (("left", 1.0), ("right", -1.0)):  # a left stance's swing foot is on the right
+        position, velocity = placement.reference.at(stance, 0.5)
+        towards = placement.offset(stance, 0.5, position + [0.0, inward, 0.0], velocity)
+        away = placement.offset(stance, 0.5, position - [0.0, inward, 0.0], velocity)
+        assert towards[1] == pytest.approx(0.01 * inward) and away[1] == pytest.approx(-0.05 * inward)
+    # None: the same clip both ways (the default); a negative one is refused.
+    assert HlipPlacement(trajectory, description, max_offset=(0.08, 0.05)).max_inward == 0.05
+    with pytest.raises(ConfigError, match="placement_max_inward"):
+        HlipPlacement(trajectory, description, max_inward=-0.01)
+
+
 def test_toe_out_walking_axes_make_both_stances_mirror_images(description, gait):
     placement = HlipPlacement(GaitTrajectory(gait, description), description)
     toe_out = placement.reference.toe_out

@@ -203,6 +203,7 @@ class CompiledController:
                 (kernel.P_PLACE_GAIN, placement.gain),
                 (kernel.P_PLACE_MAX_ALONG, placement.max_offset[0]),
                 (kernel.P_PLACE_MAX_ACROSS, placement.max_offset[1]),
+                (kernel.P_PLACE_MAX_INWARD, placement.max_inward),
                 (kernel.P_PLACE_RAMP, placement.ramp),
                 (kernel.P_PLACE_DEADBAND, placement.deadband),
                 (kernel.P_PLACE_VELOCITY_GAIN, placement.gains.velocity_gain),

@@ -92,7 +92,8 @@ class ControllerConfig:
     transient), not tuned. start_stance: stance leg of the first step. hip_roll, hip_pitch,
     hip_roll_gain, hip_pitch_gain: the hip regulator on the pelvis orientation
     (:mod:`exostab.control.hip_regulator`, off by default so the paper's controller is unchanged).
-    foot_placement, placement_gain, placement_max_offset, placement_ramp, placement_deadband [m]:
+    foot_placement, placement_gain, placement_max_offset, placement_ramp, placement_deadband [m],
+    placement_max_inward [m] (the across clip towards the stance foot; None: as outward):
     the H-LIP foot placement (:mod:`exostab.control.foot_placement`, off by default; deadband 0).
     placement_gain: fraction of the deadbeat gain, 0.25, tuned (the only tuned value here) on
     the ``ideal`` profile seed 0 and the ``hardware`` profile seeds 0–7 (20 steps) among
@@ -162,6 +163,7 @@ class ControllerConfig:
     foot_placement: bool = False
     placement_gain: float = 0.25
     placement_max_offset: tuple[float, float] = (0.08, 0.05)
+    placement_max_inward: float | None = None
     placement_ramp: float = 0.5
     placement_deadband: float = 0.0
     phase_lock: bool = False
@@ -352,6 +354,7 @@ class AnkleCompensationController:
                 self.config.placement_ramp,
                 self.config.placement_deadband,
                 reference=com_reference(gait, description),
+                max_inward=self.config.placement_max_inward,
             )
             self.com_estimator = ComEstimator(
                 description,

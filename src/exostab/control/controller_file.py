@@ -44,7 +44,7 @@ def _gain_kinds() -> dict[str, str]:
         default = f.default
         if isinstance(default, bool):
             continue  # a switch that is not a listed component (none today)
-        if f.name == "cop_alpha" or isinstance(default, float):
+        if f.name in ("cop_alpha", "placement_max_inward") or isinstance(default, float):
             kinds[f.name] = "number"
         elif isinstance(default, int):
             kinds[f.name] = "integer"

@@ -153,7 +153,8 @@ class HlipPlacement:
     """The landing-target offset Δu [m] (stance sole heading axes) at each tick (module doc).
 
     gain: fraction of the deadbeat gain (1 = H-LIP's deadbeat); max_offset [m]: (along, across)
-    clip; ramp: τ over which the offset is blended into the swing leg (and out of the stance
+    clip; max_inward [m]: the across clip towards the stance foot (a narrower step), None: the
+    same as outward; ramp: τ over which the offset is blended into the swing leg (and out of the stance
     leg after the impact); deadband [m]: per axis, the part of the law's error
     ``(x − x*) + K_v (v − v*)`` within ±deadband is ignored and only the excess is acted on
     (0: the law as published). A deadband leaves the walk alone where the error is the
@@ -170,6 +171,7 @@ class HlipPlacement:
         ramp: float = 0.5,
         deadband: float = 0.0,
         reference: ComReference | None = None,
+        max_inward: float | None = None,
     ) -> None:
         if gain < 0:
             raise ConfigError(f"placement_gain: expected >= 0, got {gain}")
@@ -179,6 +181,8 @@ class HlipPlacement:
             raise ConfigError(f"placement_max_offset: expected non-negative values, got {max_offset}")
         if not deadband >= 0:
             raise ConfigError(f"placement_deadband: expected >= 0 [m], got {deadband}")
+        if max_inward is not None and not max_inward >= 0:
+            raise ConfigError(f"placement_max_inward: expected >= 0 [m] or None, got {max_inward}")
         # ``reference``: the trajectory's own (com_reference), or None to build it here.
         self.reference = reference if reference is not None else ComReference(trajectory, description)
         z0 = float(np.mean([position[:, 2].mean() for position in self.reference.position.values()]))
@@ -186,6 +190,15 @@ class HlipPlacement:
         self.gains = hlip_gains(z0, duration, description.gravity)
         self.gain = gain
         self.max_offset = np.asarray(max_offset, dtype=float)
+        inward = float(self.max_offset[1] if max_inward is None else max_inward)
+        self.max_inward = inward
+        # Walking axes, y to the left: the swing foot of a left stance is on the right, so its
+        # inward offset is +y; a right stance's is −y.
+        along, across = self.max_offset
+        self._clip = {
+            "left": (np.array([-along, -across]), np.array([along, inward])),
+            "right": (np.array([-along, -inward]), np.array([along, across])),
+        }
         self.ramp = ramp
         self.deadband = float(deadband)
         self._durations = dict(trajectory.step_duration)
@@ -222,7 +235,8 @@ class HlipPlacement:
         )
         if self.deadband > 0.0:
             error = np.sign(error) * np.maximum(np.abs(error) - self.deadband, 0.0)
-        return np.clip(self.gain * error, -self.max_offset, self.max_offset)
+        low, high = self._clip[stance]
+        return np.clip(self.gain * error, low, high)
 
     def swing_weight(self, tau: float) -> float:
         """Weight of the offset on the swing leg at τ."""

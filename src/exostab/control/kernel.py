@@ -226,7 +226,9 @@ P_SWING_FLAT, P_FLAT_START, P_FLAT_END = range(67, 70)
 # The foot placement's COM velocity: 1.0 for ComEstimator's "kinematic" (from the encoder
 # velocities and the pelvis gyro), 0.0 for its "difference".
 P_COM_KINEMATIC = 70
-N_PARAMS = 71
+# The foot placement's across clip towards the stance foot [m] (HlipPlacement.max_inward).
+P_PLACE_MAX_INWARD = 71
+N_PARAMS = 72
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -1036,8 +1038,15 @@ def _foot_placement(
         if deadband > 0.0:
             sign = 1.0 if error > 0.0 else (-1.0 if error < 0.0 else error)
             error = sign * max(abs(error) - deadband, 0.0)
-        limit = params[P_PLACE_MAX_ALONG + axis]
-        state[S_PLACE_OFFSET + axis] = _clip(gain * error, -limit, limit)
+        # HlipPlacement's clip: the across one towards the stance foot (+y for a left stance,
+        # whose swing foot is on the right) is its own.
+        low = high = params[P_PLACE_MAX_ALONG + axis]
+        if axis == 1:
+            if stance == 0:
+                high = params[P_PLACE_MAX_INWARD]
+            else:
+                low = params[P_PLACE_MAX_INWARD]
+        state[S_PLACE_OFFSET + axis] = _clip(gain * error, -low, high)
     # _place_swing_foot: the poses at the gait's posture, before the targets move.
     swing_weight = _smoothstep(phase / ramp)
     converged = True
