@@ -43,7 +43,7 @@ def _gain_kinds() -> dict[str, str]:
             continue
         default = f.default
         if isinstance(default, bool):
-            continue  # a switch that is not a listed component (none today)
+            continue  # a switch outside the component lists (calibration_lean): not settable
         if f.name in ("cop_alpha", "placement_max_inward") or isinstance(default, float):
             kinds[f.name] = "number"
         elif isinstance(default, int):

@@ -638,26 +638,35 @@ def _com_in_pelvis(floats, ints, params, rotations, positions, coms, com):
 
 
 @njit
+def _stance_offset_in_pelvis(floats, ints, params, stance, joints, body, out):
+    """ComEstimator._offset_in_pelvis at ``joints``: the COM − ``stance`` sole [m] in the pelvis
+    frame, into ``out`` (``body``: :func:`_body_views`; its poses are overwritten)."""
+    rotations, positions, positions_com, _, mats, vectors = body
+    v_tmp, com = vectors[0], vectors[1]
+    _body_poses(joints, floats, ints, rotations, positions, mats[0], mats[1], v_tmp)
+    _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
+    foot = ints[I_FOOT_BODY + stance]
+    apply3_into(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
+    for i in range(3):
+        out[i] = com[i] - (positions[foot, i] + v_tmp[i])
+
+
+@njit
 def _com_over_stance(buffer, offsets, floats, ints, params, stance, q, qd, body):
     """ComEstimator._position_and_heading (axes "stance_heading") on the measured joints with
     the swing leg's at the gait's posture ``qd`` (it does not chase its own leg): writes the COM
     − stance sole offset in world axes into ``body``'s offset vector and returns the stance
     sole's yaw less its toe-out [rad]. ``body``: the views of :func:`_body_views`."""
     n = q.size
-    rotations, positions, positions_com, joints, mats, vectors = body
+    rotations, _, _, joints, mats, vectors = body
     swing = 1 - stance
-    m_parent, m_axis, m_imu, m_pelvis, m_sole = mats[0], mats[1], mats[2], mats[3], mats[4]
-    v_tmp, com, offset_in_pelvis, offset = vectors[0], vectors[1], vectors[2], vectors[3]
+    m_imu, m_pelvis, m_sole = mats[2], mats[3], mats[4]
+    offset_in_pelvis, offset = vectors[2], vectors[3]
     leg_mask = table_view(floats, ints, T_LEG_MASK)[0, swing]
     for k in range(n):
         joints[k] = qd[k] if leg_mask[k] > 0.0 else q[k]
-    _body_poses(joints, floats, ints, rotations, positions, m_parent, m_axis, v_tmp)
-    # BodyKinematics.com_in_pelvis, minus the stance sole (ComEstimator._offset_in_pelvis).
-    _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
+    _stance_offset_in_pelvis(floats, ints, params, stance, joints, body, offset_in_pelvis)
     foot = ints[I_FOOT_BODY + stance]
-    apply3_into(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
-    for i in range(3):
-        offset_in_pelvis[i] = com[i] - (positions[foot, i] + v_tmp[i])
     _quat_to_matrix(buffer, offsets[OFF_PELVIS], m_imu)
     times3_into(m_imu, table_view(floats, ints, T_LOCK_IMU)[0].T, m_pelvis)
     apply3_into(m_pelvis, offset_in_pelvis, offset)
@@ -680,20 +689,6 @@ def _body_views(lock_work, nb, n):
         c_view(rest, 0, (5, 3, 3)),
         c_view(rest, 45, (7, 3)),
     )
-
-
-@njit
-def _stance_offset_in_pelvis(floats, ints, params, stance, joints, body, out):
-    """ComEstimator._offset_in_pelvis at ``joints``: the COM − ``stance`` sole [m] in the pelvis
-    frame, into ``out`` (``body``: :func:`_body_views`; its poses are overwritten)."""
-    rotations, positions, positions_com, _, mats, vectors = body
-    v_tmp, com = vectors[0], vectors[1]
-    _body_poses(joints, floats, ints, rotations, positions, mats[0], mats[1], v_tmp)
-    _com_in_pelvis(floats, ints, params, rotations, positions, positions_com, com)
-    foot = ints[I_FOOT_BODY + stance]
-    apply3_into(rotations[foot], table_view(floats, ints, T_SOLE)[0, stance], v_tmp)
-    for i in range(3):
-        out[i] = com[i] - (positions[foot, i] + v_tmp[i])
 
 
 @njit
