@@ -51,6 +51,9 @@ from exostab.model.description import load_description
 from exostab.sim.reality_gap import load_reality_gap, sample_gap
 from exostab.sim.walker import WalkSettings, first_landing_off_terrain, simulate_walk
 
+_controller_file = functools.cache(load_controller_file)
+"""A variant's controller file, read once per process (every walk job parses its variant; the
+overrides are copied out, never changed in place)."""
 _torso_family = functools.cache(load_torso_family)
 """A walk job's torso family, read once per worker process (its member files are still checked
 against the index at every walk)."""
@@ -82,7 +85,7 @@ def parse_variant(text: str) -> tuple[str, str, str, dict[str, float]]:
         path, cut, extra = rest[1:].partition(".toml/")
         path += ".toml" if cut else ""
         try:
-            loaded = load_controller_file(path)
+            loaded = _controller_file(path)
         except ConfigError as error:
             raise SystemExit(f"--variant {text!r}: {error}") from None
         parts = [loaded.ankle or "on", loaded.hips or "off", extra]
