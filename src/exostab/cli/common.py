@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from exostab.control.controller_file import ControllerFile
     from exostab.gait.gait_file import Gait
     from exostab.model.description import ExoDescription
 
@@ -90,6 +91,25 @@ def progress_bar(total: float, unit: str, description: str, initial: float = 0):
         dynamic_ncols=True,
         disable=None,
     )
+
+
+def add_controller_argument(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--controller FILE``: a controller TOML (:mod:`exostab.control.controller_file`)."""
+    parser.add_argument("--controller", help=help)
+
+
+def load_controller_argument(args: argparse.Namespace) -> ControllerFile:
+    """The ``--controller`` file (an empty one without it); ``args.hips``, and ``args.ankle`` if
+    the command has one, take the file's where the command line gave none (they stay None when
+    neither did)."""
+    from exostab.control.controller_file import ControllerFile, load_controller_file
+
+    loaded = load_controller_file(args.controller) if args.controller else ControllerFile(None, None, {})
+    if getattr(args, "ankle", "") is None:
+        args.ankle = loaded.ankle
+    if args.hips is None:
+        args.hips = loaded.hips
+    return loaded
 
 
 def add_model_arguments(parser: argparse.ArgumentParser) -> None:

@@ -15,10 +15,12 @@ from exostab.cli.common import (
     HIP_CHOICES,
     MAX_SEED,
     MAX_WORKERS,
+    add_controller_argument,
     add_json,
     add_model_arguments,
     bounded_int,
     emit_json,
+    load_controller_argument,
     model_description,
     progress_bar,
 )
@@ -47,31 +49,24 @@ def _add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
         f"comma list of {HIP_CHOICES}; default off; lateral-push: its hip variant, default "
         "hip_roll,hip_pitch,foot_placement). The pose experiments ignore it",
     )
-    parser.add_argument(
-        "--controller",
-        help="walking experiments: a controller TOML (exostab walk --controller) for the compensated "
+    add_controller_argument(
+        parser,
+        "walking experiments: a controller TOML (exostab walk --controller) for the compensated "
         "controller: its hips (unless --hips is given) and gains",
     )
 
 
 def _experiment_context(args: argparse.Namespace, out_dir: Path, progress=None):
-    from exostab.control.controller_file import load_controller_file
     from exostab.control.hip_regulator import canonical_hips
     from exostab.errors import ConfigError
     from exostab.experiments.catalog import ExperimentContext
 
-    controller = getattr(args, "controller", None)
-    overrides: tuple = ()
-    if controller:
-        loaded = load_controller_file(controller)
-        if loaded.ankle not in (None, "on"):
-            raise ConfigError(
-                f'--controller {controller}: ankle: expected "on" (the experiments\' compensated '
-                f"controller runs every ankle component), got {loaded.ankle!r}"
-            )
-        if args.hips is None and loaded.hips not in (None, "off"):
-            args.hips = loaded.hips
-        overrides = tuple(loaded.overrides.items())
+    loaded = load_controller_argument(args)
+    if loaded.ankle not in (None, "on"):
+        raise ConfigError(
+            f'--controller {args.controller}: ankle: expected "on" (the experiments\' compensated '
+            f"controller runs every ankle component), got {loaded.ankle!r}"
+        )
     return ExperimentContext(
         description=model_description(args),
         out_dir=out_dir,
@@ -80,8 +75,8 @@ def _experiment_context(args: argparse.Namespace, out_dir: Path, progress=None):
         workers=args.workers,
         progress=progress,
         hips=None if args.hips is None else canonical_hips(args.hips),
-        controller=controller,
-        overrides=overrides,
+        controller=args.controller,
+        overrides=tuple(loaded.overrides.items()),
     )
 
 

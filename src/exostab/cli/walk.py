@@ -16,11 +16,13 @@ from exostab.cli.common import (
     MAX_SEED,
     MAX_STEPS,
     MAX_WORKERS,
+    add_controller_argument,
     add_json,
     add_model_arguments,
     bounded_int,
     emit_json,
     gait_path,
+    load_controller_argument,
     load_gait_argument,
     model_description,
     progress_bar,
@@ -55,25 +57,21 @@ def _gait_and_family(
     return load_gait_argument(args.gait, description), family
 
 
-def _controller_file(args: argparse.Namespace, ankle_flag: bool) -> ControllerFile:
-    """The ``--controller`` file (empty without one), and ``args.ankle`` / ``args.hips`` set to
-    what walks: the command line's when given, else the file's, else on / off."""
-    from exostab.control.controller_file import ControllerFile, load_controller_file
-
-    loaded = load_controller_file(args.controller) if args.controller else ControllerFile(None, None, {})
-    if ankle_flag and args.ankle is None:
-        args.ankle = loaded.ankle or "on"
-    if args.hips is None:
-        args.hips = loaded.hips or "off"
+def _controller_file(args: argparse.Namespace) -> ControllerFile:
+    """The ``--controller`` file (:func:`~exostab.cli.common.load_controller_argument`), and
+    ``args.ankle`` / ``args.hips`` set to what walks: the command line's when given, else the
+    file's, else on / off."""
+    loaded = load_controller_argument(args)
+    if hasattr(args, "ankle"):
+        args.ankle = args.ankle or "on"
+    args.hips = args.hips or "off"
     return loaded
 
 
-def _add_controller_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--controller",
-        help="controller TOML: components (ankle, hips) and gains, e.g. configs/controllers/"
-        "hardware_lateral_step.toml; --ankle / --hips given on the command line replace the file's",
-    )
+CONTROLLER_HELP = (
+    "controller TOML: components (ankle, hips) and gains, e.g. configs/controllers/"
+    "hardware_lateral_step.toml; --ankle / --hips given on the command line replace the file's"
+)
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:
@@ -87,7 +85,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     for path, flag in ((args.video, "--video"), (args.log, "--log")):
         if path:
             check_output_file(path, flag)
-    controller = _controller_file(args, ankle_flag=True)
+    controller = _controller_file(args)
     description = model_description(args)
     gait, family = _gait_and_family(args, description)
     config = controller.config(args.ankle, args.hips)
@@ -176,7 +174,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from exostab.experiments.walking import VARIANTS, compare_walks, format_table, write_compare_figures
     from exostab.sim.reality_gap import load_reality_gap
 
-    controller = _controller_file(args, ankle_flag=False)
+    controller = _controller_file(args)
     out_dir = check_output_dir(args.out)
     description = model_description(args)
     gait, family = _gait_and_family(args, description)
@@ -257,7 +255,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="stabilization beyond the ankles: off (default: the paper's controller), on (the hip "
         f"regulator on the pelvis orientation: hip_roll,hip_pitch), or a comma list of {HIP_CHOICES}",
     )
-    _add_controller_argument(walk)
+    add_controller_argument(walk, CONTROLLER_HELP)
     walk.add_argument(
         "--steps", type=bounded_int(1, MAX_STEPS), default=20, help="stop after this many steps"
     )
@@ -291,7 +289,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="also walk the ankle controller with stabilization beyond the ankles (on, or a comma list of "
         f"{HIP_CHOICES}) as a third variant",
     )
-    _add_controller_argument(compare)
+    add_controller_argument(compare, CONTROLLER_HELP)
     compare.add_argument(
         "--torso-family",
         help="folder of `exostab gait torso-family`: the hips variant walks its gait re-solved for the "
