@@ -1,0 +1,242 @@
+"""When in the step a push comes, and what that does to the half-fall impulse (issue 11).
+
+    python benchmarks/push_timing.py [--pushes 48] [--push-seed 7] [--max-peak 400]
+        [--directions left,right] [--profile ideal] [--steps 10]
+        [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--from-json RUN] [--json]
+
+Why: a step can only catch a push once it lands. For a linear inverted pendulum (λ = √(g/z0))
+whose ankle holds the capture point within a COP margin m, a velocity step Δv is survived
+without a step when Δv ≤ λ m; a landing that can move by up to c, t_r after the push, adds
+c·e^(−λ t_r): Δv ≤ λ (m + c e^(−λ t_r)). With the gait's 1 s steps the push comes 0.5 s before
+the landing on average, where e^(−λ t_r) ≈ 0.18: a placement's gain should sit in the pushes
+that come late in the step, and fall off as e^(−λ t_r) for earlier ones. This measures it.
+
+How: the pushes of ``benchmarks/push_variants.py`` (the same plan and walks; or its saved
+``--json`` run with ``--from-json``, the variants named as in that run). Each variant walks once
+unpushed on the profile to give its nominal impact times and stances; every push is then placed
+by its midpoint: t_r [s] to the next nominal impact, and whether it pushes towards the swing
+foot's side (the side the next landing is on) or the stance foot's side (lateral directions
+only). Per group, the logistic 50 % point of the falls on the impulse
+(:func:`exostab.experiments.lateral_push.half_fall_logistic`) and its ratio to the first
+variant's; beside it the pendulum's ratio 1 + (c/m) e^(−λ t_r) at the group's median t_r, with m
+from the first variant's overall 50 % point (m = Δv / λ, Δv = impulse / the model's mass) and c
+the variant's across (lateral) or along clip. The last line is one JSON object (``--json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import math
+import os
+import sys
+
+import numpy as np
+from hip_stabilization import check_variant, parse_variant
+from push_variants import _walk, load_run
+
+from exostab.experiments.lateral_push import DIRECTIONS, PushTrial, half_fall_logistic, plan_pushes
+
+TIME_BINS = ((0.0, 1.0 / 3.0), (1.0 / 3.0, 2.0 / 3.0), (2.0 / 3.0, 10.0))
+"""t_r bins [s] (the last one open: a push that ends after a late landing waits a whole step)."""
+
+
+def nominal_schedule(arguments: tuple) -> dict:
+    """One unpushed walk of a variant → its impact times [s] and the stance after each."""
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    variant, profile, steps = arguments
+    name, ankle, hips, overrides = parse_variant(variant)
+    from exostab.control.foot_placement import HlipPlacement
+    from exostab.control.trajectory import GaitTrajectory
+
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    lam = HlipPlacement(GaitTrajectory(gait, description), description).gains.lam
+    result = simulate_walk(
+        description,
+        gait,
+        config,
+        sample_gap(load_reality_gap(profile), 0),
+        WalkSettings(steps=steps, log=True),
+    )
+    log = result.log
+    impacts = np.flatnonzero(log["impact"])
+    return {
+        "variant": name,
+        "impact_times": log["time"][impacts].tolist(),
+        "stance": [("right", "left")[int(s)] for s in log["stance"]],
+        "time": log["time"].tolist(),
+        "mass": float(description.total_mass),
+        "lambda": lam,
+        "clip": list(config.placement_max_offset) if config.foot_placement else [0.0, 0.0],
+        "steps_walked": result.steps_walked,
+    }
+
+
+def place(trial: PushTrial, schedule: dict, duration: float) -> tuple[float, str]:
+    """(t_r [s] from the push's midpoint to the next nominal impact, 'swing' / 'stance' / '':
+    the side the push goes towards, lateral pushes only)."""
+    middle = trial.start + 0.5 * duration
+    later = [t for t in schedule["impact_times"] if t > middle]
+    t_r = later[0] - middle if later else math.nan
+    side = ""
+    if trial.direction in ("left", "right"):
+        index = min(int(np.searchsorted(schedule["time"], middle)), len(schedule["stance"]) - 1)
+        side = "stance" if schedule["stance"][index] == trial.direction else "swing"
+    return t_r, side
+
+
+def _logistic(trials: list[PushTrial]) -> float:
+    if len(trials) < 4 or all(t.fell for t in trials) or not any(t.fell for t in trials):
+        return math.nan
+    return half_fall_logistic(sorted(trials, key=lambda t: t.impulse))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--pushes", type=int, default=48, help="pushes per direction")
+    parser.add_argument("--push-seed", type=int, default=7)
+    parser.add_argument("--max-peak", type=float, default=400.0, help="largest peak force [N]")
+    parser.add_argument("--directions", default="left,right")
+    parser.add_argument("--profile", default="ideal")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--from-json", help="the JSON line of a push_variants.py --json run")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    if not args.variant:
+        parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...]")
+    if not args.max_peak > 0 or args.pushes < 1:
+        parser.error("--max-peak: expected a positive force [N]; --pushes: at least 1")
+    directions = args.directions.split(",")
+    if any(direction not in DIRECTIONS for direction in directions):
+        parser.error(f"--directions: expected names among {', '.join(DIRECTIONS)}, got {args.directions!r}")
+    names = [check_variant(variant) for variant in args.variant]
+    from exostab.experiments.lateral_push import PUSH_DURATION
+
+    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
+        schedules = dict(
+            zip(
+                names,
+                pool.map(nominal_schedule, [(v, args.profile, args.steps) for v in args.variant]),
+                strict=True,
+            )
+        )
+        if args.from_json:
+            header, directions, run_names, trials = load_run(args.from_json, parser)
+            missing = [name for name in run_names if name not in names]
+            if missing:
+                parser.error(f"--variant: the run's variants {missing} need their definitions")
+            names = [name for name in names if name in run_names]
+        else:
+            jobs = [
+                (direction, push, variant, args.profile, args.steps)
+                for direction in directions
+                for push in plan_pushes(direction, args.pushes, args.max_peak, args.push_seed)
+                for variant in args.variant
+            ]
+            trials = []
+            for trial in pool.map(_walk, jobs):
+                trials.append(trial)
+                print(f"\r{len(trials)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
+            print(file=sys.stderr)
+    for name, schedule in schedules.items():
+        if schedule["steps_walked"] < args.steps:
+            raise SystemExit(f"--variant {name}: its unpushed walk fell at step {schedule['steps_walked']}")
+
+    base = names[0]
+    lam = schedules[base]["lambda"]
+    mass = schedules[base]["mass"]
+    lateral = all(direction in ("left", "right") for direction in directions)
+    overall = _logistic([t for t in trials if t.variant == base])
+    margin = overall / mass / lam  # [m] the first variant's margin, as a pendulum's
+    placed = {
+        name: [(t, *place(t, schedules[name], PUSH_DURATION)) for t in trials if t.variant == name]
+        for name in names
+    }
+    groups = [("all", lambda t_r, side: True)]
+    groups += [
+        (f"t_r {lo:.2f}–{min(hi, 1.0):.2f} s", lambda t_r, side, lo=lo, hi=hi: lo <= t_r < hi)
+        for lo, hi in TIME_BINS
+    ]
+    if lateral:
+        groups += [(f"towards the {s} foot", lambda t_r, side, s=s: side == s) for s in ("swing", "stance")]
+        groups += [
+            (
+                f"towards the swing foot, t_r {lo:.2f}–{min(hi, 1.0):.2f} s",
+                lambda t_r, side, lo=lo, hi=hi: side == "swing" and lo <= t_r < hi,
+            )
+            for lo, hi in TIME_BINS
+        ]
+    print(
+        f"profile {args.profile}, directions {','.join(directions)}, "
+        f"{len(trials) // len(names)} pushes per variant; "
+        f"pendulum: λ = {lam:.3f} /s, mass {mass:.1f} kg, {base}'s margin m = {margin * 1000:.0f} mm"
+    )
+    print("| group | pushes | " + " | ".join(f"{name} 50 % [N·s] (×, pendulum ×)" for name in names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    rows = []
+    for label, keep in groups:
+        cells, row = [], {"group": label}
+        chosen = {name: [t for t, t_r, side in placed[name] if keep(t_r, side)] for name in names}
+        median_t_r = float(
+            np.nanmedian([t_r for t, t_r, side in placed[base] if keep(t_r, side)] or [math.nan])
+        )
+        reference = _logistic(chosen[base])
+        for name in names:
+            half = _logistic(chosen[name])
+            clip = schedules[name]["clip"][1 if lateral else 0]
+            pendulum = 1.0 + clip / margin * math.exp(-lam * median_t_r)
+            cells.append(f"{half:.1f} (×{half / reference:.2f}, ×{pendulum:.2f})")
+            row[name] = {
+                "half_fall": _finite(half),
+                "ratio": _finite(half / reference),
+                "pendulum_ratio": _finite(pendulum),
+            }
+        row |= {"pushes": len(chosen[base]), "median_t_r": _finite(median_t_r)}
+        rows.append(row)
+        print(f"| {label} | {len(chosen[base])} | " + " | ".join(cells) + " |")
+    if args.json:
+        out = [
+            {
+                "direction": t.direction,
+                "variant": t.variant,
+                "impulse": t.impulse,
+                "start": t.start,
+                "fell": t.fell,
+                "t_r": _finite(t_r),
+                "towards": side,
+            }
+            for name in names
+            for t, t_r, side in placed[name]
+        ]
+        print(
+            json.dumps(
+                {
+                    "profile": args.profile,
+                    "directions": directions,
+                    "margin": margin,
+                    "lambda": lam,
+                    "rows": rows,
+                    "trials": out,
+                }
+            )
+        )
+    return 0
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+if __name__ == "__main__":
+    sys.exit(main())
