@@ -2,7 +2,7 @@
 
     python benchmarks/push_timing.py [--pushes 48] [--push-seed 7] [--max-peak 400]
         [--directions left,right] [--profile ideal] [--steps 10]
-        [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--from-json RUN] [--json]
+        [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--from-json RUN]... [--json]
 
 Why: a step can only catch a push once it lands. For a linear inverted pendulum (λ = √(g/z0))
 whose ankle holds the capture point within a COP margin m, a velocity step Δv is survived
@@ -16,7 +16,8 @@ How: the pushes of ``benchmarks/push_variants.py`` (the same plan and walks; or 
 unpushed on the profile to give its nominal impact times and stances; every push is then placed
 by its midpoint: t_r [s] to the next nominal impact, and whether it pushes towards the swing
 foot's side (the side the next landing is on) or the stance foot's side (lateral directions
-only). Per group, the logistic 50 % point of the falls on the impulse
+only: left and right are pooled, a sagittal direction is given alone). Per group, the logistic
+50 % point of the falls on the impulse
 (:func:`exostab.experiments.lateral_push.half_fall_logistic`) and its ratio to the first
 variant's; beside it the pendulum's ratio 1 + (c/m) e^(−λ t_r) at the group's median t_r, with m
 from the first variant's overall 50 % point (m = Δv / λ, Δv = impulse / the model's mass) and c
@@ -34,7 +35,7 @@ import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import _walk, load_run
+from push_variants import _walk, load_runs
 
 from exostab.experiments.lateral_push import DIRECTIONS, PushTrial, half_fall_logistic, plan_pushes
 
@@ -110,7 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--from-json", help="the JSON line of a push_variants.py --json run")
+    parser.add_argument(
+        "--from-json", action="append", help="the JSON line of a push_variants.py --json run (repeatable)"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     if not args.variant:
@@ -123,6 +126,13 @@ def main(argv: list[str] | None = None) -> int:
     names = [check_variant(variant) for variant in args.variant]
     from exostab.experiments.lateral_push import PUSH_DURATION
 
+    def check_directions(directions: list[str]) -> None:
+        # Left and right pool (the groups say towards which foot); a sagittal one stands alone.
+        if not set(directions) <= {"left", "right"} and len(directions) > 1:
+            parser.error(f"--directions: expected left and/or right, or one sagittal one, got {directions}")
+
+    check_directions(directions)
+
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
         schedules = dict(
             zip(
@@ -132,7 +142,13 @@ def main(argv: list[str] | None = None) -> int:
             )
         )
         if args.from_json:
-            header, directions, run_names, trials = load_run(args.from_json, parser)
+            header, directions, run_names, trials = load_runs(args.from_json, parser)
+            if (header["profile"], header["steps"]) != (args.profile, args.steps):
+                parser.error(
+                    f"--profile/--steps: the run walked {header['profile']} for {header['steps']} steps; "
+                    "give the same, so that the unpushed schedules match"
+                )
+            check_directions(directions)
             missing = [name for name in run_names if name not in names]
             if missing:
                 parser.error(f"--variant: the run's variants {missing} need their definitions")

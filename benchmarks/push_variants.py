@@ -4,7 +4,8 @@ half-fall impulse per direction and variant.
     python benchmarks/push_variants.py [--pushes 8] [--push-seed 1] [--max-peak 300]
         [--directions left,right,forward,backward] [--profile ideal] [--steps 10]
         [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--resamples 1000] [--json]
-    python benchmarks/push_variants.py --from-json RUN.json [--resamples 1000] [--json]
+    python benchmarks/push_variants.py --from-json RUN.json [--from-json RUN2.json]... [--resamples 1000]
+        [--json]
 
 The pushes are those of ``exostab experiment lateral-push``
 (:func:`exostab.experiments.lateral_push.plan_pushes`: 0.2 s half-sines, peak uniform in
@@ -16,7 +17,8 @@ fell, :func:`exostab.experiments.lateral_push.fall_kind`), the half-fall
 impulse (the threshold; then the logistic fit's 50 % point) with its 95 % bootstrap interval
 over the pushes, and its ratio to the first variant's with the interval of the paired ratio
 (:func:`exostab.experiments.lateral_push.half_fall_intervals`); the last line is one JSON
-object (``--json``), which ``--from-json`` summarises again without walking.
+object (``--json``), which ``--from-json`` summarises again without walking (several runs of the
+same pushes by different variants are merged, e.g. with ``step_probes.py``'s).
 
 The half-fall impulse cannot exceed the largest impulse tried (a 0.2 s half-sine of peak F
 carries 0.4·F/π N·s: 38 N·s at the default 300 N), so a ratio against the ankle controller's
@@ -67,13 +69,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
-    parser.add_argument("--from-json", help="summarise the JSON line of an earlier run instead of walking")
+    parser.add_argument(
+        "--from-json",
+        action="append",
+        help="summarise the JSON line of an earlier run instead of walking (repeatable: runs of the "
+        "same pushes by other variants are merged)",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     if args.resamples < 1:
         parser.error(f"--resamples: expected at least 1, got {args.resamples}")
     if args.from_json:
-        return summarise(*load_run(args.from_json, parser), args.resamples, args.json)
+        return summarise(*load_runs(args.from_json, parser), args.resamples, args.json)
     if not args.max_peak > 0:
         parser.error(f"--max-peak: expected a positive force [N], got {args.max_peak}")
     if args.pushes < 1:
@@ -96,6 +103,25 @@ def main(argv: list[str] | None = None) -> int:
     header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
     header |= {"max_peak": args.max_peak, "steps": args.steps}
     return summarise(header, directions, names, trials, args.resamples, args.json)
+
+
+def load_runs(
+    paths: list[str], parser: argparse.ArgumentParser
+) -> tuple[dict, list[str], list[str], list[PushTrial]]:
+    """:func:`load_run` of each path, merged: the runs must share their push plan (profile,
+    pushes, push seed, peak, steps), and a variant may come from one run only."""
+    header, directions, names, trials = load_run(paths[0], parser)
+    for path in paths[1:]:
+        other, more_directions, more_names, more_trials = load_run(path, parser)
+        if other != header:
+            parser.error(f"--from-json: {path} has another push plan ({other}) than {paths[0]} ({header})")
+        twice = [name for name in more_names if name in names]
+        if twice:
+            parser.error(f"--from-json: variants {twice} are in {path} and in an earlier run")
+        directions += [d for d in more_directions if d not in directions]
+        names += more_names
+        trials += more_trials
+    return header, directions, names, trials
 
 
 def load_run(

@@ -3,6 +3,8 @@ before any walk starts."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 BENCHMARK = "push_variants"
@@ -16,3 +18,38 @@ def test_bad_push_plan_is_refused_with_the_field_named(benchmark, argv, field, c
     with pytest.raises(SystemExit):
         benchmark.main(argv)
     assert field in capsys.readouterr().err
+
+
+def _run(path, variants, push_seed=7, fell=False):
+    rows = [
+        {"direction": "left", "variant": name, "trials": [{"impulse": 10.0, "start": 3.0, "fell": fell}]}
+        for name in variants
+    ]
+    header = {"profile": "ideal", "pushes": 1, "push_seed": push_seed, "max_peak": 400.0, "steps": 10}
+    path.write_text("progress\n" + json.dumps(header | {"rows": rows}) + "\n")
+    return str(path)
+
+
+def test_runs_of_the_same_pushes_are_merged(benchmark, tmp_path):
+    import argparse
+
+    first = _run(tmp_path / "a.json", ["ankle"])
+    second = _run(tmp_path / "b.json", ["hold"], fell=True)
+    header, directions, names, trials = benchmark.load_runs([first, second], argparse.ArgumentParser())
+    assert header["push_seed"] == 7 and directions == ["left"] and names == ["ankle", "hold"]
+    assert [(t.variant, t.fell) for t in trials] == [("ankle", False), ("hold", True)]
+
+
+@pytest.mark.parametrize(
+    ("second_variants", "push_seed", "message"),
+    [(["hold"], 8, "another push plan"), (["ankle"], 7, "in an earlier run")],
+)
+def test_runs_that_cannot_be_merged_are_refused(
+    benchmark, tmp_path, capsys, second_variants, push_seed, message
+):
+    first = _run(tmp_path / "a.json", ["ankle"])
+    second = _run(tmp_path / "b.json", second_variants, push_seed=push_seed)
+    with pytest.raises(SystemExit):
+        benchmark.main(["--from-json", first, "--from-json", second])
+    error = capsys.readouterr().err
+    assert "--from-json" in error and message in error

@@ -1,0 +1,186 @@
+"""Probes of stepping laws that are not in the controller, on pushed walks (issue 11).
+
+    python benchmarks/step_probes.py --probe hold|lateral_timing [--timing-gain 10]
+        [--pushes 48] [--push-seed 7] [--max-peak 400] [--directions left,right]
+        [--profile ideal] [--steps 10] --variant NAME=ANKLE/HIPS[/key=value,...]... [--workers 2]
+
+Each probe patches the readable reference controller from outside, through
+``simulate_walk(wrap_controller=…)``, so a law can be measured before it is built in (the
+compiled kernel cannot be patched). Every variant needs ``foot_placement``; its name gets
+``+PROBE``. The reference controller runs ≈ 15 s a walk (2 workers: ≈ 25 min for 192 walks).
+
+- ``hold``: the landed leg holds its landing offset over its whole stance and fades it out over
+  its next swing (``smoothstep(τ / ramp)``, in joint space), instead of fading it over
+  τ ∈ [0, ramp] of the stance. Why: ``benchmarks/step_to_step.py`` found that a landing moves the
+  next step's COM state 20–30× less than the H-LIP says, and the shipped fade carries the body to
+  its nominal place over the new foot; this asks whether a body left where the push sent it,
+  relative to the new foot, catches more pushes.
+- ``lateral_timing``: the step's clock runs faster while the placement's law asks for a step
+  outwards (towards the swing foot's side): the rate r = min(r + k·e_out, 2), with e_out [m] the
+  law's across error ``offset / gain`` towards the swing side (0 when it points inwards) and k
+  ``--timing-gain`` [1/m]; needs ``phase_lock`` (whose clock it speeds; its own along-axis rate
+  is kept). Why: ``benchmarks/push_timing.py`` found that a step catches a push mainly when it
+  lands soon after it, and forward the phase lock's fast clock beats a fixed-time step.
+
+The pushes are those of ``benchmarks/push_variants.py`` (the same plan). The last line is one
+JSON object in ``push_variants.py --json``'s form, so ``push_variants.py --from-json`` and
+``push_timing.py --from-json`` summarise it, merged with a ``push_variants.py --json`` run of the
+same pushes (e.g. the ankle controller and the variants without the probe): give both files to
+``--from-json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import os
+import sys
+
+import numpy as np
+from hip_stabilization import check_variant, parse_variant
+
+from exostab.experiments.lateral_push import DIRECTIONS, plan_pushes
+
+
+def hold_landing_offset(controller):
+    """Patch the reference ``controller``'s placement (module doc) and return it."""
+    from exostab.control.foot_placement import smoothstep
+
+    placement = controller.placement
+    if placement is None:
+        raise SystemExit("--variant: the hold needs hips with foot_placement (the probe patches it)")
+    placement.stance_weight = lambda tau: 1.0
+    placement.stance_weight_rate = lambda tau: 0.0
+    place_swing_foot = controller._place_swing_foot
+    state = {"steps": controller.steps, "held": np.zeros(5), "fading": np.zeros(5)}
+
+    def patched(reading, phase, q_desired, v_desired):
+        if controller.steps != state["steps"]:
+            # The leg that was standing is now swinging: it fades what it held.
+            state["steps"], state["fading"] = controller.steps, state["held"].copy()
+        q, converged = place_swing_foot(reading, phase, q_desired, v_desired)
+        state["held"] = controller._stance_offset.copy()
+        swing = controller.leg_ik[controller.swing].indices
+        q[swing] += (1.0 - smoothstep(phase / placement.ramp)) * state["fading"]
+        return q, converged
+
+    controller._place_swing_foot = patched
+    return controller
+
+
+def lateral_timing(controller, gain: float):
+    """Patch the reference ``controller``'s phase lock (module doc) and return it."""
+    placement, lock = controller.placement, controller.phase_lock
+    if placement is None or lock is None or not placement.gain > 0:
+        raise SystemExit("--variant: lateral_timing needs foot_placement with a gain > 0 and phase_lock")
+    update = lock.update
+    state = {"time": None}
+
+    def patched(time, stance, swing, phase, joint_positions, q_desired, quat_pelvis_imu, duration):
+        rate, shift = update(
+            time, stance, swing, phase, joint_positions, q_desired, quat_pelvis_imu, duration
+        )
+        dt = 0.0 if state["time"] is None else max(time - state["time"], 0.0)
+        state["time"] = time
+        # Walking axes, y to the left: a left stance's swing foot is on the right (−y).
+        outward = (-1.0 if stance == "left" else 1.0) * float(controller.placement_offset[1]) / placement.gain
+        faster = min(rate + gain * max(outward, 0.0), max(rate, 2.0))
+        return faster, shift + (faster - rate) * dt
+
+    lock.update = patched
+    return controller
+
+
+def walk_job(arguments: tuple) -> dict:
+    """One pushed walk of a variant with the probe → its trial as push_variants.py writes it."""
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    variant, direction, push, profile, steps, probe, timing_gain = arguments
+    name, ankle, hips, overrides = parse_variant(variant)
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    result = simulate_walk(
+        description,
+        gait,
+        config,
+        sample_gap(load_reality_gap(profile), 0),
+        WalkSettings(steps=steps, pushes=(push,), compiled=False),
+        wrap_controller=hold_landing_offset
+        if probe == "hold"
+        else (lambda controller: lateral_timing(controller, timing_gain)),
+    )
+    fell = result.fell or result.steps_walked < steps
+    reason = result.fall_reason if result.fell else ("stopped short of its steps" if fell else "")
+    return {
+        "variant": f"{name}+{probe}",
+        "direction": direction,
+        "impulse": push.impulse,
+        "start": push.start,
+        "fell": fell,
+        "fall_reason": reason,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--probe", choices=("hold", "lateral_timing"), required=True)
+    parser.add_argument("--timing-gain", type=float, default=10.0, help="[1/m] lateral_timing's k")
+    parser.add_argument("--pushes", type=int, default=48, help="pushes per direction")
+    parser.add_argument("--push-seed", type=int, default=7)
+    parser.add_argument("--max-peak", type=float, default=400.0, help="largest peak force [N]")
+    parser.add_argument("--directions", default="left,right")
+    parser.add_argument("--profile", default="ideal")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args(argv)
+    if not args.variant:
+        parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...] with foot_placement")
+    if not args.timing_gain >= 0:
+        parser.error(f"--timing-gain: expected >= 0 [1/m], got {args.timing_gain}")
+    if not args.max_peak > 0 or args.pushes < 1:
+        parser.error("--max-peak: expected a positive force [N]; --pushes: at least 1")
+    directions = args.directions.split(",")
+    if any(direction not in DIRECTIONS for direction in directions):
+        parser.error(f"--directions: expected names among {', '.join(DIRECTIONS)}, got {args.directions!r}")
+    names = [check_variant(variant) for variant in args.variant]
+    plans = {d: plan_pushes(d, args.pushes, args.max_peak, args.push_seed) for d in directions}
+    jobs = [
+        (variant, direction, push, args.profile, args.steps, args.probe, args.timing_gain)
+        for direction in directions
+        for push in plans[direction]
+        for variant in args.variant
+    ]
+    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
+        trials = []
+        for trial in pool.map(walk_job, jobs):
+            trials.append(trial)
+            print(f"\r{len(trials)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    rows = [
+        {
+            "direction": direction,
+            "variant": f"{name}+{args.probe}",
+            "trials": [
+                {key: t[key] for key in ("impulse", "start", "fell", "fall_reason")}
+                for t in trials
+                if t["direction"] == direction and t["variant"] == f"{name}+{args.probe}"
+            ],
+        }
+        for direction in directions
+        for name in names
+    ]
+    header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
+    print(json.dumps(header | {"max_peak": args.max_peak, "steps": args.steps, "rows": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
