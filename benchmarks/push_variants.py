@@ -109,16 +109,18 @@ def load_runs(
     paths: list[str], parser: argparse.ArgumentParser
 ) -> tuple[dict, list[str], list[str], list[PushTrial]]:
     """:func:`load_run` of each path, merged: the runs must share their push plan (profile,
-    pushes, push seed, peak, steps), and a variant may come from one run only."""
+    pushes, push seed, peak, steps, directions), and a variant may come from one run only."""
     header, directions, names, trials = load_run(paths[0], parser)
     for path in paths[1:]:
         other, more_directions, more_names, more_trials = load_run(path, parser)
-        if other != header:
-            parser.error(f"--from-json: {path} has another push plan ({other}) than {paths[0]} ({header})")
+        if other != header or sorted(more_directions) != sorted(directions):
+            parser.error(
+                f"--from-json: {path} has another push plan ({other}, {more_directions}) than "
+                f"{paths[0]} ({header}, {directions})"
+            )
         twice = [name for name in more_names if name in names]
         if twice:
             parser.error(f"--from-json: variants {twice} are in {path} and in an earlier run")
-        directions += [d for d in more_directions if d not in directions]
         names += more_names
         trials += more_trials
     return header, directions, names, trials

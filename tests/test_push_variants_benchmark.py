@@ -20,9 +20,9 @@ def test_bad_push_plan_is_refused_with_the_field_named(benchmark, argv, field, c
     assert field in capsys.readouterr().err
 
 
-def _run(path, variants, push_seed=7, fell=False):
+def _run(path, variants, push_seed=7, fell=False, direction="left"):
     rows = [
-        {"direction": "left", "variant": name, "trials": [{"impulse": 10.0, "start": 3.0, "fell": fell}]}
+        {"direction": direction, "variant": name, "trials": [{"impulse": 10.0, "start": 3.0, "fell": fell}]}
         for name in variants
     ]
     header = {"profile": "ideal", "pushes": 1, "push_seed": push_seed, "max_peak": 400.0, "steps": 10}
@@ -41,14 +41,18 @@ def test_runs_of_the_same_pushes_are_merged(benchmark, tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("second_variants", "push_seed", "message"),
-    [(["hold"], 8, "another push plan"), (["ankle"], 7, "in an earlier run")],
+    ("second_variants", "push_seed", "direction", "message"),
+    [
+        (["hold"], 8, "left", "another push plan"),
+        (["hold"], 7, "right", "another push plan"),
+        (["ankle"], 7, "left", "in an earlier run"),
+    ],
 )
 def test_runs_that_cannot_be_merged_are_refused(
-    benchmark, tmp_path, capsys, second_variants, push_seed, message
+    benchmark, tmp_path, capsys, second_variants, push_seed, direction, message
 ):
     first = _run(tmp_path / "a.json", ["ankle"])
-    second = _run(tmp_path / "b.json", second_variants, push_seed=push_seed)
+    second = _run(tmp_path / "b.json", second_variants, push_seed=push_seed, direction=direction)
     with pytest.raises(SystemExit):
         benchmark.main(["--from-json", first, "--from-json", second])
     error = capsys.readouterr().err
