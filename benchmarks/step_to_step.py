@@ -100,8 +100,6 @@ def walk_job(arguments: tuple) -> dict:
         frame_callback=record,
         wrap_controller=wrap,
     )
-    if "controller" not in held or held["controller"].placement is None:
-        raise SystemExit("--variant: expected hips with foot_placement (the offset goes through it)")
     times_array, com_array, count_array = np.array(times), np.array(coms), np.array(counts)
     # The state ``before`` [s] ahead of each detected impact (the sole's first contact, a few
     # ms before the detector fires, would be in a difference across it); the velocity by a
@@ -228,6 +226,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.walks < 2 or not 1 <= args.inject_step < args.steps - 2 or not args.amplitude > 0:
         parser.error("--walks: at least 2; --inject-step: 1 to --steps − 3; --amplitude: > 0")
     check_variant(args.variant)
+    _, ankle, hips, overrides = parse_variant(args.variant)
+    if not ControllerConfig.from_components(ankle, hips, **overrides).foot_placement:
+        parser.error(
+            f"--variant: expected hips with foot_placement (the offset goes through it), got {hips!r}"
+        )
     rng = np.random.default_rng(args.offset_seed)
     offsets = [(0.0, 0.0)] + [
         tuple(rng.uniform(-args.amplitude, args.amplitude, 2)) for _ in range(args.walks)

@@ -54,6 +54,7 @@ def test_too_few_steps_to_fit_is_refused(benchmark):
         (["--walks", "1"], "--walks"),
         (["--inject-step", "9"], "--inject-step"),
         (["--amplitude", "0"], "--amplitude"),
+        (["--variant", "ankle=on/off"], "foot_placement"),
     ],
 )
 def test_bad_arguments_are_refused_before_any_walk(benchmark, argv, field, capsys):
