@@ -30,14 +30,13 @@ import argparse
 import concurrent.futures
 import json
 import math
-import os
 import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import _walk, load_runs
+from push_variants import _walk, add_push_plan_arguments, check_push_plan, load_runs
 
-from exostab.experiments.lateral_push import DIRECTIONS, PushTrial, half_fall_logistic, plan_pushes
+from exostab.experiments.lateral_push import PushTrial, half_fall_logistic, plan_pushes
 
 TIME_BINS = ((0.0, 1.0 / 3.0), (1.0 / 3.0, 2.0 / 3.0), (2.0 / 3.0, 10.0))
 """t_r bins [s] (the last one open: a push that ends after a late landing waits a whole step)."""
@@ -103,14 +102,7 @@ def _logistic(trials: list[PushTrial]) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--pushes", type=int, default=48, help="pushes per direction")
-    parser.add_argument("--push-seed", type=int, default=7)
-    parser.add_argument("--max-peak", type=float, default=400.0, help="largest peak force [N]")
-    parser.add_argument("--directions", default="left,right")
-    parser.add_argument("--profile", default="ideal")
-    parser.add_argument("--steps", type=int, default=10)
-    parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    add_push_plan_arguments(parser, pushes=48, push_seed=7, max_peak=400.0, directions="left,right")
     parser.add_argument(
         "--from-json", action="append", help="the JSON line of a push_variants.py --json run (repeatable)"
     )
@@ -118,11 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.variant:
         parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...]")
-    if not args.max_peak > 0 or args.pushes < 1:
-        parser.error("--max-peak: expected a positive force [N]; --pushes: at least 1")
-    directions = args.directions.split(",")
-    if any(direction not in DIRECTIONS for direction in directions):
-        parser.error(f"--directions: expected names among {', '.join(DIRECTIONS)}, got {args.directions!r}")
+    directions = check_push_plan(parser, args)
     names = [check_variant(variant) for variant in args.variant]
     from exostab.experiments.lateral_push import PUSH_DURATION
 

@@ -58,16 +58,36 @@ def _walk(arguments: tuple) -> PushTrial:
     return push_trial(direction, name, config, push, profile, 0, steps)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--pushes", type=int, default=8, help="pushes per direction")
-    parser.add_argument("--push-seed", type=int, default=1)
-    parser.add_argument("--max-peak", type=float, default=300.0, help="largest peak force [N]")
-    parser.add_argument("--directions", default=",".join(DIRECTIONS))
+def add_push_plan_arguments(
+    parser: argparse.ArgumentParser, pushes: int, push_seed: int, max_peak: float, directions: str
+) -> None:
+    """The push plan's options (and the variants', profile's, steps' and workers'), with these
+    defaults; shared by the push benchmarks."""
+    parser.add_argument("--pushes", type=int, default=pushes, help="pushes per direction")
+    parser.add_argument("--push-seed", type=int, default=push_seed)
+    parser.add_argument("--max-peak", type=float, default=max_peak, help="largest peak force [N]")
+    parser.add_argument("--directions", default=directions)
     parser.add_argument("--profile", default="ideal")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+
+
+def check_push_plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[str]:
+    """The plan's directions, after a one-line error for a bad force bound, count or direction."""
+    if not args.max_peak > 0:
+        parser.error(f"--max-peak: expected a positive force [N], got {args.max_peak}")
+    if args.pushes < 1:
+        parser.error(f"--pushes: expected at least 1, got {args.pushes}")
+    directions = args.directions.split(",")
+    if any(direction not in DIRECTIONS for direction in directions):
+        parser.error(f"--directions: expected names among {', '.join(DIRECTIONS)}, got {args.directions!r}")
+    return directions
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_push_plan_arguments(parser, pushes=8, push_seed=1, max_peak=300.0, directions=",".join(DIRECTIONS))
     parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
     parser.add_argument(
         "--from-json",
@@ -81,13 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--resamples: expected at least 1, got {args.resamples}")
     if args.from_json:
         return summarise(*load_runs(args.from_json, parser), args.resamples, args.json)
-    if not args.max_peak > 0:
-        parser.error(f"--max-peak: expected a positive force [N], got {args.max_peak}")
-    if args.pushes < 1:
-        parser.error(f"--pushes: expected at least 1, got {args.pushes}")
+    directions = check_push_plan(parser, args)
     variants = args.variant or list(DEFAULT_VARIANTS)
     names = [check_variant(variant) for variant in variants]
-    directions = args.directions.split(",")
     jobs = [
         (direction, push, variant, args.profile, args.steps)
         for direction in directions

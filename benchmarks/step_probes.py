@@ -34,13 +34,13 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import json
-import os
 import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
+from push_variants import add_push_plan_arguments, check_push_plan
 
-from exostab.experiments.lateral_push import DIRECTIONS, plan_pushes
+from exostab.experiments.lateral_push import plan_pushes
 
 
 def hold_landing_offset(controller):
@@ -132,24 +132,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--probe", choices=("hold", "lateral_timing"), required=True)
     parser.add_argument("--timing-gain", type=float, default=10.0, help="[1/m] lateral_timing's k")
-    parser.add_argument("--pushes", type=int, default=48, help="pushes per direction")
-    parser.add_argument("--push-seed", type=int, default=7)
-    parser.add_argument("--max-peak", type=float, default=400.0, help="largest peak force [N]")
-    parser.add_argument("--directions", default="left,right")
-    parser.add_argument("--profile", default="ideal")
-    parser.add_argument("--steps", type=int, default=10)
-    parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    add_push_plan_arguments(parser, pushes=48, push_seed=7, max_peak=400.0, directions="left,right")
     args = parser.parse_args(argv)
     if not args.variant:
         parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...] with foot_placement")
     if not args.timing_gain >= 0:
         parser.error(f"--timing-gain: expected >= 0 [1/m], got {args.timing_gain}")
-    if not args.max_peak > 0 or args.pushes < 1:
-        parser.error("--max-peak: expected a positive force [N]; --pushes: at least 1")
-    directions = args.directions.split(",")
-    if any(direction not in DIRECTIONS for direction in directions):
-        parser.error(f"--directions: expected names among {', '.join(DIRECTIONS)}, got {args.directions!r}")
+    directions = check_push_plan(parser, args)
     names = [check_variant(variant) for variant in args.variant]
     plans = {d: plan_pushes(d, args.pushes, args.max_peak, args.push_seed) for d in directions}
     jobs = [
