@@ -95,9 +95,22 @@ def place(trial: PushTrial, schedule: dict, duration: float) -> tuple[float, str
 
 
 def _logistic(trials: list[PushTrial]) -> float:
-    if len(trials) < 4 or all(t.fell for t in trials) or not any(t.fell for t in trials):
+    """The group's logistic 50 % point [N·s]; NaN for fewer than 4 pushes or when every walk fell,
+    +inf when none did (the point lies beyond the largest push: see :func:`_cell`)."""
+    if len(trials) < 4 or all(t.fell for t in trials):
         return math.nan
+    if not any(t.fell for t in trials):
+        return math.inf
     return half_fall_logistic(sorted(trials, key=lambda t: t.impulse))
+
+
+def _cell(half: float, reference: float, pendulum: float, trials: list[PushTrial]) -> str:
+    """A table cell: the 50 % point (×ratio, ×pendulum's ratio); a group in which no walk fell
+    reads "> the largest impulse" and its ratio "> that over the reference"."""
+    if math.isinf(half):
+        largest = max(t.impulse for t in trials)
+        return f"> {largest:.1f} (× > {largest / reference:.2f}, ×{pendulum:.2f})"
+    return f"{half:.1f} (×{half / reference:.2f}, ×{pendulum:.2f})"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -200,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
             half = _logistic(chosen[name])
             clip = schedules[name]["clip"][1 if lateral else 0]
             pendulum = 1.0 + clip / margin * math.exp(-lam * median_t_r)
-            cells.append(f"{half:.1f} (×{half / reference:.2f}, ×{pendulum:.2f})")
+            cells.append(_cell(half, reference, pendulum, chosen[name]))
             row[name] = {
                 "half_fall": _finite(half),
                 "ratio": _finite(half / reference),

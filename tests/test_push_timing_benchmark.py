@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -52,3 +53,12 @@ def test_bad_arguments_are_refused_before_any_walk(benchmark, argv, field, capsy
     with pytest.raises(SystemExit):
         benchmark.main(argv)
     assert field in capsys.readouterr().err
+
+
+def test_a_group_where_no_walk_fell_reads_beyond_its_largest_push(benchmark):
+    trials = [PushTrial("left", "v", impulse, 3.0, 10, False) for impulse in (5.0, 10.0, 20.0, 40.0)]
+    half = benchmark._logistic(trials)
+    assert math.isinf(half)
+    assert benchmark._cell(half, 20.0, 1.5, trials).startswith("> 40.0 (× > 2.00")
+    assert math.isnan(benchmark._logistic(trials[:3]))  # too few pushes
+    assert math.isnan(benchmark._logistic([dataclasses.replace(t, fell=True) for t in trials]))
