@@ -27,16 +27,22 @@ the variant's across (lateral) or along clip. The last line is one JSON object (
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
 import math
 import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import _walk, add_push_plan_arguments, check_push_plan, load_runs
+from push_variants import (
+    _walk,
+    add_push_plan_arguments,
+    check_push_plan,
+    load_runs,
+    map_with_progress,
+    push_jobs,
+)
 
-from exostab.experiments.lateral_push import PushTrial, half_fall_logistic, plan_pushes
+from exostab.experiments.lateral_push import PushTrial, half_fall_logistic
 
 TIME_BINS = ((0.0, 1.0 / 3.0), (1.0 / 3.0, 2.0 / 3.0), (2.0 / 3.0, 10.0))
 """t_r bins [s] (the last one open: a push that ends after a late landing waits a whole step)."""
@@ -53,13 +59,9 @@ def nominal_schedule(arguments: tuple) -> dict:
 
     variant, profile, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
-    from exostab.control.foot_placement import HlipPlacement
-    from exostab.control.trajectory import GaitTrajectory
-
     description = load_description("atalante_loaded")
     gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    lam = HlipPlacement(GaitTrajectory(gait, description), description).gains.lam
     result = simulate_walk(
         description,
         gait,
@@ -74,11 +76,22 @@ def nominal_schedule(arguments: tuple) -> dict:
         "impact_times": log["time"][impacts].tolist(),
         "stance": [("right", "left")[int(s)] for s in log["stance"]],
         "time": log["time"].tolist(),
-        "mass": float(description.total_mass),
-        "lambda": lam,
         "clip": list(config.placement_max_offset) if config.foot_placement else [0.0, 0.0],
         "steps_walked": result.steps_walked,
     }
+
+
+def pendulum_constants() -> tuple[float, float]:
+    """(λ [1/s] of the shipped gait, as its foot placement computes it; the model's mass [kg])."""
+    from exostab.control.foot_placement import HlipPlacement
+    from exostab.control.trajectory import GaitTrajectory
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    return HlipPlacement(GaitTrajectory(gait, description), description).gains.lam, description.total_mass
 
 
 def place(trial: PushTrial, schedule: dict, duration: float) -> tuple[float, str]:
@@ -134,45 +147,35 @@ def main(argv: list[str] | None = None) -> int:
 
     check_directions(directions)
 
-    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        schedules = dict(
-            zip(
-                names,
-                pool.map(nominal_schedule, [(v, args.profile, args.steps) for v in args.variant]),
-                strict=True,
-            )
+    schedules = dict(
+        zip(
+            names,
+            map_with_progress(
+                nominal_schedule, [(v, args.profile, args.steps) for v in args.variant], args.workers
+            ),
+            strict=True,
         )
-        if args.from_json:
-            header, directions, run_names, trials = load_runs(args.from_json, parser)
-            if (header["profile"], header["steps"]) != (args.profile, args.steps):
-                parser.error(
-                    f"--profile/--steps: the run walked {header['profile']} for {header['steps']} steps; "
-                    "give the same, so that the unpushed schedules match"
-                )
-            check_directions(directions)
-            missing = [name for name in run_names if name not in names]
-            if missing:
-                parser.error(f"--variant: the run's variants {missing} need their definitions")
-            names = [name for name in names if name in run_names]
-        else:
-            jobs = [
-                (direction, push, variant, args.profile, args.steps)
-                for direction in directions
-                for push in plan_pushes(direction, args.pushes, args.max_peak, args.push_seed)
-                for variant in args.variant
-            ]
-            trials = []
-            for trial in pool.map(_walk, jobs):
-                trials.append(trial)
-                print(f"\r{len(trials)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
-            print(file=sys.stderr)
+    )
+    if args.from_json:
+        header, directions, run_names, trials = load_runs(args.from_json, parser)
+        if (header["profile"], header["steps"]) != (args.profile, args.steps):
+            parser.error(
+                f"--profile/--steps: the run walked {header['profile']} for {header['steps']} steps; "
+                "give the same, so that the unpushed schedules match"
+            )
+        check_directions(directions)
+        missing = [name for name in run_names if name not in names]
+        if missing:
+            parser.error(f"--variant: the run's variants {missing} need their definitions")
+        names = [name for name in names if name in run_names]
+    else:
+        trials = map_with_progress(_walk, push_jobs(args, directions, args.variant), args.workers)
     for name, schedule in schedules.items():
         if schedule["steps_walked"] < args.steps:
             raise SystemExit(f"--variant {name}: its unpushed walk fell at step {schedule['steps_walked']}")
 
     base = names[0]
-    lam = schedules[base]["lambda"]
-    mass = schedules[base]["mass"]
+    lam, mass = pendulum_constants()
     lateral = all(direction in ("left", "right") for direction in directions)
     overall = _logistic([t for t in trials if t.variant == base])
     margin = overall / mass / lam  # [m] the first variant's margin, as a pendulum's

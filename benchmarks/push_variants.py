@@ -34,6 +34,7 @@ import json
 import math
 import os
 import sys
+from collections.abc import Callable
 
 from hip_stabilization import DEFAULT_VARIANTS, check_variant, parse_variant
 
@@ -104,21 +105,32 @@ def main(argv: list[str] | None = None) -> int:
     directions = check_push_plan(parser, args)
     variants = args.variant or list(DEFAULT_VARIANTS)
     names = [check_variant(variant) for variant in variants]
-    jobs = [
-        (direction, push, variant, args.profile, args.steps)
+    trials = map_with_progress(_walk, push_jobs(args, directions, variants), args.workers)
+    header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
+    header |= {"max_peak": args.max_peak, "steps": args.steps}
+    return summarise(header, directions, names, trials, args.resamples, args.json)
+
+
+def push_jobs(args: argparse.Namespace, directions: list[str], variants: list[str], *extra) -> list[tuple]:
+    """One job per (direction, push of the plan, variant): (direction, push, variant, profile,
+    steps, *extra), in the order every push benchmark walks them."""
+    return [
+        (direction, push, variant, args.profile, args.steps, *extra)
         for direction in directions
         for push in plan_pushes(direction, args.pushes, args.max_peak, args.push_seed)
         for variant in variants
     ]
-    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        trials = []
-        for trial in pool.map(_walk, jobs):
-            trials.append(trial)
-            print(f"\r{len(trials)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
+
+
+def map_with_progress(function: Callable, jobs: list, workers: int) -> list:
+    """``function`` over ``jobs`` in ``workers`` processes, in order, with a walk count on stderr."""
+    results = []
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+        for result in pool.map(function, jobs):
+            results.append(result)
+            print(f"\r{len(results)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
-    header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
-    header |= {"max_peak": args.max_peak, "steps": args.steps}
-    return summarise(header, directions, names, trials, args.resamples, args.json)
+    return results
 
 
 def load_runs(

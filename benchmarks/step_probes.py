@@ -32,15 +32,14 @@ same pushes (e.g. the ankle controller and the variants without the probe): give
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
 import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import add_push_plan_arguments, check_push_plan
+from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_jobs
 
-from exostab.experiments.lateral_push import plan_pushes
+from exostab.experiments.lateral_push import push_trial
 
 
 def hold_landing_offset(controller):
@@ -95,36 +94,21 @@ def lateral_timing(controller, gain: float):
 def walk_job(arguments: tuple) -> dict:
     """One pushed walk of a variant with the probe → its trial as push_variants.py writes it."""
     from exostab.control.controller import ControllerConfig
-    from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
-    from exostab.model.description import load_description
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
 
-    variant, direction, push, profile, steps, probe, timing_gain = arguments
+    direction, push, variant, profile, steps, probe, timing_gain = arguments
     name, ankle, hips, overrides = parse_variant(variant)
-    description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = simulate_walk(
-        description,
-        gait,
-        config,
-        sample_gap(load_reality_gap(profile), 0),
-        WalkSettings(steps=steps, pushes=(push,), compiled=False),
-        wrap_controller=hold_landing_offset
-        if probe == "hold"
-        else (lambda controller: lateral_timing(controller, timing_gain)),
-    )
-    fell = result.fell or result.steps_walked < steps
-    reason = result.fall_reason if result.fell else ("stopped short of its steps" if fell else "")
+    if probe == "hold":
+        wrap = hold_landing_offset
+    else:
+
+        def wrap(controller):
+            return lateral_timing(controller, timing_gain)
+
+    trial = push_trial(direction, f"{name}+{probe}", config, push, profile, 0, steps, wrap_controller=wrap)
     return {
-        "variant": f"{name}+{probe}",
-        "direction": direction,
-        "impulse": push.impulse,
-        "start": push.start,
-        "fell": fell,
-        "fall_reason": reason,
+        key: getattr(trial, key)
+        for key in ("variant", "direction", "impulse", "start", "fell", "fall_reason")
     }
 
 
@@ -140,19 +124,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--timing-gain: expected >= 0 [1/m], got {args.timing_gain}")
     directions = check_push_plan(parser, args)
     names = [check_variant(variant) for variant in args.variant]
-    plans = {d: plan_pushes(d, args.pushes, args.max_peak, args.push_seed) for d in directions}
-    jobs = [
-        (variant, direction, push, args.profile, args.steps, args.probe, args.timing_gain)
-        for direction in directions
-        for push in plans[direction]
-        for variant in args.variant
-    ]
-    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        trials = []
-        for trial in pool.map(walk_job, jobs):
-            trials.append(trial)
-            print(f"\r{len(trials)}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
+    trials = map_with_progress(
+        walk_job, push_jobs(args, directions, args.variant, args.probe, args.timing_gain), args.workers
+    )
     rows = [
         {
             "direction": direction,

@@ -33,7 +33,6 @@ identified map's own deadbeat gain per axis. The last line is one JSON object (`
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
 import math
 import sys
@@ -41,6 +40,7 @@ import time
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
+from push_variants import map_with_progress
 
 from exostab.control.controller import ControllerConfig
 from exostab.gait.gait_file import load_gait
@@ -240,12 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         for offset in offsets
     ]
     started = time.perf_counter()
-    with concurrent.futures.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        walks = []
-        for done, walk in enumerate(pool.map(walk_job, jobs), 1):
-            walks.append(walk)
-            print(f"\r{done}/{len(jobs)} walks", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
+    walks = map_with_progress(walk_job, jobs, args.workers)
     nominal, perturbed = walks[0], walks[1:]
     if nominal["steps_walked"] < args.steps:
         raise SystemExit(

@@ -75,10 +75,19 @@ def fall_kind(reason: str) -> str:
 
 
 def push_trial(
-    direction: str, variant: str, config: ControllerConfig, push, profile: str, seed: int, steps: int
+    direction: str,
+    variant: str,
+    config: ControllerConfig,
+    push,
+    profile: str,
+    seed: int,
+    steps: int,
+    wrap_controller: Callable | None = None,
 ) -> PushTrial:
     """Walk ``steps`` steps of the shipped gait with ``config`` under ``push`` (profile, seed);
-    a walk that stops short of ``steps`` counts as a fall."""
+    a walk that stops short of ``steps`` counts as a fall. ``wrap_controller``: as
+    :func:`~exostab.sim.walker.simulate_walk`'s (a probe of a law from outside the controller);
+    the walk then runs the readable reference controller, which is the one that can be patched."""
     from exostab.gait.gait_file import load_gait
     from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
     from exostab.model.description import load_description
@@ -92,7 +101,8 @@ def push_trial(
         gait,
         config,
         sample_gap(load_reality_gap(profile), seed),
-        WalkSettings(steps=steps, pushes=(push,)),
+        WalkSettings(steps=steps, pushes=(push,), compiled=wrap_controller is None),
+        wrap_controller=wrap_controller,
     )
     fell = result.fell or result.steps_walked < steps
     reason = result.fall_reason if result.fell else ("stopped short of its steps" if fell else "")
