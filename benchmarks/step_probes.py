@@ -1,6 +1,6 @@
 """Probes of stepping laws that are not in the controller, on pushed walks (issue 11).
 
-    python benchmarks/step_probes.py --probe hold|lateral_timing [--timing-gain 10]
+    python benchmarks/step_probes.py --probe hold
         [--pushes 48] [--push-seed 7] [--max-peak 400] [--directions left,right]
         [--profile ideal] [--steps 10] --variant NAME=ANKLE/HIPS[/key=value,...]... [--workers 2]
 
@@ -15,12 +15,10 @@ compiled kernel cannot be patched). Every variant needs ``foot_placement``; its 
   next step's COM state 20–30× less than the H-LIP says, and the shipped fade carries the body to
   its nominal place over the new foot; this asks whether a body left where the push sent it,
   relative to the new foot, catches more pushes.
-- ``lateral_timing``: the step's clock runs faster while the placement's law asks for a step
-  outwards (towards the swing foot's side): the rate r = min(r + k·e_out, 2), with e_out [m] the
-  law's across error ``offset / gain`` towards the swing side (0 when it points inwards) and k
-  ``--timing-gain`` [1/m]; needs ``phase_lock`` (whose clock it speeds; its own along-axis rate
-  is kept). Why: ``benchmarks/push_timing.py`` found that a step catches a push mainly when it
-  lands soon after it, and forward the phase lock's fast clock beats a fixed-time step.
+
+The lateral-timing probe of the twenty-fourth session is built in since: the phase lock's
+``phase_lock_lateral_gain`` (:mod:`exostab.control.phase_lock`), compiled, so
+``push_variants.py`` runs it.
 
 The pushes are those of ``benchmarks/push_variants.py`` (the same plan). The last line is one
 JSON object in ``push_variants.py --json``'s form, so ``push_variants.py --from-json`` and
@@ -68,43 +66,18 @@ def hold_landing_offset(controller):
     return controller
 
 
-def lateral_timing(controller, gain: float):
-    """Patch the reference ``controller``'s phase lock (module doc) and return it."""
-    placement, lock = controller.placement, controller.phase_lock
-    if placement is None or lock is None or not placement.gain > 0:
-        raise SystemExit("--variant: lateral_timing needs foot_placement with a gain > 0 and phase_lock")
-    update = lock.update
-    state = {"time": None}
-
-    def patched(time, stance, swing, phase, joint_positions, q_desired, quat_pelvis_imu, duration):
-        rate, shift = update(
-            time, stance, swing, phase, joint_positions, q_desired, quat_pelvis_imu, duration
-        )
-        dt = 0.0 if state["time"] is None else max(time - state["time"], 0.0)
-        state["time"] = time
-        # Walking axes, y to the left: a left stance's swing foot is on the right (−y).
-        outward = (-1.0 if stance == "left" else 1.0) * float(controller.placement_offset[1]) / placement.gain
-        faster = min(rate + gain * max(outward, 0.0), max(rate, 2.0))
-        return faster, shift + (faster - rate) * dt
-
-    lock.update = patched
-    return controller
+PROBES = {"hold": hold_landing_offset}
+"""Each probe's patch: a function of the reference controller that returns it patched."""
 
 
 def walk_job(arguments: tuple) -> dict:
     """One pushed walk of a variant with the probe → its trial as push_variants.py writes it."""
     from exostab.control.controller import ControllerConfig
 
-    direction, push, variant, profile, steps, probe, timing_gain = arguments
+    direction, push, variant, profile, steps, probe = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    if probe == "hold":
-        wrap = hold_landing_offset
-    else:
-
-        def wrap(controller):
-            return lateral_timing(controller, timing_gain)
-
+    wrap = PROBES[probe]
     trial = push_trial(direction, f"{name}+{probe}", config, push, profile, 0, steps, wrap_controller=wrap)
     return {
         key: getattr(trial, key)
@@ -114,19 +87,14 @@ def walk_job(arguments: tuple) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--probe", choices=("hold", "lateral_timing"), required=True)
-    parser.add_argument("--timing-gain", type=float, default=10.0, help="[1/m] lateral_timing's k")
+    parser.add_argument("--probe", choices=tuple(PROBES), required=True)
     add_push_plan_arguments(parser, pushes=48, push_seed=7, max_peak=400.0, directions="left,right")
     args = parser.parse_args(argv)
     if not args.variant:
         parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...] with foot_placement")
-    if not args.timing_gain >= 0:
-        parser.error(f"--timing-gain: expected >= 0 [1/m], got {args.timing_gain}")
     directions = check_push_plan(parser, args)
     names = [check_variant(variant) for variant in args.variant]
-    trials = map_with_progress(
-        walk_job, push_jobs(args, directions, args.variant, args.probe, args.timing_gain), args.workers
-    )
+    trials = map_with_progress(walk_job, push_jobs(args, directions, args.variant, args.probe), args.workers)
     rows = [
         {
             "direction": direction,

@@ -18,7 +18,7 @@ GOOD = ["--probe", "hold", "--variant", "a=on/foot_placement"]
         (["--probe", "hold"], "--variant"),
         ([*GOOD, "--pushes", "0"], "--pushes"),
         ([*GOOD, "--directions", "up"], "--directions"),
-        ([*GOOD, "--timing-gain", "-1"], "--timing-gain"),
+        ([*GOOD, "--probe", "lateral_timing"], "--probe"),  # built in since (phase_lock_lateral_gain)
     ],
 )
 def test_bad_arguments_are_refused_before_any_walk(benchmark, argv, field, capsys):
@@ -27,19 +27,9 @@ def test_bad_arguments_are_refused_before_any_walk(benchmark, argv, field, capsy
     assert field in capsys.readouterr().err
 
 
-class _Placement:
-    gain = 0.1
-
-
-@pytest.mark.parametrize(("placement", "phase_lock"), [(None, None), (None, object()), (_Placement(), None)])
-def test_a_controller_without_what_a_probe_patches_is_refused(benchmark, placement, phase_lock):
+def test_a_controller_without_what_a_probe_patches_is_refused(benchmark):
     class Controller:
-        pass
+        placement = None
 
-    controller = Controller()
-    controller.placement, controller.phase_lock = placement, phase_lock
-    with pytest.raises(SystemExit, match="--variant"):
-        benchmark.lateral_timing(controller, 10.0)
-    if placement is None:
-        with pytest.raises(SystemExit, match="foot_placement"):
-            benchmark.hold_landing_offset(controller)
+    with pytest.raises(SystemExit, match="--variant: .*foot_placement"):
+        benchmark.hold_landing_offset(Controller())

@@ -231,6 +231,8 @@ class CompiledController:
                 (kernel.P_LOCK_RATE_LOW, gains.rate[0]),
                 (kernel.P_LOCK_RATE_HIGH, gains.rate[1]),
                 (kernel.P_LOCK_DEADBAND, gains.deadband),
+                (kernel.P_LOCK_LATERAL_GAIN, gains.lateral_gain),
+                (kernel.P_LOCK_LATERAL_DEADBAND, gains.lateral_deadband),
             ):
                 params[index] = value
         if lock is not None or placement is not None:

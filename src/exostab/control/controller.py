@@ -104,7 +104,10 @@ class ControllerConfig:
     phase_lock_deadband [τ]: the step's phase clock pulled towards the COM's progress over the
     stance sole (:mod:`exostab.control.phase_lock`, off by default; gain 1.0 chosen among
     {1, 2, 5} on ``hardware`` seeds 300–319 and pushes of push seed 1, docs/control.md "The
-    phase clock"; deadband 0, the plain law).
+    phase clock"; deadband 0, the plain law). phase_lock_lateral_gain [1/m],
+    phase_lock_lateral_deadband [m]: the lateral timing, the clock sped while the foot
+    placement's law asks for an outward step (the phase lock's module docstring; off by
+    default; needs foot_placement).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -171,6 +174,8 @@ class ControllerConfig:
     phase_lock_bias_time: float = 2.0
     phase_lock_rate: tuple[float, float] = (0.5, 2.0)
     phase_lock_deadband: float = 0.0
+    phase_lock_lateral_gain: float = 0.0
+    phase_lock_lateral_deadband: float = 0.0
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -381,7 +386,14 @@ class AnkleCompensationController:
                 self.config.phase_lock_bias_time,
                 tuple(self.config.phase_lock_rate),
                 self.config.phase_lock_deadband,
+                self.config.phase_lock_lateral_gain,
+                self.config.phase_lock_lateral_deadband,
             )
+            if gains.lateral_gain > 0.0 and self.placement is None:
+                raise ConfigError(
+                    "phase_lock_lateral_gain: expected 0 without foot_placement (the lateral "
+                    "timing reads the placement's law)"
+                )
             self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None
         if self.config.posture_trim:
@@ -411,6 +423,8 @@ class AnkleCompensationController:
         self._stance_offset = np.zeros(5)
         self.placement_offset = np.zeros(2)
         self._landing_shift = np.zeros(3)
+        # The lateral timing's e_out [m] (phase_lock's docstring), from the last tick's law.
+        self._outward_error = 0.0
         if self.phase_lock is not None:
             self.phase_lock.reset()
         if self.placement is not None:
@@ -512,7 +526,10 @@ class AnkleCompensationController:
         rates[swing_joints] = v_desired[swing_joints]
         imu = reading.imus["pelvis_imu"]
         state = self.com_estimator.update(reading.time, joints, imu.quat, self.stance, rates, imu.gyro)
-        offset = placement.offset(self.stance, phase, state.position, state.velocity, self._landing_shift)
+        error = placement.error(self.stance, phase, state.position, state.velocity, self._landing_shift)
+        # Walking axes, y to the left: a left stance's swing foot is on the right (−y).
+        self._outward_error = float(-error[1] if self.stance == "left" else error[1])
+        offset = placement.clip(self.stance, error)
         self.placement_offset = offset
         q = q_desired.copy()
         stance_ik = self.leg_ik[self.stance]
@@ -615,6 +632,7 @@ class AnkleCompensationController:
             )
             # The leg that landed keeps its placement offset and fades it out.
             self._stance_offset, self._swing_offset = self._swing_offset, np.zeros(5)
+            self._outward_error = 0.0
             if self.heading is not None:
                 self.heading.end_step()
             if self.placement is not None:
@@ -637,6 +655,7 @@ class AnkleCompensationController:
                     q_desired,
                     reading.imus["pelvis_imu"].quat,
                     duration,
+                    self._outward_error,
                 )
                 # The next tick's τ has advanced by rate·dt/T; the gait's velocities by the rate.
                 self.step_start -= shift

@@ -225,6 +225,23 @@ class HlipPlacement:
     ) -> np.ndarray:
         """Δu (along, across) [m] from the estimated COM state relative to the stance sole; the
         reference is the gait's, moved by the fading ``landing_shift`` of this step."""
+        return self.clip(stance, self.error(stance, tau, position, velocity, landing_shift))
+
+    def clip(self, stance: str, error: np.ndarray) -> np.ndarray:
+        """Δu [m] from the law's ``error`` (:meth:`error`): gain times it, clipped."""
+        low, high = self._clip[stance]
+        return np.clip(self.gain * error, low, high)
+
+    def error(
+        self,
+        stance: str,
+        tau: float,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        landing_shift: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The law's (x − x*) + K_v (v − v*) (along, across) [m] beyond the deadband, before the
+        gain and the clip (:meth:`offset`'s arguments)."""
         reference_position, reference_velocity = self.reference.at(stance, tau)
         if landing_shift is not None:
             weight, rate = self.stance_weight(tau), self.stance_weight_rate(tau) / self._durations[stance]
@@ -235,8 +252,7 @@ class HlipPlacement:
         )
         if self.deadband > 0.0:
             error = np.sign(error) * np.maximum(np.abs(error) - self.deadband, 0.0)
-        low, high = self._clip[stance]
-        return np.clip(self.gain * error, low, high)
+        return error
 
     def swing_weight(self, tau: float) -> float:
         """Weight of the offset on the swing leg at τ."""

@@ -228,7 +228,9 @@ P_SWING_FLAT, P_FLAT_START, P_FLAT_END = range(67, 70)
 P_COM_KINEMATIC = 70
 # The foot placement's across clip towards the stance foot [m] (HlipPlacement.max_inward).
 P_PLACE_MAX_INWARD = 71
-N_PARAMS = 72
+# The phase lock's lateral timing (PhaseLockGains.lateral_gain [1/m], lateral_deadband [m]).
+P_LOCK_LATERAL_GAIN, P_LOCK_LATERAL_DEADBAND = 72, 73
+N_PARAMS = 74
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -259,7 +261,10 @@ S_TRIM_ROLL, S_TRIM_PITCH, S_TRIM_SUM, S_TRIM_COUNT, S_TRIM_LAST, S_TRIM_HAS_LAS
 # The swing level's: its roll and pitch terms at the last tick (the swing leg's), and those the
 # landed leg fades out [rad of leg].
 S_LEVEL_LAST, S_LEVEL_HELD = 66, 68
-N_STATE = 70
+# The lateral timing's e_out [m] (the placement law's across error at the last tick, positive
+# towards the swing foot; 0 at a step's first tick).
+S_LOCK_OUTWARD = 70
+N_STATE = 71
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -763,6 +768,9 @@ def _phase_lock(floats, ints, params, state, stance, phase, duration, time, offs
     rate = min(
         max(1.0 + params[P_LOCK_GAIN] * duration * error, params[P_LOCK_RATE_LOW]), params[P_LOCK_RATE_HIGH]
     )
+    if params[P_LOCK_LATERAL_GAIN] > 0.0:
+        beyond = max(state[S_LOCK_OUTWARD] - params[P_LOCK_LATERAL_DEADBAND], 0.0)
+        rate = min(rate + params[P_LOCK_LATERAL_GAIN] * beyond, params[P_LOCK_RATE_HIGH])
     state[S_LOCK_RATE] = rate
     state[S_LOCK_ERROR] = error
     state[S_LOCK_DIFFERENCE] = difference
@@ -1033,6 +1041,9 @@ def _foot_placement(
         if deadband > 0.0:
             sign = 1.0 if error > 0.0 else (-1.0 if error < 0.0 else error)
             error = sign * max(abs(error) - deadband, 0.0)
+        if axis == 1:
+            # The lateral timing's e_out: a left stance's swing foot is on the right (−y).
+            state[S_LOCK_OUTWARD] = -error if stance == 0 else error
         # HlipPlacement's clip: the across one towards the stance foot (+y for a left stance,
         # whose swing foot is on the right) is its own.
         low = high = params[P_PLACE_MAX_ALONG + axis]
@@ -1217,6 +1228,7 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
             for j in range(5):
                 state[S_PLACE_STANCE + j] = state[S_PLACE_SWING + j]
                 state[S_PLACE_SWING + j] = 0.0
+            state[S_LOCK_OUTWARD] = 0.0
         if trim:
             # PostureTrim.end_step.
             count = state[S_TRIM_COUNT]

@@ -27,6 +27,21 @@ step duration, k [1/s] the gain and b a slow average of τ_state − τ (time co
 ``bias_time``), which removes the estimate's own offset on a robot whose masses differ from the
 model's (≈ 2 cm of COM on ``hardware``: 0.17 of a step's τ). The desired joint velocities are
 scaled by r. The clock moves by shifting the step's start time, so τ is continuous.
+
+The lateral timing (``lateral_gain`` k_y [1/m] > 0, with the foot placement on) also runs the
+clock faster while the placement's law asks for a step outwards, towards the swing foot's side:
+
+    r ← min(r + k_y · max(e_out − d_y, 0), r_max),
+
+where e_out [m] is the across component of the law's error (x − x*) + K_v (v − v*)
+(:meth:`~exostab.control.foot_placement.HlipPlacement.error`) at the last tick, signed positive
+towards the swing foot, 0 at a step's first tick, and d_y the ``lateral_deadband`` [m]. A body
+pushed towards its swing foot is caught by a step that lands sooner, wherever the clip or the
+gain leave the landing point: pushes with the timing patched in from outside
+(``benchmarks/step_probes.py --probe lateral_timing``) held 1.4–1.6× the ankle controller's
+lateral impulse where the placement alone held 1.1–1.2× (docs/control.md, "The step-to-step
+map the simulator walks"). A push towards the stance foot is not helped: a sooner step would
+land the swing foot under a body moving away from it.
 """
 
 from __future__ import annotations
@@ -47,12 +62,15 @@ from exostab.model.side import SIDES, Side
 @dataclass(frozen=True)
 class PhaseLockGains:
     """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max);
-    deadband [-, of a step's τ]: only the error beyond it moves the clock (0: the plain law)."""
+    deadband [-, of a step's τ]: only the error beyond it moves the clock (0: the plain law);
+    lateral_gain [1/m]: k_y of the lateral timing (0: off); lateral_deadband [m]: d_y."""
 
     gain: float = 1.0
     bias_time: float = 2.0
     rate: tuple[float, float] = (0.5, 2.0)
     deadband: float = 0.0
+    lateral_gain: float = 0.0
+    lateral_deadband: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.gain >= 0:
@@ -64,6 +82,10 @@ class PhaseLockGains:
             raise ConfigError(f"phase_lock_rate: expected 0 < low <= 1 <= high, got {self.rate}")
         if not 0 <= self.deadband < 1:
             raise ConfigError(f"phase_lock_deadband: expected 0 <= deadband < 1 [τ], got {self.deadband}")
+        if not self.lateral_gain >= 0:
+            raise ConfigError(f"phase_lock_lateral_gain: expected >= 0 [1/m], got {self.lateral_gain}")
+        if not self.lateral_deadband >= 0:
+            raise ConfigError(f"phase_lock_lateral_deadband: expected >= 0 [m], got {self.lateral_deadband}")
 
 
 class PhaseLock:
@@ -109,10 +131,12 @@ class PhaseLock:
         q_desired: np.ndarray,
         quat_pelvis_imu: np.ndarray,
         duration: float,
+        outward: float = 0.0,
     ) -> tuple[float, float]:
         """(rate r [-], how far [s] to move the step's start back so that the next tick's τ has
         advanced by r·dt/T). ``joint_positions`` [rad] as measured; the swing leg's are replaced
-        by ``q_desired``'s (the gait's posture), so the clock does not chase its own swing leg."""
+        by ``q_desired``'s (the gait's posture), so the clock does not chase its own swing leg.
+        ``outward`` [m]: e_out of the lateral timing (module docstring; read only when on)."""
         joints = joint_positions.copy()
         joints[self._leg_joints[swing]] = q_desired[self._leg_joints[swing]]
         difference = self.state_phase(stance, joints, quat_pelvis_imu) - min(max(phase, 0.0), 1.0)
@@ -128,7 +152,11 @@ class PhaseLock:
         band = self.gains.deadband
         self.error = error if band == 0.0 else math.copysign(max(abs(error) - band, 0.0), error)
         low, high = self.gains.rate
-        self.rate = min(max(1.0 + self.gains.gain * duration * self.error, low), high)
+        rate = min(max(1.0 + self.gains.gain * duration * self.error, low), high)
+        if self.gains.lateral_gain > 0.0:
+            beyond = max(outward - self.gains.lateral_deadband, 0.0)
+            rate = min(rate + self.gains.lateral_gain * beyond, high)
+        self.rate = rate
         return self.rate, (self.rate - 1.0) * dt
 
     def hold(self, time: float) -> None:
