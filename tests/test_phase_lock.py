@@ -30,6 +30,7 @@ from exostab.sim.walker import WalkSettings, simulate_walk
         ({"deadband": 1.0}, "phase_lock_deadband"),
         ({"lateral_gain": -1.0}, "phase_lock_lateral_gain"),
         ({"lateral_deadband": -0.01}, "phase_lock_lateral_deadband"),
+        ({"lateral_inward_gain": -1.0}, "phase_lock_lateral_inward_gain"),
     ],
 )
 def test_bad_gains_are_refused_with_the_field_named(gains, field):
@@ -135,31 +136,36 @@ def test_a_gait_whose_com_does_not_advance_is_refused():
         PhaseLock(reference, description, PhaseLockGains())
 
 
-def test_the_lateral_timing_without_the_foot_placement_is_refused():
+@pytest.mark.parametrize("field", ["phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"])
+def test_the_lateral_timing_without_the_foot_placement_is_refused(field):
     description, gait = shipped_model()
-    config = ControllerConfig(phase_lock=True, phase_lock_lateral_gain=10.0)
-    with pytest.raises(ConfigError, match="phase_lock_lateral_gain: expected 0 without foot_placement"):
+    config = ControllerConfig(phase_lock=True, **{field: 10.0})
+    with pytest.raises(ConfigError, match=f"{field}: expected 0 without foot_placement"):
         AnkleCompensationController(gait, description, config)
 
 
 def test_the_lateral_timing_speeds_the_clock_the_same_in_the_kernel():
-    # The hardware walk's law errors are centimetres (its masses are not the model's): a gain
-    # of 20 /m moves the clock within the first step; the kernel's torques are the reference's to
-    # the bit; a band wider than every error leaves the plain phase lock's torques to the bit.
+    # The hardware walk's law errors are centimetres (its masses are not the model's): gains
+    # of 20 /m (outward) and 10 /m (inward) move the clock within the first step; the kernel's
+    # torques are the reference's to the bit; a band wider than every error leaves the plain
+    # phase lock's torques to the bit.
     description, gait = shipped_model()
     lock = {"phase_lock": True, "foot_placement": True, "placement_max_offset": (0.0, 0.08)}
     plain = AnkleCompensationController(gait, description, ControllerConfig(**lock))
-    timed_config = ControllerConfig(**lock, phase_lock_lateral_gain=20.0, phase_lock_lateral_deadband=0.002)
+    gains = {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": 10.0}
+    timed_config = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=0.002)
     timed = AnkleCompensationController(gait, description, timed_config)
     compiled = CompiledController(gait, description, timed_config)
-    wide = ControllerConfig(**lock, phase_lock_lateral_gain=20.0, phase_lock_lateral_deadband=1.0)
+    wide = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=1.0)
     banded = CompiledController(gait, description, wide)
-    faster, outward = 0, []
+    faster, outward, inward = 0, [], 0
     for reading in recorded_readings("hardware", 1)[:1300]:
         expected = timed.step(reading).torques
         assert np.array_equal(expected, compiled.step(reading).torques)
         assert np.array_equal(plain.step(reading).torques, banded.step(reading).torques)
         outward.append(timed._outward_error)
         faster += timed.phase_lock.rate > plain.phase_lock.rate
+        inward += timed.phase_lock.rate > plain.phase_lock.rate and timed._outward_error < -0.002
     assert faster > 50, "the lateral timing never sped the clock"
-    assert max(outward) > 0.002 and min(outward) < 0.0  # both signs, beyond the band
+    assert max(outward) > 0.002 and min(outward) < -0.002  # both signs, beyond the band
+    assert inward > 10, "the inward gain never sped the clock"

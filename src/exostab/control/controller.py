@@ -105,9 +105,10 @@ class ControllerConfig:
     stance sole (:mod:`exostab.control.phase_lock`, off by default; gain 1.0 chosen among
     {1, 2, 5} on ``hardware`` seeds 300–319 and pushes of push seed 1, docs/control.md "The
     phase clock"; deadband 0, the plain law). phase_lock_lateral_gain [1/m],
-    phase_lock_lateral_deadband [m]: the lateral timing, the clock sped while the foot
-    placement's law asks for an outward step (the phase lock's module docstring; off by
-    default; needs foot_placement).
+    phase_lock_lateral_deadband [m], phase_lock_lateral_inward_gain [1/m]: the lateral
+    timing, the clock sped while the foot placement's law asks for an outward (or, with the
+    inward gain, a narrower) step (the phase lock's module docstring; off by default; needs
+    foot_placement).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -176,6 +177,7 @@ class ControllerConfig:
     phase_lock_deadband: float = 0.0
     phase_lock_lateral_gain: float = 0.0
     phase_lock_lateral_deadband: float = 0.0
+    phase_lock_lateral_inward_gain: float = 0.0
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -388,12 +390,14 @@ class AnkleCompensationController:
                 self.config.phase_lock_deadband,
                 self.config.phase_lock_lateral_gain,
                 self.config.phase_lock_lateral_deadband,
+                self.config.phase_lock_lateral_inward_gain,
             )
-            if gains.lateral_gain > 0.0 and self.placement is None:
-                raise ConfigError(
-                    "phase_lock_lateral_gain: expected 0 without foot_placement (the lateral "
-                    "timing reads the placement's law)"
-                )
+            for name in ("lateral_gain", "lateral_inward_gain"):
+                if getattr(gains, name) > 0.0 and self.placement is None:
+                    raise ConfigError(
+                        f"phase_lock_{name}: expected 0 without foot_placement (the lateral "
+                        "timing reads the placement's law)"
+                    )
             self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None
         if self.config.posture_trim:

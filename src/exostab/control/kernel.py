@@ -228,9 +228,10 @@ P_SWING_FLAT, P_FLAT_START, P_FLAT_END = range(67, 70)
 P_COM_KINEMATIC = 70
 # The foot placement's across clip towards the stance foot [m] (HlipPlacement.max_inward).
 P_PLACE_MAX_INWARD = 71
-# The phase lock's lateral timing (PhaseLockGains.lateral_gain [1/m], lateral_deadband [m]).
-P_LOCK_LATERAL_GAIN, P_LOCK_LATERAL_DEADBAND = 72, 73
-N_PARAMS = 74
+# The phase lock's lateral timing (PhaseLockGains.lateral_gain [1/m], lateral_deadband [m],
+# lateral_inward_gain [1/m]).
+P_LOCK_LATERAL_GAIN, P_LOCK_LATERAL_DEADBAND, P_LOCK_LATERAL_INWARD_GAIN = 72, 73, 74
+N_PARAMS = 75
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -768,9 +769,12 @@ def _phase_lock(floats, ints, params, state, stance, phase, duration, time, offs
     rate = min(
         max(1.0 + params[P_LOCK_GAIN] * duration * error, params[P_LOCK_RATE_LOW]), params[P_LOCK_RATE_HIGH]
     )
-    if params[P_LOCK_LATERAL_GAIN] > 0.0:
-        beyond = max(state[S_LOCK_OUTWARD] - params[P_LOCK_LATERAL_DEADBAND], 0.0)
-        rate = min(rate + params[P_LOCK_LATERAL_GAIN] * beyond, params[P_LOCK_RATE_HIGH])
+    outward_gain, inward_gain = params[P_LOCK_LATERAL_GAIN], params[P_LOCK_LATERAL_INWARD_GAIN]
+    if outward_gain > 0.0 or inward_gain > 0.0:
+        band = params[P_LOCK_LATERAL_DEADBAND]
+        beyond = max(state[S_LOCK_OUTWARD] - band, 0.0)
+        within = max(-state[S_LOCK_OUTWARD] - band, 0.0)
+        rate = min(rate + outward_gain * beyond + inward_gain * within, params[P_LOCK_RATE_HIGH])
     state[S_LOCK_RATE] = rate
     state[S_LOCK_ERROR] = error
     state[S_LOCK_DIFFERENCE] = difference

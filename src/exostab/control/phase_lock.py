@@ -31,11 +31,12 @@ scaled by r. The clock moves by shifting the step's start time, so τ is continu
 The lateral timing (``lateral_gain`` k_y [1/m] > 0, with the foot placement on) also runs the
 clock faster while the placement's law asks for a step outwards, towards the swing foot's side:
 
-    r ← min(r + k_y · max(e_out − d_y, 0), r_max),
+    r ← min(r + k_y · max(e_out − d_y, 0) + k_in · max(−e_out − d_y, 0), r_max),
 
 where e_out [m] is the across component of the law's error (x − x*) + K_v (v − v*)
 (:meth:`~exostab.control.foot_placement.HlipPlacement.error`) at the last tick, signed positive
-towards the swing foot, 0 at a step's first tick, and d_y the ``lateral_deadband`` [m]. A body
+towards the swing foot, 0 at a step's first tick, d_y the ``lateral_deadband`` [m] and k_in
+the ``lateral_inward_gain`` [1/m] (0 by default: the law asks for a narrower step). A body
 pushed towards its swing foot is caught by a step that lands sooner, wherever the clip or the
 gain leave the landing point: pushes with the timing patched in from outside
 (``benchmarks/step_probes.py --probe lateral_timing``) held 1.4–1.6× the ankle controller's
@@ -63,7 +64,8 @@ from exostab.model.side import SIDES, Side
 class PhaseLockGains:
     """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max);
     deadband [-, of a step's τ]: only the error beyond it moves the clock (0: the plain law);
-    lateral_gain [1/m]: k_y of the lateral timing (0: off); lateral_deadband [m]: d_y."""
+    lateral_gain [1/m]: k_y of the lateral timing (0: off); lateral_deadband [m]: d_y;
+    lateral_inward_gain [1/m]: k_in."""
 
     gain: float = 1.0
     bias_time: float = 2.0
@@ -71,6 +73,7 @@ class PhaseLockGains:
     deadband: float = 0.0
     lateral_gain: float = 0.0
     lateral_deadband: float = 0.0
+    lateral_inward_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.gain >= 0:
@@ -84,6 +87,10 @@ class PhaseLockGains:
             raise ConfigError(f"phase_lock_deadband: expected 0 <= deadband < 1 [τ], got {self.deadband}")
         if not self.lateral_gain >= 0:
             raise ConfigError(f"phase_lock_lateral_gain: expected >= 0 [1/m], got {self.lateral_gain}")
+        if not self.lateral_inward_gain >= 0:
+            raise ConfigError(
+                f"phase_lock_lateral_inward_gain: expected >= 0 [1/m], got {self.lateral_inward_gain}"
+            )
         if not self.lateral_deadband >= 0:
             raise ConfigError(f"phase_lock_lateral_deadband: expected >= 0 [m], got {self.lateral_deadband}")
 
@@ -153,9 +160,11 @@ class PhaseLock:
         self.error = error if band == 0.0 else math.copysign(max(abs(error) - band, 0.0), error)
         low, high = self.gains.rate
         rate = min(max(1.0 + self.gains.gain * duration * self.error, low), high)
-        if self.gains.lateral_gain > 0.0:
-            beyond = max(outward - self.gains.lateral_deadband, 0.0)
-            rate = min(rate + self.gains.lateral_gain * beyond, high)
+        gains = self.gains
+        if gains.lateral_gain > 0.0 or gains.lateral_inward_gain > 0.0:
+            beyond = max(outward - gains.lateral_deadband, 0.0)
+            within = max(-outward - gains.lateral_deadband, 0.0)
+            rate = min(rate + gains.lateral_gain * beyond + gains.lateral_inward_gain * within, high)
         self.rate = rate
         return self.rate, (self.rate - 1.0) * dt
 
