@@ -137,10 +137,11 @@ def test_a_gait_whose_com_does_not_advance_is_refused():
 
 
 @pytest.mark.parametrize("field", ["phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"])
-def test_the_lateral_timing_without_the_foot_placement_is_refused(field):
+@pytest.mark.parametrize("components", [{"phase_lock": True}, {"foot_placement": True}])
+def test_the_lateral_timing_without_the_phase_lock_or_the_foot_placement_is_refused(field, components):
     description, gait = shipped_model()
-    config = ControllerConfig(phase_lock=True, **{field: 10.0})
-    with pytest.raises(ConfigError, match=f"{field}: expected 0 without foot_placement"):
+    config = ControllerConfig(**components, **{field: 10.0})
+    with pytest.raises(ConfigError, match=f"{field}: expected 0 without phase_lock and foot_placement"):
         AnkleCompensationController(gait, description, config)
 
 

@@ -377,6 +377,13 @@ class AnkleCompensationController:
         self.feedforward = (
             TorqueFeedforward.shared_from_gait(gait, description) if self.config.feedforward else None
         )
+        timed = self.config.phase_lock and self.placement is not None
+        for name in ("phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"):
+            if getattr(self.config, name) > 0.0 and not timed:
+                raise ConfigError(
+                    f"{name}: expected 0 without phase_lock and foot_placement (the lateral timing "
+                    "speeds the phase lock's clock by the placement's law)"
+                )
         self.phase_lock: PhaseLock | None = None
         if self.config.phase_lock:
             if self.placement is not None:
@@ -392,12 +399,6 @@ class AnkleCompensationController:
                 self.config.phase_lock_lateral_deadband,
                 self.config.phase_lock_lateral_inward_gain,
             )
-            for name in ("lateral_gain", "lateral_inward_gain"):
-                if getattr(gains, name) > 0.0 and self.placement is None:
-                    raise ConfigError(
-                        f"phase_lock_{name}: expected 0 without foot_placement (the lateral "
-                        "timing reads the placement's law)"
-                    )
             self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None
         if self.config.posture_trim:
