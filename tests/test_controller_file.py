@@ -4,6 +4,7 @@ corpus of tests/test_bad_inputs.py."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -16,7 +17,7 @@ SHIPPED = sorted((Path(__file__).parents[1] / "configs" / "controllers").glob("*
 
 
 def test_controllers_are_shipped():
-    assert [path.name for path in SHIPPED] == ["hardware_lateral_step.toml"]
+    assert [path.name for path in SHIPPED] == ["hardware_lateral_step.toml", "pushes_lateral_timing.toml"]
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -46,6 +47,13 @@ def test_the_lateral_step_stack_is_what_docs_control_md_measured():
         "kinematic",
     )
     assert config.swing_foot_ik and config.pelvis_loop and config.cop_filter
+
+
+def test_the_lateral_timing_stack_is_the_lateral_step_and_the_timing():
+    # docs/control.md "The lateral timing, built in": lt10 = the hardware stack + k_y = 10 /m.
+    step, timed = (load_controller_file(path).config() for path in SHIPPED)
+    assert step.phase_lock_lateral_gain == 0.0
+    assert timed == dataclasses.replace(step, phase_lock_lateral_gain=10.0)
 
 
 def test_every_gain_kind_reaches_the_config():
