@@ -31,8 +31,6 @@ from exostab.sim.walker import WalkSettings, simulate_walk
         ({"lateral_gain": -1.0}, "phase_lock_lateral_gain"),
         ({"lateral_deadband": -0.01}, "phase_lock_lateral_deadband"),
         ({"lateral_inward_gain": -1.0}, "phase_lock_lateral_inward_gain"),
-        ({"backward_gain": -1.0}, "phase_lock_backward_gain"),
-        ({"backward_deadband": -0.01}, "phase_lock_backward_deadband"),
     ],
 )
 def test_bad_gains_are_refused_with_the_field_named(gains, field):
@@ -138,9 +136,7 @@ def test_a_gait_whose_com_does_not_advance_is_refused():
         PhaseLock(reference, description, PhaseLockGains())
 
 
-@pytest.mark.parametrize(
-    "field", ["phase_lock_lateral_gain", "phase_lock_lateral_inward_gain", "phase_lock_backward_gain"]
-)
+@pytest.mark.parametrize("field", ["phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"])
 @pytest.mark.parametrize("components", [{"phase_lock": True}, {"foot_placement": True}])
 def test_the_lateral_timing_without_the_phase_lock_or_the_foot_placement_is_refused(field, components):
     description, gait = shipped_model()
@@ -149,28 +145,24 @@ def test_the_lateral_timing_without_the_phase_lock_or_the_foot_placement_is_refu
         AnkleCompensationController(gait, description, config)
 
 
-def test_the_timing_speeds_the_clock_the_same_in_the_kernel():
+def test_the_lateral_timing_speeds_the_clock_the_same_in_the_kernel():
     # The hardware walk's law errors are centimetres (its masses are not the model's): gains
-    # of 20 /m (outward), 10 /m (inward) and 10 /m (backward) move the clock within the first
-    # step; the kernel's torques are the reference's to the bit; bands wider than every error
-    # leave the plain phase lock's torques to the bit. Each gain alone (reference) speeds the
-    # clock past the plain lock's: until it acts the two are the same floats.
+    # of 20 /m (outward) and 10 /m (inward) move the clock within the first step; the kernel's
+    # torques are the reference's to the bit; a band wider than every error leaves the plain
+    # phase lock's torques to the bit. Each gain alone (reference) speeds the clock past the
+    # plain lock's: until it acts the two are the same floats.
     description, gait = shipped_model()
     lock = {"phase_lock": True, "foot_placement": True, "placement_max_offset": (0.0, 0.08)}
-    gains = {
-        "phase_lock_lateral_gain": 20.0,
-        "phase_lock_lateral_inward_gain": 10.0,
-        "phase_lock_backward_gain": 10.0,
-    }
-    bands = dict.fromkeys(("phase_lock_lateral_deadband", "phase_lock_backward_deadband"), 0.002)
-    timed_config = ControllerConfig(**lock, **gains, **bands)
+    gains = {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": 10.0}
+    timed_config = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=0.002)
     timed = AnkleCompensationController(gait, description, timed_config)
     compiled = CompiledController(gait, description, timed_config)
-    wide = ControllerConfig(**lock, **gains, **dict.fromkeys(bands, 1.0))
+    wide = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=1.0)
     banded = CompiledController(gait, description, wide)
     plain = AnkleCompensationController(gait, description, ControllerConfig(**lock))
+    band = {"phase_lock_lateral_deadband": 0.002}
     alone = {
-        name: AnkleCompensationController(gait, description, ControllerConfig(**lock, **bands, **{name: v}))
+        name: AnkleCompensationController(gait, description, ControllerConfig(**lock, **band, **{name: v}))
         for name, v in gains.items()
     }
     faster = dict.fromkeys(gains, 0)

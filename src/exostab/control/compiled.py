@@ -234,8 +234,6 @@ class CompiledController:
                 (kernel.P_LOCK_LATERAL_GAIN, gains.lateral_gain),
                 (kernel.P_LOCK_LATERAL_DEADBAND, gains.lateral_deadband),
                 (kernel.P_LOCK_LATERAL_INWARD_GAIN, gains.lateral_inward_gain),
-                (kernel.P_LOCK_BACKWARD_GAIN, gains.backward_gain),
-                (kernel.P_LOCK_BACKWARD_DEADBAND, gains.backward_deadband),
             ):
                 params[index] = value
         if lock is not None or placement is not None:

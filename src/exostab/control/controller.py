@@ -108,8 +108,7 @@ class ControllerConfig:
     phase_lock_lateral_deadband [m], phase_lock_lateral_inward_gain [1/m]: the lateral
     timing, the clock sped while the foot placement's law asks for an outward (or, with the
     inward gain, a narrower) step (the phase lock's module docstring; off by default; needs
-    foot_placement). phase_lock_backward_gain [1/m], phase_lock_backward_deadband [m]: the
-    backward timing, the same for a law that asks for a shorter step.
+    foot_placement).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -179,8 +178,6 @@ class ControllerConfig:
     phase_lock_lateral_gain: float = 0.0
     phase_lock_lateral_deadband: float = 0.0
     phase_lock_lateral_inward_gain: float = 0.0
-    phase_lock_backward_gain: float = 0.0
-    phase_lock_backward_deadband: float = 0.0
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -381,11 +378,11 @@ class AnkleCompensationController:
             TorqueFeedforward.shared_from_gait(gait, description) if self.config.feedforward else None
         )
         timed = self.config.phase_lock and self.placement is not None
-        for name in ("phase_lock_lateral_gain", "phase_lock_lateral_inward_gain", "phase_lock_backward_gain"):
+        for name in ("phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"):
             if getattr(self.config, name) > 0.0 and not timed:
                 raise ConfigError(
-                    f"{name}: expected 0 without phase_lock and foot_placement (the timing speeds "
-                    "the phase lock's clock by the placement's law)"
+                    f"{name}: expected 0 without phase_lock and foot_placement (the lateral timing "
+                    "speeds the phase lock's clock by the placement's law)"
                 )
         self.phase_lock: PhaseLock | None = None
         if self.config.phase_lock:
@@ -401,8 +398,6 @@ class AnkleCompensationController:
                 self.config.phase_lock_lateral_gain,
                 self.config.phase_lock_lateral_deadband,
                 self.config.phase_lock_lateral_inward_gain,
-                self.config.phase_lock_backward_gain,
-                self.config.phase_lock_backward_deadband,
             )
             self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None
@@ -433,10 +428,8 @@ class AnkleCompensationController:
         self._stance_offset = np.zeros(5)
         self.placement_offset = np.zeros(2)
         self._landing_shift = np.zeros(3)
-        # The lateral and the backward timing's e_out, e_back [m] (phase_lock's docstring),
-        # from the last tick's law.
+        # The lateral timing's e_out [m] (phase_lock's docstring), from the last tick's law.
         self._outward_error = 0.0
-        self._backward_error = 0.0
         if self.phase_lock is not None:
             self.phase_lock.reset()
         if self.placement is not None:
@@ -541,7 +534,6 @@ class AnkleCompensationController:
         error = placement.error(self.stance, phase, state.position, state.velocity, self._landing_shift)
         # Walking axes, y to the left: a left stance's swing foot is on the right (−y).
         self._outward_error = float(-error[1] if self.stance == "left" else error[1])
-        self._backward_error = float(-error[0])
         offset = placement.clip(self.stance, error)
         self.placement_offset = offset
         q = q_desired.copy()
@@ -646,7 +638,6 @@ class AnkleCompensationController:
             # The leg that landed keeps its placement offset and fades it out.
             self._stance_offset, self._swing_offset = self._swing_offset, np.zeros(5)
             self._outward_error = 0.0
-            self._backward_error = 0.0
             if self.heading is not None:
                 self.heading.end_step()
             if self.placement is not None:
@@ -670,7 +661,6 @@ class AnkleCompensationController:
                     reading.imus["pelvis_imu"].quat,
                     duration,
                     self._outward_error,
-                    self._backward_error,
                 )
                 # The next tick's τ has advanced by rate·dt/T; the gait's velocities by the rate.
                 self.step_start -= shift

@@ -231,9 +231,7 @@ P_PLACE_MAX_INWARD = 71
 # The phase lock's lateral timing (PhaseLockGains.lateral_gain [1/m], lateral_deadband [m],
 # lateral_inward_gain [1/m]).
 P_LOCK_LATERAL_GAIN, P_LOCK_LATERAL_DEADBAND, P_LOCK_LATERAL_INWARD_GAIN = 72, 73, 74
-# Its backward timing (PhaseLockGains.backward_gain [1/m], backward_deadband [m]).
-P_LOCK_BACKWARD_GAIN, P_LOCK_BACKWARD_DEADBAND = 75, 76
-N_PARAMS = 77
+N_PARAMS = 75
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -267,9 +265,7 @@ S_LEVEL_LAST, S_LEVEL_HELD = 66, 68
 # The lateral timing's e_out [m] (the placement law's across error at the last tick, positive
 # towards the swing foot; 0 at a step's first tick).
 S_LOCK_OUTWARD = 70
-# The backward timing's e_back [m] (the along error, negated; 0 at a step's first tick).
-S_LOCK_BACKWARD = 71
-N_STATE = 72
+N_STATE = 71
 # Indices into ``status``.
 (
     ST_PHASE,
@@ -779,9 +775,6 @@ def _phase_lock(floats, ints, params, state, stance, phase, duration, time, offs
         beyond = max(state[S_LOCK_OUTWARD] - band, 0.0)
         within = max(-state[S_LOCK_OUTWARD] - band, 0.0)
         rate = min(rate + outward_gain * beyond + inward_gain * within, params[P_LOCK_RATE_HIGH])
-    if params[P_LOCK_BACKWARD_GAIN] > 0.0:
-        behind = max(state[S_LOCK_BACKWARD] - params[P_LOCK_BACKWARD_DEADBAND], 0.0)
-        rate = min(rate + params[P_LOCK_BACKWARD_GAIN] * behind, params[P_LOCK_RATE_HIGH])
     state[S_LOCK_RATE] = rate
     state[S_LOCK_ERROR] = error
     state[S_LOCK_DIFFERENCE] = difference
@@ -1055,8 +1048,6 @@ def _foot_placement(
         if axis == 1:
             # The lateral timing's e_out: a left stance's swing foot is on the right (−y).
             state[S_LOCK_OUTWARD] = -error if stance == 0 else error
-        else:
-            state[S_LOCK_BACKWARD] = -error
         # HlipPlacement's clip: the across one towards the stance foot (+y for a left stance,
         # whose swing foot is on the right) is its own.
         low = high = params[P_PLACE_MAX_ALONG + axis]
@@ -1242,7 +1233,6 @@ def controller_tick(buffer, arena, packed, check, has_last, dt, last, lock_work,
                 state[S_PLACE_STANCE + j] = state[S_PLACE_SWING + j]
                 state[S_PLACE_SWING + j] = 0.0
             state[S_LOCK_OUTWARD] = 0.0
-            state[S_LOCK_BACKWARD] = 0.0
         if trim:
             # PostureTrim.end_step.
             count = state[S_TRIM_COUNT]

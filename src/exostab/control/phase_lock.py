@@ -43,16 +43,6 @@ gain leave the landing point: pushes with the timing patched in from outside
 lateral impulse where the placement alone held 1.1–1.2× (docs/control.md, "The step-to-step
 map the simulator walks"). A push towards the stance foot is not helped: a sooner step would
 land the swing foot under a body moving away from it.
-
-The backward timing (``backward_gain`` k_b [1/m] > 0) does the same along the walking
-direction, for a body slowed by a push (a law asking for a shorter step):
-
-    r ← min(r + k_b · max(e_back − d_b, 0), r_max),
-
-with e_back [m] the along component of the same error, negated (positive when the COM is behind
-or slower than the gait's), 0 at a step's first tick, and d_b the ``backward_deadband`` [m]. It
-works against the lock's own law, which slows the clock for a COM behind the schedule, and it
-is meant with a placement that steps shorter (an along clip above 0).
 """
 
 from __future__ import annotations
@@ -75,8 +65,7 @@ class PhaseLockGains:
     """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max);
     deadband [-, of a step's τ]: only the error beyond it moves the clock (0: the plain law);
     lateral_gain [1/m]: k_y of the lateral timing (0: off); lateral_deadband [m]: d_y;
-    lateral_inward_gain [1/m]: k_in; backward_gain [1/m]: k_b of the backward timing (0: off);
-    backward_deadband [m]: d_b."""
+    lateral_inward_gain [1/m]: k_in."""
 
     gain: float = 1.0
     bias_time: float = 2.0
@@ -85,8 +74,6 @@ class PhaseLockGains:
     lateral_gain: float = 0.0
     lateral_deadband: float = 0.0
     lateral_inward_gain: float = 0.0
-    backward_gain: float = 0.0
-    backward_deadband: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.gain >= 0:
@@ -103,12 +90,6 @@ class PhaseLockGains:
         if not self.lateral_inward_gain >= 0:
             raise ConfigError(
                 f"phase_lock_lateral_inward_gain: expected >= 0 [1/m], got {self.lateral_inward_gain}"
-            )
-        if not self.backward_gain >= 0:
-            raise ConfigError(f"phase_lock_backward_gain: expected >= 0 [1/m], got {self.backward_gain}")
-        if not self.backward_deadband >= 0:
-            raise ConfigError(
-                f"phase_lock_backward_deadband: expected >= 0 [m], got {self.backward_deadband}"
             )
         if not self.lateral_deadband >= 0:
             raise ConfigError(f"phase_lock_lateral_deadband: expected >= 0 [m], got {self.lateral_deadband}")
@@ -158,13 +139,11 @@ class PhaseLock:
         quat_pelvis_imu: np.ndarray,
         duration: float,
         outward: float = 0.0,
-        backward: float = 0.0,
     ) -> tuple[float, float]:
         """(rate r [-], how far [s] to move the step's start back so that the next tick's τ has
         advanced by r·dt/T). ``joint_positions`` [rad] as measured; the swing leg's are replaced
         by ``q_desired``'s (the gait's posture), so the clock does not chase its own swing leg.
-        ``outward``, ``backward`` [m]: e_out of the lateral timing and e_back of the backward
-        timing (module docstring; read only when on)."""
+        ``outward`` [m]: e_out of the lateral timing (module docstring; read only when on)."""
         joints = joint_positions.copy()
         joints[self._leg_joints[swing]] = q_desired[self._leg_joints[swing]]
         difference = self.state_phase(stance, joints, quat_pelvis_imu) - min(max(phase, 0.0), 1.0)
@@ -186,9 +165,6 @@ class PhaseLock:
             beyond = max(outward - gains.lateral_deadband, 0.0)
             within = max(-outward - gains.lateral_deadband, 0.0)
             rate = min(rate + gains.lateral_gain * beyond + gains.lateral_inward_gain * within, high)
-        if gains.backward_gain > 0.0:
-            behind = max(backward - gains.backward_deadband, 0.0)
-            rate = min(rate + gains.backward_gain * behind, high)
         self.rate = rate
         return self.rate, (self.rate - 1.0) * dt
 
