@@ -38,11 +38,11 @@ where e_out [m] is the across component of the law's error (x − x*) + K_v (v �
 towards the swing foot, 0 at a step's first tick, d_y the ``lateral_deadband`` [m] and k_in
 the ``lateral_inward_gain`` [1/m] (0 by default: the law asks for a narrower step). A body
 pushed towards its swing foot is caught by a step that lands sooner, wherever the clip or the
-gain leave the landing point: pushes with the timing patched in from outside
-(``benchmarks/step_probes.py --probe lateral_timing``) held 1.4–1.6× the ankle controller's
-lateral impulse where the placement alone held 1.1–1.2× (docs/control.md, "The step-to-step
-map the simulator walks"). A push towards the stance foot is not helped: a sooner step would
-land the swing foot under a body moving away from it.
+gain leave the landing point: on ``ideal`` lateral pushes it holds 1.36–1.56× the ankle
+controller's impulse on three push seeds where the placement alone holds 1.1–1.2× (1.8–1.9×
+for pushes towards the swing foot), and it costs ``hardware`` walks, whose law error
+fluctuates by 1–2 cm on every step (docs/control.md, "The lateral timing, built in"). A push
+towards the stance foot is barely helped (1.0–1.3×), with or without the inward gain.
 """
 
 from __future__ import annotations
