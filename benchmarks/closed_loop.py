@@ -376,6 +376,17 @@ def main() -> None:
             "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level",
         ),
         ("ankle on + every hip part", EVERY_HIP_PART),
+        (
+            "lateral step + lateral timing",
+            "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level,swing_flat,"
+            "forward_lean,foot_placement",
+            {
+                "placement_gain": 0.1,
+                "placement_max_offset": (0.0, 0.08),
+                "com_velocity": "kinematic",
+                "phase_lock_lateral_gain": 10.0,
+            },
+        ),
     ):
         config = ControllerConfig.from_components("on", hips, **(overrides[0] if overrides else {}))
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))

@@ -134,6 +134,7 @@ def test_foot_placement_at_its_clips_and_deadband_gives_the_reference_torques():
         {"placement_gain": 1.0, "placement_max_offset": (0.02, 0.01)},
         {"placement_gain": 1.0, "placement_max_offset": (0.02, 0.03), "placement_max_inward": 0.005},
         {"placement_gain": 1.0, "placement_deadband": 0.01, "trim_gain": 5.0},
+        {"placement_gain": 0.1, "placement_along_gain": 3.0, "placement_along_deadband": 0.005},
     ):
         config = ControllerConfig.from_components("on", "foot_placement,posture_trim", **overrides)
         reference = AnkleCompensationController(gait, description, config)

@@ -7,7 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from walk_recordings import EACH_IMPLEMENTATION_COM, IMPLEMENTATIONS
+from walk_recordings import EACH_IMPLEMENTATION_COM, IMPLEMENTATIONS, recorded_readings, shipped_model
 
 from exostab.control import kernel
 from exostab.control.com_estimator import ComEstimator
@@ -156,6 +156,45 @@ def test_deadband_ignores_errors_within_it_and_acts_on_the_excess(description, g
     assert offset == pytest.approx([0.015, -0.005])
     with pytest.raises(ConfigError, match="placement_deadband"):
         HlipPlacement(trajectory, description, deadband=-0.01)
+
+
+def test_the_along_axis_takes_its_own_gain_and_deadband(description, gait):
+    trajectory = GaitTrajectory(gait, description)
+    placement = HlipPlacement(
+        trajectory, description, gain=0.1, max_offset=(0.2, 0.08), along_gain=2.0, along_deadband=0.03
+    )
+    position, velocity = placement.reference.at("left", 0.4)
+    # 5 cm behind and 2 cm to the right: along the excess (2 cm) times 2, across 2 cm times 0.1.
+    offset = placement.offset("left", 0.4, position + [-0.05, -0.02, 0.0], velocity)
+    assert offset == pytest.approx([-0.04, -0.002])
+    # Within the along band: nothing along, across unchanged.
+    offset = placement.offset("left", 0.4, position + [-0.02, -0.02, 0.0], velocity)
+    assert offset[0] == 0.0 and offset[1] == pytest.approx(-0.002)
+    # None: the across values (the same floats as a placement without them).
+    same = HlipPlacement(trajectory, description, gain=0.1, deadband=0.01, max_offset=(0.2, 0.08))
+    assert (same.along_gain, same.along_deadband) == (0.1, 0.01)
+    for name in ("along_gain", "along_deadband"):
+        with pytest.raises(ConfigError, match=f"placement_{name}"):
+            HlipPlacement(trajectory, description, **{name: -0.01})
+
+
+@EACH_IMPLEMENTATION_COM
+def test_an_along_gain_equal_to_the_gain_is_the_placement_without_it_to_the_bit(implementation):
+    # And a different one moves the walk (the same recorded readings).
+    description, gait = shipped_model()
+    make = IMPLEMENTATIONS[implementation]
+    base = {"foot_placement": True, "placement_gain": 0.5, "placement_deadband": 0.005}
+    plain = make(gait, description, ControllerConfig(**base))
+    same = make(
+        gait, description, ControllerConfig(**base, placement_along_gain=0.5, placement_along_deadband=0.005)
+    )
+    other = make(gait, description, ControllerConfig(**base, placement_along_gain=2.0))
+    moved = False
+    for reading in recorded_readings("hardware", 1)[:1300]:
+        expected = plain.step(reading).torques
+        assert np.array_equal(expected, same.step(reading).torques)
+        moved = moved or not np.array_equal(expected, other.step(reading).torques)
+    assert moved
 
 
 def test_the_inward_clip_bounds_only_a_step_towards_the_stance_foot(description, gait):

@@ -152,7 +152,14 @@ def test_the_lateral_timing_speeds_the_clock_the_same_in_the_kernel():
     # phase lock's torques to the bit. Each gain alone (reference) speeds the clock past the
     # plain lock's: until it acts the two are the same floats.
     description, gait = shipped_model()
-    lock = {"phase_lock": True, "foot_placement": True, "placement_max_offset": (0.0, 0.08)}
+    # (With an along gain and band of their own, so that the kernel's per-axis law is checked too.)
+    lock = {
+        "phase_lock": True,
+        "foot_placement": True,
+        "placement_max_offset": (0.2, 0.08),
+        "placement_along_gain": 2.0,
+        "placement_along_deadband": 0.01,
+    }
     gains = {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": 10.0}
     timed_config = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=0.002)
     timed = AnkleCompensationController(gait, description, timed_config)

@@ -206,6 +206,8 @@ class CompiledController:
                 (kernel.P_PLACE_MAX_INWARD, placement.max_inward),
                 (kernel.P_PLACE_RAMP, placement.ramp),
                 (kernel.P_PLACE_DEADBAND, placement.deadband),
+                (kernel.P_PLACE_ALONG_GAIN, placement.along_gain),
+                (kernel.P_PLACE_ALONG_DEADBAND, placement.along_deadband),
                 (kernel.P_PLACE_VELOCITY_GAIN, placement.gains.velocity_gain),
                 (kernel.P_COM_TIME_CONSTANT, reference.com_estimator.time_constant),
                 (kernel.P_COM_KINEMATIC, float(reference.com_estimator.velocity_mode == "kinematic")),

@@ -93,7 +93,8 @@ class ControllerConfig:
     hip_roll_gain, hip_pitch_gain: the hip regulator on the pelvis orientation
     (:mod:`exostab.control.hip_regulator`, off by default so the paper's controller is unchanged).
     foot_placement, placement_gain, placement_max_offset, placement_ramp, placement_deadband [m],
-    placement_max_inward [m] (the across clip towards the stance foot; None: as outward):
+    placement_max_inward [m] (the across clip towards the stance foot; None: as outward),
+    placement_along_gain, placement_along_deadband [m] (the along axis's own; None: as across):
     the H-LIP foot placement (:mod:`exostab.control.foot_placement`, off by default; deadband 0).
     placement_gain: fraction of the deadbeat gain, 0.25, tuned (the only tuned value here) on
     the ``ideal`` profile seed 0 and the ``hardware`` profile seeds 0–7 (20 steps) among
@@ -170,6 +171,8 @@ class ControllerConfig:
     placement_max_inward: float | None = None
     placement_ramp: float = 0.5
     placement_deadband: float = 0.0
+    placement_along_gain: float | None = None
+    placement_along_deadband: float | None = None
     phase_lock: bool = False
     phase_lock_gain: float = 1.0
     phase_lock_bias_time: float = 2.0
@@ -362,6 +365,8 @@ class AnkleCompensationController:
                 self.config.placement_deadband,
                 reference=com_reference(gait, description),
                 max_inward=self.config.placement_max_inward,
+                along_gain=self.config.placement_along_gain,
+                along_deadband=self.config.placement_along_deadband,
             )
             self.com_estimator = ComEstimator(
                 description,

@@ -160,6 +160,9 @@ class HlipPlacement:
     (0: the law as published). A deadband leaves the walk alone where the error is the
     estimate's own (the model-based COM misses the reality gap's mass error by ≈ 2 cm on
     ``hardware``) and still steps against a push, whose velocity error exceeds it within a tick.
+    along_gain, along_deadband: the along axis's own gain and deadband (None: ``gain``,
+    ``deadband``), e.g. a large banded gain for a shorter step after a backward push beside a
+    small plain one across.
     """
 
     def __init__(
@@ -172,9 +175,15 @@ class HlipPlacement:
         deadband: float = 0.0,
         reference: ComReference | None = None,
         max_inward: float | None = None,
+        along_gain: float | None = None,
+        along_deadband: float | None = None,
     ) -> None:
         if gain < 0:
             raise ConfigError(f"placement_gain: expected >= 0, got {gain}")
+        if along_gain is not None and not along_gain >= 0:
+            raise ConfigError(f"placement_along_gain: expected >= 0 or None, got {along_gain}")
+        if along_deadband is not None and not along_deadband >= 0:
+            raise ConfigError(f"placement_along_deadband: expected >= 0 [m] or None, got {along_deadband}")
         if not 0.0 < ramp <= 1.0:
             raise ConfigError(f"placement_ramp: expected 0 < ramp <= 1, got {ramp}")
         if min(max_offset) < 0:
@@ -189,6 +198,8 @@ class HlipPlacement:
         duration = float(np.mean(list(trajectory.step_duration.values())))
         self.gains = hlip_gains(z0, duration, description.gravity)
         self.gain = gain
+        """The across gain (and the along one unless ``along_gain``)."""
+        self.along_gain = float(gain if along_gain is None else along_gain)
         self.max_offset = np.asarray(max_offset, dtype=float)
         inward = float(self.max_offset[1] if max_inward is None else max_inward)
         self.max_inward = inward
@@ -201,6 +212,7 @@ class HlipPlacement:
         }
         self.ramp = ramp
         self.deadband = float(deadband)
+        self.along_deadband = float(deadband if along_deadband is None else along_deadband)
         self._durations = dict(trajectory.step_duration)
 
     def walking_axes_in_sole(self, stance: str) -> np.ndarray:
@@ -230,7 +242,7 @@ class HlipPlacement:
     def clip(self, stance: str, error: np.ndarray) -> np.ndarray:
         """Δu [m] from the law's ``error`` (:meth:`error`): gain times it, clipped."""
         low, high = self._clip[stance]
-        return np.clip(self.gain * error, low, high)
+        return np.clip(np.array([self.along_gain, self.gain]) * error, low, high)
 
     def error(
         self,
@@ -250,8 +262,9 @@ class HlipPlacement:
         error = (position[:2] - reference_position[:2]) + self.gains.velocity_gain * (
             velocity[:2] - reference_velocity[:2]
         )
-        if self.deadband > 0.0:
-            error = np.sign(error) * np.maximum(np.abs(error) - self.deadband, 0.0)
+        if self.deadband > 0.0 or self.along_deadband > 0.0:
+            band = np.array([self.along_deadband, self.deadband])
+            error = np.where(band > 0.0, np.sign(error) * np.maximum(np.abs(error) - band, 0.0), error)
         return error
 
     def swing_weight(self, tau: float) -> float:

@@ -231,7 +231,10 @@ P_PLACE_MAX_INWARD = 71
 # The phase lock's lateral timing (PhaseLockGains.lateral_gain [1/m], lateral_deadband [m],
 # lateral_inward_gain [1/m]).
 P_LOCK_LATERAL_GAIN, P_LOCK_LATERAL_DEADBAND, P_LOCK_LATERAL_INWARD_GAIN = 72, 73, 74
-N_PARAMS = 75
+# The foot placement's along axis (HlipPlacement.along_gain, along_deadband [m]); P_PLACE_GAIN and
+# P_PLACE_DEADBAND are the across axis's.
+P_PLACE_ALONG_GAIN, P_PLACE_ALONG_DEADBAND = 75, 76
+N_PARAMS = 77
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -1032,7 +1035,6 @@ def _foot_placement(
     ramp_x = phase / ramp
     rate = 0.0 if not 0.0 < ramp_x < 1.0 else -6.0 * ramp_x * (1.0 - ramp_x) / ramp
     rate = rate / durations[stance]
-    gain, deadband = params[P_PLACE_GAIN], params[P_PLACE_DEADBAND]
     position_now = (p0, p1)
     for axis in range(2):
         reference_position = (1 - w) * positions[k, axis] + w * positions[k + 1, axis]
@@ -1042,6 +1044,10 @@ def _foot_placement(
         error = (position_now[axis] - reference_position) + params[P_PLACE_VELOCITY_GAIN] * (
             state[S_COM_VELOCITY + axis] - reference_velocity
         )
+        if axis == 0:
+            gain, deadband = params[P_PLACE_ALONG_GAIN], params[P_PLACE_ALONG_DEADBAND]
+        else:
+            gain, deadband = params[P_PLACE_GAIN], params[P_PLACE_DEADBAND]
         if deadband > 0.0:
             sign = 1.0 if error > 0.0 else (-1.0 if error < 0.0 else error)
             error = sign * max(abs(error) - deadband, 0.0)
