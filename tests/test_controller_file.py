@@ -17,7 +17,7 @@ SHIPPED = sorted((Path(__file__).parents[1] / "configs" / "controllers").glob("*
 
 
 def test_controllers_are_shipped():
-    assert [path.name for path in SHIPPED] == ["hardware_lateral_step.toml", "pushes_lateral_timing.toml"]
+    assert [path.name for path in SHIPPED] == ["hardware_lateral_step.toml", "ideal_pushes.toml"]
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -49,11 +49,20 @@ def test_the_lateral_step_stack_is_what_docs_control_md_measured():
     assert config.swing_foot_ik and config.pelvis_loop and config.cop_filter
 
 
-def test_the_lateral_timing_stack_is_the_lateral_step_and_the_timing():
-    # docs/control.md "The lateral timing, built in": lt10 = the hardware stack + k_y = 10 /m.
-    step, timed = (load_controller_file(path).config() for path in SHIPPED)
-    assert step.phase_lock_lateral_gain == 0.0
-    assert timed == dataclasses.replace(step, phase_lock_lateral_gain=10.0)
+def test_the_push_stack_is_the_lateral_step_with_a_banded_sagittal_step_and_the_timing():
+    # docs/control.md "A banded long-and-short step": P = the hardware stack + the along step
+    # (gain 2 beyond 3 cm, 20 cm clip) + the lateral timing (10 /m).
+    step = load_controller_file(SHIPPED[0]).config()
+    pushes = load_controller_file(SHIPPED[1]).config()
+    assert (step.phase_lock_lateral_gain, step.placement_along_gain) == (0.0, None)
+    expected = dataclasses.replace(
+        step,
+        placement_max_offset=(0.2, 0.08),
+        placement_along_gain=2.0,
+        placement_along_deadband=0.03,
+        phase_lock_lateral_gain=10.0,
+    )
+    assert pushes == expected
 
 
 def test_every_gain_kind_reaches_the_config():

@@ -44,7 +44,8 @@ def _gain_kinds() -> dict[str, str]:
         default = f.default
         if isinstance(default, bool):
             continue  # a switch outside the component lists (calibration_lean): not settable
-        if f.name in ("cop_alpha", "placement_max_inward") or isinstance(default, float):
+        # (An optional number, ``float | None = None``, e.g. cop_alpha: by its annotation.)
+        if f.type in ("float | None", float | None) or isinstance(default, float):
             kinds[f.name] = "number"
         elif isinstance(default, int):
             kinds[f.name] = "integer"
