@@ -57,7 +57,7 @@ def nominal_schedule(arguments: tuple) -> dict:
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    variant, profile, steps = arguments
+    variant, profile, gap_seed, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     description = load_description("atalante_loaded")
     gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
@@ -66,7 +66,7 @@ def nominal_schedule(arguments: tuple) -> dict:
         description,
         gait,
         config,
-        sample_gap(load_reality_gap(profile), 0),
+        sample_gap(load_reality_gap(profile), gap_seed),
         WalkSettings(steps=steps, log=True),
     )
     log = result.log
@@ -151,17 +151,24 @@ def main(argv: list[str] | None = None) -> int:
         zip(
             names,
             map_with_progress(
-                nominal_schedule, [(v, args.profile, args.steps) for v in args.variant], args.workers
+                nominal_schedule,
+                [(v, args.profile, args.gap_seed, args.steps) for v in args.variant],
+                args.workers,
             ),
             strict=True,
         )
     )
     if args.from_json:
         header, directions, run_names, trials = load_runs(args.from_json, parser)
-        if (header["profile"], header["steps"]) != (args.profile, args.steps):
+        if (header["profile"], header["gap_seed"], header["steps"]) != (
+            args.profile,
+            args.gap_seed,
+            args.steps,
+        ):
             parser.error(
-                f"--profile/--steps: the run walked {header['profile']} for {header['steps']} steps; "
-                "give the same, so that the unpushed schedules match"
+                f"--profile/--gap-seed/--steps: the run walked {header['profile']} (gap seed "
+                f"{header['gap_seed']}) for {header['steps']} steps; give the same, so that the "
+                "unpushed schedules match"
             )
         check_directions(directions)
         missing = [name for name in run_names if name not in names]
@@ -243,6 +250,7 @@ def main(argv: list[str] | None = None) -> int:
             json.dumps(
                 {
                     "profile": args.profile,
+                    "gap_seed": args.gap_seed,
                     "directions": directions,
                     "margin": margin,
                     "lambda": lam,

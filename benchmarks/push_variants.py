@@ -53,10 +53,10 @@ from exostab.experiments.lateral_push import (
 def _walk(arguments: tuple) -> PushTrial:
     from exostab.control.controller import ControllerConfig
 
-    direction, push, variant, profile, steps = arguments
+    direction, push, variant, profile, gap_seed, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    return push_trial(direction, name, config, push, profile, 0, steps)
+    return push_trial(direction, name, config, push, profile, gap_seed, steps)
 
 
 def add_push_plan_arguments(
@@ -69,6 +69,9 @@ def add_push_plan_arguments(
     parser.add_argument("--max-peak", type=float, default=max_peak, help="largest peak force [N]")
     parser.add_argument("--directions", default=directions)
     parser.add_argument("--profile", default="ideal")
+    parser.add_argument(
+        "--gap-seed", type=int, default=0, help="the profile's realisation (its masses, sensors, floor)"
+    )
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -106,16 +109,21 @@ def main(argv: list[str] | None = None) -> int:
     variants = args.variant or list(DEFAULT_VARIANTS)
     names = [check_variant(variant) for variant in variants]
     trials = map_with_progress(_walk, push_jobs(args, directions, variants), args.workers)
-    header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
-    header |= {"max_peak": args.max_peak, "steps": args.steps}
+    header = push_header(args)
     return summarise(header, directions, names, trials, args.resamples, args.json)
+
+
+def push_header(args: argparse.Namespace) -> dict:
+    """The push plan a run's JSON line starts with (what ``--from-json`` runs must share)."""
+    header = {"profile": args.profile, "gap_seed": args.gap_seed, "pushes": args.pushes}
+    return header | {"push_seed": args.push_seed, "max_peak": args.max_peak, "steps": args.steps}
 
 
 def push_jobs(args: argparse.Namespace, directions: list[str], variants: list[str], *extra) -> list[tuple]:
     """One job per (direction, push of the plan, variant): (direction, push, variant, profile,
-    steps, *extra), in the order every push benchmark walks them."""
+    gap seed, steps, *extra), in the order every push benchmark walks them."""
     return [
-        (direction, push, variant, args.profile, args.steps, *extra)
+        (direction, push, variant, args.profile, args.gap_seed, args.steps, *extra)
         for direction in directions
         for push in plan_pushes(direction, args.pushes, args.max_peak, args.push_seed)
         for variant in variants
@@ -162,8 +170,8 @@ def load_run(
         with open(path, encoding="utf-8") as stream:
             lines = [line for line in stream if line.startswith("{")]
         run = json.loads(lines[-1])
-        header = {key: run[key] for key in ("profile", "pushes", "push_seed", "max_peak")}
-        header["steps"] = run.get("steps", 10)
+        header = {"profile": run["profile"], "gap_seed": int(run.get("gap_seed", 0)), "pushes": run["pushes"]}
+        header |= {"push_seed": run["push_seed"], "max_peak": run["max_peak"], "steps": run.get("steps", 10)}
         directions, names, trials = [], [], []
         for row in run["rows"]:
             direction, name = str(row["direction"]), str(row["variant"])

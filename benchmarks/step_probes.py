@@ -35,7 +35,7 @@ import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_jobs
+from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_header, push_jobs
 
 from exostab.experiments.lateral_push import push_trial
 
@@ -74,11 +74,13 @@ def walk_job(arguments: tuple) -> dict:
     """One pushed walk of a variant with the probe → its trial as push_variants.py writes it."""
     from exostab.control.controller import ControllerConfig
 
-    direction, push, variant, profile, steps, probe = arguments
+    direction, push, variant, profile, gap_seed, steps, probe = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
     wrap = PROBES[probe]
-    trial = push_trial(direction, f"{name}+{probe}", config, push, profile, 0, steps, wrap_controller=wrap)
+    trial = push_trial(
+        direction, f"{name}+{probe}", config, push, profile, gap_seed, steps, wrap_controller=wrap
+    )
     return {
         key: getattr(trial, key)
         for key in ("variant", "direction", "impulse", "start", "fell", "fall_reason")
@@ -108,8 +110,7 @@ def main(argv: list[str] | None = None) -> int:
         for direction in directions
         for name in names
     ]
-    header = {"profile": args.profile, "pushes": args.pushes, "push_seed": args.push_seed}
-    print(json.dumps(header | {"max_peak": args.max_peak, "steps": args.steps, "rows": rows}))
+    print(json.dumps(push_header(args) | {"rows": rows}))
     return 0
 
 

@@ -20,12 +20,14 @@ def test_bad_push_plan_is_refused_with_the_field_named(benchmark, argv, field, c
     assert field in capsys.readouterr().err
 
 
-def _run(path, variants, push_seed=7, fell=False, direction="left"):
+def _run(path, variants, push_seed=7, fell=False, direction="left", gap_seed=None):
     rows = [
         {"direction": direction, "variant": name, "trials": [{"impulse": 10.0, "start": 3.0, "fell": fell}]}
         for name in variants
     ]
     header = {"profile": "ideal", "pushes": 1, "push_seed": push_seed, "max_peak": 400.0, "steps": 10}
+    if gap_seed is not None:  # runs before 2026-12-24 have none (they walked gap seed 0)
+        header["gap_seed"] = gap_seed
     path.write_text("progress\n" + json.dumps(header | {"rows": rows}) + "\n")
     return str(path)
 
@@ -34,25 +36,27 @@ def test_runs_of_the_same_pushes_are_merged(benchmark, tmp_path):
     import argparse
 
     first = _run(tmp_path / "a.json", ["ankle"])
-    second = _run(tmp_path / "b.json", ["hold"], fell=True)
+    second = _run(tmp_path / "b.json", ["hold"], fell=True, gap_seed=0)
     header, directions, names, trials = benchmark.load_runs([first, second], argparse.ArgumentParser())
-    assert header["push_seed"] == 7 and directions == ["left"] and names == ["ankle", "hold"]
+    assert header["push_seed"] == 7 and header["gap_seed"] == 0
+    assert directions == ["left"] and names == ["ankle", "hold"]
     assert [(t.variant, t.fell) for t in trials] == [("ankle", False), ("hold", True)]
 
 
 @pytest.mark.parametrize(
-    ("second_variants", "push_seed", "direction", "message"),
+    ("second_variants", "push_seed", "direction", "gap_seed", "message"),
     [
-        (["hold"], 8, "left", "another push plan"),
-        (["hold"], 7, "right", "another push plan"),
-        (["ankle"], 7, "left", "in an earlier run"),
+        (["hold"], 8, "left", 0, "another push plan"),
+        (["hold"], 7, "right", 0, "another push plan"),
+        (["hold"], 7, "left", 3, "another push plan"),
+        (["ankle"], 7, "left", 0, "in an earlier run"),
     ],
 )
 def test_runs_that_cannot_be_merged_are_refused(
-    benchmark, tmp_path, capsys, second_variants, push_seed, direction, message
+    benchmark, tmp_path, capsys, second_variants, push_seed, direction, gap_seed, message
 ):
     first = _run(tmp_path / "a.json", ["ankle"])
-    second = _run(tmp_path / "b.json", second_variants, push_seed=push_seed, direction=direction)
+    second = _run(tmp_path / "b.json", second_variants, push_seed, direction=direction, gap_seed=gap_seed)
     with pytest.raises(SystemExit):
         benchmark.main(["--from-json", first, "--from-json", second])
     error = capsys.readouterr().err
