@@ -749,7 +749,10 @@ def lateral_push(context: ExperimentContext) -> ExperimentOutcome:
         },
         figures=(str(figure),),
         lines=tuple(lines),
-        command="exostab experiment lateral-push" + (" --quick" if context.quick else "") + f" --hips {hips}",
+        command="exostab experiment lateral-push"
+        + (" --quick" if context.quick else "")
+        + f" --hips {hips}"
+        + (f" --controller {context.controller}" if context.controller else ""),
     )
 
 
