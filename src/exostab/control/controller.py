@@ -109,7 +109,7 @@ class ControllerConfig:
     phase_lock_lateral_deadband [m], phase_lock_lateral_inward_gain [1/m]: the lateral
     timing, the clock sped while the foot placement's law asks for an outward (or, with the
     inward gain, a narrower) step (the phase lock's module docstring; off by default; needs
-    foot_placement).
+    phase_lock and foot_placement).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the

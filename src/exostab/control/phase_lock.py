@@ -36,7 +36,8 @@ clock faster while the placement's law asks for a step outwards, towards the swi
 where e_out [m] is the across component of the law's error (x − x*) + K_v (v − v*)
 (:meth:`~exostab.control.foot_placement.HlipPlacement.error`) at the last tick, signed positive
 towards the swing foot, 0 at a step's first tick, d_y the ``lateral_deadband`` [m] and k_in
-the ``lateral_inward_gain`` [1/m] (0 by default: the law asks for a narrower step). A body
+the ``lateral_inward_gain`` [1/m], the same for a law that asks for a narrower step (0 by
+default). A body
 pushed towards its swing foot is caught by a step that lands sooner, wherever the clip or the
 gain leave the landing point: on ``ideal`` lateral pushes it holds 1.36–1.56× the ankle
 controller's impulse on three push seeds where the placement alone holds 1.1–1.2× (1.8–1.9×
