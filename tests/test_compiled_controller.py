@@ -126,15 +126,15 @@ def test_recorded_walks_give_the_reference_torques(profile, label):
 @pytest.mark.slow
 def test_foot_placement_at_its_clips_and_deadband_gives_the_reference_torques():
     # The deadbeat gain with tight clips (every tick clipped; then an inward clip of its own),
-    # then a deadband and a trim gain that reaches its limit within the walk: the branches the
-    # shipped gains rarely take.
+    # an along gain and band of their own, then a deadband and a trim gain that reaches its
+    # limit within the walk (last): the branches the shipped gains rarely take.
     description, gait = _model()
     readings = _recorded("hardware")
     for overrides in (
         {"placement_gain": 1.0, "placement_max_offset": (0.02, 0.01)},
         {"placement_gain": 1.0, "placement_max_offset": (0.02, 0.03), "placement_max_inward": 0.005},
-        {"placement_gain": 1.0, "placement_deadband": 0.01, "trim_gain": 5.0},
         {"placement_gain": 0.1, "placement_along_gain": 3.0, "placement_along_deadband": 0.005},
+        {"placement_gain": 1.0, "placement_deadband": 0.01, "trim_gain": 5.0},
     ):
         config = ControllerConfig.from_components("on", "foot_placement,posture_trim", **overrides)
         reference = AnkleCompensationController(gait, description, config)
