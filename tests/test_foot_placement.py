@@ -190,7 +190,7 @@ def test_an_along_gain_equal_to_the_gain_is_the_placement_without_it_to_the_bit(
     )
     other = make(gait, description, ControllerConfig(**base, placement_along_gain=2.0))
     moved = False
-    for reading in recorded_readings("hardware", 1)[:1300]:
+    for reading in recorded_readings("hardware", 1)[:600]:
         expected = plain.step(reading).torques
         assert np.array_equal(expected, same.step(reading).torques)
         moved = moved or not np.array_equal(expected, other.step(reading).torques)

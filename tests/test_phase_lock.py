@@ -145,42 +145,62 @@ def test_the_lateral_timing_without_the_phase_lock_or_the_foot_placement_is_refu
         AnkleCompensationController(gait, description, config)
 
 
-def test_the_lateral_timing_speeds_the_clock_the_same_in_the_kernel():
+LATERAL_LOCK = {
+    "phase_lock": True,
+    "foot_placement": True,
+    "placement_max_offset": (0.2, 0.08),
+    # An along gain and band of their own, so that the kernel's per-axis law is checked too.
+    "placement_along_gain": 2.0,
+    "placement_along_deadband": 0.01,
+}
+LATERAL_GAINS = {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": 10.0}
+TICKS = 600
+"""Ticks of the recorded hardware walk the fast test replays (0.6 s of its first step)."""
+
+
+def test_each_lateral_timing_gain_speeds_the_clock():
     # The hardware walk's law errors are centimetres (its masses are not the model's): gains
-    # of 20 /m (outward) and 10 /m (inward) move the clock within the first step; the kernel's
-    # torques are the reference's to the bit; a band wider than every error leaves the plain
-    # phase lock's torques to the bit. Each gain alone (reference) speeds the clock past the
-    # plain lock's: until it acts the two are the same floats.
+    # of 20 /m (outward) and 10 /m (inward), each alone, speed the clock past the plain lock's
+    # within the first step (until a gain acts the two are the same floats). The reference
+    # only: the kernel's COM specialisation compiles for ≈ 20 s (the slow test below compares
+    # it, and a band wider than every error).
     description, gait = shipped_model()
-    # (With an along gain and band of their own, so that the kernel's per-axis law is checked too.)
-    lock = {
-        "phase_lock": True,
-        "foot_placement": True,
-        "placement_max_offset": (0.2, 0.08),
-        "placement_along_gain": 2.0,
-        "placement_along_deadband": 0.01,
-    }
-    gains = {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": 10.0}
-    timed_config = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=0.002)
-    timed = AnkleCompensationController(gait, description, timed_config)
-    compiled = CompiledController(gait, description, timed_config)
-    wide = ControllerConfig(**lock, **gains, phase_lock_lateral_deadband=1.0)
-    banded = CompiledController(gait, description, wide)
-    plain = AnkleCompensationController(gait, description, ControllerConfig(**lock))
     band = {"phase_lock_lateral_deadband": 0.002}
+    plain = AnkleCompensationController(gait, description, ControllerConfig(**LATERAL_LOCK))
     alone = {
-        name: AnkleCompensationController(gait, description, ControllerConfig(**lock, **band, **{name: v}))
-        for name, v in gains.items()
+        name: AnkleCompensationController(
+            gait, description, ControllerConfig(**LATERAL_LOCK, **band, **{name: v})
+        )
+        for name, v in LATERAL_GAINS.items()
     }
-    faster = dict.fromkeys(gains, 0)
+    faster = dict.fromkeys(LATERAL_GAINS, 0)
     outward = []
-    for reading in recorded_readings("hardware", 1)[:1300]:
-        expected = timed.step(reading).torques
-        assert np.array_equal(expected, compiled.step(reading).torques)
-        assert np.array_equal(plain.step(reading).torques, banded.step(reading).torques)
-        outward.append(timed._outward_error)
+    for reading in recorded_readings("hardware", 1)[:TICKS]:
+        plain.step(reading)
         for name, controller in alone.items():
             controller.step(reading)
             faster[name] += controller.phase_lock.rate > plain.phase_lock.rate
+            outward.append(controller._outward_error)
     assert max(outward) > 0.002 and min(outward) < -0.002  # both signs, beyond the band
     assert min(faster.values()) > 10, f"a gain never sped the clock: {faster}"
+
+
+@pytest.mark.slow  # the kernel's COM specialisation: ≈ 20 s of compile on an empty cache
+def test_the_lateral_timing_gives_the_reference_torques_in_the_kernel():
+    # Through the first impact (≈ 1 s) and the leg swap's blend; a band wider than every error
+    # leaves the plain lock's torques to the bit.
+    description, gait = shipped_model()
+    config = ControllerConfig(**LATERAL_LOCK, **LATERAL_GAINS, phase_lock_lateral_deadband=0.002)
+    reference = AnkleCompensationController(gait, description, config)
+    compiled = CompiledController(gait, description, config)
+    plain = AnkleCompensationController(gait, description, ControllerConfig(**LATERAL_LOCK))
+    wide = ControllerConfig(**LATERAL_LOCK, **LATERAL_GAINS, phase_lock_lateral_deadband=1.0)
+    banded = CompiledController(gait, description, wide)
+    moved = False
+    for reading in recorded_readings("hardware", 1)[:1300]:
+        expected = reference.step(reading).torques
+        assert np.array_equal(expected, compiled.step(reading).torques)
+        unbanded = plain.step(reading).torques
+        assert np.array_equal(unbanded, banded.step(reading).torques)
+        moved = moved or not np.array_equal(expected, unbanded)
+    assert moved
