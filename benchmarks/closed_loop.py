@@ -17,8 +17,8 @@ Run: python benchmarks/closed_loop.py [--steps N] [--repeats R] [--gait G] [--lo
   and the reference on the readings of a recorded walk, p50 / p99 [µs] and the p99 of each
   tick's fastest of ≥ 3 passes ("own": the machine's noise removed), ankle components on,
   with and without the hip regulator, with the torque feedforward, the reach and phase lock,
-  the heading loop, the H-LIP foot placement, the posture trim, and every hip part at once
-  (target p99 <= 20 µs);
+  the heading loop, the H-LIP foot placement, the posture trim, every hip part at once, and
+  each shipped controller file of ``configs/controllers/`` (target p99 <= 20 µs);
 - machine: a compiled spin of fixed cost calibrated to the every-hip-part tick's p50, timed the
   same way: its p99 − p50 is what the machine adds to any call of that length (on this project's
   2-core VM ≈ 10 µs to ≈ 1.5 % of 13 µs calls, a periodic interruption about every millisecond);
@@ -36,12 +36,14 @@ import json
 import math
 import time
 import tracemalloc
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from exostab.control.compiled import CompiledController
 from exostab.control.controller import AnkleCompensationController, ControllerConfig
+from exostab.control.controller_file import load_controller_file
 from exostab.control.hip_regulator import every_walking_component
 from exostab.control.kernel import controller_tick
 from exostab.control.trajectory import GaitTrajectory
@@ -58,6 +60,7 @@ from exostab.sim.walker import FallRule, WalkSettings, logged_readings, simulate
 
 # Every --hips component but the standing calibration's two, which need a still stand first.
 EVERY_HIP_PART = every_walking_component()
+SHIPPED_CONTROLLERS = sorted((Path(__file__).resolve().parents[1] / "configs" / "controllers").glob("*.toml"))
 
 
 def peer_loop(description, gait, sim_seconds: float) -> tuple[float, float]:
@@ -376,19 +379,13 @@ def main() -> None:
             "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level",
         ),
         ("ankle on + every hip part", EVERY_HIP_PART),
-        (
-            "lateral step + lateral timing",
-            "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level,swing_flat,"
-            "forward_lean,foot_placement",
-            {
-                "placement_gain": 0.1,
-                "placement_max_offset": (0.0, 0.08),
-                "com_velocity": "kinematic",
-                "phase_lock_lateral_gain": 10.0,
-            },
-        ),
+        # The shipped controller files (configs/controllers/): the stacks users walk.
+        *((f"file {path.stem}", path) for path in SHIPPED_CONTROLLERS),
     ):
-        config = ControllerConfig.from_components("on", hips, **(overrides[0] if overrides else {}))
+        if isinstance(hips, Path):
+            config = load_controller_file(hips).config()
+        else:
+            config = ControllerConfig.from_components("on", hips, **(overrides[0] if overrides else {}))
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))
         for kind, cls in kinds:
             p50, p99, own = tick_percentiles(

@@ -113,10 +113,15 @@ def main(argv: list[str] | None = None) -> int:
     return summarise(header, directions, names, trials, args.resamples, args.json)
 
 
+PLAN_KEYS = ("profile", "gap_seed", "pushes", "push_seed", "max_peak", "steps")
+"""The push plan a run's JSON line starts with (what ``--from-json`` runs must share)."""
+PLAN_DEFAULTS = {"gap_seed": 0, "steps": 10}
+"""Plan keys an older run may lack, and what it walked then."""
+
+
 def push_header(args: argparse.Namespace) -> dict:
-    """The push plan a run's JSON line starts with (what ``--from-json`` runs must share)."""
-    header = {"profile": args.profile, "gap_seed": args.gap_seed, "pushes": args.pushes}
-    return header | {"push_seed": args.push_seed, "max_peak": args.max_peak, "steps": args.steps}
+    """The push plan (:data:`PLAN_KEYS`) of this run's arguments."""
+    return {key: getattr(args, key) for key in PLAN_KEYS}
 
 
 def push_jobs(args: argparse.Namespace, directions: list[str], variants: list[str], *extra) -> list[tuple]:
@@ -170,8 +175,8 @@ def load_run(
         with open(path, encoding="utf-8") as stream:
             lines = [line for line in stream if line.startswith("{")]
         run = json.loads(lines[-1])
-        header = {"profile": run["profile"], "gap_seed": int(run.get("gap_seed", 0)), "pushes": run["pushes"]}
-        header |= {"push_seed": run["push_seed"], "max_peak": run["max_peak"], "steps": run.get("steps", 10)}
+        plan = PLAN_DEFAULTS | run  # a key the run lacks and has no default: KeyError below
+        header = {key: plan[key] for key in PLAN_KEYS}
         directions, names, trials = [], [], []
         for row in run["rows"]:
             direction, name = str(row["direction"]), str(row["variant"])

@@ -213,6 +213,9 @@ class HlipPlacement:
         self.ramp = ramp
         self.deadband = float(deadband)
         self.along_deadband = float(deadband if along_deadband is None else along_deadband)
+        # Per axis (along, across), built once: the law runs at every tick.
+        self._axis_gains = np.array([self.along_gain, self.gain])
+        self._axis_bands = np.array([self.along_deadband, self.deadband])
         self._durations = dict(trajectory.step_duration)
 
     def walking_axes_in_sole(self, stance: str) -> np.ndarray:
@@ -242,7 +245,7 @@ class HlipPlacement:
     def clip(self, stance: str, error: np.ndarray) -> np.ndarray:
         """Δu [m] from the law's ``error`` (:meth:`error`): gain times it, clipped."""
         low, high = self._clip[stance]
-        return np.clip(np.array([self.along_gain, self.gain]) * error, low, high)
+        return np.clip(self._axis_gains * error, low, high)
 
     def error(
         self,
@@ -262,8 +265,8 @@ class HlipPlacement:
         error = (position[:2] - reference_position[:2]) + self.gains.velocity_gain * (
             velocity[:2] - reference_velocity[:2]
         )
-        if self.deadband > 0.0 or self.along_deadband > 0.0:
-            band = np.array([self.along_deadband, self.deadband])
+        band = self._axis_bands
+        if band.any():
             error = np.where(band > 0.0, np.sign(error) * np.maximum(np.abs(error) - band, 0.0), error)
         return error
 

@@ -37,11 +37,10 @@ where e_out [m] is the across component of the law's error (x − x*) + K_v (v �
 (:meth:`~exostab.control.foot_placement.HlipPlacement.error`) at the last tick, signed positive
 towards the swing foot, 0 at a step's first tick, d_y the ``lateral_deadband`` [m] and k_in
 the ``lateral_inward_gain`` [1/m], the same for a law that asks for a narrower step (0 by
-default). A body
-pushed towards its swing foot is caught by a step that lands sooner, wherever the clip or the
-gain leave the landing point: on ``ideal`` lateral pushes it holds 1.36–1.56× the ankle
-controller's impulse on three push seeds where the placement alone holds 1.1–1.2× (1.8–1.9×
-for pushes towards the swing foot), and it costs ``hardware`` walks, whose law error
+default). A body pushed towards its swing foot is caught by a step that lands sooner, wherever
+the clip or the gain leave the landing point: on ``ideal`` lateral pushes it holds 1.36–1.56×
+the ankle controller's impulse on three push seeds where the placement alone holds 1.1–1.2×
+(1.8–1.9× for pushes towards the swing foot), and it costs ``hardware`` walks, whose law error
 fluctuates by 1–2 cm on every step (docs/control.md, "The lateral timing, built in"). A push
 towards the stance foot is barely helped (1.0–1.3×), with or without the inward gain.
 """
@@ -159,9 +158,9 @@ class PhaseLock:
         # A deadband of 0 leaves the error as it is (the same floats as without the band).
         band = self.gains.deadband
         self.error = error if band == 0.0 else math.copysign(max(abs(error) - band, 0.0), error)
-        low, high = self.gains.rate
-        rate = min(max(1.0 + self.gains.gain * duration * self.error, low), high)
         gains = self.gains
+        low, high = gains.rate
+        rate = min(max(1.0 + gains.gain * duration * self.error, low), high)
         if gains.lateral_gain > 0.0 or gains.lateral_inward_gain > 0.0:
             beyond = max(outward - gains.lateral_deadband, 0.0)
             within = max(-outward - gains.lateral_deadband, 0.0)
