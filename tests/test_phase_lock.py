@@ -30,7 +30,7 @@ from exostab.sim.walker import WalkSettings, simulate_walk
         ({"deadband": 1.0}, "phase_lock_deadband"),
         ({"lateral_gain": -1.0}, "phase_lock_lateral_gain"),
         ({"lateral_deadband": -0.01}, "phase_lock_lateral_deadband"),
-        ({"lateral_inward_gain": -1.0}, "phase_lock_lateral_inward_gain"),
+        ({"lateral_inward_gain": float("nan")}, "phase_lock_lateral_inward_gain"),
     ],
 )
 def test_bad_gains_are_refused_with_the_field_named(gains, field):
@@ -136,11 +136,18 @@ def test_a_gait_whose_com_does_not_advance_is_refused():
         PhaseLock(reference, description, PhaseLockGains())
 
 
-@pytest.mark.parametrize("field", ["phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("phase_lock_lateral_gain", 10.0),
+        ("phase_lock_lateral_inward_gain", 10.0),
+        ("phase_lock_lateral_inward_gain", -4.0),
+    ],
+)
 @pytest.mark.parametrize("components", [{"phase_lock": True}, {"foot_placement": True}])
-def test_the_lateral_timing_without_the_phase_lock_or_the_foot_placement_is_refused(field, components):
+def test_the_lateral_timing_without_the_phase_lock_or_the_foot_placement_is_refused(field, value, components):
     description, gait = shipped_model()
-    config = ControllerConfig(**components, **{field: 10.0})
+    config = ControllerConfig(**components, **{field: value})
     with pytest.raises(ConfigError, match=f"{field}: expected 0 without phase_lock and foot_placement"):
         AnkleCompensationController(gait, description, config)
 
@@ -185,16 +192,40 @@ def test_each_lateral_timing_gain_speeds_the_clock():
     assert min(faster.values()) > 10, f"a gain never sped the clock: {faster}"
 
 
+def test_the_lateral_wait_slows_the_clock_down_to_a_stop_and_never_back():
+    # A negative inward gain (the lateral wait) slows the clock while the law's error points
+    # towards the stance foot; at -500 /m the hardware walk's centimetres of error stop it
+    # (rate 0), and it never runs backwards.
+    description, gait = shipped_model()
+    plain = AnkleCompensationController(gait, description, ControllerConfig(**LATERAL_LOCK))
+    waiting = AnkleCompensationController(
+        gait, description, ControllerConfig(**LATERAL_LOCK, phase_lock_lateral_inward_gain=-500.0)
+    )
+    slower = stopped = 0
+    for reading in recorded_readings("hardware", 1)[:TICKS]:
+        plain.step(reading)
+        waiting.step(reading)
+        rate, plain_rate = waiting.phase_lock.rate, plain.phase_lock.rate
+        assert rate >= 0.0
+        slower += rate < plain_rate
+        stopped += rate == 0.0
+    assert slower > 10 and stopped > 0, (slower, stopped)
+
+
 @pytest.mark.slow  # the kernel's COM specialisation: ≈ 20 s of compile on an empty cache
-def test_the_lateral_timing_gives_the_reference_torques_in_the_kernel():
-    # Through the first impact (≈ 1 s) and the leg swap's blend; a band wider than every error
+@pytest.mark.parametrize(
+    "gains", [LATERAL_GAINS, {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": -40.0}]
+)
+def test_the_lateral_timing_gives_the_reference_torques_in_the_kernel(gains):
+    # Through the first impact (≈ 1 s) and the leg swap's blend, with a sooner or a later
+    # narrow step (the lateral wait, which stops the clock here); a band wider than every error
     # leaves the plain lock's torques to the bit.
     description, gait = shipped_model()
-    config = ControllerConfig(**LATERAL_LOCK, **LATERAL_GAINS, phase_lock_lateral_deadband=0.002)
+    config = ControllerConfig(**LATERAL_LOCK, **gains, phase_lock_lateral_deadband=0.002)
     reference = AnkleCompensationController(gait, description, config)
     compiled = CompiledController(gait, description, config)
     plain = AnkleCompensationController(gait, description, ControllerConfig(**LATERAL_LOCK))
-    wide = ControllerConfig(**LATERAL_LOCK, **LATERAL_GAINS, phase_lock_lateral_deadband=1.0)
+    wide = ControllerConfig(**LATERAL_LOCK, **gains, phase_lock_lateral_deadband=1.0)
     banded = CompiledController(gait, description, wide)
     moved = False
     for reading in recorded_readings("hardware", 1)[:1300]:

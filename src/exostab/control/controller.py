@@ -107,9 +107,10 @@ class ControllerConfig:
     {1, 2, 5} on ``hardware`` seeds 300–319 and pushes of push seed 1, docs/control.md "The
     phase clock"; deadband 0, the plain law). phase_lock_lateral_gain [1/m],
     phase_lock_lateral_deadband [m], phase_lock_lateral_inward_gain [1/m]: the lateral
-    timing, the clock sped while the foot placement's law asks for an outward (or, with the
-    inward gain, a narrower) step (the phase lock's module docstring; off by default; needs
-    phase_lock and foot_placement).
+    timing, the clock sped while the foot placement's law asks for an outward (or, with a
+    positive inward gain, a narrower) step, and slowed down to a stop while it asks for a
+    narrower one with a negative inward gain (the lateral wait) (the phase lock's module
+    docstring; off by default; needs phase_lock and foot_placement).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -384,7 +385,7 @@ class AnkleCompensationController:
         )
         timed = self.config.phase_lock and self.placement is not None
         for name in ("phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"):
-            if getattr(self.config, name) > 0.0 and not timed:
+            if getattr(self.config, name) != 0.0 and not timed:
                 raise ConfigError(
                     f"{name}: expected 0 without phase_lock and foot_placement (the lateral timing "
                     "speeds the phase lock's clock by the placement's law)"

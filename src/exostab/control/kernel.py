@@ -773,11 +773,11 @@ def _phase_lock(floats, ints, params, state, stance, phase, duration, time, offs
         max(1.0 + params[P_LOCK_GAIN] * duration * error, params[P_LOCK_RATE_LOW]), params[P_LOCK_RATE_HIGH]
     )
     outward_gain, inward_gain = params[P_LOCK_LATERAL_GAIN], params[P_LOCK_LATERAL_INWARD_GAIN]
-    if outward_gain > 0.0 or inward_gain > 0.0:
+    if outward_gain > 0.0 or inward_gain != 0.0:
         band = params[P_LOCK_LATERAL_DEADBAND]
         beyond = max(state[S_LOCK_OUTWARD] - band, 0.0)
         within = max(-state[S_LOCK_OUTWARD] - band, 0.0)
-        rate = min(rate + outward_gain * beyond + inward_gain * within, params[P_LOCK_RATE_HIGH])
+        rate = max(min(rate + outward_gain * beyond + inward_gain * within, params[P_LOCK_RATE_HIGH]), 0.0)
     state[S_LOCK_RATE] = rate
     state[S_LOCK_ERROR] = error
     state[S_LOCK_DIFFERENCE] = difference

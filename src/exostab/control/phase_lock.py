@@ -31,18 +31,26 @@ scaled by r. The clock moves by shifting the step's start time, so τ is continu
 The lateral timing (``lateral_gain`` k_y [1/m] > 0, with the foot placement on) also runs the
 clock faster while the placement's law asks for a step outwards, towards the swing foot's side:
 
-    r ← min(r + k_y · max(e_out − d_y, 0) + k_in · max(−e_out − d_y, 0), r_max),
+    r ← max(min(r + k_y · max(e_out − d_y, 0) + k_in · max(−e_out − d_y, 0), r_max), 0),
 
 where e_out [m] is the across component of the law's error (x − x*) + K_v (v − v*)
 (:meth:`~exostab.control.foot_placement.HlipPlacement.error`) at the last tick, signed positive
 towards the swing foot, 0 at a step's first tick, d_y the ``lateral_deadband`` [m] and k_in
-the ``lateral_inward_gain`` [1/m], the same for a law that asks for a narrower step (0 by
-default). A body pushed towards its swing foot is caught by a step that lands sooner, wherever
+the ``lateral_inward_gain`` [1/m], for a law that asks for a narrower step (0 by default).
+A body pushed towards its swing foot is caught by a step that lands sooner, wherever
 the clip or the gain leave the landing point: on ``ideal`` lateral pushes it holds 1.36–1.56×
 the ankle controller's impulse on three push seeds where the placement alone holds 1.1–1.2×
 (1.8–1.9× for pushes towards the swing foot), and it costs ``hardware`` walks, whose law error
-fluctuates by 1–2 cm on every step (docs/control.md, "The lateral timing, built in"). A push
-towards the stance foot is barely helped (1.0–1.3×), with or without the inward gain.
+fluctuates by 1–2 cm on every step (docs/control.md, "The lateral timing, built in").
+
+The lateral wait (k_in < 0). A push towards the stance foot is barely helped by a sooner
+step (1.0–1.3× with k_in ≥ 0): the stance ankle stops the body over its foot, and a swing
+foot that lands then, at the gait's width, meets a body that is not moving towards it; the
+walk then swings from side to side with the stance COP at the sole's outer edge, wider at
+every step, until it falls (the walks' logs, docs/control.md, "The lateral wait"). With k_in
+< 0 the clock slows instead, down to a stop (r ≥ 0: it never runs backwards), while the law
+says the body lags on the stance foot's side, so the foot lands once the stance ankle has
+sent the body back towards it.
 """
 
 from __future__ import annotations
@@ -87,9 +95,10 @@ class PhaseLockGains:
             raise ConfigError(f"phase_lock_deadband: expected 0 <= deadband < 1 [τ], got {self.deadband}")
         if not self.lateral_gain >= 0:
             raise ConfigError(f"phase_lock_lateral_gain: expected >= 0 [1/m], got {self.lateral_gain}")
-        if not self.lateral_inward_gain >= 0:
+        if not math.isfinite(self.lateral_inward_gain):
             raise ConfigError(
-                f"phase_lock_lateral_inward_gain: expected >= 0 [1/m], got {self.lateral_inward_gain}"
+                "phase_lock_lateral_inward_gain: expected a finite number [1/m] (< 0: the lateral "
+                f"wait), got {self.lateral_inward_gain}"
             )
         if not self.lateral_deadband >= 0:
             raise ConfigError(f"phase_lock_lateral_deadband: expected >= 0 [m], got {self.lateral_deadband}")
@@ -161,10 +170,12 @@ class PhaseLock:
         gains = self.gains
         low, high = gains.rate
         rate = min(max(1.0 + gains.gain * duration * self.error, low), high)
-        if gains.lateral_gain > 0.0 or gains.lateral_inward_gain > 0.0:
+        if gains.lateral_gain > 0.0 or gains.lateral_inward_gain != 0.0:
             beyond = max(outward - gains.lateral_deadband, 0.0)
             within = max(-outward - gains.lateral_deadband, 0.0)
-            rate = min(rate + gains.lateral_gain * beyond + gains.lateral_inward_gain * within, high)
+            # The floor only binds with the wait (k_in < 0): the clock stops, never runs back.
+            rate = rate + gains.lateral_gain * beyond + gains.lateral_inward_gain * within
+            rate = max(min(rate, high), 0.0)
         self.rate = rate
         return self.rate, (self.rate - 1.0) * dt
 
