@@ -14,10 +14,11 @@ from exostab.control.controller_file import GAIN_FIELDS, load_controller_file, p
 from exostab.errors import ConfigError
 
 SHIPPED = sorted((Path(__file__).parents[1] / "configs" / "controllers").glob("*.toml"))
+STACK = {path.stem: path for path in SHIPPED}
 
 
 def test_controllers_are_shipped():
-    assert [path.name for path in SHIPPED] == ["hardware_lateral_step.toml", "ideal_pushes.toml"]
+    assert sorted(STACK) == ["hardware_lateral_step", "hardware_lateral_wait", "ideal_pushes"]
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -27,7 +28,7 @@ def test_a_shipped_controller_loads(path):
 
 
 def test_the_lateral_step_stack_is_what_docs_control_md_measured():
-    config = load_controller_file(SHIPPED[0]).config()
+    config = load_controller_file(STACK["hardware_lateral_step"]).config()
     chosen = {
         "standing_calibration",
         "calibration_shift",
@@ -52,8 +53,8 @@ def test_the_lateral_step_stack_is_what_docs_control_md_measured():
 def test_the_push_stack_is_the_lateral_step_with_a_banded_sagittal_step_and_the_timing():
     # docs/control.md "A banded long-and-short step": P = the hardware stack + the along step
     # (gain 2 beyond 3 cm, 20 cm clip) + the lateral timing (10 /m).
-    step = load_controller_file(SHIPPED[0]).config()
-    pushes = load_controller_file(SHIPPED[1]).config()
+    step = load_controller_file(STACK["hardware_lateral_step"]).config()
+    pushes = load_controller_file(STACK["ideal_pushes"]).config()
     assert (step.phase_lock_lateral_gain, step.placement_along_gain) == (0.0, None)
     expected = dataclasses.replace(
         step,
@@ -63,6 +64,18 @@ def test_the_push_stack_is_the_lateral_step_with_a_banded_sagittal_step_and_the_
         phase_lock_lateral_gain=10.0,
     )
     assert pushes == expected
+
+
+def test_the_wait_stack_is_the_lateral_step_with_the_lateral_wait():
+    # docs/control.md "The lateral wait": the hardware stack + the clock slowed by 4 /m of the
+    # law's error towards the stance foot beyond 2 cm (k_in = -4, d_y = 0.02).
+    step = load_controller_file(STACK["hardware_lateral_step"]).config()
+    wait = load_controller_file(STACK["hardware_lateral_wait"]).config()
+    assert step.phase_lock_lateral_inward_gain == 0.0
+    expected = dataclasses.replace(
+        step, phase_lock_lateral_inward_gain=-4.0, phase_lock_lateral_deadband=0.02
+    )
+    assert wait == expected
 
 
 def test_every_gain_kind_reaches_the_config():
@@ -108,6 +121,11 @@ def test_the_settable_fields_are_the_gains_not_the_switches():
         ({"hips": "forward_lean"}, "t.toml: hips: forward_lean needs standing_calibration"),
         ({"ankle": 1}, "t.toml: ankle: expected a string"),
         ({"ik_max_iterations": 0}, "t.toml: ik_max_iterations: expected a positive integer, got 0"),
+        ({"phase_lock_gain": -1.0}, "t.toml: phase_lock_gain: expected a finite number >= 0, got -1.0"),
+        (
+            {"phase_lock_lateral_inward_gain": "wait"},
+            "t.toml: phase_lock_lateral_inward_gain: expected a finite number,",
+        ),
     ],
 )
 def test_a_bad_field_is_named_with_what_was_expected(document, message):
@@ -115,6 +133,13 @@ def test_a_bad_field_is_named_with_what_was_expected(document, message):
         parse_controller_file(document, "t.toml")
     assert str(error.value).startswith(message), str(error.value)
     assert "\n" not in str(error.value)
+
+
+def test_the_inward_gain_takes_either_sign():
+    # > 0: a sooner narrow step; < 0: the lateral wait (the phase lock's docstring).
+    for value in (-4.0, 10.0):
+        parsed = parse_controller_file({"phase_lock_lateral_inward_gain": value}, "t.toml")
+        assert parsed.overrides == {"phase_lock_lateral_inward_gain": value}
 
 
 def test_walk_and_compare_take_a_controller_file(tmp_path, capsys):

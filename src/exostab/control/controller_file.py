@@ -33,6 +33,9 @@ from exostab.user_files import load_toml
 _CHOICES = {"com_velocity": ("difference", "kinematic"), "start_stance": ("left", "right")}
 """String fields and the values they take."""
 _NESTED = ("impact", "faults")
+_SIGNED = ("phase_lock_lateral_inward_gain",)
+"""Number fields that take either sign (the inward gain: > 0 a sooner narrow step, < 0 the
+lateral wait); every other number is >= 0."""
 
 
 def _gain_kinds() -> dict[str, str]:
@@ -79,16 +82,24 @@ class ControllerFile:
         )
 
 
-def _non_negative(value: Any) -> bool:
-    # Every gain, clip, time and tolerance of ControllerConfig is >= 0 (none has a sign).
+def _finite(value: Any) -> bool:
     number = isinstance(value, int | float) and not isinstance(value, bool)
-    return number and math.isfinite(value) and value >= 0
+    return number and math.isfinite(value)
+
+
+def _non_negative(value: Any) -> bool:
+    # Every gain, clip, time and tolerance of ControllerConfig is >= 0 but the _SIGNED ones.
+    return _finite(value) and value >= 0
 
 
 def _value(kind: str, key: str, value: Any, source: str) -> Any:
     def refuse(expected: str) -> ConfigError:
         return ConfigError(f"{source}: {key}: expected {expected}, got {value!r}")
 
+    if kind == "number" and key in _SIGNED:
+        if not _finite(value):
+            raise refuse("a finite number")
+        return float(value)
     if kind == "number":
         if not _non_negative(value):
             raise refuse("a finite number >= 0")
