@@ -50,9 +50,10 @@ def test_the_lateral_step_stack_is_what_docs_control_md_measured():
     assert config.swing_foot_ik and config.pelvis_loop and config.cop_filter
 
 
-def test_the_push_stack_is_the_lateral_step_with_a_banded_sagittal_step_and_the_timing():
-    # docs/control.md "A banded long-and-short step": P = the hardware stack + the along step
-    # (gain 2 beyond 3 cm, 20 cm clip) + the lateral timing (10 /m).
+def test_the_push_stack_is_the_lateral_step_with_a_banded_sagittal_step_the_timing_and_the_wait():
+    # docs/control.md "A banded long-and-short step" and "The lateral wait": Pw = the hardware
+    # stack + the along step (gain 2 beyond 3 cm, 20 cm clip) + the lateral timing (10 /m) + the
+    # lateral wait (-4 /m beyond 2 cm; the band is the timing's too).
     step = load_controller_file(STACK["hardware_lateral_step"]).config()
     pushes = load_controller_file(STACK["ideal_pushes"]).config()
     assert (step.phase_lock_lateral_gain, step.placement_along_gain) == (0.0, None)
@@ -62,6 +63,8 @@ def test_the_push_stack_is_the_lateral_step_with_a_banded_sagittal_step_and_the_
         placement_along_gain=2.0,
         placement_along_deadband=0.03,
         phase_lock_lateral_gain=10.0,
+        phase_lock_lateral_inward_gain=-4.0,
+        phase_lock_lateral_deadband=0.02,
     )
     assert pushes == expected
 
