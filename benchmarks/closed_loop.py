@@ -365,27 +365,27 @@ def main() -> None:
         return
     readings = recorded_readings(description, gait, min(args.steps, 4))
     print(f"{'controller tick':34s} p50 [µs]  p99 [µs]  p99 own [µs]  (target p99 <= 20 µs, compiled)")
-    for label, hips, *overrides in (
-        ("ankle on", "off"),
-        ("ankle on + hip regulator", "on"),
-        ("ankle on + feedforward", "feedforward"),
-        ("ankle on + reach + phase lock", "swing_reach,phase_lock"),
-        ("ankle on + reach + phase lock + heading", "swing_reach,phase_lock,heading"),
-        ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
-        ("ankle on + placement, kinematic v", "foot_placement", {"com_velocity": "kinematic"}),
-        ("ankle on + posture trim", "posture_trim"),
-        (
-            "ankle on + csr + phase lock + level",
-            "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level",
-        ),
-        ("ankle on + every hip part", EVERY_HIP_PART),
-        # The shipped controller files (configs/controllers/): the stacks users walk.
-        *((f"file {path.stem}", path) for path in SHIPPED_CONTROLLERS),
-    ):
-        if isinstance(hips, Path):
-            config = load_controller_file(hips).config()
-        else:
-            config = ControllerConfig.from_components("on", hips, **(overrides[0] if overrides else {}))
+    stacks = [
+        (label, ControllerConfig.from_components("on", hips, **(overrides[0] if overrides else {})))
+        for label, hips, *overrides in (
+            ("ankle on", "off"),
+            ("ankle on + hip regulator", "on"),
+            ("ankle on + feedforward", "feedforward"),
+            ("ankle on + reach + phase lock", "swing_reach,phase_lock"),
+            ("ankle on + reach + phase lock + heading", "swing_reach,phase_lock,heading"),
+            ("ankle on + hips + foot placement", "hip_roll,hip_pitch,foot_placement"),
+            ("ankle on + placement, kinematic v", "foot_placement", {"com_velocity": "kinematic"}),
+            ("ankle on + posture trim", "posture_trim"),
+            (
+                "ankle on + csr + phase lock + level",
+                "standing_calibration,calibration_shift,swing_reach,phase_lock,swing_level",
+            ),
+            ("ankle on + every hip part", EVERY_HIP_PART),
+        )
+    ]
+    # The shipped controller files (configs/controllers/): the stacks users walk.
+    stacks += [(f"file {path.stem}", load_controller_file(path).config()) for path in SHIPPED_CONTROLLERS]
+    for label, config in stacks:
         kinds = (("compiled", CompiledController), ("reference", AnkleCompensationController))
         for kind, cls in kinds:
             p50, p99, own = tick_percentiles(

@@ -388,7 +388,7 @@ class AnkleCompensationController:
             if getattr(self.config, name) != 0.0 and not timed:
                 raise ConfigError(
                     f"{name}: expected 0 without phase_lock and foot_placement (the lateral timing "
-                    "speeds the phase lock's clock by the placement's law)"
+                    "moves the phase lock's clock by the placement's law)"
                 )
         self.phase_lock: PhaseLock | None = None
         if self.config.phase_lock:
