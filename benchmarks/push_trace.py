@@ -13,10 +13,11 @@ walk falls later, a body that vaults over the stance heel) were read from such t
 script makes them reproducible.
 
 Header: the gait's COM over the stance sole (``ComReference``: position x*, y* and velocity
-along the walking axes of the stance sole), against the COP filter's window (the sole shrunk by
-the controller's α), and the linear-pendulum capture point ξ = x* + v*/λ (λ = √(g/z0), z0 the
-gait's mean COM height): the largest velocity step the stance ankle alone absorbs at τ, with the
-COP held at the window's edge, is λ·(ξ − edge), given as an impulse on the model's mass.
+along the walking axes of the stance sole; x* also along the sole's own axis, 8° of toe-out
+apart), against the COP filter's window (the sole shrunk by the controller's α), and the
+linear-pendulum capture point ξ = x* + v*/λ (λ = √(g/z0), z0 the gait's mean COM height): the
+largest velocity step the stance ankle alone absorbs at τ, with the COP held at the window's
+edge, is λ·(ξ − edge), given as an impulse on the model's mass.
 
 Trace (a single --start and --peak): every ``--every`` s in ``--window``, from the walk's truth
 (the simulator's whole-body COM) and its sensors (the COP from the stance foot's load cells):
@@ -82,6 +83,7 @@ def gait_margins(samples: int = 11) -> dict:
             for table in (position, velocity)
         )
         xi = to_sole @ (p + v / lam)
+        com_in_sole = to_sole @ p
         # A push along the walking axis moves ξ along it: the distance to the edge line is
         # the sole-frame distance over cos(toe-out).
         rows.append(
@@ -90,6 +92,7 @@ def gait_margins(samples: int = 11) -> dict:
                 "x": float(p[0]),
                 "vx": float(v[0]),
                 "y": float(p[1]),
+                "x_in_sole": float(com_in_sole[0]),
                 "xi_in_sole": float(xi[0]),
                 "backward_impulse": mass * lam * (xi[0] - heel) / math.cos(toe_out),
                 "forward_impulse": mass * lam * (toe - xi[0]) / math.cos(toe_out),
@@ -250,12 +253,13 @@ def main(argv: list[str] | None = None) -> dict:
         f"lambda {margins['lambda']:.2f} 1/s, z0 {margins['z0']:.3f} m)"
     )
     print(
-        "  tau   x* [mm]  v* [m/s]  y* [mm]  xi in the sole x/y [mm]  "
+        "  tau   x* [mm]  v* [m/s]  y* [mm]  x* in the sole [mm]  xi in the sole x/y [mm]  "
         "stance ankle alone: backward / forward / towards the stance foot [N s]"
     )
     for row in margins["rows"]:
         print(
             f"  {row['tau']:.1f}  {1000 * row['x']:+7.0f}  {row['vx']:+8.3f}  {1000 * row['y']:+7.0f}  "
+            f"{1000 * row['x_in_sole']:+7.0f}  "
             f"{1000 * row['xi_in_sole']:+5.0f} {1000 * row['xi_across_in_sole']:+5.0f}  "
             f"{row['backward_impulse']:6.1f} / {row['forward_impulse']:5.1f} / "
             f"{row['towards_stance_impulse']:5.1f}"

@@ -43,8 +43,10 @@ def test_gait_margins_put_the_paper_gait_com_behind_the_window_at_touchdown(benc
     assert margins["heel"] == pytest.approx(-margins["toe"])
     assert margins["lambda"] == pytest.approx(math.sqrt(9.81 / margins["z0"]), rel=1e-3)
     first, middle = margins["rows"][0], margins["rows"][5]
-    # The gait vaults over the heel: the COM starts each step behind the COP window's rear edge.
-    assert first["x"] < margins["heel"]
+    # The gait vaults over the heel: the COM starts each step behind the COP window's rear edge,
+    # along the sole's own axis and along the walking direction.
+    assert first["x_in_sole"] < margins["heel"] and first["x"] < margins["heel"]
+    assert middle["x_in_sole"] > margins["heel"]
     # The stance ankle alone can absorb less backwards at touchdown than at mid-step, where the
     # capture point has moved forward over the sole.
     assert 0.0 < first["backward_impulse"] < middle["backward_impulse"]
