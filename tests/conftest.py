@@ -73,6 +73,7 @@ KERNEL_MODULES = frozenset(
         "test_replay.py",
         "test_standing_calibration.py",
         "test_terrain_diagnosis.py",
+        "test_touchdown_vault_benchmark.py",
         "test_walking.py",
         "test_warmup.py",
     }

@@ -1,0 +1,201 @@
+"""Whether the body can get onto each new stance foot after a push, and whether that predicts the
+fall (issue 11).
+
+    python benchmarks/touchdown_vault.py [--pushes 48] [--push-seed 7] [--max-peak 400]
+        [--directions left,right,forward,backward] [--profile ideal] [--steps 10]
+        --variant NAME=ANKLE/HIPS[/key=value,...]... [--workers 2] [--json]
+
+Why: the paper gait's COM is behind the COP window's heel edge at every touchdown
+(``push_trace.py``'s header: 37 mm along the sole), so the body gets onto the new foot on its
+forward speed alone. For a linear pendulum whose COP is held at the window's heel edge h, the
+COM gets over that edge exactly when its capture point along the sole, ξ = x + v/λ, is in front
+of it (the orbital energy v² − λ²(h − x)² > 0 for x < h is ξ > h). The traces of pushed walks
+that fell (docs/control.md, "What the push target runs into") showed a body that reached a new
+foot too slowly and stalled behind its heel, after backward and lateral pushes alike. This asks
+how general that is.
+
+How: the pushes of ``push_variants.py`` (the same plan), each walked with its log. At every
+touchdown after the push starts (30 ms after the detected impact, past the impact's transient),
+from the simulator's truth: ξ − h along the new stance sole's axis [mm] (the whole-body COM and
+its velocity, λ = √(g/z0) of the gait's mean COM height). A touchdown with ξ − h < 0 is a
+*stall*. Per variant and direction: the walks that fell and those that walked on, each split by
+whether a stall came before the fall (or the walk's end). The unpushed walk's smallest touchdown
+margin is printed beside it. The last line is one JSON object (``--json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import mujoco
+import numpy as np
+from hip_stabilization import check_variant, parse_variant
+from push_trace import gait_margins
+from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_header, push_jobs
+
+SETTLE = 0.03
+"""[s] after a detected impact at which the touchdown's state is read."""
+
+_RIG: dict = {}
+"""Per worker process: the realised model and data of the last (profile, gap seed), and the COP
+window's heel edge and λ."""
+
+
+def _rig(profile: str, gap_seed: int):
+    key = (profile, gap_seed)
+    if _RIG.get("key") != key:
+        from push_trace import _setup
+
+        from exostab.sim.walker import WalkSettings, walk_rig
+
+        description, gait, realisation = _setup(profile, gap_seed)
+        rig = walk_rig(description, gait, realisation, WalkSettings())
+        margins = gait_margins()
+        _RIG.update(key=key, model=rig.model, data=rig.data, heel=margins["heel"], lam=margins["lambda"])
+    return _RIG
+
+
+def touchdown_margins(log: dict, profile: str, gap_seed: int, after: float) -> list[tuple[float, float]]:
+    """(time [s], ξ − h [m]) at each touchdown later than ``after`` [s] (module docstring)."""
+    rig = _rig(profile, gap_seed)
+    model, data, heel, lam = rig["model"], rig["data"], rig["heel"], rig["lam"]
+    sites = {
+        side: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_sole") for side in ("left", "right")
+    }
+    time = log["time"]
+    period = float(np.median(np.diff(time)))
+    out = []
+    for k in np.flatnonzero(log["impact"]):
+        if time[k] <= after:
+            continue
+        j = min(k + int(round(SETTLE / period)), time.size - 1)
+        stance = "left" if int(log["stance"][j]) == 1 else "right"
+        data.qpos[:] = log["qpos"][j]
+        data.qvel[:] = log["qvel"][j]
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        axis = data.site_xmat[sites[stance]].reshape(3, 3)[:2, 0]
+        axis = axis / np.linalg.norm(axis)
+        x = float(axis @ (data.subtree_com[1][:2] - data.site_xpos[sites[stance]][:2]))
+        v = float(axis @ data.subtree_linvel[1][:2])
+        out.append((float(time[k]), x + v / lam - heel))
+    return out
+
+
+def _walk(arguments: tuple) -> dict:
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    direction, push, variant, profile, gap_seed, steps = arguments
+    name, ankle, hips, overrides = parse_variant(variant)
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    result = simulate_walk(
+        description,
+        gait,
+        config,
+        sample_gap(load_reality_gap(profile), gap_seed),
+        WalkSettings(steps=steps, pushes=(push,) if push is not None else (), log=True),
+    )
+    from exostab.experiments.lateral_push import fall_kind
+
+    fell = bool(result.fell or result.steps_walked < steps)
+    start = push.start if push is not None else 0.0
+    margins = touchdown_margins(result.log, profile, gap_seed, start)
+    return {
+        "direction": direction,
+        "variant": name,
+        "impulse": push.impulse if push is not None else 0.0,
+        "start": start,
+        "fell": fell,
+        "touchdowns": margins,
+        "stalled": any(m < 0.0 for _, m in margins),
+        "end": float(result.log["time"][-1]),
+        "fall_kind": fall_kind(result.fall_reason if result.fell else ("stopped short" if fell else "")),
+    }
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_push_plan_arguments(
+        parser, pushes=48, push_seed=7, max_peak=400.0, directions="left,right,forward,backward"
+    )
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    directions = check_push_plan(parser, args)
+    if not args.variant:
+        parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...]")
+    if args.workers < 1 or args.steps < 1:
+        parser.error("--workers, --steps: expected >= 1")
+    names = [check_variant(variant) for variant in args.variant]
+    nominal = map_with_progress(
+        _walk,
+        [("none", None, v, args.profile, args.gap_seed, args.steps) for v in args.variant],
+        args.workers,
+    )
+    walks = map_with_progress(_walk, push_jobs(args, directions, args.variant), args.workers)
+    margins = gait_margins()
+    print(
+        f"profile {args.profile}, push seed {args.push_seed}, {args.pushes} pushes per direction up to "
+        f"{args.max_peak:g} N; COP window heel edge {1000 * margins['heel']:+.0f} mm, lambda "
+        f"{margins['lambda']:.2f} 1/s; a stall: a touchdown after the push with xi - h < 0"
+    )
+    print(
+        "| variant | unpushed: smallest xi - h [mm] | direction | fell: after a stall / without | "
+        "walked on: after a stall / without | first stall to the fall, median [s] | "
+        "falls without a stall, by kind |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for name, unpushed in zip(names, nominal, strict=True):
+        smallest = min((m for _, m in unpushed["touchdowns"]), default=math.nan)
+        for direction in directions:
+            group = [w for w in walks if w["variant"] == name and w["direction"] == direction]
+            count = {
+                (fell, stalled): sum(1 for w in group if w["fell"] == fell and w["stalled"] == stalled)
+                for fell in (True, False)
+                for stalled in (True, False)
+            }
+            leads = [
+                w["end"] - next(t for t, m in w["touchdowns"] if m < 0.0)
+                for w in group
+                if w["fell"] and w["stalled"]
+            ]
+            lead = float(np.median(leads)) if leads else math.nan
+            clear = [w["fall_kind"] for w in group if w["fell"] and not w["stalled"]]
+            clear_kinds = {kind: clear.count(kind) for kind in sorted(set(clear))}
+            # JSON has no NaN: a missing value is null.
+            row = {
+                "variant": name,
+                "direction": direction,
+                "unpushed_smallest_margin": smallest if math.isfinite(smallest) else None,
+                "lead": lead if math.isfinite(lead) else None,
+                "fell_clear_kinds": clear_kinds,
+            }
+            for (fell, stalled), n in count.items():
+                row[f"{'fell' if fell else 'walked'}_{'stalled' if stalled else 'clear'}"] = n
+            rows.append(row)
+            print(
+                f"| {name} | {1000 * smallest:+.0f}{' (fell)' if unpushed['fell'] else ''} | {direction} | "
+                f"{count[True, True]} / {count[True, False]} | "
+                f"{count[False, True]} / {count[False, False]} | {lead:.2f} | "
+                f"{', '.join(f'{k} {n}' for k, n in clear_kinds.items()) or '-'} |"
+            )
+    output = {"plan": push_header(args), "rows": rows, "walks": walks}
+    if args.json:
+        print(json.dumps(output))
+    return output
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
