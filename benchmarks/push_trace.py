@@ -113,19 +113,25 @@ def gait_margins(samples: int = 11) -> dict:
     }
 
 
-def _walk(arguments: tuple):
+def walk_pushed(variant: str, pushes: tuple, profile: str, gap_seed: int, steps: int, log: bool):
+    """The paper gait walked by ``variant`` under ``pushes`` (compiled; the WalkResult)."""
     from exostab.control.controller import ControllerConfig
-    from exostab.sim.push import Push
     from exostab.sim.walker import WalkSettings, simulate_walk
 
-    variant, direction, start, peak, profile, gap_seed, steps, log = arguments
     _, ankle, hips, overrides = parse_variant(variant)
     description, gait, realisation = _setup(profile, gap_seed)
-    pushes = (Push(peak, DIRECTIONS[direction], start, PUSH_DURATION),) if peak > 0 else ()
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = simulate_walk(
+    return simulate_walk(
         description, gait, config, realisation, WalkSettings(steps=steps, pushes=pushes, log=log)
     )
+
+
+def _walk(arguments: tuple):
+    from exostab.sim.push import Push
+
+    variant, direction, start, peak, profile, gap_seed, steps, log = arguments
+    pushes = (Push(peak, DIRECTIONS[direction], start, PUSH_DURATION),) if peak > 0 else ()
+    result = walk_pushed(variant, pushes, profile, gap_seed, steps, log)
     return result if log else (result.steps_walked, bool(result.fell or result.steps_walked < steps))
 
 

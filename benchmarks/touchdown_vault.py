@@ -32,8 +32,8 @@ import sys
 
 import mujoco
 import numpy as np
-from hip_stabilization import check_variant, parse_variant
-from push_trace import gait_margins
+from hip_stabilization import check_variant
+from push_trace import gait_margins, walk_pushed
 from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_header, push_jobs
 
 SETTLE = 0.03
@@ -86,27 +86,11 @@ def touchdown_margins(log: dict, profile: str, gap_seed: int, after: float) -> l
 
 
 def _walk(arguments: tuple) -> dict:
-    from exostab.control.controller import ControllerConfig
-    from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
-    from exostab.model.description import load_description
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
-
-    direction, push, variant, profile, gap_seed, steps = arguments
-    name, ankle, hips, overrides = parse_variant(variant)
-    description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
-    config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = simulate_walk(
-        description,
-        gait,
-        config,
-        sample_gap(load_reality_gap(profile), gap_seed),
-        WalkSettings(steps=steps, pushes=(push,) if push is not None else (), log=True),
-    )
     from exostab.experiments.lateral_push import fall_kind
 
+    direction, push, variant, profile, gap_seed, steps = arguments
+    name = variant.partition("=")[0]
+    result = walk_pushed(variant, (push,) if push is not None else (), profile, gap_seed, steps, log=True)
     fell = bool(result.fell or result.steps_walked < steps)
     start = push.start if push is not None else 0.0
     margins = touchdown_margins(result.log, profile, gap_seed, start)
