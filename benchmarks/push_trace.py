@@ -23,8 +23,9 @@ Trace (a single --start and --peak): every ``--every`` s in ``--window``, from t
 (the simulator's whole-body COM) and its sensors (the COP from the stance foot's load cells):
 stance, τ, the clock's rate (dτ/dt·T), COM and its velocity relative to the stance sole, the COP
 relative to the sole centre (and whether the COP filter saturated), the swing sole relative to
-the stance sole, pelvis pitch and roll. Grid (a list of starts or peaks): steps walked and
-whether the walk fell, per variant (``+`` walked all ``--steps``, ``x`` fell), compiled walks.
+the stance sole, pelvis pitch and roll, and the controller's desired roll. Grid (a list of
+starts or peaks): steps walked and whether the walk fell, per variant (``+`` walked all
+``--steps``, ``x`` fell), compiled walks.
 The last line is one JSON object (``--json``).
 """
 
@@ -196,6 +197,7 @@ def trace(variant: str, direction: str, start: float, peak: float, args) -> dict
                 "swing_sole": swing_sole.tolist(),
                 "pitch_deg": math.degrees(float(log["pelvis_rpy"][k][1])),
                 "roll_deg": math.degrees(float(log["pelvis_rpy"][k][0])),
+                "desired_roll_deg": math.degrees(float(log["desired_pelvis_rpy"][k][0])),
             }
         )
     steps = [
@@ -293,7 +295,7 @@ def main(argv: list[str] | None = None) -> dict:
                 )
             print(
                 "  t [s]  st  tau   rate  com x/y [mm]   v x/y [m/s]   cop x/y [mm] sat  "
-                "swing x/y [mm]  pitch/roll [deg]"
+                "swing x/y [mm]  pitch/roll (desired roll) [deg]"
             )
             for r in walk["trace"]:
                 rate = math.nan if r["rate"] is None else r["rate"]
@@ -302,7 +304,8 @@ def main(argv: list[str] | None = None) -> dict:
                     f"{1000 * r['com'][0]:+4.0f} {1000 * r['com'][1]:+4.0f}  {r['com_velocity'][0]:+5.2f} "
                     f"{r['com_velocity'][1]:+5.2f}  {1000 * r['cop'][0]:+4.0f} {1000 * r['cop'][1]:+4.0f}  "
                     f"{'*' if r['cop_saturated'] else ' '}  {1000 * r['swing_sole'][0]:+4.0f} "
-                    f"{1000 * r['swing_sole'][1]:+4.0f}  {r['pitch_deg']:+5.1f} {r['roll_deg']:+5.1f}"
+                    f"{1000 * r['swing_sole'][1]:+4.0f}  {r['pitch_deg']:+5.1f} {r['roll_deg']:+5.1f} "
+                    f"({r['desired_roll_deg']:+5.1f})"
                 )
     else:
         jobs = [
