@@ -42,6 +42,8 @@ from hip_stabilization import check_variant, parse_variant
 from push_variants import map_with_progress
 
 from exostab.experiments.lateral_push import DIRECTIONS, PUSH_DURATION
+from exostab.model.load_cells import LoadCellArray
+from exostab.model.side import SIDES
 
 
 def _setup(profile: str, gap_seed: int):
@@ -59,20 +61,22 @@ def gait_margins(samples: int = 11) -> dict:
     """The header's table (module docstring), right stance (the left one mirrors it)."""
     from exostab.control.controller import cop_alpha_for_gait
     from exostab.control.cop_filter import CopFilter
-    from exostab.control.foot_placement import com_reference
-    from exostab.sim.walker import _nominal_cop
+    from exostab.control.foot_placement import HlipPlacement, com_reference
+    from exostab.control.trajectory import GaitTrajectory
+    from exostab.gait.check import nominal_cop_envelope
 
     description, gait, _ = _setup("ideal", 0)
     reference = com_reference(gait, description)
-    alpha = cop_alpha_for_gait(None, _nominal_cop(gait, description))
+    alpha = cop_alpha_for_gait(None, nominal_cop_envelope(gait, description))
     window = CopFilter.from_description(description, "right", alpha)
     centre = np.asarray(description.foot("right").sole_pos, dtype=float)
     heel, toe = (edge - centre[0] for edge in window.x_range)
     # The right sole's outer edge is on its right (−y): a push towards the stance foot.
     outer = window.y_range[0] - centre[1]
     position, velocity = reference.position["right"], reference.velocity["right"]
-    z0 = float(np.mean(position[:, 2]))
-    lam = math.sqrt(description.gravity / z0)
+    # The placement law's own pendulum (z0: the gait's mean COM height over both stances).
+    pendulum = HlipPlacement(GaitTrajectory(gait, description), description, reference=reference).gains
+    z0, lam = pendulum.z0, pendulum.lam
     mass = description.total_mass
     # The reference is in the walking axes; the window is in the sole's, toe_out from them.
     toe_out = reference.toe_out["right"]
@@ -148,9 +152,8 @@ def trace(variant: str, direction: str, start: float, peak: float, args) -> dict
     result = _walk((variant, direction, start, peak, args.profile, args.gap_seed, args.steps, True))
     rig = walk_rig(description, gait, realisation, WalkSettings(steps=args.steps))
     model, data = rig.model, rig.data
-    sites = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{s}_sole") for s in ("left", "right")}
-    cells = {s: np.array([c.pos for c in description.foot(s).load_cells])[:, :2] for s in sites}
-    centre = {s: np.asarray(description.foot(s).sole_pos, dtype=float)[:2] for s in sites}
+    sites = {s: model.site(description.foot(s).sole_frame_name).id for s in SIDES}
+    cells = {s: LoadCellArray.from_foot(description.foot(s)) for s in SIDES}
     log = result.log
     time = log["time"]
     stride = max(int(round(args.every / float(np.median(np.diff(time))))), 1)
@@ -173,8 +176,9 @@ def trace(variant: str, direction: str, start: float, peak: float, args) -> dict
         com = axes @ (data.subtree_com[1][:2] - sole)
         com_velocity = axes @ data.subtree_linvel[1][:2]
         swing_sole = axes @ (data.site_xpos[sites[swing]][:2] - sole)
-        fz = np.abs(log[f"load_cells_{stance}"][k][:, 2])
-        cop = (cells[stance] * fz[:, None]).sum(0) / max(fz.sum(), 1e-9) - centre[stance]
+        corner_forces = log[f"load_cells_{stance}"][k]
+        # NaN for an unloaded stance foot (the walk's sensors, in the sole frame).
+        cop = cells[stance].center_of_pressure(corner_forces)
         k_next = min(k + 1, time.size - 1)
         dtau = (
             float(log["phase"][k_next] - log["phase"][k])
@@ -191,8 +195,9 @@ def trace(variant: str, direction: str, start: float, peak: float, args) -> dict
                 "rate": dtau / dt * float(durations[stance]) if math.isfinite(dtau) else None,
                 "com": com.tolist(),
                 "com_velocity": com_velocity.tolist(),
-                "cop": cop.tolist(),
-                "normal_force": float(fz.sum()),
+                # JSON has no NaN: an unloaded foot's COP is null.
+                "cop": cop.tolist() if np.isfinite(cop).all() else None,
+                "normal_force": float(corner_forces[:, 2].sum()),
                 "cop_saturated": bool(log["cop_saturated"][k]),
                 "swing_sole": swing_sole.tolist(),
                 "pitch_deg": math.degrees(float(log["pelvis_rpy"][k][1])),
@@ -299,10 +304,11 @@ def main(argv: list[str] | None = None) -> dict:
             )
             for r in walk["trace"]:
                 rate = math.nan if r["rate"] is None else r["rate"]
+                cop = (math.nan, math.nan) if r["cop"] is None else r["cop"]
                 print(
                     f"  {r['time']:.2f}  {r['stance'][0]}  {r['tau']:.2f}  {rate:+5.2f}  "
                     f"{1000 * r['com'][0]:+4.0f} {1000 * r['com'][1]:+4.0f}  {r['com_velocity'][0]:+5.2f} "
-                    f"{r['com_velocity'][1]:+5.2f}  {1000 * r['cop'][0]:+4.0f} {1000 * r['cop'][1]:+4.0f}  "
+                    f"{r['com_velocity'][1]:+5.2f}  {1000 * cop[0]:+4.0f} {1000 * cop[1]:+4.0f}  "
                     f"{'*' if r['cop_saturated'] else ' '}  {1000 * r['swing_sole'][0]:+4.0f} "
                     f"{1000 * r['swing_sole'][1]:+4.0f}  {r['pitch_deg']:+5.1f} {r['roll_deg']:+5.1f} "
                     f"({r['desired_roll_deg']:+5.1f})"

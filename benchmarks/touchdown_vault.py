@@ -36,6 +36,8 @@ from hip_stabilization import check_variant
 from push_trace import gait_margins, walk_pushed
 from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_header, push_jobs
 
+from exostab.model.side import SIDES
+
 SETTLE = 0.03
 """[s] after a detected impact at which the touchdown's state is read."""
 
@@ -54,7 +56,15 @@ def _rig(profile: str, gap_seed: int):
         description, gait, realisation = _setup(profile, gap_seed)
         rig = walk_rig(description, gait, realisation, WalkSettings())
         margins = gait_margins()
-        _RIG.update(key=key, model=rig.model, data=rig.data, heel=margins["heel"], lam=margins["lambda"])
+        frames = {side: description.foot(side).sole_frame_name for side in SIDES}
+        _RIG.update(
+            key=key,
+            model=rig.model,
+            data=rig.data,
+            heel=margins["heel"],
+            lam=margins["lambda"],
+            sole_frames=frames,
+        )
     return _RIG
 
 
@@ -62,9 +72,7 @@ def touchdown_margins(log: dict, profile: str, gap_seed: int, after: float) -> l
     """(time [s], ξ − h [m]) at each touchdown later than ``after`` [s] (module docstring)."""
     rig = _rig(profile, gap_seed)
     model, data, heel, lam = rig["model"], rig["data"], rig["heel"], rig["lam"]
-    sites = {
-        side: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_sole") for side in ("left", "right")
-    }
+    sites = {side: model.site(frame).id for side, frame in rig["sole_frames"].items()}
     time = log["time"]
     period = float(np.median(np.diff(time)))
     out = []
