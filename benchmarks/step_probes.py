@@ -1,6 +1,6 @@
 """Probes of stepping laws that are not in the controller, on pushed walks (issue 11).
 
-    python benchmarks/step_probes.py --probe hold
+    python benchmarks/step_probes.py --probe hold|double_support
         [--pushes 48] [--push-seed 7] [--max-peak 400] [--directions left,right]
         [--profile ideal] [--steps 10] --variant NAME=ANKLE/HIPS[/key=value,...]... [--workers 2]
 
@@ -15,6 +15,16 @@ compiled kernel cannot be patched). Every variant needs ``foot_placement``; its 
   next step's COM state 20–30× less than the H-LIP says, and the shipped fade carries the body to
   its nominal place over the new foot; this asks whether a body left where the push sent it,
   relative to the new foot, catches more pushes.
+- ``double_support``: the foot that was standing stays on the ground after a touchdown while the
+  body cannot get onto the new foot, and lifts once it can: a double-support hold. While the
+  estimated capture point along the walking axis (the placement's COM estimate, ξ = x + v/λ) is
+  behind the COP window's heel edge (:data:`HEEL_EDGE`) and τ < :data:`DOUBLE_SUPPORT_TAU_MAX`,
+  the swing leg's own clock τ_s runs back to 0 (:data:`DOUBLE_SUPPORT_RETRACE` times the step's),
+  and at τ_s = 0 the swing-leg IK keeps the rear sole where it stood in the stance sole's frame;
+  released, τ_s reaches 1 with the step's τ, and the swing sole follows the gait's own path
+  relative to the stance sole at τ_s. Why: ``touchdown_vault.py`` found that most sagittal
+  falls come after a touchdown with ξ behind the heel edge (a *stall*), and the shipped swing
+  lifts the only foot behind the body at that moment. Needs ``phase_lock``.
 
 The lateral-timing probe of the twenty-fourth session is built in since: the phase lock's
 ``phase_lock_lateral_gain`` (:mod:`exostab.control.phase_lock`), compiled, so
@@ -66,7 +76,123 @@ def hold_landing_offset(controller):
     return controller
 
 
-PROBES = {"hold": hold_landing_offset}
+DOUBLE_SUPPORT_TAU_MAX = 0.4
+"""The double-support hold's last τ [-]: past it the swing runs whatever the capture point says."""
+DOUBLE_SUPPORT_RETRACE = 4.0
+"""How much faster than the step's clock the held swing retraces towards the ground [-]."""
+DOUBLE_SUPPORT_HYSTERESIS = 0.02
+"""How far [m] the capture point must fall below the heel edge again before a released swing
+is held again (the estimate's velocity moves by ±0.1 m/s from tick to tick after an impact)."""
+HEEL_EDGE = -0.110
+"""The COP window's heel edge along the walking axis [m] from the sole centre (α = 0.80 of the
+paper gait's sole, ``push_trace.py``'s header; the sole's 8° toe-out is neglected)."""
+
+
+def double_support_hold(controller):
+    """Patch the reference ``controller``'s swing leg with the double-support hold (module doc)
+    and return it."""
+    import types
+
+    from exostab.control.fixed_order import apply3, times3
+    from exostab.control.foot_placement import smoothstep
+
+    if controller.placement is None:
+        raise SystemExit("--variant: the double-support hold needs hips with foot_placement (it patches it)")
+    if controller.phase_lock is None:
+        # The patch writes the swing leg's desired velocities in place, which is safe only on the
+        # phase lock's scaled copy (without it they are the trajectory's own array).
+        raise SystemExit("--variant: the double-support hold needs hips with phase_lock")
+    lam = controller.placement.gains.lam
+    state = {"steps": None, "held": False, "holding": False}
+
+    def patched(self, reading, phase, q_desired, v_desired):
+        placement, legs = self.placement, self._legs
+        swing_joints = self._leg_joints[self.swing]
+        if self.steps != state["steps"]:
+            # A new step: where the rear sole is in the stance sole frame (both feet down), and
+            # how far that is from where the gait's τ = 0 puts it.
+            stance_pose = legs[self.stance].pose(reading.joint_positions)
+            swing_pose = legs[self.swing].pose(reading.joint_positions)
+            rear = stance_pose.rotation_foot.T @ (swing_pose.sole - stance_pose.sole)
+            q0 = self.trajectory.setpoint(self.stance, 0.0).joint_positions
+            gait_stance, gait_swing = legs[self.stance].pose(q0), legs[self.swing].pose(q0)
+            gait_rear = gait_stance.rotation_foot.T @ (gait_swing.sole - gait_stance.sole)
+            state.update(steps=self.steps, mismatch=rear - gait_rear, held=False, holding=False)
+            state.update(tau_swing=0.0, tau_last=0.0)
+        # The COM estimate as the shipped placement takes it, except that a held swing leg is
+        # taken as measured (it is on the ground, not where the gait puts it).
+        joints, rates = reading.joint_positions.copy(), reading.joint_velocities.copy()
+        if not state["held"]:
+            joints[swing_joints], rates[swing_joints] = q_desired[swing_joints], v_desired[swing_joints]
+        imu = reading.imus["pelvis_imu"]
+        com = self.com_estimator.update(reading.time, joints, imu.quat, self.stance, rates, imu.gyro)
+        error = placement.error(self.stance, phase, com.position, com.velocity, self._landing_shift)
+        self._outward_error = float(-error[1] if self.stance == "left" else error[1])
+        offset = placement.clip(self.stance, error)
+        self.placement_offset = offset
+        q = q_desired.copy()
+        q[self.leg_ik[self.stance].indices] += placement.stance_weight(phase) * self._stance_offset
+        # The hold: the capture point along the walking axis behind the new sole's heel edge.
+        capture = float(com.position[0] + com.velocity[0] / lam)
+        tau = min(max(phase, 0.0), 1.0)
+        d_tau = max(tau - state["tau_last"], 0.0)
+        state["tau_last"] = tau
+        edge = HEEL_EDGE - (DOUBLE_SUPPORT_HYSTERESIS if state["held"] and not state["holding"] else 0.0)
+        holding = self.steps > 0 and tau < DOUBLE_SUPPORT_TAU_MAX and capture < edge
+        state["holding"] = holding
+        if holding:
+            state["held"] = True
+            state["tau_swing"] = max(state["tau_swing"] - DOUBLE_SUPPORT_RETRACE * max(d_tau, 1e-3), 0.0)
+        elif tau < 1.0:
+            # Released: the swing's own clock reaches 1 with the step's.
+            state["tau_swing"] += (1.0 - state["tau_swing"]) / (1.0 - tau + d_tau) * d_tau
+        else:
+            state["tau_swing"] = 1.0
+        weight = placement.swing_weight(phase)
+        if not state["held"] and weight <= 0.0:
+            self._swing_offset = np.zeros(5)
+            return q, True
+        tau_swing = min(state["tau_swing"], 1.0) if state["held"] else phase
+        q_swing = q_desired
+        if state["held"]:
+            q_swing = self.trajectory.setpoint(self.stance, tau_swing).joint_positions
+        # The swing sole where the gait puts it at tau_swing relative to the stance sole (plus the
+        # fading landing mismatch), expressed at the stance leg's posture at τ.
+        stance_pose = legs[self.stance].pose(q_desired)
+        gait_stance, gait_swing = legs[self.stance].pose(q_swing), legs[self.swing].pose(q_swing)
+        relative = gait_stance.rotation_foot.T @ (gait_swing.sole - gait_stance.sole)
+        if state["held"]:
+            relative = relative + state["mismatch"] * (1.0 - smoothstep(tau_swing / placement.ramp))
+        shift = apply3(
+            times3(stance_pose.rotation_foot, self._walking_in_sole[self.stance]),
+            np.array([weight * offset[0], weight * offset[1], 0.0]),
+        )
+        up_in_pelvis = stance_pose.rotation_foot[:, 2]
+        swing_in_stance = gait_stance.rotation_foot.T @ gait_swing.rotation_foot
+        target_up = (swing_in_stance.T @ np.array([0.0, 0.0, 1.0]))[:2]
+        swing_ik = self.leg_ik[self.swing]
+        result = swing_ik.solve(
+            q_desired,
+            stance_pose.sole + stance_pose.rotation_foot @ relative + shift,
+            up_in_pelvis,
+            target_up,
+            start=q_desired[swing_ik.indices] + self._swing_offset,
+        )
+        self._swing_offset = result.joint_positions[swing_ik.indices] - q_desired[swing_ik.indices]
+        q[swing_ik.indices] = result.joint_positions[swing_ik.indices]
+        if state["held"]:
+            # The swing leg's desired velocities: the gait's at tau_swing on its own clock.
+            scale = 0.0 if holding else (1.0 - tau_swing) / max(1.0 - tau, 1e-3)
+            rates_swing = self.trajectory.setpoint(self.stance, tau_swing).joint_velocities
+            v_desired[swing_ik.indices] = rates_swing[swing_ik.indices] * scale
+        return q, result.converged
+
+    controller._place_swing_foot = types.MethodType(patched, controller)
+    controller._place_swing_foot_state = state  # read by the tests
+    return controller
+
+
+PROBES = {"hold": hold_landing_offset, "double_support": double_support_hold}
 """Each probe's patch: a function of the reference controller that returns it patched."""
 
 

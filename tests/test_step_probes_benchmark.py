@@ -3,6 +3,8 @@ a controller it cannot patch."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 BENCHMARK = "step_probes"
@@ -33,3 +35,60 @@ def test_a_controller_without_what_a_probe_patches_is_refused(benchmark):
 
     with pytest.raises(SystemExit, match="--variant: .*foot_placement"):
         benchmark.hold_landing_offset(Controller())
+
+
+def test_the_double_support_hold_refuses_a_controller_without_placement_or_phase_lock(benchmark):
+    class Controller:
+        placement = None
+        phase_lock = None
+
+    with pytest.raises(SystemExit, match="--variant: .*foot_placement"):
+        benchmark.double_support_hold(Controller())
+    Controller.placement = object()
+    with pytest.raises(SystemExit, match="--variant: .*phase_lock"):
+        benchmark.double_support_hold(Controller())
+
+
+@pytest.mark.slow
+def test_the_double_support_hold_leaves_an_unpushed_walk_alone_and_holds_after_a_stall(benchmark):
+    """Unpushed, the estimated capture point clears the heel edge at every touchdown, so the
+    probe's swing is the shipped one (the same landings); a backward push late in a stance
+    makes the next touchdown a stall, and the probe holds the rear foot down after it."""
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.push import Push
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    _, ankle, hips, overrides = benchmark.parse_variant("Pw=@configs/controllers/ideal_pushes.toml")
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    realisation = sample_gap(load_reality_gap("ideal"), 0)
+    held = []
+
+    def probed(controller):
+        controller = benchmark.double_support_hold(controller)
+        place = controller._place_swing_foot
+
+        def watched(*arguments):
+            result = place(*arguments)
+            held.append(controller.steps if controller._place_swing_foot_state["holding"] else -1)
+            return result
+
+        controller._place_swing_foot = watched
+        return controller
+
+    def walk(pushes, wrap):
+        settings = WalkSettings(steps=3, pushes=pushes, compiled=False)
+        return simulate_walk(description, gait, config, realisation, settings, wrap_controller=wrap)
+
+    shipped, probe = walk((), None), walk((), probed)
+    assert probe.steps_walked == shipped.steps_walked == 3
+    for a, b in zip(shipped.steps, probe.steps, strict=True):
+        assert abs(a.landing_x - b.landing_x) < 1e-6 and abs(a.landing_y - b.landing_y) < 1e-6
+    assert max(held) == -1
+    walk((Push(300.0, math.pi, 1.6, 0.2),), probed)
+    assert max(held) >= 1
