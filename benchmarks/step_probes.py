@@ -1,6 +1,6 @@
 """Probes of stepping laws that are not in the controller, on pushed walks (issue 11).
 
-    python benchmarks/step_probes.py --probe hold|double_support
+    python benchmarks/step_probes.py --probe hold|double_support|handover
         [--pushes 48] [--push-seed 7] [--max-peak 400] [--directions left,right]
         [--profile ideal] [--steps 10] --variant NAME=ANKLE/HIPS[/key=value,...]... [--workers 2]
 
@@ -25,6 +25,12 @@ compiled kernel cannot be patched). Every variant needs ``foot_placement``; its 
   relative to the stance sole at τ_s. Why: ``touchdown_vault.py`` found that most sagittal
   falls come after a touchdown with ξ behind the heel edge (a *stall*), and the shipped swing
   lifts the only foot behind the body at that moment. Needs ``phase_lock``.
+- ``handover``: the same hold, while the foot that was standing carries more than half of both
+  feet's summed load-cell Fz (before τ = :data:`DOUBLE_SUPPORT_TAU_MAX`). Why:
+  ``touchdown_vault.py``'s failed hand-overs, touchdowns after which the foot that was standing
+  went on carrying the body while the controller, swapped by the impact detector, lifted it as
+  the swing leg; each was a walk's last touchdown before its fall. The impact detector is not
+  changed: the legs are swapped as before, only the lift-off waits. Needs ``phase_lock``.
 
 The lateral-timing probe of the twenty-fourth session is built in since: the phase lock's
 ``phase_lock_lateral_gain`` (:mod:`exostab.control.phase_lock`), compiled, so
@@ -89,20 +95,45 @@ paper gait's sole, ``push_trace.py``'s header; the sole's 8° toe-out is neglect
 
 
 def double_support_hold(controller):
-    """Patch the reference ``controller``'s swing leg with the double-support hold (module doc)
-    and return it."""
+    """Patch the reference ``controller``'s swing leg with the double-support hold (module doc):
+    held while the estimated capture point is behind the heel edge. Returns it."""
+
+    def behind_the_heel(self, reading, com, held, holding):
+        capture = float(com.position[0] + com.velocity[0] / self.placement.gains.lam)
+        # A released swing is held again only once ξ is back a hysteresis behind the edge.
+        return capture < HEEL_EDGE - (DOUBLE_SUPPORT_HYSTERESIS if held and not holding else 0.0)
+
+    return _swing_hold(controller, "the double-support hold", behind_the_heel)
+
+
+def handover_hold(controller):
+    """Patch the reference ``controller``'s swing leg with the hand-over hold (module doc): held
+    while the foot that was standing carries more than half of both feet's summed Fz. Returns
+    it."""
+
+    def carrying(self, reading, com, held, holding):
+        old = float(reading.load_cells[self.swing][:, 2].sum())
+        new = float(reading.load_cells[self.stance][:, 2].sum())
+        return old > 0.5 * max(old + new, 1e-9)
+
+    return _swing_hold(controller, "the hand-over hold", carrying)
+
+
+def _swing_hold(controller, what: str, hold_when):
+    """The swing-leg patch of :func:`double_support_hold` and :func:`handover_hold`:
+    ``hold_when(controller, reading, com_state, held, holding)`` says whether to hold now, before
+    :data:`DOUBLE_SUPPORT_TAU_MAX` of a step after the first."""
     import types
 
     from exostab.control.fixed_order import apply3, times3
     from exostab.control.foot_placement import smoothstep
 
     if controller.placement is None:
-        raise SystemExit("--variant: the double-support hold needs hips with foot_placement (it patches it)")
+        raise SystemExit(f"--variant: {what} needs hips with foot_placement (it patches it)")
     if controller.phase_lock is None:
         # The patch writes the swing leg's desired velocities in place, which is safe only on the
         # phase lock's scaled copy (without it they are the trajectory's own array).
-        raise SystemExit("--variant: the double-support hold needs hips with phase_lock")
-    lam = controller.placement.gains.lam
+        raise SystemExit(f"--variant: {what} needs hips with phase_lock")
     state = {"steps": None, "held": False, "holding": False}
 
     def patched(self, reading, phase, q_desired, v_desired):
@@ -132,13 +163,14 @@ def double_support_hold(controller):
         self.placement_offset = offset
         q = q_desired.copy()
         q[self.leg_ik[self.stance].indices] += placement.stance_weight(phase) * self._stance_offset
-        # The hold: the capture point along the walking axis behind the new sole's heel edge.
-        capture = float(com.position[0] + com.velocity[0] / lam)
         tau = min(max(phase, 0.0), 1.0)
         d_tau = max(tau - state["tau_last"], 0.0)
         state["tau_last"] = tau
-        edge = HEEL_EDGE - (DOUBLE_SUPPORT_HYSTERESIS if state["held"] and not state["holding"] else 0.0)
-        holding = self.steps > 0 and tau < DOUBLE_SUPPORT_TAU_MAX and capture < edge
+        holding = (
+            self.steps > 0
+            and tau < DOUBLE_SUPPORT_TAU_MAX
+            and hold_when(self, reading, com, state["held"], state["holding"])
+        )
         state["holding"] = holding
         if holding:
             state["held"] = True
@@ -192,7 +224,7 @@ def double_support_hold(controller):
     return controller
 
 
-PROBES = {"hold": hold_landing_offset, "double_support": double_support_hold}
+PROBES = {"hold": hold_landing_offset, "double_support": double_support_hold, "handover": handover_hold}
 """Each probe's patch: a function of the reference controller that returns it patched."""
 
 

@@ -20,7 +20,16 @@ from the simulator's truth: ξ − h along the new stance sole's axis [mm] (the 
 its velocity, λ = √(g/z0) of the gait's mean COM height). A touchdown with ξ − h < 0 is a
 *stall*. Per variant and direction: the walks that fell and those that walked on, each split by
 whether a stall came before the fall (or the walk's end). The unpushed walk's smallest touchdown
-margin is printed beside it. The last line is one JSON object (``--json``).
+margin is printed beside it.
+
+A second count: touchdowns after which the support was not handed over. Traced backward steps
+(docs/control.md, "A double-support hold after a stall, probed") showed a foot that landed
+behind and took no load while the foot that was standing carried the body, and was driven as
+the swing leg by a controller that the impact detector had already swapped. From the walk's
+load cells: within 20–150 ms of a detected impact, the foot that was standing carries more than
+half of both feet's summed Fz for 20 ms without a break (:func:`failed_handovers`). Per variant
+and direction: the falls and the survivals with at least one, and the unpushed walk's count.
+The last line is one JSON object (``--json``).
 """
 
 from __future__ import annotations
@@ -40,6 +49,11 @@ from exostab.model.side import SIDES
 
 SETTLE = 0.03
 """[s] after a detected impact at which the touchdown's state is read."""
+HANDOVER_WINDOW = (0.02, 0.15)
+"""[s] after a detected impact: the window in which a failed hand-over of support is looked for."""
+HANDOVER_HOLD = 0.02
+"""[s] the foot that was standing must carry more than half of the feet's summed Fz for this
+long, without a break, in that window, for the hand-over to count as failed."""
 
 _RIG: dict = {}
 """Per worker process: the realised model and data of the last (profile, gap seed), and the COP
@@ -93,6 +107,34 @@ def touchdown_margins(log: dict, profile: str, gap_seed: int, after: float) -> l
     return out
 
 
+def failed_handovers(log: dict, after: float) -> list[float]:
+    """Times [s] of the touchdowns later than ``after`` [s] after which the foot that was
+    standing went on carrying the body (module docstring): more than half of both feet's summed
+    load-cell Fz for :data:`HANDOVER_HOLD` without a break, within :data:`HANDOVER_WINDOW` of
+    the impact."""
+    time = log["time"]
+    period = float(np.median(np.diff(time)))
+    force = {side: log[f"load_cells_{side}"][:, :, 2].sum(axis=1) for side in SIDES}
+    need = max(int(round(HANDOVER_HOLD / period)), 1)
+    low, high = (int(round(edge / period)) for edge in HANDOVER_WINDOW)
+    out = []
+    for k in np.flatnonzero(log["impact"]):
+        if time[k] <= after:
+            continue
+        # The foot that was standing: the other one than the stance the controller swapped to.
+        old = "right" if int(log["stance"][min(k + low, time.size - 1)]) == 1 else "left"
+        window = slice(k + low, min(k + high, time.size))
+        total = force["left"][window] + force["right"][window]
+        carrying = force[old][window] > 0.5 * np.maximum(total, 1e-9)
+        run = longest = 0
+        for flag in carrying:
+            run = run + 1 if flag else 0
+            longest = max(longest, run)
+        if longest >= need:
+            out.append(float(time[k]))
+    return out
+
+
 def _walk(arguments: tuple) -> dict:
     from exostab.experiments.lateral_push import fall_kind
 
@@ -110,6 +152,7 @@ def _walk(arguments: tuple) -> dict:
         "fell": fell,
         "touchdowns": margins,
         "stalled": any(m < 0.0 for _, m in margins),
+        "failed_handovers": failed_handovers(result.log, start),
         "end": float(result.log["time"][-1]),
         "fall_kind": fall_kind(result.fall_reason if result.fell else ("stopped short" if fell else "")),
     }
@@ -145,9 +188,9 @@ def main(argv: list[str] | None = None) -> dict:
     print(
         "| variant | unpushed: smallest xi - h [mm] | direction | fell: after a stall / without | "
         "walked on: after a stall / without | first stall to the fall, median [s] | "
-        "falls without a stall, by kind |"
+        "falls without a stall, by kind | failed hand-overs: unpushed; falls / walked on with one |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     rows = []
     for name, unpushed in zip(names, nominal, strict=True):
         smallest = min((m for _, m in unpushed["touchdowns"]), default=math.nan)
@@ -166,6 +209,10 @@ def main(argv: list[str] | None = None) -> dict:
             lead = float(np.median(leads)) if leads else math.nan
             clear = [w["fall_kind"] for w in group if w["fell"] and not w["stalled"]]
             clear_kinds = {kind: clear.count(kind) for kind in sorted(set(clear))}
+            handover = {
+                fell: sum(1 for w in group if w["fell"] == fell and w["failed_handovers"])
+                for fell in (True, False)
+            }
             # JSON has no NaN: a missing value is null.
             row = {
                 "variant": name,
@@ -173,6 +220,9 @@ def main(argv: list[str] | None = None) -> dict:
                 "unpushed_smallest_margin": smallest if math.isfinite(smallest) else None,
                 "lead": lead if math.isfinite(lead) else None,
                 "fell_clear_kinds": clear_kinds,
+                "unpushed_failed_handovers": len(unpushed["failed_handovers"]),
+                "fell_failed_handover": handover[True],
+                "walked_failed_handover": handover[False],
             }
             for (fell, stalled), n in count.items():
                 row[f"{'fell' if fell else 'walked'}_{'stalled' if stalled else 'clear'}"] = n
@@ -181,7 +231,8 @@ def main(argv: list[str] | None = None) -> dict:
                 f"| {name} | {1000 * smallest:+.0f}{' (fell)' if unpushed['fell'] else ''} | {direction} | "
                 f"{count[True, True]} / {count[True, False]} | "
                 f"{count[False, True]} / {count[False, False]} | {lead:.2f} | "
-                f"{', '.join(f'{k} {n}' for k, n in clear_kinds.items()) or '-'} |"
+                f"{', '.join(f'{k} {n}' for k, n in clear_kinds.items()) or '-'} | "
+                f"{len(unpushed['failed_handovers'])}; {handover[True]} / {handover[False]} |"
             )
     output = {"plan": push_header(args), "rows": rows, "walks": walks}
     if args.json:

@@ -37,16 +37,17 @@ def test_a_controller_without_what_a_probe_patches_is_refused(benchmark):
         benchmark.hold_landing_offset(Controller())
 
 
-def test_the_double_support_hold_refuses_a_controller_without_placement_or_phase_lock(benchmark):
+@pytest.mark.parametrize("probe", ["double_support_hold", "handover_hold"])
+def test_the_swing_holds_refuse_a_controller_without_placement_or_phase_lock(benchmark, probe):
     class Controller:
         placement = None
         phase_lock = None
 
     with pytest.raises(SystemExit, match="--variant: .*foot_placement"):
-        benchmark.double_support_hold(Controller())
+        getattr(benchmark, probe)(Controller())
     Controller.placement = object()
     with pytest.raises(SystemExit, match="--variant: .*phase_lock"):
-        benchmark.double_support_hold(Controller())
+        getattr(benchmark, probe)(Controller())
 
 
 @pytest.mark.slow
