@@ -50,25 +50,14 @@ TIME_BINS = ((0.0, 1.0 / 3.0), (1.0 / 3.0, 2.0 / 3.0), (2.0 / 3.0, 10.0))
 
 def nominal_schedule(arguments: tuple) -> dict:
     """One unpushed walk of a variant → its impact times [s] and the stance after each."""
+    from push_trace import walk_pushed
+
     from exostab.control.controller import ControllerConfig
-    from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
-    from exostab.model.description import load_description
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
 
     variant, profile, gap_seed, steps = arguments
     name, ankle, hips, overrides = parse_variant(variant)
-    description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = simulate_walk(
-        description,
-        gait,
-        config,
-        sample_gap(load_reality_gap(profile), gap_seed),
-        WalkSettings(steps=steps, log=True),
-    )
+    result = walk_pushed(variant, (), profile, gap_seed, steps, log=True)
     log = result.log
     impacts = np.flatnonzero(log["impact"])
     return {
