@@ -22,9 +22,11 @@ compiled kernel cannot be patched). Every variant needs ``foot_placement``; its 
   the swing leg's own clock τ_s runs back to 0 (:data:`DOUBLE_SUPPORT_RETRACE` times the step's),
   and at τ_s = 0 the swing-leg IK keeps the rear sole where it stood in the stance sole's frame;
   released, τ_s reaches 1 with the step's τ, and the swing sole follows the gait's own path
-  relative to the stance sole at τ_s. Why: ``touchdown_vault.py`` found that most sagittal
-  falls come after a touchdown with ξ behind the heel edge (a *stall*), and the shipped swing
-  lifts the only foot behind the body at that moment. Needs ``phase_lock``.
+  relative to the stance sole at τ_s (where it stood fading into that path over τ_s ∈ [0,
+  ramp], the placement's ramp), with the placement's offset on top as shipped. Why:
+  ``touchdown_vault.py`` found that most sagittal falls come after a touchdown with ξ behind
+  the heel edge (a *stall*), and the shipped swing lifts the only foot behind the body at that
+  moment. Needs ``phase_lock``.
 - ``handover``: the same hold, while the foot that was standing carries more than half of both
   feet's summed load-cell Fz (before τ = :data:`DOUBLE_SUPPORT_TAU_MAX`). Why:
   ``touchdown_vault.py``'s failed hand-overs, touchdowns after which the foot that was standing
@@ -88,7 +90,8 @@ DOUBLE_SUPPORT_RETRACE = 4.0
 """How much faster than the step's clock the held swing retraces towards the ground [-]."""
 DOUBLE_SUPPORT_HYSTERESIS = 0.02
 """How far [m] the capture point must fall below the heel edge again before a released swing
-is held again (the estimate's velocity moves by ±0.1 m/s from tick to tick after an impact)."""
+is held again (once the rear foot is held, the estimated COM velocity swings by 0.1–0.3 m/s
+within 50 ms: docs/control.md, "A double-support hold after a stall, probed")."""
 HEEL_EDGE = -0.110
 """The COP window's heel edge along the walking axis [m] from the sole centre (α = 0.80 of the
 paper gait's sole, ``push_trace.py``'s header; the sole's 8° toe-out is neglected)."""
