@@ -31,6 +31,8 @@ from exostab.sim.walker import WalkSettings, simulate_walk
         ({"lateral_gain": -1.0}, "phase_lock_lateral_gain"),
         ({"lateral_deadband": -0.01}, "phase_lock_lateral_deadband"),
         ({"lateral_inward_gain": float("nan")}, "phase_lock_lateral_inward_gain"),
+        ({"lateral_floor": -0.1}, "phase_lock_lateral_floor"),
+        ({"lateral_floor": 1.5}, "phase_lock_lateral_floor"),
     ],
 )
 def test_bad_gains_are_refused_with_the_field_named(gains, field):
@@ -142,6 +144,7 @@ def test_a_gait_whose_com_does_not_advance_is_refused():
         ("phase_lock_lateral_gain", 10.0),
         ("phase_lock_lateral_inward_gain", 10.0),
         ("phase_lock_lateral_inward_gain", -4.0),
+        ("phase_lock_lateral_floor", 0.3),
     ],
 )
 @pytest.mark.parametrize("components", [{"phase_lock": True}, {"foot_placement": True}])
@@ -212,9 +215,38 @@ def test_the_lateral_wait_slows_the_clock_down_to_a_stop_and_never_back():
     assert slower > 10 and stopped > 0, (slower, stopped)
 
 
+def test_the_lateral_wait_stops_at_its_floor():
+    # With a floor of 0.3 the same wait slows the clock to 0.3 and no lower (nor below where
+    # the plain lock put it), and it does slow it there: the floor binds.
+    description, gait = shipped_model()
+    plain = AnkleCompensationController(gait, description, ControllerConfig(**LATERAL_LOCK))
+    floored = AnkleCompensationController(
+        gait,
+        description,
+        ControllerConfig(**LATERAL_LOCK, phase_lock_lateral_inward_gain=-500.0, phase_lock_lateral_floor=0.3),
+    )
+    at_floor = 0
+    for reading in recorded_readings("hardware", 1)[:TICKS]:
+        plain.step(reading)
+        floored.step(reading)
+        rate = floored.phase_lock.rate
+        assert rate >= min(0.3, plain.phase_lock.rate) - 1e-12
+        at_floor += rate == 0.3
+    assert at_floor > 0
+
+
 @pytest.mark.slow  # the kernel's COM specialisation: ≈ 20 s of compile on an empty cache
 @pytest.mark.parametrize(
-    "gains", [LATERAL_GAINS, {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": -40.0}]
+    "gains",
+    [
+        LATERAL_GAINS,
+        {"phase_lock_lateral_gain": 20.0, "phase_lock_lateral_inward_gain": -40.0},
+        {
+            "phase_lock_lateral_gain": 20.0,
+            "phase_lock_lateral_inward_gain": -40.0,
+            "phase_lock_lateral_floor": 0.3,
+        },
+    ],
 )
 def test_the_lateral_timing_gives_the_reference_torques_in_the_kernel(gains):
     # Through the first impact (≈ 1 s) and the leg swap's blend, with a sooner or a later

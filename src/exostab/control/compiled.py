@@ -236,6 +236,7 @@ class CompiledController:
                 (kernel.P_LOCK_LATERAL_GAIN, gains.lateral_gain),
                 (kernel.P_LOCK_LATERAL_DEADBAND, gains.lateral_deadband),
                 (kernel.P_LOCK_LATERAL_INWARD_GAIN, gains.lateral_inward_gain),
+                (kernel.P_LOCK_LATERAL_FLOOR, gains.lateral_floor),
             ):
                 params[index] = value
         if lock is not None or placement is not None:

@@ -110,7 +110,8 @@ class ControllerConfig:
     timing, the clock sped while the foot placement's law asks for an outward (or, with a
     positive inward gain, a narrower) step, and slowed down to a stop while it asks for a
     narrower one with a negative inward gain (the lateral wait) (the phase lock's module
-    docstring; off by default; needs phase_lock and foot_placement).
+    docstring; off by default; needs phase_lock and foot_placement); phase_lock_lateral_floor
+    [-]: the lowest rate the wait slows the clock to (0, the default: down to a stop).
     com_velocity, com_velocity_time_constant [s]: the placement's COM velocity estimate,
     'difference' (default) or 'kinematic' (:class:`~exostab.control.com_estimator.ComEstimator`).
     posture_trim, trim_gain [-], trim_limit [rad]: the desired pelvis roll/pitch leaned from the
@@ -182,6 +183,7 @@ class ControllerConfig:
     phase_lock_lateral_gain: float = 0.0
     phase_lock_lateral_deadband: float = 0.0
     phase_lock_lateral_inward_gain: float = 0.0
+    phase_lock_lateral_floor: float = 0.0
     com_velocity: str = "difference"
     com_velocity_time_constant: float = 0.02
     posture_trim: bool = False
@@ -384,7 +386,7 @@ class AnkleCompensationController:
             TorqueFeedforward.shared_from_gait(gait, description) if self.config.feedforward else None
         )
         timed = self.config.phase_lock and self.placement is not None
-        for name in ("phase_lock_lateral_gain", "phase_lock_lateral_inward_gain"):
+        for name in ("phase_lock_lateral_gain", "phase_lock_lateral_inward_gain", "phase_lock_lateral_floor"):
             if getattr(self.config, name) != 0.0 and not timed:
                 raise ConfigError(
                     f"{name}: expected 0 without phase_lock and foot_placement (the lateral timing "
@@ -404,6 +406,7 @@ class AnkleCompensationController:
                 self.config.phase_lock_lateral_gain,
                 self.config.phase_lock_lateral_deadband,
                 self.config.phase_lock_lateral_inward_gain,
+                self.config.phase_lock_lateral_floor,
             )
             self.phase_lock = PhaseLock(reference, description, gains)
         self.trim: PostureTrim | None = None

@@ -234,7 +234,9 @@ P_LOCK_LATERAL_GAIN, P_LOCK_LATERAL_DEADBAND, P_LOCK_LATERAL_INWARD_GAIN = 72, 7
 # The foot placement's along axis (HlipPlacement.along_gain, along_deadband [m]); P_PLACE_GAIN and
 # P_PLACE_DEADBAND are the across axis's.
 P_PLACE_ALONG_GAIN, P_PLACE_ALONG_DEADBAND = 75, 76
-N_PARAMS = 77
+# The lateral wait's floor on the rate (PhaseLockGains.lateral_floor [-]).
+P_LOCK_LATERAL_FLOOR = 77
+N_PARAMS = 78
 # Indices into ``state``: stance (0 left, 1 right), step start [s], last switch [s], steps, the
 # swing-foot IK warm starts (q_sa, q_ha) of the left and right ankles; then, read only on a tick
 # without the fast check (set by the caller from the fault monitor): impact detection off (safe
@@ -777,7 +779,8 @@ def _phase_lock(floats, ints, params, state, stance, phase, duration, time, offs
         band = params[P_LOCK_LATERAL_DEADBAND]
         beyond = max(state[S_LOCK_OUTWARD] - band, 0.0)
         within = max(-state[S_LOCK_OUTWARD] - band, 0.0)
-        rate = max(min(rate + outward_gain * beyond + inward_gain * within, params[P_LOCK_RATE_HIGH]), 0.0)
+        floor = min(rate, params[P_LOCK_LATERAL_FLOOR])
+        rate = max(min(rate + outward_gain * beyond + inward_gain * within, params[P_LOCK_RATE_HIGH]), floor)
     state[S_LOCK_RATE] = rate
     state[S_LOCK_ERROR] = error
     state[S_LOCK_DIFFERENCE] = difference

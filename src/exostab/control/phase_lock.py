@@ -31,12 +31,13 @@ scaled by r. The clock moves by shifting the step's start time, so τ is continu
 The lateral timing (``lateral_gain`` k_y [1/m] > 0, with the foot placement on) also runs the
 clock faster while the placement's law asks for a step outwards, towards the swing foot's side:
 
-    r ← max(min(r + k_y · max(e_out − d_y, 0) + k_in · max(−e_out − d_y, 0), r_max), 0),
+    r ← max(min(r + k_y · max(e_out − d_y, 0) + k_in · max(−e_out − d_y, 0), r_max), min(r, r_f)),
 
 where e_out [m] is the across component of the law's error (x − x*) + K_v (v − v*)
 (:meth:`~exostab.control.foot_placement.HlipPlacement.error`) at the last tick, signed positive
 towards the swing foot, 0 at a step's first tick, d_y the ``lateral_deadband`` [m] and k_in
-the ``lateral_inward_gain`` [1/m], for a law that asks for a narrower step (0 by default).
+the ``lateral_inward_gain`` [1/m], for a law that asks for a narrower step (0 by default), and
+r_f the ``lateral_floor`` [-] (0 by default: the wait can stop the clock).
 A body pushed towards its swing foot is caught by a step that lands sooner, wherever
 the clip or the gain leave the landing point: on ``ideal`` lateral pushes it holds 1.36–1.56×
 the ankle controller's impulse on three push seeds where the placement alone holds 1.1–1.2×
@@ -73,7 +74,8 @@ class PhaseLockGains:
     """gain [1/s]: k; bias_time [s]: the bias average's time constant; rate: (r_min, r_max);
     deadband [-, of a step's τ]: only the error beyond it moves the clock (0: the plain law);
     lateral_gain [1/m]: k_y of the lateral timing (0: off); lateral_deadband [m]: d_y;
-    lateral_inward_gain [1/m]: k_in."""
+    lateral_inward_gain [1/m]: k_in; lateral_floor [-]: r_f, the lowest rate the wait slows the
+    clock to (0: down to a stop)."""
 
     gain: float = 1.0
     bias_time: float = 2.0
@@ -82,6 +84,7 @@ class PhaseLockGains:
     lateral_gain: float = 0.0
     lateral_deadband: float = 0.0
     lateral_inward_gain: float = 0.0
+    lateral_floor: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.gain >= 0:
@@ -102,6 +105,10 @@ class PhaseLockGains:
             )
         if not self.lateral_deadband >= 0:
             raise ConfigError(f"phase_lock_lateral_deadband: expected >= 0 [m], got {self.lateral_deadband}")
+        if not 0 <= self.lateral_floor <= 1:
+            raise ConfigError(
+                f"phase_lock_lateral_floor: expected 0 <= floor <= 1 [-, a rate], got {self.lateral_floor}"
+            )
 
 
 class PhaseLock:
@@ -173,9 +180,11 @@ class PhaseLock:
         if gains.lateral_gain > 0.0 or gains.lateral_inward_gain != 0.0:
             beyond = max(outward - gains.lateral_deadband, 0.0)
             within = max(-outward - gains.lateral_deadband, 0.0)
-            # The floor only binds with the wait (k_in < 0): the clock stops, never runs back.
+            # The floor only binds with the wait (k_in < 0): the clock slows down to r_f (0: a
+            # stop), never below where the plain lock put it, and never runs back.
+            floor = min(rate, gains.lateral_floor)
             rate = rate + gains.lateral_gain * beyond + gains.lateral_inward_gain * within
-            rate = max(min(rate, high), 0.0)
+            rate = max(min(rate, high), floor)
         self.rate = rate
         return self.rate, (self.rate - 1.0) * dt
 
