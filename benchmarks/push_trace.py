@@ -118,26 +118,47 @@ def gait_margins(samples: int = 11) -> dict:
     }
 
 
-def walk_pushed(variant: str, pushes: tuple, profile: str, gap_seed: int, steps: int, log: bool):
-    """The paper gait walked by ``variant`` under ``pushes`` (compiled; the WalkResult)."""
+def walk_pushed(
+    variant: str,
+    pushes: tuple,
+    profile: str,
+    gap_seed: int,
+    steps: int,
+    log: bool,
+    setup: tuple | None = None,
+):
+    """The paper gait walked by ``variant`` under ``pushes`` (compiled; the WalkResult).
+    ``setup``: :func:`_setup`'s (description, gait, realisation) of the same profile and gap seed,
+    when the caller has them already."""
     from exostab.control.controller import ControllerConfig
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     _, ankle, hips, overrides = parse_variant(variant)
-    description, gait, realisation = _setup(profile, gap_seed)
+    description, gait, realisation = setup if setup is not None else _setup(profile, gap_seed)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
     return simulate_walk(
         description, gait, config, realisation, WalkSettings(steps=steps, pushes=pushes, log=log)
     )
 
 
-def _walk(arguments: tuple):
+def _push(direction: str, start: float, peak: float):
+    """The plan's push (a 0.2 s half-sine) of ``peak`` [N] towards ``direction`` at ``start`` [s]."""
     from exostab.sim.push import Push
 
-    variant, direction, start, peak, profile, gap_seed, steps, log = arguments
-    pushes = (Push(peak, DIRECTIONS[direction], start, PUSH_DURATION),) if peak > 0 else ()
-    result = walk_pushed(variant, pushes, profile, gap_seed, steps, log)
-    return result if log else (result.steps_walked, bool(result.fell or result.steps_walked < steps))
+    return Push(peak, DIRECTIONS[direction], start, PUSH_DURATION)
+
+
+def _impulse(peak: float) -> float:
+    """[N·s] of the plan's push of ``peak`` [N]."""
+    return _push("forward", 0.0, peak).impulse
+
+
+def _walk(arguments: tuple) -> tuple[int, bool]:
+    """A grid cell: (steps walked, fell) of one compiled walk."""
+    variant, direction, start, peak, profile, gap_seed, steps = arguments
+    pushes = (_push(direction, start, peak),) if peak > 0 else ()
+    result = walk_pushed(variant, pushes, profile, gap_seed, steps, log=False)
+    return result.steps_walked, bool(result.fell or result.steps_walked < steps)
 
 
 def trace(variant: str, direction: str, start: float, peak: float, args) -> dict:
@@ -149,7 +170,9 @@ def trace(variant: str, direction: str, start: float, peak: float, args) -> dict
     description, gait, realisation = _setup(args.profile, args.gap_seed)
     durations = GaitTrajectory(gait, description).step_duration
     toe_out = com_reference(gait, description).toe_out
-    result = _walk((variant, direction, start, peak, args.profile, args.gap_seed, args.steps, True))
+    pushes = (_push(direction, start, peak),) if peak > 0 else ()
+    setup = (description, gait, realisation)
+    result = walk_pushed(variant, pushes, args.profile, args.gap_seed, args.steps, True, setup=setup)
     rig = walk_rig(description, gait, realisation, WalkSettings(steps=args.steps))
     model, data = rig.model, rig.data
     sites = {s: model.site(description.foot(s).sole_frame_name).id for s in SIDES}
@@ -284,7 +307,7 @@ def main(argv: list[str] | None = None) -> dict:
         "margins": margins,
     }
     if len(starts) == 1 and len(peaks) == 1:
-        impulse = 2.0 * peaks[0] * PUSH_DURATION / math.pi
+        impulse = _impulse(peaks[0])
         output["walks"] = []
         for variant in args.variant:
             walk = trace(variant, args.direction, starts[0], peaks[0], args)
@@ -315,7 +338,7 @@ def main(argv: list[str] | None = None) -> dict:
                 )
     else:
         jobs = [
-            (variant, args.direction, start, peak, args.profile, args.gap_seed, args.steps, False)
+            (variant, args.direction, start, peak, args.profile, args.gap_seed, args.steps)
             for variant in args.variant
             for start in starts
             for peak in peaks
@@ -324,11 +347,7 @@ def main(argv: list[str] | None = None) -> dict:
         output["grid"] = []
         for variant in args.variant:
             print(f"\n== {variant.partition('=')[0]} ({args.direction}; + walked {args.steps} steps, x fell)")
-            print(
-                "  start [s] | "
-                + " ".join(f"{2 * p * PUSH_DURATION / math.pi:5.1f}" for p in peaks)
-                + "  [N s]"
-            )
+            print("  start [s] | " + " ".join(f"{_impulse(p):5.1f}" for p in peaks) + "  [N s]")
             for start in starts:
                 cells = []
                 for peak in peaks:
@@ -339,7 +358,7 @@ def main(argv: list[str] | None = None) -> dict:
                             "variant": variant.partition("=")[0],
                             "start": start,
                             "peak": peak,
-                            "impulse": 2 * peak * PUSH_DURATION / math.pi,
+                            "impulse": _impulse(peak),
                             "steps_walked": steps,
                             "fell": fell,
                         }

@@ -188,9 +188,9 @@ def _swing_hold(controller, what: str, hold_when):
             self._swing_offset = np.zeros(5)
             return q, True
         tau_swing = min(state["tau_swing"], 1.0) if state["held"] else phase
-        q_swing = q_desired
-        if state["held"]:
-            q_swing = self.trajectory.setpoint(self.stance, tau_swing).joint_positions
+        # The gait at the swing's own τ_s (held steps only; else the step's own targets).
+        swing_setpoint = self.trajectory.setpoint(self.stance, tau_swing) if state["held"] else None
+        q_swing = q_desired if swing_setpoint is None else swing_setpoint.joint_positions
         # The swing sole where the gait puts it at tau_swing relative to the stance sole (plus the
         # fading landing mismatch), expressed at the stance leg's posture at τ.
         stance_pose = legs[self.stance].pose(q_desired)
@@ -218,8 +218,7 @@ def _swing_hold(controller, what: str, hold_when):
         if state["held"]:
             # The swing leg's desired velocities: the gait's at tau_swing on its own clock.
             scale = 0.0 if holding else (1.0 - tau_swing) / max(1.0 - tau, 1e-3)
-            rates_swing = self.trajectory.setpoint(self.stance, tau_swing).joint_velocities
-            v_desired[swing_ik.indices] = rates_swing[swing_ik.indices] * scale
+            v_desired[swing_ik.indices] = swing_setpoint.joint_velocities[swing_ik.indices] * scale
         return q, result.converged
 
     controller._place_swing_foot = types.MethodType(patched, controller)
