@@ -54,10 +54,10 @@ def nominal_schedule(arguments: tuple) -> dict:
 
     from exostab.control.controller import ControllerConfig
 
-    variant, profile, gap_seed, steps = arguments
+    variant, profile, gap_seed, steps, gait_name = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    result = walk_pushed(variant, (), profile, gap_seed, steps, log=True)
+    result = walk_pushed(variant, (), profile, gap_seed, steps, log=True, gait_name=gait_name)
     log = result.log
     impacts = np.flatnonzero(log["impact"])
     return {
@@ -70,16 +70,16 @@ def nominal_schedule(arguments: tuple) -> dict:
     }
 
 
-def pendulum_constants() -> tuple[float, float]:
-    """(λ [1/s] of the shipped gait, as its foot placement computes it; the model's mass [kg])."""
+def pendulum_constants(gait_name: str) -> tuple[float, float]:
+    """(λ [1/s] of the gait, as its foot placement computes it; the model's mass [kg])."""
     from exostab.control.foot_placement import HlipPlacement
     from exostab.control.trajectory import GaitTrajectory
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.gait.library import gait_path
     from exostab.model.description import load_description
 
     description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    gait = load_gait(gait_path(gait_name), description.joint_names)
     return HlipPlacement(GaitTrajectory(gait, description), description).gains.lam, description.total_mass
 
 
@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
             names,
             map_with_progress(
                 nominal_schedule,
-                [(v, args.profile, args.gap_seed, args.steps) for v in args.variant],
+                [(v, args.profile, args.gap_seed, args.steps, args.gait) for v in args.variant],
                 args.workers,
             ),
             strict=True,
@@ -149,15 +149,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     if args.from_json:
         header, directions, run_names, trials = load_runs(args.from_json, parser)
-        if (header["profile"], header["gap_seed"], header["steps"]) != (
+        if (header["profile"], header["gap_seed"], header["steps"], header["gait"]) != (
             args.profile,
             args.gap_seed,
             args.steps,
+            args.gait,
         ):
             parser.error(
-                f"--profile/--gap-seed/--steps: the run walked {header['profile']} (gap seed "
-                f"{header['gap_seed']}) for {header['steps']} steps; give the same, so that the "
-                "unpushed schedules match"
+                f"--profile/--gap-seed/--steps/--gait: the run walked {header['profile']} (gap seed "
+                f"{header['gap_seed']}) for {header['steps']} steps of gait {header['gait']}; give "
+                "the same, so that the unpushed schedules match"
             )
         check_directions(directions)
         missing = [name for name in run_names if name not in names]
@@ -171,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"--variant {name}: its unpushed walk fell at step {schedule['steps_walked']}")
 
     base = names[0]
-    lam, mass = pendulum_constants()
+    lam, mass = pendulum_constants(args.gait)
     lateral = all(direction in ("left", "right") for direction in directions)
     overall = _logistic([t for t in trials if t.variant == base])
     margin = overall / mass / lam  # [m] the first variant's margin, as a pendulum's
@@ -194,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
             for lo, hi in TIME_BINS
         ]
     print(
-        f"profile {args.profile}, directions {','.join(directions)}, "
+        f"profile {args.profile}, gait {args.gait}, directions {','.join(directions)}, "
         f"{len(trials) // len(names)} pushes per variant; "
         f"pendulum: λ = {lam:.3f} /s, mass {mass:.1f} kg, {base}'s margin m = {margin * 1000:.0f} mm"
     )
@@ -240,6 +241,7 @@ def main(argv: list[str] | None = None) -> int:
                 {
                     "profile": args.profile,
                     "gap_seed": args.gap_seed,
+                    "gait": args.gait,
                     "directions": directions,
                     "margin": margin,
                     "lambda": lam,

@@ -2,7 +2,7 @@
 (issue 11).
 
     python benchmarks/push_trace.py --direction backward --start 4.07 --peak 275
-        --variant NAME=ANKLE/HIPS[/key=value,...]... [--profile ideal] [--gap-seed 0]
+        --variant NAME=ANKLE/HIPS[/key=value,...]... [--profile ideal] [--gap-seed 0] [--gait paper]
         [--steps 10] [--window 3.9:6.5] [--every 0.05] [--json]
     python benchmarks/push_trace.py --direction backward --start 3.97,4.37,4.77
         --peak 200,250,300 --variant ...  [--workers 2] [--json]
@@ -39,33 +39,35 @@ import sys
 import mujoco
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import map_with_progress
+from push_variants import check_gait, map_with_progress
 
 from exostab.experiments.lateral_push import DIRECTIONS, PUSH_DURATION
+from exostab.gait.library import EXPERIMENT_GAIT
 from exostab.model.load_cells import LoadCellArray
 from exostab.model.side import SIDES
 
 
-def _setup(profile: str, gap_seed: int):
+def _setup(profile: str, gap_seed: int, gait_name: str = EXPERIMENT_GAIT):
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.gait.library import gait_path
     from exostab.model.description import load_description
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
 
     description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    gait = load_gait(gait_path(gait_name), description.joint_names)
     return description, gait, sample_gap(load_reality_gap(profile), gap_seed)
 
 
-def gait_margins(samples: int = 11) -> dict:
-    """The header's table (module docstring), right stance (the left one mirrors it)."""
+def gait_margins(samples: int = 11, gait_name: str = EXPERIMENT_GAIT) -> dict:
+    """The header's table (module docstring) of ``gait_name``, right stance (the left one
+    mirrors it)."""
     from exostab.control.controller import cop_alpha_for_gait
     from exostab.control.cop_filter import CopFilter
     from exostab.control.foot_placement import HlipPlacement, com_reference
     from exostab.control.trajectory import GaitTrajectory
     from exostab.gait.check import nominal_cop_envelope
 
-    description, gait, _ = _setup("ideal", 0)
+    description, gait, _ = _setup("ideal", 0, gait_name)
     reference = com_reference(gait, description)
     alpha = cop_alpha_for_gait(None, nominal_cop_envelope(gait, description))
     window = CopFilter.from_description(description, "right", alpha)
@@ -126,15 +128,16 @@ def walk_pushed(
     steps: int,
     log: bool,
     setup: tuple | None = None,
+    gait_name: str = EXPERIMENT_GAIT,
 ):
-    """The paper gait walked by ``variant`` under ``pushes`` (compiled; the WalkResult).
-    ``setup``: :func:`_setup`'s (description, gait, realisation) of the same profile and gap seed,
-    when the caller has them already."""
+    """``gait_name`` (by default the paper gait) walked by ``variant`` under ``pushes``
+    (compiled; the WalkResult). ``setup``: :func:`_setup`'s (description, gait, realisation) of
+    the same profile, gap seed and gait, when the caller has them already."""
     from exostab.control.controller import ControllerConfig
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     _, ankle, hips, overrides = parse_variant(variant)
-    description, gait, realisation = setup if setup is not None else _setup(profile, gap_seed)
+    description, gait, realisation = setup if setup is not None else _setup(profile, gap_seed, gait_name)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
     return simulate_walk(
         description, gait, config, realisation, WalkSettings(steps=steps, pushes=pushes, log=log)
@@ -155,9 +158,9 @@ def _impulse(peak: float) -> float:
 
 def _walk(arguments: tuple) -> tuple[int, bool]:
     """A grid cell: (steps walked, fell) of one compiled walk."""
-    variant, direction, start, peak, profile, gap_seed, steps = arguments
+    variant, direction, start, peak, profile, gap_seed, steps, gait_name = arguments
     pushes = (_push(direction, start, peak),) if peak > 0 else ()
-    result = walk_pushed(variant, pushes, profile, gap_seed, steps, log=False)
+    result = walk_pushed(variant, pushes, profile, gap_seed, steps, log=False, gait_name=gait_name)
     return result.steps_walked, bool(result.fell or result.steps_walked < steps)
 
 
@@ -167,7 +170,7 @@ def trace(variant: str, direction: str, start: float, peak: float, args) -> dict
     from exostab.control.trajectory import GaitTrajectory
     from exostab.sim.walker import WalkSettings, walk_rig
 
-    description, gait, realisation = _setup(args.profile, args.gap_seed)
+    description, gait, realisation = _setup(args.profile, args.gap_seed, args.gait)
     durations = GaitTrajectory(gait, description).step_duration
     toe_out = com_reference(gait, description).toe_out
     pushes = (_push(direction, start, peak),) if peak > 0 else ()
@@ -262,6 +265,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--variant", action="append", required=True, help="NAME=ANKLE/HIPS[/key=value,...]")
     parser.add_argument("--profile", default="ideal")
     parser.add_argument("--gap-seed", type=int, default=0)
+    parser.add_argument(
+        "--gait", default=EXPERIMENT_GAIT, help="a shipped gait's name (paper, default) or a gait file"
+    )
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--window", default="3.9:6.5", help="trace times [s] FROM:TO")
     parser.add_argument("--every", type=float, default=0.05, help="trace period [s]")
@@ -281,9 +287,11 @@ def main(argv: list[str] | None = None) -> dict:
     args.window = tuple(window)
     for variant in args.variant:
         check_variant(variant)
-    margins = gait_margins()
+    check_gait(parser, args.gait)
+    margins = gait_margins(gait_name=args.gait)
     print(
-        f"gait COM over the right stance sole (COP window heel {1000 * margins['heel']:+.0f} mm, toe "
+        f"gait {args.gait}: COM over the right stance sole (COP window heel "
+        f"{1000 * margins['heel']:+.0f} mm, toe "
         f"{1000 * margins['toe']:+.0f} mm, outer edge {1000 * margins['outer']:+.0f} mm from the sole "
         f"centre, alpha {margins['alpha']:.2f}; "
         f"lambda {margins['lambda']:.2f} 1/s, z0 {margins['z0']:.3f} m)"
@@ -304,6 +312,7 @@ def main(argv: list[str] | None = None) -> dict:
         "direction": args.direction,
         "profile": args.profile,
         "gap_seed": args.gap_seed,
+        "gait": args.gait,
         "margins": margins,
     }
     if len(starts) == 1 and len(peaks) == 1:
@@ -338,7 +347,7 @@ def main(argv: list[str] | None = None) -> dict:
                 )
     else:
         jobs = [
-            (variant, args.direction, start, peak, args.profile, args.gap_seed, args.steps)
+            (variant, args.direction, start, peak, args.profile, args.gap_seed, args.steps, args.gait)
             for variant in args.variant
             for start in starts
             for peak in peaks

@@ -2,23 +2,24 @@
 half-fall impulse per direction and variant.
 
     python benchmarks/push_variants.py [--pushes 8] [--push-seed 1] [--max-peak 300]
-        [--directions left,right,forward,backward] [--profile ideal] [--steps 10]
+        [--directions left,right,forward,backward] [--profile ideal] [--gait paper] [--steps 10]
         [--variant NAME=ANKLE/HIPS[/key=value,...]]... [--resamples 1000] [--json]
     python benchmarks/push_variants.py --from-json RUN.json [--from-json RUN2.json]... [--resamples 1000]
         [--json]
 
 The pushes are those of ``exostab experiment lateral-push``
-(:func:`exostab.experiments.lateral_push.plan_pushes`: 0.2 s half-sines, peak uniform in
-[0, ``--max-peak``] N, start uniform in [2, 6] s), the same for every variant; a walk survives when it walks
-``--steps`` steps. Variants are written as in ``benchmarks/hip_stabilization.py``; the default
-compares the ankle controller, the hip regulator, and every hip component. Prints each
-direction's outcomes per variant (impulse in N·s, ``+`` walked on, ``x`` fell; then how the walks
-fell, :func:`exostab.experiments.lateral_push.fall_kind`), the half-fall
-impulse (the threshold; then the logistic fit's 50 % point) with its 95 % bootstrap interval
-over the pushes, and its ratio to the first variant's with the interval of the paired ratio
-(:func:`exostab.experiments.lateral_push.half_fall_intervals`); the last line is one JSON
-object (``--json``), which ``--from-json`` summarises again without walking (several runs of the
-same pushes by different variants are merged, e.g. with ``step_probes.py``'s).
+(:func:`exostab.experiments.lateral_push.plan_pushes`: 0.2 s half-sines, peak uniform in [0,
+``--max-peak``] N, start uniform in [2, 6] s), the same for every variant; a walk survives when it
+walks ``--steps`` steps of ``--gait`` (by default the paper gait, on which every push law was
+chosen; a held-out gait tells whether a verdict survives another gait). Variants are written as in
+``benchmarks/hip_stabilization.py``; the default compares the ankle controller, the hip regulator,
+and every hip component. Prints each direction's outcomes per variant (impulse in N·s, ``+`` walked
+on, ``x`` fell; then how the walks fell, :func:`exostab.experiments.lateral_push.fall_kind`), the
+half-fall impulse (the threshold; then the logistic fit's 50 % point) with its 95 % bootstrap
+interval over the pushes, and its ratio to the first variant's with the interval of the paired ratio
+(:func:`exostab.experiments.lateral_push.half_fall_intervals`); the last line is one JSON object
+(``--json``), which ``--from-json`` summarises again without walking (several runs of the same
+pushes by different variants are merged, e.g. with ``step_probes.py``'s).
 
 The half-fall impulse cannot exceed the largest impulse tried (a 0.2 s half-sine of peak F
 carries 0.4·F/π N·s: 38 N·s at the default 300 N), so a ratio against the ankle controller's
@@ -48,15 +49,16 @@ from exostab.experiments.lateral_push import (
     plan_pushes,
     push_trial,
 )
+from exostab.gait.library import EXPERIMENT_GAIT
 
 
 def _walk(arguments: tuple) -> PushTrial:
     from exostab.control.controller import ControllerConfig
 
-    direction, push, variant, profile, gap_seed, steps = arguments
+    direction, push, variant, profile, gap_seed, steps, gait = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
-    return push_trial(direction, name, config, push, profile, gap_seed, steps)
+    return push_trial(direction, name, config, push, profile, gap_seed, steps, gait=gait)
 
 
 def add_push_plan_arguments(
@@ -72,6 +74,11 @@ def add_push_plan_arguments(
     parser.add_argument(
         "--gap-seed", type=int, default=0, help="the profile's realisation (its masses, sensors, floor)"
     )
+    parser.add_argument(
+        "--gait",
+        default=EXPERIMENT_GAIT,
+        help="the gait walked: a shipped gait's name (paper, default) or a gait file (default: paper)",
+    )
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--variant", action="append", help="NAME=ANKLE/HIPS[/key=value,...] (repeatable)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -86,7 +93,24 @@ def check_push_plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -
     directions = args.directions.split(",")
     if any(direction not in DIRECTIONS for direction in directions):
         parser.error(f"--directions: expected names among {', '.join(DIRECTIONS)}, got {args.directions!r}")
+    check_gait(parser, args.gait)
     return directions
+
+
+def check_gait(parser: argparse.ArgumentParser, gait: str) -> None:
+    """A one-line error naming ``--gait`` for a gait that is neither shipped nor a readable gait
+    file of the model, before any walk."""
+    from exostab.errors import ExostabError
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import gait_path
+    from exostab.model.description import load_description
+
+    try:
+        load_gait(gait_path(gait), load_description("atalante_loaded").joint_names)
+    except (ExostabError, OSError) as error:
+        parser.error(
+            f"--gait: expected a shipped gait's name (paper, default) or a gait file, got {gait!r} ({error})"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,9 +137,9 @@ def main(argv: list[str] | None = None) -> int:
     return summarise(header, directions, names, trials, args.resamples, args.json)
 
 
-PLAN_KEYS = ("profile", "gap_seed", "pushes", "push_seed", "max_peak", "steps")
+PLAN_KEYS = ("profile", "gap_seed", "gait", "pushes", "push_seed", "max_peak", "steps")
 """The push plan a run's JSON line starts with (what ``--from-json`` runs must share)."""
-PLAN_DEFAULTS = {"gap_seed": 0, "steps": 10}
+PLAN_DEFAULTS = {"gap_seed": 0, "steps": 10, "gait": EXPERIMENT_GAIT}
 """Plan keys an older run may lack, and what it walked then."""
 
 
@@ -126,9 +150,9 @@ def push_header(args: argparse.Namespace) -> dict:
 
 def push_jobs(args: argparse.Namespace, directions: list[str], variants: list[str], *extra) -> list[tuple]:
     """One job per (direction, push of the plan, variant): (direction, push, variant, profile,
-    gap seed, steps, *extra), in the order every push benchmark walks them."""
+    gap seed, steps, gait, *extra), in the order every push benchmark walks them."""
     return [
-        (direction, push, variant, args.profile, args.gap_seed, args.steps, *extra)
+        (direction, push, variant, args.profile, args.gap_seed, args.steps, args.gait, *extra)
         for direction in directions
         for push in plan_pushes(direction, args.pushes, args.max_peak, args.push_seed)
         for variant in variants
@@ -204,7 +228,8 @@ def summarise(
     """Print the table (and the JSON line) of a run's trials."""
     rows = []
     print(
-        f"profile {header['profile']}, {header['pushes']} pushes per direction (push seed "
+        f"profile {header['profile']}, gait {header['gait']}, {header['pushes']} pushes per direction "
+        f"(push seed "
         f"{header['push_seed']}, peak up to {header['max_peak']:.0f} N), {header['steps']} steps; "
         f"95 % intervals over {resamples} resamples of the pushes, ratios to {names[0]}\n"
         f"{'direction':<9} {'variant':<20} {'threshold [N·s] (interval) ×ratio (interval)':<45} "

@@ -234,12 +234,12 @@ def walk_job(arguments: tuple) -> dict:
     """One pushed walk of a variant with the probe → its trial as push_variants.py writes it."""
     from exostab.control.controller import ControllerConfig
 
-    direction, push, variant, profile, gap_seed, steps, probe = arguments
+    direction, push, variant, profile, gap_seed, steps, gait, probe = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
     wrap = PROBES[probe]
     trial = push_trial(
-        direction, f"{name}+{probe}", config, push, profile, gap_seed, steps, wrap_controller=wrap
+        direction, f"{name}+{probe}", config, push, profile, gap_seed, steps, wrap_controller=wrap, gait=gait
     )
     return {
         key: getattr(trial, key)

@@ -45,6 +45,7 @@ from hip_stabilization import check_variant
 from push_trace import gait_margins, walk_pushed
 from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_header, push_jobs
 
+from exostab.gait.library import EXPERIMENT_GAIT
 from exostab.model.side import SIDES
 
 SETTLE = 0.03
@@ -56,20 +57,20 @@ HANDOVER_HOLD = 0.02
 long, without a break, in that window, for the hand-over to count as failed."""
 
 _RIG: dict = {}
-"""Per worker process: the realised model and data of the last (profile, gap seed), and the COP
-window's heel edge and λ."""
+"""Per worker process: the realised model and data of the last (profile, gap seed, gait), and
+the COP window's heel edge and λ of the gait."""
 
 
-def _rig(profile: str, gap_seed: int):
-    key = (profile, gap_seed)
+def _rig(profile: str, gap_seed: int, gait_name: str):
+    key = (profile, gap_seed, gait_name)
     if _RIG.get("key") != key:
         from push_trace import _setup
 
         from exostab.sim.walker import WalkSettings, walk_rig
 
-        description, gait, realisation = _setup(profile, gap_seed)
+        description, gait, realisation = _setup(profile, gap_seed, gait_name)
         rig = walk_rig(description, gait, realisation, WalkSettings())
-        margins = gait_margins()
+        margins = gait_margins(gait_name=gait_name)
         frames = {side: description.foot(side).sole_frame_name for side in SIDES}
         _RIG.update(
             key=key,
@@ -82,9 +83,12 @@ def _rig(profile: str, gap_seed: int):
     return _RIG
 
 
-def touchdown_margins(log: dict, profile: str, gap_seed: int, after: float) -> list[tuple[float, float]]:
-    """(time [s], ξ − h [m]) at each touchdown later than ``after`` [s] (module docstring)."""
-    rig = _rig(profile, gap_seed)
+def touchdown_margins(
+    log: dict, profile: str, gap_seed: int, after: float, gait_name: str = EXPERIMENT_GAIT
+) -> list[tuple[float, float]]:
+    """(time [s], ξ − h [m]) at each touchdown later than ``after`` [s] of a walk of
+    ``gait_name`` (module docstring)."""
+    rig = _rig(profile, gap_seed, gait_name)
     model, data, heel, lam = rig["model"], rig["data"], rig["heel"], rig["lam"]
     sites = {side: model.site(frame).id for side, frame in rig["sole_frames"].items()}
     time = log["time"]
@@ -138,12 +142,13 @@ def failed_handovers(log: dict, after: float) -> list[float]:
 def _walk(arguments: tuple) -> dict:
     from exostab.experiments.lateral_push import fall_kind
 
-    direction, push, variant, profile, gap_seed, steps = arguments
+    direction, push, variant, profile, gap_seed, steps, gait_name = arguments
     name = variant.partition("=")[0]
-    result = walk_pushed(variant, (push,) if push is not None else (), profile, gap_seed, steps, log=True)
+    pushes = (push,) if push is not None else ()
+    result = walk_pushed(variant, pushes, profile, gap_seed, steps, log=True, gait_name=gait_name)
     fell = bool(result.fell or result.steps_walked < steps)
     start = push.start if push is not None else 0.0
-    margins = touchdown_margins(result.log, profile, gap_seed, start)
+    margins = touchdown_margins(result.log, profile, gap_seed, start, gait_name)
     return {
         "direction": direction,
         "variant": name,
@@ -175,13 +180,14 @@ def main(argv: list[str] | None = None) -> dict:
     names = [check_variant(variant) for variant in args.variant]
     nominal = map_with_progress(
         _walk,
-        [("none", None, v, args.profile, args.gap_seed, args.steps) for v in args.variant],
+        [("none", None, v, args.profile, args.gap_seed, args.steps, args.gait) for v in args.variant],
         args.workers,
     )
     walks = map_with_progress(_walk, push_jobs(args, directions, args.variant), args.workers)
-    margins = gait_margins()
+    margins = gait_margins(gait_name=args.gait)
     print(
-        f"profile {args.profile}, push seed {args.push_seed}, {args.pushes} pushes per direction up to "
+        f"profile {args.profile}, gait {args.gait}, push seed {args.push_seed}, {args.pushes} pushes per "
+        f"direction up to "
         f"{args.max_peak:g} N; COP window heel edge {1000 * margins['heel']:+.0f} mm, lambda "
         f"{margins['lambda']:.2f} 1/s; a stall: a touchdown after the push with xi - h < 0"
     )

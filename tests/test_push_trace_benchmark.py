@@ -23,6 +23,7 @@ GOOD = ["--direction", "backward", "--start", "4.07", "--peak", "275", "--varian
         ({"--window": "5:4"}, "--window"),
         ({"--every": "0"}, "--every"),
         ({"--variant": "a=on/nonsense"}, "nonsense"),
+        ({"--gait": "no_such_gait.json"}, "--gait"),
     ],
 )
 def test_bad_arguments_are_refused_before_any_walk(benchmark, change, field, capsys):
@@ -55,3 +56,8 @@ def test_gait_margins_put_the_paper_gait_com_behind_the_window_at_touchdown(benc
         scale = margins["mass"] * margins["lambda"] / math.cos(margins["toe_out"])
         assert row["backward_impulse"] == pytest.approx(scale * (row["xi_in_sole"] - margins["heel"]))
         assert row["forward_impulse"] == pytest.approx(scale * (margins["toe"] - row["xi_in_sole"]))
+
+
+def test_gait_margins_are_those_of_the_gait_named(benchmark):
+    paper, default = benchmark.gait_margins(samples=3), benchmark.gait_margins(samples=3, gait_name="default")
+    assert [row["x"] for row in paper["rows"]] != pytest.approx([row["x"] for row in default["rows"]])

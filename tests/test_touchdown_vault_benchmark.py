@@ -20,6 +20,7 @@ BENCHMARK = "touchdown_vault"
         (["--variant", "a=on/off", "--directions", "up"], "--directions"),
         (["--variant", "a=on/off", "--pushes", "0"], "--pushes"),
         (["--variant", "a=on/nonsense"], "nonsense"),
+        (["--variant", "a=on/off", "--gait", "no_such_gait.json"], "--gait"),
     ],
 )
 def test_bad_arguments_are_refused_before_any_walk(benchmark, argv, field, capsys):
@@ -63,12 +64,12 @@ def test_a_failed_hand_over_is_the_old_foot_carrying_the_body_after_the_impact(b
 def test_the_unpushed_walk_vaults_and_a_hard_backward_push_stalls(benchmark):
     from exostab.sim.push import Push
 
-    unpushed = benchmark._walk(("none", None, "a=on/off", "ideal", 0, 4))
+    unpushed = benchmark._walk(("none", None, "a=on/off", "ideal", 0, 4, "paper"))
     assert not unpushed["fell"]
     assert len(unpushed["touchdowns"]) >= 3
     assert all(margin > 0.0 for _, margin in unpushed["touchdowns"])
     # 38 N·s backwards late in a right stance (τ ≈ 0.8): the ankle controller falls a step later.
     push = Push(peak_force=300.0, direction=math.pi, start=4.77, duration=0.2)
-    pushed = benchmark._walk(("backward", push, "a=on/off", "ideal", 0, 10))
+    pushed = benchmark._walk(("backward", push, "a=on/off", "ideal", 0, 10, "paper"))
     assert pushed["fell"] and pushed["stalled"]
     assert all(time > push.start for time, _ in pushed["touchdowns"])

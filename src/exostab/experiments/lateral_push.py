@@ -23,6 +23,7 @@ import numpy as np
 
 from exostab.control.controller import ControllerConfig
 from exostab.figures import pyplot, save_figure
+from exostab.gait.library import EXPERIMENT_GAIT
 from exostab.sim.push import Push
 
 DIRECTIONS = {"left": math.pi / 2, "right": -math.pi / 2, "forward": 0.0, "backward": math.pi}
@@ -83,22 +84,24 @@ def push_trial(
     seed: int,
     steps: int,
     wrap_controller: Callable | None = None,
+    gait: str | Path = EXPERIMENT_GAIT,
 ) -> PushTrial:
-    """Walk ``steps`` steps of the shipped gait with ``config`` under ``push`` (profile, seed);
+    """Walk ``steps`` steps of ``gait`` (a shipped gait's name, by default the paper
+    reproduction's, or a gait file) with ``config`` under ``push`` (profile, seed);
     a walk that stops short of ``steps`` counts as a fall. ``wrap_controller``: as
     :func:`~exostab.sim.walker.simulate_walk`'s (a probe of a law from outside the controller);
     the walk then runs the readable reference controller, which is the one that can be patched."""
     from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.gait.library import gait_path
     from exostab.model.description import load_description
     from exostab.sim.reality_gap import load_reality_gap, sample_gap
     from exostab.sim.walker import WalkSettings, simulate_walk
 
     description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    trajectory = load_gait(gait_path(gait), description.joint_names)
     result = simulate_walk(
         description,
-        gait,
+        trajectory,
         config,
         sample_gap(load_reality_gap(profile), seed),
         WalkSettings(steps=steps, pushes=(push,), compiled=wrap_controller is None),
