@@ -17,9 +17,7 @@ along the walking axes of the stance sole; x* also along the sole's own axis, 8�
 apart), against the COP filter's window (the sole shrunk by the controller's α), and the
 linear-pendulum capture point ξ = x* + v*/λ (λ = √(g/z0), z0 the gait's mean COM height): the
 largest velocity step the stance ankle alone absorbs at τ, with the COP held at the window's
-edge, is λ·(ξ − edge), given as an impulse on the model's mass. Then the torso's mass and
-moment of inertia about the hips, and what swinging it would take of a sagittal push, λ³·I/g per
-radian (:func:`torso_swing`; an estimate for a hip strategy no law here has).
+edge, is λ·(ξ − edge), given as an impulse on the model's mass.
 
 Trace (a single --start and --peak): every ``--every`` s in ``--window``, from the walk's truth
 (the simulator's whole-body COM) and its sensors (the COP from the stance foot's load cells):
@@ -110,7 +108,6 @@ def gait_margins(samples: int = 11, gait_name: str = EXPERIMENT_GAIT) -> dict:
             }
         )
     return {
-        **torso_swing(description, gait, lam),
         "alpha": alpha,
         "toe_out": toe_out,
         "heel": heel,
@@ -120,50 +117,6 @@ def gait_margins(samples: int = 11, gait_name: str = EXPERIMENT_GAIT) -> dict:
         "lambda": lam,
         "mass": mass,
         "rows": rows,
-    }
-
-
-def torso_swing(description, gait, lam: float) -> dict:
-    """What swinging the torso about the hips could buy against a sagittal push (a hip
-    strategy; no law of this package does it): the bodies rigid with the pelvis (the torso), their
-    mass [kg] and moment of inertia about the hips' sagittal axis [kg·m²] at the gait's start, and
-    the impulse [N·s] per radian of swing, λ³·I/g.
-
-    Why λ³·I/g: a hip torque τ held for t₁ and reversed for t₁ (the torso swung by θ = τt₁²/I and
-    stopped) moves the centroidal moment pivot by ∓τ/(Mg); through the pendulum's ξ̇ = λ(ξ − p)
-    that moves ξ by (τ/Mg)(e^{λt₁} − 1)² ≈ (τ/Mg)(λt₁)², i.e. a velocity step λ·Δξ, an impulse
-    M·λ·Δξ = λ³Iθ/g. First order in λt₁ (larger for slower swings), and the stance leg's own
-    counter-rotation about the ankle, which takes back part of it, is left out: an estimate of
-    the size, not a bound."""
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import walk_rig
-
-    rig = walk_rig(description, gait, sample_gap(load_reality_gap("ideal"), 0))
-    model, data = rig.model, rig.data
-
-    def rigid_with_base(body: int) -> bool:
-        while body != 0:
-            start, count = model.body_jntadr[body], model.body_jntnum[body]
-            if any(model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE for j in range(start, start + count)):
-                return False
-            body = model.body_parentid[body]
-        return True
-
-    torso = [body for body in range(1, model.nbody) if rigid_with_base(body)]
-    hips = [model.joint(name).id for name in description.joint_names if "SagittalHip" in name]
-    centre = np.mean([data.xanchor[j] for j in hips], axis=0)
-    axis = data.xaxis[hips[0]]
-    inertia = 0.0
-    for body in torso:
-        rotation = data.ximat[body].reshape(3, 3)
-        about_com = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
-        arm = data.xipos[body] - centre
-        arm = arm - axis * (axis @ arm)
-        inertia += float(axis @ about_com @ axis) + float(model.body_mass[body]) * float(arm @ arm)
-    return {
-        "torso_mass": float(sum(model.body_mass[body] for body in torso)),
-        "torso_inertia_about_hips": inertia,
-        "impulse_per_rad_of_torso_swing": lam**3 * inertia / float(description.gravity),
     }
 
 
@@ -342,11 +295,6 @@ def main(argv: list[str] | None = None) -> dict:
         f"{1000 * margins['toe']:+.0f} mm, outer edge {1000 * margins['outer']:+.0f} mm from the sole "
         f"centre, alpha {margins['alpha']:.2f}; "
         f"lambda {margins['lambda']:.2f} 1/s, z0 {margins['z0']:.3f} m)"
-    )
-    print(
-        f"torso {margins['torso_mass']:.1f} kg, {margins['torso_inertia_about_hips']:.1f} kg m^2 about "
-        f"the hips: a swing of it (no law here) would take about "
-        f"{margins['impulse_per_rad_of_torso_swing'] / 10:.1f} N s per 0.1 rad (lambda^3 I / g, first order)"
     )
     print(
         "  tau   x* [mm]  v* [m/s]  y* [mm]  x* in the sole [mm]  xi in the sole x/y [mm]  "

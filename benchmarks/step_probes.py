@@ -1,8 +1,9 @@
-"""Probes of stepping laws that are not in the controller, on pushed walks (issue 11).
+"""Probes of stepping and hip laws that are not in the controller, on pushed walks (issue 11).
 
-    python benchmarks/step_probes.py --probe hold|double_support|handover
+    python benchmarks/step_probes.py --probe hold|double_support|handover|torso_swing|torso_roll
         [--pushes 48] [--push-seed 7] [--max-peak 400] [--directions left,right]
-        [--profile ideal] [--steps 10] --variant NAME=ANKLE/HIPS[/key=value,...]... [--workers 2]
+        [--profile ideal] [--gait paper] [--steps 10] --variant NAME=ANKLE/HIPS[/key=value,...]...
+        [--workers 2] [--resamples 1000] [--json]
 
 Each probe patches the readable reference controller from outside, through
 ``simulate_walk(wrap_controller=…)``, so a law can be measured before it is built in (the
@@ -33,13 +34,24 @@ compiled kernel cannot be patched). Every variant needs ``foot_placement``; its 
   went on carrying the body while the controller, swapped by the impact detector, lifted it as
   the swing leg; each was a walk's last touchdown before its fall. The impact detector is not
   changed: the legs are swapped as before, only the lift-off waits. Needs ``phase_lock``.
+- ``torso_swing``: a hip strategy, proportional: the torso tilted over the stance leg towards the
+  capture point's error beyond :data:`TORSO_BAND` (pushed back, pitched back; pushed left, rolled
+  left), :data:`TORSO_GAINS` per metre up to :data:`TORSO_MAX`, through both hips (the pelvis
+  turns over the stance leg; the swing leg keeps its attitude in the world) and the desired
+  pelvis orientation (so the stance ankle's pelvis loop does not undo it). The error is the
+  placement's COM estimate against the gait's, ξ − ξ*. Why: ``hip_strategy.py`` measured that
+  an added frontal stance-hip torque reaches the ground force in full, which a tilt
+  accelerating towards the push turns into a force against it. Needs ``foot_placement``.
+- ``torso_roll``: the same tilt in roll only, as a swing: once the across error leaves the band,
+  out to :data:`TORSO_MAX` along a smoothstep, held, and back slowly (:data:`ROLL_SWING`).
 
 The lateral-timing probe of the twenty-fourth session is built in since: the phase lock's
 ``phase_lock_lateral_gain`` (:mod:`exostab.control.phase_lock`), compiled, so
 ``push_variants.py`` runs it.
 
-The pushes are those of ``benchmarks/push_variants.py`` (the same plan). The last line is one
-JSON object in ``push_variants.py --json``'s form, so ``push_variants.py --from-json`` and
+The pushes are those of ``benchmarks/push_variants.py`` (the same plan). Prints the probed
+variants' table as ``push_variants.py`` does (ratios to the first of them); with ``--json`` the
+last line is one JSON object in ``push_variants.py --json``'s form, so ``push_variants.py --from-json`` and
 ``push_timing.py --from-json`` summarise it, merged with a ``push_variants.py --json`` run of the
 same pushes (e.g. the ankle controller and the variants without the probe): give both files to
 ``--from-json``.
@@ -48,14 +60,22 @@ same pushes (e.g. the ankle controller and the variants without the probe): give
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import sys
 
 import numpy as np
 from hip_stabilization import check_variant, parse_variant
-from push_variants import add_push_plan_arguments, check_push_plan, map_with_progress, push_header, push_jobs
+from push_variants import (
+    add_push_plan_arguments,
+    check_push_plan,
+    map_with_progress,
+    push_header,
+    push_jobs,
+    summarise,
+)
 
-from exostab.experiments.lateral_push import push_trial
+from exostab.experiments.lateral_push import PushTrial, push_trial
+from exostab.model.side import SIDES
 
 
 def hold_landing_offset(controller):
@@ -226,7 +246,130 @@ def _swing_hold(controller, what: str, hold_when):
     return controller
 
 
-PROBES = {"hold": hold_landing_offset, "double_support": double_support_hold, "handover": handover_hold}
+TORSO_GAINS = (2.0, 2.0)
+"""[rad/m] (roll, pitch) torso tilt per metre of capture-point error beyond :data:`TORSO_BAND`
+(``torso_swing``; chosen before any walk: 0.2 rad for the ≈ 10 cm a 2× backward push moves ξ)."""
+TORSO_BAND = 0.03
+"""[m] capture-point error the torso probes ignore (the sagittal step's band in Pw)."""
+TORSO_MAX = 0.2
+"""[rad] largest torso tilt the probes ask for, per axis."""
+TORSO_RAMP = 0.05
+"""[s] after a leg swap over which the new stance hip takes the tilt over (its old stance hip
+drops it at the swap)."""
+ROLL_SWING = (0.25, 0.3, 1.0)
+"""[s] ``torso_roll``'s swing: out to :data:`TORSO_MAX` (a smoothstep: accelerated, then
+stopped), held, and back (slowly, so that the return gives back little)."""
+
+
+def torso_swing(controller):
+    """Patch the reference ``controller`` with a proportional hip strategy (module doc): the
+    torso tilted towards the capture point's error, per axis, through the stance hip."""
+
+    def law(error, time, state):
+        roll = float(np.clip(-TORSO_GAINS[0] * error[1], -TORSO_MAX, TORSO_MAX))
+        pitch = float(np.clip(TORSO_GAINS[1] * error[0], -TORSO_MAX, TORSO_MAX))
+        return roll, pitch
+
+    return _torso_tilt(controller, law)
+
+
+def torso_roll(controller):
+    """Patch the reference ``controller`` with a frontal torso swing (module doc): once the
+    capture point's error across leaves :data:`TORSO_BAND`, the torso rolls towards it by
+    :data:`TORSO_MAX` along :data:`ROLL_SWING`'s profile, and back."""
+    from exostab.control.foot_placement import smoothstep
+
+    out, hold, back = ROLL_SWING
+
+    def law(error, time, state):
+        start = state.get("roll_start")
+        if start is None and error[1] != 0.0:
+            state["roll_start"], state["roll_sign"] = time, -float(np.sign(error[1]))
+            start = time
+        if start is None:
+            return 0.0, 0.0
+        t = time - start
+        if t < out + hold:
+            size = smoothstep(t / out)
+        elif t < out + hold + back:
+            size = 1.0 - smoothstep((t - out - hold) / back)
+        else:
+            state["roll_start"] = None
+            size = 0.0
+        return state["roll_sign"] * TORSO_MAX * size, 0.0
+
+    return _torso_tilt(controller, law)
+
+
+def _torso_tilt(controller, law):
+    """The setpoint patch of the torso probes: ``law(error, time, state)`` → (roll, pitch) [rad]
+    of the torso over the stance leg, from the capture point's error (along, across) [m] beyond
+    :data:`TORSO_BAND` (the placement's COM estimate against the gait's, at the last tick)."""
+    placement = controller.placement
+    if placement is None:
+        raise SystemExit("--variant: the torso probes need hips with foot_placement (its COM estimate)")
+    trajectory, hips = controller.trajectory, controller.hips
+    lam = placement.gains.lam
+    state: dict = {"com": None, "tilt": np.zeros(2), "time": 0.0}
+    update = controller.com_estimator.update
+
+    def recorded_update(time, joints, quat, stance, *args, **kwargs):
+        state["com"], state["com_stance"] = update(time, joints, quat, stance, *args, **kwargs), stance
+        return state["com"]
+
+    setpoint = trajectory.setpoint
+
+    def tilted_setpoint(stance, tau, **kwargs):
+        point = setpoint(stance, tau, **kwargs)
+        com = state["com"]
+        if com is None or stance != controller.stance:
+            return point
+        if state["com_stance"] == stance:
+            reference_position, reference_velocity = placement.reference.at(stance, min(max(tau, 0.0), 1.0))
+            error = (com.position[:2] - reference_position[:2]) + (
+                com.velocity[:2] - reference_velocity[:2]
+            ) / lam
+            error = np.sign(error) * np.maximum(np.abs(error) - TORSO_BAND, 0.0)
+        else:
+            # The tick of a leg swap: the estimate is still over the old stance sole.
+            error = np.zeros(2)
+        roll, pitch = law(error, state["time"], state)
+        # A swap hands the tilt to the new stance hip, over TORSO_RAMP.
+        ramp = min(max((state["time"] - controller.switch_time) / TORSO_RAMP, 0.0), 1.0)
+        roll, pitch = ramp * roll, ramp * pitch
+        state["tilt"] = np.array([roll, pitch])
+        joints = point.joint_positions.copy()
+        for axis, tilt in ((0, roll), (1, pitch)):
+            # Both legs turn by −θ in the pelvis: the pelvis turns by +θ over the stance leg, and
+            # the swing leg (and the placement's sole target, taken at these joints) keeps its
+            # attitude in the world.
+            for side in SIDES:
+                index, rate = hips._index[side][axis], hips._rate[side][axis]
+                low, high = hips._range[index]
+                joints[index] = min(max(joints[index] - tilt / rate, low), high)
+        pelvis = np.asarray(point.pelvis_rpy, dtype=float) + np.array([roll, pitch, 0.0])
+        return dataclasses.replace(point, joint_positions=joints, pelvis_rpy=pelvis)
+
+    step = controller.step
+
+    def timed_step(reading, dt=None):
+        state["time"] = reading.time
+        return step(reading, dt)
+
+    controller.com_estimator.update = recorded_update
+    trajectory.setpoint = tilted_setpoint
+    controller.step = timed_step
+    controller._torso_state = state  # read by the tests
+    return controller
+
+
+PROBES = {
+    "hold": hold_landing_offset,
+    "double_support": double_support_hold,
+    "handover": handover_hold,
+    "torso_swing": torso_swing,
+    "torso_roll": torso_roll,
+}
 """Each probe's patch: a function of the reference controller that returns it patched."""
 
 
@@ -251,27 +394,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--probe", choices=tuple(PROBES), required=True)
     add_push_plan_arguments(parser, pushes=48, push_seed=7, max_peak=400.0, directions="left,right")
+    parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
+    parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.resamples < 1:
+        parser.error(f"--resamples: expected at least 1, got {args.resamples}")
     if not args.variant:
         parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...] with foot_placement")
     directions = check_push_plan(parser, args)
     names = [check_variant(variant) for variant in args.variant]
     trials = map_with_progress(walk_job, push_jobs(args, directions, args.variant, args.probe), args.workers)
-    rows = [
-        {
-            "direction": direction,
-            "variant": f"{name}+{args.probe}",
-            "trials": [
-                {key: t[key] for key in ("impulse", "start", "fell", "fall_reason")}
-                for t in trials
-                if t["direction"] == direction and t["variant"] == f"{name}+{args.probe}"
-            ],
-        }
-        for direction in directions
-        for name in names
+    probed = [f"{name}+{args.probe}" for name in names]
+    trials = [
+        PushTrial(t["direction"], t["variant"], t["impulse"], t["start"], -1, t["fell"], t["fall_reason"])
+        for t in trials
     ]
-    print(json.dumps(push_header(args) | {"rows": rows}))
-    return 0
+    return summarise(push_header(args), directions, probed, trials, args.resamples, args.json)
 
 
 if __name__ == "__main__":

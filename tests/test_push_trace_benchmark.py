@@ -61,16 +61,3 @@ def test_gait_margins_put_the_paper_gait_com_behind_the_window_at_touchdown(benc
 def test_gait_margins_are_those_of_the_gait_named(benchmark):
     paper, default = benchmark.gait_margins(samples=3), benchmark.gait_margins(samples=3, gait_name="default")
     assert [row["x"] for row in paper["rows"]] != pytest.approx([row["x"] for row in default["rows"]])
-
-
-def test_torso_swing_is_the_torso_s_inertia_about_the_hips(benchmark):
-    from exostab.model.description import load_description
-
-    margins = benchmark.gait_margins(samples=3)
-    torso = load_description("atalante_loaded").body("torso").inertial
-    # The pelvis carries the whole torso rigidly: the one body without a hinge above it.
-    assert margins["torso_mass"] == pytest.approx(torso.mass)
-    # Parallel axes: at least the point mass at the torso's COM height above the hips (≈ 0.27 m).
-    assert margins["torso_inertia_about_hips"] > torso.mass * 0.25**2
-    expected = margins["lambda"] ** 3 * margins["torso_inertia_about_hips"] / 9.81
-    assert margins["impulse_per_rad_of_torso_swing"] == pytest.approx(expected, rel=1e-3)

@@ -93,3 +93,58 @@ def test_the_double_support_hold_leaves_an_unpushed_walk_alone_and_holds_after_a
     assert max(held) == -1
     walk((Push(300.0, math.pi, 1.6, 0.2),), probed)
     assert max(held) >= 1
+
+
+@pytest.mark.parametrize("probe", ["torso_swing", "torso_roll"])
+def test_the_torso_probes_refuse_a_controller_without_placement(benchmark, probe):
+    class Controller:
+        placement = None
+
+    with pytest.raises(SystemExit, match="--variant: .*foot_placement"):
+        getattr(benchmark, probe)(Controller())
+
+
+@pytest.mark.slow
+def test_the_torso_swing_leaves_an_unpushed_walk_alone_and_tilts_after_a_push(benchmark):
+    """Unpushed, the capture point's error stays inside the band (the leg swap's tick, when the
+    estimate is still over the old sole, is skipped), so the probe's walk is the shipped one; a
+    lateral push tilts the torso towards it (pushed left, rolled left: roll < 0)."""
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.push import Push
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    _, ankle, hips, overrides = benchmark.parse_variant("Pw=@configs/controllers/ideal_pushes.toml")
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    realisation = sample_gap(load_reality_gap("ideal"), 0)
+    tilts = []
+
+    def probed(controller):
+        controller = benchmark.torso_swing(controller)
+        step = controller.step
+
+        def watched(reading, dt=None):
+            command = step(reading, dt)
+            tilts.append(controller._torso_state["tilt"].copy())
+            return command
+
+        controller.step = watched
+        return controller
+
+    def walk(pushes, wrap):
+        settings = WalkSettings(steps=3, pushes=pushes, compiled=False)
+        return simulate_walk(description, gait, config, realisation, settings, wrap_controller=wrap)
+
+    shipped, probe = walk((), None), walk((), probed)
+    assert probe.steps_walked == shipped.steps_walked == 3
+    for a, b in zip(shipped.steps, probe.steps, strict=True):
+        assert abs(a.landing_x - b.landing_x) < 1e-9 and abs(a.landing_y - b.landing_y) < 1e-9
+    assert max(abs(t).max() for t in tilts) == 0.0
+    tilts.clear()
+    walk((Push(300.0, math.pi / 2, 1.6, 0.2),), probed)
+    assert min(t[0] for t in tilts) < -0.05
