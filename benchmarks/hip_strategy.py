@@ -12,7 +12,7 @@ the ankle and takes back part of it. This measures how much, from the simulator'
 
 How: one unpushed walk of ``--variant`` (logged). At ``--samples`` phases of step ``--step``, from
 the walk's state and its commanded torques, MuJoCo's forward dynamics are run twice, the second
-time with 1 N·m more on the stance leg's sagittal hip joint (then its frontal hip joint), with
+time with 10 N·m more on the stance leg's sagittal hip joint (then its frontal hip joint), with
 the contacts as they are (the ankles' torques unchanged, as when the COP filter has the COP at the
 sole's edge). Printed per phase and axis: the change of the horizontal ground force per N·m (the
 whole-body COM's acceleration times the mass, along the walking direction x or across it y), its
@@ -42,6 +42,9 @@ from push_variants import check_gait
 
 from exostab.gait.library import EXPERIMENT_GAIT
 
+PROBE_TORQUE = 10.0
+"""[N·m] added to the stance hip (small against the 80–200 N·m it carries, large against the
+contact solver's tolerance); the responses are given per N·m."""
 AXES = ("sagittal", "frontal")
 """The stance hip's joints probed, and the horizontal ground force each is read on (x, y)."""
 
@@ -123,8 +126,9 @@ def measure(args: argparse.Namespace) -> dict:
         side = "left" if int(stance[k]) == 1 else "right"
         for axis_index, axis_name in enumerate(AXES):
             joint = next(n for n in names if n.startswith(side.title()) and f"{axis_name.title()}Hip" in n)
+            hinge = model.joint(joint).id
             response = []
-            for extra in (0.0, 1.0):
+            for extra in (0.0, PROBE_TORQUE):
                 data.qpos[:] = log["qpos"][k]
                 data.qvel[:] = log["qvel"][k]
                 data.ctrl[:] = 0.0
@@ -133,14 +137,12 @@ def measure(args: argparse.Namespace) -> dict:
                 data.ctrl[actuator[joint]] += extra
                 mujoco.mj_forward(model, data)
                 mujoco.mj_jacSubtreeCom(model, data, jacobian, 1)
-                hinge = model.joint(joint).id
                 # The free joint's angular acceleration is in the base frame.
                 omega_dot = data.xmat[1].reshape(3, 3) @ data.qacc[3:6]
                 response.append((jacobian @ data.qacc, float(data.xaxis[hinge] @ omega_dot)))
             height = float(data.subtree_com[1][2])
-            hinge = model.joint(joint).id
-            force = mass * float((response[1][0] - response[0][0])[axis_index])
-            accel = response[1][1] - response[0][1]
+            force = mass * float((response[1][0] - response[0][0])[axis_index]) / PROBE_TORQUE
+            accel = (response[1][1] - response[0][1]) / PROBE_TORQUE
             inertia = torso_inertia(model, data, data.xaxis[hinge], data.xanchor[hinge])
             rows.append(
                 {
@@ -226,7 +228,7 @@ def main(argv: list[str] | None = None) -> dict:
     out = measure(args)
     print(
         f"gait {args.gait}, profile {args.profile}, {args.variant.partition('=')[0]}: torso "
-        f"{out['torso_mass']:.1f} kg; lambda {out['lambda']:.2f} 1/s; +1 N m on the stance hip"
+        f"{out['torso_mass']:.1f} kg; lambda {out['lambda']:.2f} 1/s; per N m added on the stance hip"
     )
     print(
         "  axis      tau   stance  dF [N per N m]  fixed pivot  ratio  "

@@ -263,7 +263,7 @@ stopped), held, and back (slowly, so that the return gives back little)."""
 
 def torso_swing(controller):
     """Patch the reference ``controller`` with a proportional hip strategy (module doc): the
-    torso tilted towards the capture point's error, per axis, through the stance hip."""
+    torso tilted over the stance leg towards the capture point's error, per axis."""
 
     def law(error, time, state):
         roll = float(np.clip(-TORSO_GAINS[0] * error[1], -TORSO_MAX, TORSO_MAX))
@@ -373,21 +373,17 @@ PROBES = {
 """Each probe's patch: a function of the reference controller that returns it patched."""
 
 
-def walk_job(arguments: tuple) -> dict:
-    """One pushed walk of a variant with the probe → its trial as push_variants.py writes it."""
+def walk_job(arguments: tuple) -> PushTrial:
+    """One pushed walk of a variant with the probe (its name gets ``+PROBE``)."""
     from exostab.control.controller import ControllerConfig
 
     direction, push, variant, profile, gap_seed, steps, gait, probe = arguments
     name, ankle, hips, overrides = parse_variant(variant)
     config = ControllerConfig.from_components(ankle, hips, **overrides)
     wrap = PROBES[probe]
-    trial = push_trial(
+    return push_trial(
         direction, f"{name}+{probe}", config, push, profile, gap_seed, steps, wrap_controller=wrap, gait=gait
     )
-    return {
-        key: getattr(trial, key)
-        for key in ("variant", "direction", "impulse", "start", "fell", "fall_reason")
-    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -405,10 +401,6 @@ def main(argv: list[str] | None = None) -> int:
     names = [check_variant(variant) for variant in args.variant]
     trials = map_with_progress(walk_job, push_jobs(args, directions, args.variant, args.probe), args.workers)
     probed = [f"{name}+{args.probe}" for name in names]
-    trials = [
-        PushTrial(t["direction"], t["variant"], t["impulse"], t["start"], -1, t["fell"], t["fall_reason"])
-        for t in trials
-    ]
     return summarise(push_header(args), directions, probed, trials, args.resamples, args.json)
 
 
