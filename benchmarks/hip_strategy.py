@@ -164,6 +164,7 @@ def measure(args: argparse.Namespace) -> dict:
         best = max((r for r in rows if r["axis"] == axis_name), key=lambda r: abs(r["force_per_nm"]))
         for torque in (best["torque_limit"], best["torque_limit"] / 2):
             for swing in args.swing:
+                common = (torque, swing, lam, best["height"], mass, gravity)
                 swings.append(
                     {
                         "axis": axis_name,
@@ -171,24 +172,10 @@ def measure(args: argparse.Namespace) -> dict:
                         "torque": torque,
                         "swing": swing,
                         "impulse": swing_impulse(
-                            abs(best["force_per_nm"]),
-                            best["torso_accel_per_nm"],
-                            torque,
-                            swing,
-                            lam,
-                            best["height"],
-                            mass,
-                            gravity,
+                            abs(best["force_per_nm"]), best["torso_accel_per_nm"], *common
                         ),
                         "fixed_pivot_impulse": swing_impulse(
-                            best["fixed_pivot_force_per_nm"],
-                            best["fixed_pivot_accel_per_nm"],
-                            torque,
-                            swing,
-                            lam,
-                            best["height"],
-                            mass,
-                            gravity,
+                            best["fixed_pivot_force_per_nm"], best["fixed_pivot_accel_per_nm"], *common
                         ),
                     }
                 )

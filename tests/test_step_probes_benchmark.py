@@ -55,19 +55,8 @@ def test_the_double_support_hold_leaves_an_unpushed_walk_alone_and_holds_after_a
     """Unpushed, the estimated capture point clears the heel edge at every touchdown, so the
     probe's swing is the shipped one (the same landings); a backward push late in a stance
     makes the next touchdown a stall, and the probe holds the rear foot down after it."""
-    from exostab.control.controller import ControllerConfig
-    from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
-    from exostab.model.description import load_description
     from exostab.sim.push import Push
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
 
-    description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
-    _, ankle, hips, overrides = benchmark.parse_variant("Pw=@configs/controllers/ideal_pushes.toml")
-    config = ControllerConfig.from_components(ankle, hips, **overrides)
-    realisation = sample_gap(load_reality_gap("ideal"), 0)
     held = []
 
     def probed(controller):
@@ -82,9 +71,7 @@ def test_the_double_support_hold_leaves_an_unpushed_walk_alone_and_holds_after_a
         controller._place_swing_foot = watched
         return controller
 
-    def walk(pushes, wrap):
-        settings = WalkSettings(steps=3, pushes=pushes, compiled=False)
-        return simulate_walk(description, gait, config, realisation, settings, wrap_controller=wrap)
+    walk = _pw_walker(benchmark)
 
     shipped, probe = walk((), None), walk((), probed)
     assert probe.steps_walked == shipped.steps_walked == 3
@@ -109,19 +96,8 @@ def test_the_torso_swing_leaves_an_unpushed_walk_alone_and_tilts_after_a_push(be
     """Unpushed, the capture point's error stays inside the band (the leg swap's tick, when the
     estimate is still over the old sole, is skipped), so the probe's walk is the shipped one; a
     lateral push tilts the torso towards it (pushed left, rolled left: roll < 0)."""
-    from exostab.control.controller import ControllerConfig
-    from exostab.gait.gait_file import load_gait
-    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
-    from exostab.model.description import load_description
     from exostab.sim.push import Push
-    from exostab.sim.reality_gap import load_reality_gap, sample_gap
-    from exostab.sim.walker import WalkSettings, simulate_walk
 
-    description = load_description("atalante_loaded")
-    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
-    _, ankle, hips, overrides = benchmark.parse_variant("Pw=@configs/controllers/ideal_pushes.toml")
-    config = ControllerConfig.from_components(ankle, hips, **overrides)
-    realisation = sample_gap(load_reality_gap("ideal"), 0)
     tilts = []
 
     def probed(controller):
@@ -136,9 +112,7 @@ def test_the_torso_swing_leaves_an_unpushed_walk_alone_and_tilts_after_a_push(be
         controller.step = watched
         return controller
 
-    def walk(pushes, wrap):
-        settings = WalkSettings(steps=3, pushes=pushes, compiled=False)
-        return simulate_walk(description, gait, config, realisation, settings, wrap_controller=wrap)
+    walk = _pw_walker(benchmark)
 
     shipped, probe = walk((), None), walk((), probed)
     assert probe.steps_walked == shipped.steps_walked == 3
@@ -148,3 +122,26 @@ def test_the_torso_swing_leaves_an_unpushed_walk_alone_and_tilts_after_a_push(be
     tilts.clear()
     walk((Push(300.0, math.pi / 2, 1.6, 0.2),), probed)
     assert min(t[0] for t in tilts) < -0.05
+
+
+def _pw_walker(benchmark):
+    """walk(pushes, wrap): 3 steps of the paper gait by Pw's readable controller on `ideal`,
+    patched by ``wrap`` (None: as shipped)."""
+    from exostab.control.controller import ControllerConfig
+    from exostab.gait.gait_file import load_gait
+    from exostab.gait.library import EXPERIMENT_GAIT, shipped_gait_path
+    from exostab.model.description import load_description
+    from exostab.sim.reality_gap import load_reality_gap, sample_gap
+    from exostab.sim.walker import WalkSettings, simulate_walk
+
+    description = load_description("atalante_loaded")
+    gait = load_gait(shipped_gait_path(EXPERIMENT_GAIT), description.joint_names)
+    _, ankle, hips, overrides = benchmark.parse_variant("Pw=@configs/controllers/ideal_pushes.toml")
+    config = ControllerConfig.from_components(ankle, hips, **overrides)
+    realisation = sample_gap(load_reality_gap("ideal"), 0)
+
+    def walk(pushes, wrap):
+        settings = WalkSettings(steps=3, pushes=pushes, compiled=False)
+        return simulate_walk(description, gait, config, realisation, settings, wrap_controller=wrap)
+
+    return walk
