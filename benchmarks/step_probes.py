@@ -114,7 +114,8 @@ is held again (once the rear foot is held, the estimated COM velocity swings by 
 within 50 ms: docs/control.md, "A double-support hold after a stall, probed")."""
 HEEL_EDGE = -0.110
 """The COP window's heel edge along the walking axis [m] from the sole centre (α = 0.80 of the
-paper gait's sole, ``push_trace.py``'s header; the sole's 8° toe-out is neglected)."""
+paper gait's sole, ``push_trace.py``'s header; the sole's 8° toe-out is neglected). Another
+``--gait`` may shrink the sole by another α: ``push_trace.py --gait G`` prints its edge."""
 
 
 def double_support_hold(controller):
