@@ -37,7 +37,8 @@ import sys
 import mujoco
 import numpy as np
 from hip_stabilization import check_variant
-from push_trace import _setup, walk_pushed
+from push_timing import pendulum_constants
+from push_trace import _floats, _setup, walk_pushed
 from push_variants import check_gait
 
 from exostab.gait.library import EXPERIMENT_GAIT
@@ -64,10 +65,13 @@ def torso_bodies(model: mujoco.MjModel) -> list[int]:
     return [body for body in range(1, model.nbody) if rigid_with_base(body)]
 
 
-def torso_inertia(model: mujoco.MjModel, data: mujoco.MjData, axis: np.ndarray, point: np.ndarray) -> float:
-    """[kg·m²] of :func:`torso_bodies` about the line through ``point`` along ``axis`` (world)."""
+def torso_inertia(
+    model: mujoco.MjModel, data: mujoco.MjData, bodies: list[int], axis: np.ndarray, point: np.ndarray
+) -> float:
+    """[kg·m²] of ``bodies`` (:func:`torso_bodies`) about the line through ``point`` along
+    ``axis`` (world)."""
     inertia = 0.0
-    for body in torso_bodies(model):
+    for body in bodies:
         rotation = data.ximat[body].reshape(3, 3)
         about_com = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
         arm = data.xipos[body] - point
@@ -95,8 +99,6 @@ def swing_impulse(
 
 def measure(args: argparse.Namespace) -> dict:
     """The table (module docstring) of the walk of ``args.variant``."""
-    from exostab.control.foot_placement import HlipPlacement, com_reference
-    from exostab.control.trajectory import GaitTrajectory
     from exostab.sim.walker import WalkSettings, walk_rig
 
     description, gait, realisation = _setup(args.profile, 0, args.gait)
@@ -109,10 +111,8 @@ def measure(args: argparse.Namespace) -> dict:
         )
     rig = walk_rig(description, gait, realisation, WalkSettings())
     model, data = rig.model, rig.data
-    mass, gravity = description.total_mass, float(description.gravity)
-    lam = HlipPlacement(
-        GaitTrajectory(gait, description), description, reference=com_reference(gait, description)
-    ).gains.lam
+    lam, mass = pendulum_constants(args.gait)
+    gravity = float(description.gravity)
     actuator = {model.joint(model.actuator_trnid[a, 0]).name: a for a in range(model.nu)}
     names = description.joint_names
     limits = {joint.name: float(joint.torque_limit) for joint in description.joints}
@@ -120,6 +120,7 @@ def measure(args: argparse.Namespace) -> dict:
     impacts = np.flatnonzero(log["impact"])
     start, end = impacts[args.step - 1], impacts[args.step]
     jacobian = np.zeros((3, model.nv))
+    torso = torso_bodies(model)
     rows = []
     for target in np.linspace(0.1, 0.9, args.samples):
         k = int(start + np.argmin(np.abs(phase[start:end] - target)))
@@ -143,7 +144,7 @@ def measure(args: argparse.Namespace) -> dict:
             height = float(data.subtree_com[1][2])
             force = mass * float((response[1][0] - response[0][0])[axis_index]) / PROBE_TORQUE
             accel = (response[1][1] - response[0][1]) / PROBE_TORQUE
-            inertia = torso_inertia(model, data, data.xaxis[hinge], data.xanchor[hinge])
+            inertia = torso_inertia(model, data, torso, data.xaxis[hinge], data.xanchor[hinge])
             rows.append(
                 {
                     "tau": float(phase[k]),
@@ -186,7 +187,7 @@ def measure(args: argparse.Namespace) -> dict:
         "mass": mass,
         "rows": rows,
         "swings": swings,
-        "torso_mass": float(sum(model.body_mass[b] for b in torso_bodies(model))),
+        "torso_mass": float(sum(model.body_mass[b] for b in torso)),
     }
 
 
@@ -204,11 +205,8 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     if args.step < 1 or args.samples < 1:
         parser.error(f"--step, --samples: expected >= 1, got {args.step}, {args.samples}")
-    try:
-        args.swing = [float(value) for value in args.swing.split(",")]
-    except ValueError:
-        parser.error(f"--swing: expected a comma list of angles [rad], got {args.swing!r}")
-    if not all(math.isfinite(value) and value > 0 for value in args.swing):
+    args.swing = _floats(args.swing, "--swing")
+    if not all(value > 0 for value in args.swing):
         parser.error(f"--swing: expected angles > 0 [rad], got {args.swing}")
     check_variant(args.variant)
     check_gait(parser, args.gait)

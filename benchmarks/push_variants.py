@@ -84,6 +84,19 @@ def add_push_plan_arguments(
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
 
 
+def add_summary_arguments(parser: argparse.ArgumentParser) -> None:
+    """The table's options: bootstrap ``--resamples`` (checked by :func:`check_summary`) and
+    ``--json``."""
+    parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
+    parser.add_argument("--json", action="store_true")
+
+
+def check_summary(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """A one-line error for a resample count below 1."""
+    if args.resamples < 1:
+        parser.error(f"--resamples: expected at least 1, got {args.resamples}")
+
+
 def check_push_plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[str]:
     """The plan's directions, after a one-line error for a bad force bound, count or direction."""
     if not args.max_peak > 0:
@@ -116,17 +129,15 @@ def check_gait(parser: argparse.ArgumentParser, gait: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_push_plan_arguments(parser, pushes=8, push_seed=1, max_peak=300.0, directions=",".join(DIRECTIONS))
-    parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
+    add_summary_arguments(parser)
     parser.add_argument(
         "--from-json",
         action="append",
         help="summarise the JSON line of an earlier run instead of walking (repeatable: runs of the "
         "same pushes by other variants are merged)",
     )
-    parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    if args.resamples < 1:
-        parser.error(f"--resamples: expected at least 1, got {args.resamples}")
+    check_summary(parser, args)
     if args.from_json:
         return summarise(*load_runs(args.from_json, parser), args.resamples, args.json)
     directions = check_push_plan(parser, args)

@@ -67,7 +67,9 @@ import numpy as np
 from hip_stabilization import check_variant, parse_variant
 from push_variants import (
     add_push_plan_arguments,
+    add_summary_arguments,
     check_push_plan,
+    check_summary,
     map_with_progress,
     push_header,
     push_jobs,
@@ -391,11 +393,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--probe", choices=tuple(PROBES), required=True)
     add_push_plan_arguments(parser, pushes=48, push_seed=7, max_peak=400.0, directions="left,right")
-    parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples of the pushes")
-    parser.add_argument("--json", action="store_true")
+    add_summary_arguments(parser)
     args = parser.parse_args(argv)
-    if args.resamples < 1:
-        parser.error(f"--resamples: expected at least 1, got {args.resamples}")
+    check_summary(parser, args)
     if not args.variant:
         parser.error("--variant: expected at least one NAME=ANKLE/HIPS[/key=value,...] with foot_placement")
     directions = check_push_plan(parser, args)
